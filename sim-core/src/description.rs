@@ -1,0 +1,156 @@
+//! A validated robot description: the URDF's links and joints as a tree, with ForceLab's drive
+//! data, before any joint is locked or any fixed link merged. [`crate::urdf`] produces it;
+//! [`crate::Model::from_description`] turns it into the constant model the algorithms use.
+
+use crate::spatial::{Iso, RigidInertia};
+
+/// A visual primitive from a URDF `<visual>`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    /// A box with full side lengths, m.
+    Box {
+        /// Side lengths along x, y, z, m.
+        size_m: [f64; 3],
+    },
+    /// A cylinder along the local z axis, centred on the origin.
+    Cylinder {
+        /// Radius, m.
+        radius_m: f64,
+        /// Length, m.
+        length_m: f64,
+    },
+    /// A sphere centred on the origin.
+    Sphere {
+        /// Radius, m.
+        radius_m: f64,
+    },
+}
+
+/// A visual attached to a link.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Visual {
+    /// The `<visual name>` (or `linkname/visual_i`).
+    pub name: String,
+    /// Pose of the shape in its link frame.
+    pub link_from_visual: Iso,
+    /// The primitive.
+    pub shape: Shape,
+    /// Linear RGBA colour, 0..1.
+    pub rgba: [f32; 4],
+}
+
+/// One URDF link.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinkDesc {
+    /// Link name.
+    pub name: String,
+    /// Inertia in the link frame; `None` when the URDF has no `<inertial>`.
+    pub inertia: Option<RigidInertia>,
+    /// Visual shapes.
+    pub visuals: Vec<Visual>,
+    /// 1-based line of the `<link>` element.
+    pub line: u32,
+}
+
+/// What a joint does.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum JointKind {
+    /// Rigid.
+    Fixed,
+    /// Rotation about `axis` (unit, joint frame) within [lower, upper] radians.
+    Revolute {
+        /// Unit axis in the joint frame.
+        axis: glam::DVec3,
+        /// Lower limit, rad.
+        lower_rad: f64,
+        /// Upper limit, rad.
+        upper_rad: f64,
+    },
+}
+
+/// One URDF joint.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointDesc {
+    /// Joint name.
+    pub name: String,
+    /// Fixed or revolute.
+    pub kind: JointKind,
+    /// Index of the parent link in [`RobotDescription::links`].
+    pub parent: usize,
+    /// Index of the child link.
+    pub child: usize,
+    /// `parent_link_from_joint` at zero angle (URDF `<origin>`).
+    pub parent_from_joint: Iso,
+    /// 1-based line of the `<joint>` element.
+    pub line: u32,
+}
+
+/// Drive data of one joint (ForceLab's `<forcelab:drive>` extension), motor side.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Drive {
+    /// Motor rotor inertia Jm, kg m^2.
+    pub motor_inertia_kg_m2: f64,
+    /// Gear ratio G (motor angle = G * joint angle; the sign is the toolbox's).
+    pub gear_ratio: f64,
+    /// Motor viscous friction B, N m s / rad (motor side).
+    pub motor_viscous_n_m_s_per_rad: f64,
+    /// Motor Coulomb friction for positive motor velocity, N m (>= 0).
+    pub motor_coulomb_pos_n_m: f64,
+    /// Motor Coulomb friction for negative motor velocity, N m (<= 0).
+    pub motor_coulomb_neg_n_m: f64,
+}
+
+impl Drive {
+    /// Link-side rotor inertia G^2 Jm, kg m^2.
+    pub fn link_side_rotor_inertia(&self) -> f64 {
+        self.gear_ratio * self.gear_ratio * self.motor_inertia_kg_m2
+    }
+}
+
+/// A validated URDF: a tree of links joined by fixed and revolute joints, rooted at one link.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RobotDescription {
+    /// `<robot name>`.
+    pub name: String,
+    /// Where it came from (file path or `<string>`), for messages.
+    pub source_name: String,
+    /// All links.
+    pub links: Vec<LinkDesc>,
+    /// All joints.
+    pub joints: Vec<JointDesc>,
+    /// The root link's index.
+    pub root: usize,
+    /// Drive data by joint index (same order as `joints`).
+    pub drives: Vec<Option<Drive>>,
+    /// Links whose inertia may break the triangle inequality, with the file's reason.
+    pub triangle_exemptions: Vec<(String, String)>,
+}
+
+impl RobotDescription {
+    /// Index of the link called `name`.
+    pub fn link_index(&self, name: &str) -> Option<usize> {
+        self.links.iter().position(|l| l.name == name)
+    }
+
+    /// Index of the joint called `name`.
+    pub fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    /// Joints whose parent is link `link`.
+    pub fn child_joints(&self, link: usize) -> impl Iterator<Item = usize> + '_ {
+        self.joints
+            .iter()
+            .enumerate()
+            .filter(move |(_, j)| j.parent == link)
+            .map(|(i, _)| i)
+    }
+
+    /// True when the subtree below `link` holds a revolute joint.
+    pub fn subtree_moves(&self, link: usize) -> bool {
+        self.child_joints(link).any(|j| {
+            matches!(self.joints[j].kind, JointKind::Revolute { .. })
+                || self.subtree_moves(self.joints[j].child)
+        })
+    }
+}

@@ -1,0 +1,95 @@
+//! Composite-rigid-body algorithm (Walker and Orin 1982): the joint-space mass matrix M(q),
+//! rotor inertia (`model.armature`) added on the diagonal.
+
+use crate::dynamics::Workspace;
+use crate::linalg::JointMatrix;
+use crate::model::Model;
+
+/// Fills `ws.mass_matrix` with M(q) and returns a copy.
+pub fn crba(model: &Model, ws: &mut Workspace, q: &[f64]) -> JointMatrix {
+    let n = model.dof();
+    for i in 0..n {
+        ws.parent_from_body[i] = model.parent_from_body(i, q[i]);
+    }
+    // Composite inertias, tip to base, each in its own body frame.
+    ws.composite[n - 1] = model.bodies[n - 1];
+    for i in (0..n - 1).rev() {
+        let child = ws.composite[i + 1].transformed(&ws.parent_from_body[i + 1]);
+        ws.composite[i] = model.bodies[i].combined(&child);
+    }
+    let m = &mut ws.mass_matrix;
+    *m = JointMatrix::zeros(n);
+    for i in 0..n {
+        let ci = &ws.composite[i];
+        let s = model.joints[i].axis;
+        // Momentum of composite i turning at unit rate about its axis (which passes through the
+        // frame origin): moment about the origin I_o s, linear m s x c.
+        let mut moment = ci.inertia_about_origin() * s;
+        let mut force = s.cross(ci.com) * ci.mass_kg;
+        m.set(i, i, s.dot(moment) + model.armature[i]);
+        for j in (0..i).rev() {
+            let x = &ws.parent_from_body[j + 1];
+            force = x.rotation * force;
+            moment = x.rotation * moment + x.translation.cross(force);
+            let v = model.joints[j].axis.dot(moment);
+            m.set(i, j, v);
+            m.set(j, i, v);
+        }
+    }
+    *m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::test_support::{assert_close, puma, random_states};
+    use crate::dynamics::{forward_kinematics, frame_jacobian};
+
+    /// M = sum_k J_k^T [m_k I, 0; 0, I_k] J_k over the bodies' COM Jacobians: the kinetic
+    /// energy definition, a third independent route to the mass matrix.
+    #[test]
+    fn mass_matrix_equals_sum_of_jacobian_quadratic_forms() {
+        let model = puma(false);
+        let mut ws = Workspace::new(&model);
+        for s in random_states(&model, 100, 13) {
+            let m = crba(&model, &mut ws, &s.q);
+            forward_kinematics(&model, &mut ws, &s.q);
+            let mut expect = [[0.0; 6]; 6];
+            for k in 0..6 {
+                let b = &model.bodies[k];
+                let j = frame_jacobian(&model, &ws, k, b.com);
+                let r = ws.world_from_body[k].rotation;
+                let iw = r * b.inertia_about_com * r.transpose();
+                for a in 0..6 {
+                    for c in 0..6 {
+                        expect[a][c] += b.mass_kg * j.linear[a].dot(j.linear[c])
+                            + j.angular[a].dot(iw * j.angular[c]);
+                    }
+                }
+            }
+            for a in 0..6 {
+                for c in 0..6 {
+                    assert_close(m.get(a, c), expect[a][c], 1e-12, "M");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn mass_matrix_is_symmetric_positive_definite() {
+        for rotor in [false, true] {
+            let model = puma(rotor);
+            let mut ws = Workspace::new(&model);
+            for s in random_states(&model, 200, 17) {
+                let m = crba(&model, &mut ws, &s.q);
+                assert!(m.asymmetry() == 0.0);
+                let eig = m.symmetric_eigenvalues();
+                // Link 6's own Izz is 4e-5 kg m^2; the rotors add at least 0.17 to every joint.
+                let floor = if rotor { 0.1 } else { 1e-5 };
+                assert!(eig[0] > floor, "smallest eigenvalue {}", eig[0]);
+                let mut l = m;
+                assert!(l.cholesky_in_place().is_ok());
+            }
+        }
+    }
+}

@@ -1,0 +1,81 @@
+//! Forward dynamics by CRBA + Cholesky: `qdd = M(q)^-1 (tau - b(q, qd) + sum J^T w)`, where the
+//! bias b is RNEA at qdd = 0. For six joints this beats ABA's recursion in practice (see
+//! BENCHMARKS.md) and reuses the two algorithms that are already cross-checked.
+
+use crate::dynamics::rnea::rnea_with_gravity;
+use crate::dynamics::{ExternalForce, Workspace, crba};
+use crate::error::DynamicsError;
+use crate::linalg::{JointArray, MAX_DOF};
+use crate::model::Model;
+
+/// Joint accelerations for applied torques `tau` (also left in `ws.qdd`).
+pub fn forward_dynamics(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    ext: &[ExternalForce],
+) -> Result<JointArray, DynamicsError> {
+    let n = model.dof();
+    let bias = rnea_with_gravity(model, ws, q, qd, &[0.0; MAX_DOF], ext, model.gravity_world);
+    let mut qdd = [0.0; MAX_DOF];
+    for i in 0..n {
+        qdd[i] = tau[i] - bias[i];
+    }
+    crba(model, ws, q);
+    ws.cholesky = ws.mass_matrix;
+    ws.cholesky
+        .cholesky_in_place()
+        .map_err(|e| DynamicsError::MassMatrixNotPositiveDefinite {
+            index: e.index,
+            value: e.value,
+        })?;
+    ws.cholesky.cholesky_solve_in_place(&mut qdd[..n]);
+    if let Some(joint) = qdd[..n].iter().position(|a| !a.is_finite()) {
+        return Err(DynamicsError::NonFiniteAcceleration {
+            joint,
+            value: qdd[joint],
+        });
+    }
+    ws.qdd = qdd;
+    Ok(qdd)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::rnea;
+    use crate::dynamics::test_support::{assert_close, puma, random_states};
+    use glam::DVec3;
+
+    /// Forward dynamics inverts RNEA: feed RNEA's torques back, recover qdd to 1e-10.
+    #[test]
+    fn inverts_rnea_to_1e_10() {
+        for rotor in [false, true] {
+            let model = puma(rotor);
+            let mut ws = Workspace::new(&model);
+            for s in random_states(&model, 300, 37) {
+                let ext = [ExternalForce {
+                    body: 5,
+                    point_in_body: DVec3::new(0.0, 0.0, 0.05),
+                    force_world: DVec3::new(3.0, -40.0, 12.0),
+                    moment_world: DVec3::new(0.1, 0.0, -0.2),
+                }];
+                let tau = rnea(&model, &mut ws, &s.q, &s.qd, &s.qdd, &ext);
+                let qdd = forward_dynamics(&model, &mut ws, &s.q, &s.qd, &tau, &ext).unwrap();
+                for i in 0..6 {
+                    assert_close(qdd[i], s.qdd[i], 1e-10, "qdd");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn nan_state_is_an_error_not_a_panic() {
+        let model = puma(true);
+        let mut ws = Workspace::new(&model);
+        let q = [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0];
+        assert!(forward_dynamics(&model, &mut ws, &q, &[0.0; 6], &[0.0; 6], &[]).is_err());
+    }
+}

@@ -1,0 +1,151 @@
+//! Geometric Jacobian of a point on a body, and the velocity-product term `J_dot * q_dot`.
+
+use glam::DVec3;
+
+use crate::dynamics::Workspace;
+use crate::linalg::MAX_DOF;
+use crate::model::Model;
+
+/// `[v; w] = J q_dot`, world axes: `linear[j]` and `angular[j]` are column j (zero beyond the body).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameJacobian {
+    /// Linear-velocity rows per joint, m/rad.
+    pub linear: [DVec3; MAX_DOF],
+    /// Angular-velocity rows per joint, rad/rad.
+    pub angular: [DVec3; MAX_DOF],
+}
+
+impl FrameJacobian {
+    /// Velocity of the point for joint rates `qd`.
+    pub fn velocity(&self, qd: &[f64], n: usize) -> (DVec3, DVec3) {
+        let mut v = DVec3::ZERO;
+        let mut w = DVec3::ZERO;
+        for j in 0..n {
+            v += self.linear[j] * qd[j];
+            w += self.angular[j] * qd[j];
+        }
+        (v, w)
+    }
+}
+
+/// Jacobian of `point_in_body` on `body`, after [`crate::dynamics::forward_kinematics`].
+pub fn frame_jacobian(
+    model: &Model,
+    ws: &Workspace,
+    body: usize,
+    point_in_body: DVec3,
+) -> FrameJacobian {
+    let mut jac = FrameJacobian {
+        linear: [DVec3::ZERO; MAX_DOF],
+        angular: [DVec3::ZERO; MAX_DOF],
+    };
+    let p = ws.world_from_body[body].transform_point(point_in_body);
+    for j in 0..=body.min(model.dof().saturating_sub(1)) {
+        let x = &ws.world_from_body[j];
+        let z = x.rotation * model.joints[j].axis;
+        jac.angular[j] = z;
+        jac.linear[j] = z.cross(p - x.translation);
+    }
+    jac
+}
+
+/// `J_dot * q_dot` of `point_in_body` on `body` (linear, angular; world axes): the point's
+/// classical acceleration when `qdd = 0` and gravity is off. Computes its own kinematics.
+pub fn frame_jdot_qdot(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    body: usize,
+    point_in_body: DVec3,
+) -> (DVec3, DVec3) {
+    let mut omega_p = DVec3::ZERO;
+    let mut domega_p = DVec3::ZERO;
+    let mut acc_p = DVec3::ZERO;
+    let mut world_from = crate::spatial::Iso::IDENTITY;
+    for i in 0..=body {
+        let x = model.parent_from_body(i, q[i]);
+        world_from = world_from.mul(&x);
+        ws.world_from_body[i] = world_from;
+        let s = model.joints[i].axis;
+        let (r, p) = (x.rotation, x.translation);
+        let omega_in = r.mul_transpose_vec3(omega_p);
+        let omega = omega_in + s * qd[i];
+        let domega = r.mul_transpose_vec3(domega_p) + omega_in.cross(s * qd[i]);
+        let acc = r.mul_transpose_vec3(acc_p + domega_p.cross(p) + omega_p.cross(omega_p.cross(p)));
+        omega_p = omega;
+        domega_p = domega;
+        acc_p = acc;
+    }
+    let c = point_in_body;
+    let a = acc_p + domega_p.cross(c) + omega_p.cross(omega_p.cross(c));
+    (world_from.rotation * a, world_from.rotation * domega_p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::forward_kinematics;
+    use crate::dynamics::test_support::{puma, random_states};
+
+    fn point_world(model: &Model, ws: &mut Workspace, q: &[f64], p: DVec3) -> (DVec3, glam::DMat3) {
+        forward_kinematics(model, ws, q);
+        (
+            ws.world_from_body[5].transform_point(p),
+            ws.world_from_body[5].rotation,
+        )
+    }
+
+    /// Columns of J against central differences of forward kinematics.
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let model = puma(true);
+        let mut ws = Workspace::new(&model);
+        let p = DVec3::new(0.02, 0.01, 0.1);
+        let h = 1e-6;
+        for s in random_states(&model, 50, 29) {
+            forward_kinematics(&model, &mut ws, &s.q);
+            let jac = frame_jacobian(&model, &ws, 5, p);
+            for j in 0..6 {
+                let mut qp = s.q;
+                let mut qm = s.q;
+                qp[j] += h;
+                qm[j] -= h;
+                let (xp, rp) = point_world(&model, &mut ws, &qp, p);
+                let (xm, rm) = point_world(&model, &mut ws, &qm, p);
+                let v = (xp - xm) / (2.0 * h);
+                assert!((v - jac.linear[j]).length() < 1e-8, "linear column {j}");
+                // Angular: vee(dR R^T).
+                let dr = (rp - rm) * (1.0 / (2.0 * h));
+                let (_, r0) = point_world(&model, &mut ws, &s.q, p);
+                let w = dr * r0.transpose();
+                let omega = DVec3::new(w.y_axis.z, w.z_axis.x, w.x_axis.y);
+                assert!(
+                    (omega - jac.angular[j]).length() < 1e-8,
+                    "angular column {j}"
+                );
+            }
+        }
+    }
+
+    /// J_dot q_dot against d/dt (J q_dot) by central differences along q(t) = q + t qd.
+    #[test]
+    fn jdot_qdot_matches_finite_differences() {
+        let model = puma(true);
+        let mut ws = Workspace::new(&model);
+        let p = DVec3::new(-0.03, 0.02, 0.07);
+        let h = 1e-6;
+        for s in random_states(&model, 50, 31) {
+            let (lin, ang) = frame_jdot_qdot(&model, &mut ws, &s.q, &s.qd, 5, p);
+            let vel_at = |ws: &mut Workspace, t: f64| {
+                let q: Vec<f64> = (0..6).map(|i| s.q[i] + t * s.qd[i]).collect();
+                forward_kinematics(&model, ws, &q);
+                frame_jacobian(&model, ws, 5, p).velocity(&s.qd, 6)
+            };
+            let (vp, wp) = vel_at(&mut ws, h);
+            let (vm, wm) = vel_at(&mut ws, -h);
+            assert!(((vp - vm) / (2.0 * h) - lin).length() < 1e-6, "linear");
+            assert!(((wp - wm) / (2.0 * h) - ang).length() < 1e-6, "angular");
+        }
+    }
+}

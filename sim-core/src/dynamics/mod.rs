@@ -1,0 +1,25 @@
+//! Rigid-body algorithms on a [`crate::Model`] with a mutable [`Workspace`], one algorithm per
+//! file, Pinocchio-style: `rnea(&model, &mut ws, q, qd, qdd, ext)`.
+//!
+//! Conventions: joint vectors are slices of length `model.dof()` (shorter slices panic, as an
+//! out-of-bounds index: callers validate lengths at their input boundary); angles in rad,
+//! torques in N m; gravity is `model.gravity_world`; external forces act ON the robot.
+
+mod crba;
+mod fk;
+mod forward_dynamics;
+mod gravity;
+mod jacobian;
+mod rnea;
+mod workspace;
+
+pub use crba::crba;
+pub use fk::{forward_kinematics, link_pose};
+pub use forward_dynamics::forward_dynamics;
+pub use gravity::gravity_torque;
+pub use jacobian::{FrameJacobian, frame_jacobian, frame_jdot_qdot};
+pub use rnea::rnea;
+pub use workspace::{ExternalForce, Workspace};
+
+#[cfg(test)]
+pub(crate) mod test_support;

@@ -1,0 +1,169 @@
+//! Recursive Newton-Euler inverse dynamics (Luh, Walker and Paul 1980), in body frames:
+//! `tau = M(q) qdd + C(q, qd) qd + g(q) - sum J_k^T w_k`, where `w_k` are external forces on
+//! the robot. Rotor inertia (`model.armature`) adds `armature_i * qdd_i`.
+
+use glam::DVec3;
+
+use crate::dynamics::{ExternalForce, Workspace};
+use crate::linalg::JointArray;
+use crate::model::Model;
+
+/// Inverse dynamics. Returns the joint torques (also left in `ws.tau`). After the call
+/// `ws.parent_from_body` holds the pose of the pass, and `ws.world_from_body` too when `ext`
+/// is not empty.
+pub fn rnea(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    ext: &[ExternalForce],
+) -> JointArray {
+    rnea_with_gravity(model, ws, q, qd, qdd, ext, model.gravity_world)
+}
+
+/// [`rnea`] with an explicit gravity vector (zero gives `M qdd + C qd`).
+pub(crate) fn rnea_with_gravity(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    ext: &[ExternalForce],
+    gravity_world: DVec3,
+) -> JointArray {
+    let n = model.dof();
+    let need_world = !ext.is_empty();
+    // The base frame is the world frame; a fixed base "accelerates" upward to stand for gravity.
+    let mut omega_p = DVec3::ZERO;
+    let mut domega_p = DVec3::ZERO;
+    let mut acc_p = -gravity_world;
+    for i in 0..n {
+        let x = model.parent_from_body(i, q[i]);
+        ws.parent_from_body[i] = x;
+        if need_world {
+            ws.world_from_body[i] = if i == 0 {
+                x
+            } else {
+                ws.world_from_body[i - 1].mul(&x)
+            };
+        }
+        let s = model.joints[i].axis;
+        let r = x.rotation;
+        let p = x.translation;
+        let omega_in = r.mul_transpose_vec3(omega_p);
+        let omega = omega_in + s * qd[i];
+        let domega = r.mul_transpose_vec3(domega_p) + s * qdd[i] + omega_in.cross(s * qd[i]);
+        let acc = r.mul_transpose_vec3(acc_p + domega_p.cross(p) + omega_p.cross(omega_p.cross(p)));
+        let body = &model.bodies[i];
+        let c = body.com;
+        let acc_com = acc + domega.cross(c) + omega.cross(omega.cross(c));
+        let f = acc_com * body.mass_kg;
+        let ic = body.inertia_about_com;
+        ws.force[i] = f;
+        ws.moment[i] = ic * domega + omega.cross(ic * omega) + c.cross(f);
+        ws.omega[i] = omega;
+        ws.domega[i] = domega;
+        ws.acc[i] = acc;
+        omega_p = omega;
+        domega_p = domega;
+        acc_p = acc;
+    }
+    for e in ext {
+        let b = e.body;
+        let r_wb = ws.world_from_body[b].rotation;
+        let f = r_wb.mul_transpose_vec3(e.force_world);
+        let m = r_wb.mul_transpose_vec3(e.moment_world);
+        ws.force[b] -= f;
+        ws.moment[b] -= m + e.point_in_body.cross(f);
+    }
+    let mut tau = [0.0; crate::linalg::MAX_DOF];
+    for i in (0..n).rev() {
+        let f = ws.force[i];
+        let m = ws.moment[i];
+        tau[i] = model.joints[i].axis.dot(m) + model.armature[i] * qdd[i];
+        if i > 0 {
+            let x = ws.parent_from_body[i];
+            let f_p = x.rotation * f;
+            ws.force[i - 1] += f_p;
+            ws.moment[i - 1] += x.rotation * m + x.translation.cross(f_p);
+        }
+    }
+    ws.tau = tau;
+    tau
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::test_support::{assert_close, puma, random_states};
+    use crate::dynamics::{crba, forward_kinematics, frame_jacobian};
+
+    /// RNEA equals CRBA * qdd + bias, where the bias is RNEA at qdd = 0: checks RNEA's
+    /// acceleration terms against the composite-rigid-body algorithm, an independent method.
+    #[test]
+    fn rnea_equals_mass_matrix_times_qdd_plus_bias() {
+        for rotor in [false, true] {
+            let model = puma(rotor);
+            let mut ws = Workspace::new(&model);
+            for s in random_states(&model, 300, 11) {
+                let tau = rnea(&model, &mut ws, &s.q, &s.qd, &s.qdd, &[]);
+                let bias = rnea(&model, &mut ws, &s.q, &s.qd, &[0.0; 6], &[]);
+                let m = crba(&model, &mut ws, &s.q);
+                let mut mq = [0.0; 6];
+                m.mul_vec(&s.qdd, &mut mq);
+                for i in 0..6 {
+                    assert_close(tau[i], mq[i] + bias[i], 1e-11, "tau");
+                }
+            }
+        }
+    }
+
+    /// An external force on the tool shifts the torques by exactly -J^T f.
+    #[test]
+    fn external_force_enters_as_jacobian_transpose() {
+        let model = puma(true);
+        let mut ws = Workspace::new(&model);
+        let point = DVec3::new(0.01, -0.02, 0.05);
+        for s in random_states(&model, 50, 3) {
+            let f = DVec3::new(s.qd[0], s.qd[1], s.qd[2]) * 20.0;
+            let m = DVec3::new(s.qdd[3], -s.qdd[4], s.qdd[5]);
+            let ext = [ExternalForce {
+                body: 5,
+                point_in_body: point,
+                force_world: f,
+                moment_world: m,
+            }];
+            let free = rnea(&model, &mut ws, &s.q, &s.qd, &s.qdd, &[]);
+            let loaded = rnea(&model, &mut ws, &s.q, &s.qd, &s.qdd, &ext);
+            forward_kinematics(&model, &mut ws, &s.q);
+            let j = frame_jacobian(&model, &ws, 5, point);
+            for i in 0..6 {
+                let jt_f = j.linear[i].dot(f) + j.angular[i].dot(m);
+                assert_close(loaded[i], free[i] - jt_f, 1e-11, "J^T f");
+            }
+        }
+    }
+
+    /// With qd = 0, qdd = 0 RNEA is the gravity torque; a second, closed-form method sums
+    /// m_k g x (c_k - o_i) over the bodies beyond each joint.
+    #[test]
+    fn static_rnea_equals_sum_of_body_weights_moments() {
+        let model = puma(false);
+        let mut ws = Workspace::new(&model);
+        for s in random_states(&model, 100, 5) {
+            let tau = rnea(&model, &mut ws, &s.q, &[0.0; 6], &[0.0; 6], &[]);
+            forward_kinematics(&model, &mut ws, &s.q);
+            for i in 0..6 {
+                let axis = ws.world_from_body[i].rotation * model.joints[i].axis;
+                let origin = ws.world_from_body[i].translation;
+                let mut moment = DVec3::ZERO;
+                for k in i..6 {
+                    let c = ws.world_from_body[k].transform_point(model.bodies[k].com);
+                    moment += (c - origin).cross(-model.gravity_world * model.bodies[k].mass_kg);
+                }
+                assert_close(tau[i], axis.dot(moment), 1e-12, "gravity");
+            }
+        }
+    }
+}

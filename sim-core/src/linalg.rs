@@ -1,0 +1,244 @@
+//! Fixed-capacity joint-space linear algebra: vectors and square matrices of at most
+//! [`MAX_DOF`] joints, stored inline (no heap), with an in-place Cholesky factorisation.
+//!
+//! Why not a crate: the arm has at most six joints, every call sits in the 10 kHz physics loop,
+//! and a 6x6 array on the stack with the exact loops Cholesky needs is both faster than a
+//! general dynamic matrix (no allocation, no dimension dispatch) and far cheaper to compile than
+//! pulling nalgebra into the headless core. The type is deliberately tiny: what the algorithms
+//! need, nothing else.
+
+/// The most joints a [`crate::Model`] may have.
+pub const MAX_DOF: usize = 6;
+
+/// A joint-space vector with room for [`MAX_DOF`] entries; only the first `n` are used.
+pub type JointArray = [f64; MAX_DOF];
+
+/// A square `n x n` joint-space matrix (`n <= MAX_DOF`), row-major.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointMatrix {
+    n: usize,
+    data: [[f64; MAX_DOF]; MAX_DOF],
+}
+
+/// The matrix was not positive definite: pivot `index` was `value`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NotPositiveDefinite {
+    /// The failing pivot's row.
+    pub index: usize,
+    /// The pivot's value before the square root.
+    pub value: f64,
+}
+
+impl JointMatrix {
+    /// The `n x n` zero matrix. `n` is clamped to [`MAX_DOF`].
+    pub fn zeros(n: usize) -> Self {
+        Self {
+            n: n.min(MAX_DOF),
+            data: [[0.0; MAX_DOF]; MAX_DOF],
+        }
+    }
+
+    /// The `n x n` identity.
+    pub fn identity(n: usize) -> Self {
+        let mut m = Self::zeros(n);
+        for i in 0..m.n {
+            m.data[i][i] = 1.0;
+        }
+        m
+    }
+
+    /// Dimension.
+    pub fn dim(&self) -> usize {
+        self.n
+    }
+
+    /// Entry (row, col).
+    #[inline]
+    pub fn get(&self, row: usize, col: usize) -> f64 {
+        self.data[row][col]
+    }
+
+    /// Sets entry (row, col).
+    #[inline]
+    pub fn set(&mut self, row: usize, col: usize, value: f64) {
+        self.data[row][col] = value;
+    }
+
+    /// Adds to entry (row, col).
+    #[inline]
+    pub fn add(&mut self, row: usize, col: usize, value: f64) {
+        self.data[row][col] += value;
+    }
+
+    /// Rows as vectors (for printing and JSON).
+    pub fn to_rows(&self) -> Vec<Vec<f64>> {
+        (0..self.n)
+            .map(|r| self.data[r][..self.n].to_vec())
+            .collect()
+    }
+
+    /// `y = A x` for the first `n` entries.
+    pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
+        for r in 0..self.n {
+            y[r] = (0..self.n).map(|c| self.data[r][c] * x[c]).sum();
+        }
+    }
+
+    /// Largest |a_ij - a_ji|.
+    pub fn asymmetry(&self) -> f64 {
+        let mut worst: f64 = 0.0;
+        for r in 0..self.n {
+            for c in 0..r {
+                worst = worst.max((self.data[r][c] - self.data[c][r]).abs());
+            }
+        }
+        worst
+    }
+
+    /// Cholesky factorisation `A = L L^T` of the symmetric matrix (only the lower triangle is
+    /// read). On success `self` holds L in its lower triangle.
+    pub fn cholesky_in_place(&mut self) -> Result<(), NotPositiveDefinite> {
+        let n = self.n;
+        for j in 0..n {
+            let mut d = self.data[j][j];
+            for k in 0..j {
+                d -= self.data[j][k] * self.data[j][k];
+            }
+            // Written as a negated comparison so that NaN also fails.
+            if !(d > 0.0) {
+                return Err(NotPositiveDefinite { index: j, value: d });
+            }
+            let l_jj = d.sqrt();
+            self.data[j][j] = l_jj;
+            let inv = 1.0 / l_jj;
+            for i in (j + 1)..n {
+                let mut s = self.data[i][j];
+                for k in 0..j {
+                    s -= self.data[i][k] * self.data[j][k];
+                }
+                self.data[i][j] = s * inv;
+            }
+        }
+        Ok(())
+    }
+
+    /// Solves `L L^T x = b` in place (`x` holds b on entry), with `self` a factor from
+    /// [`Self::cholesky_in_place`].
+    pub fn cholesky_solve_in_place(&self, x: &mut [f64]) {
+        let n = self.n;
+        for i in 0..n {
+            let mut s = x[i];
+            for k in 0..i {
+                s -= self.data[i][k] * x[k];
+            }
+            x[i] = s / self.data[i][i];
+        }
+        for i in (0..n).rev() {
+            let mut s = x[i];
+            for k in (i + 1)..n {
+                s -= self.data[k][i] * x[k];
+            }
+            x[i] = s / self.data[i][i];
+        }
+    }
+
+    /// Eigenvalues of the symmetric matrix by cyclic Jacobi rotations, ascending. For analysis
+    /// (smallest inertia eigenvalue for the TDE bound), not for the hot loop.
+    pub fn symmetric_eigenvalues(&self) -> Vec<f64> {
+        let n = self.n;
+        let mut a = self.data;
+        for _sweep in 0..100 {
+            let mut off = 0.0;
+            for p in 0..n {
+                for q in (p + 1)..n {
+                    off += a[p][q] * a[p][q];
+                }
+            }
+            if off < 1e-30 {
+                break;
+            }
+            for p in 0..n {
+                for q in (p + 1)..n {
+                    if a[p][q].abs() < 1e-300 {
+                        continue;
+                    }
+                    let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+                    let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                    let t = if theta == 0.0 { 1.0 } else { t };
+                    let c = 1.0 / (t * t + 1.0).sqrt();
+                    let s = t * c;
+                    for k in 0..n {
+                        let akp = a[k][p];
+                        let akq = a[k][q];
+                        a[k][p] = c * akp - s * akq;
+                        a[k][q] = s * akp + c * akq;
+                    }
+                    for k in 0..n {
+                        let apk = a[p][k];
+                        let aqk = a[q][k];
+                        a[p][k] = c * apk - s * aqk;
+                        a[q][k] = s * apk + c * aqk;
+                    }
+                }
+            }
+        }
+        let mut eig: Vec<f64> = (0..n).map(|i| a[i][i]).collect();
+        eig.sort_by(f64::total_cmp);
+        eig
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spd3() -> JointMatrix {
+        let mut m = JointMatrix::zeros(3);
+        let rows = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]];
+        for r in 0..3 {
+            for c in 0..3 {
+                m.set(r, c, rows[r][c]);
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn cholesky_solves_a_known_system() {
+        let a = spd3();
+        let x_true = [1.0, -2.0, 0.5];
+        let mut b = [0.0; 3];
+        a.mul_vec(&x_true, &mut b);
+        let mut l = a;
+        l.cholesky_in_place().unwrap();
+        l.cholesky_solve_in_place(&mut b);
+        for i in 0..3 {
+            assert!((b[i] - x_true[i]).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn cholesky_rejects_indefinite_and_nan() {
+        let mut a = spd3();
+        a.set(2, 2, -1.0);
+        assert_eq!(a.cholesky_in_place().unwrap_err().index, 2);
+        let mut b = spd3();
+        b.set(0, 0, f64::NAN);
+        assert!(b.cholesky_in_place().is_err());
+    }
+
+    #[test]
+    fn jacobi_eigenvalues_of_a_diagonalisable_matrix() {
+        // [[2,1],[1,2]] has eigenvalues 1 and 3.
+        let mut m = JointMatrix::zeros(2);
+        m.set(0, 0, 2.0);
+        m.set(1, 1, 2.0);
+        m.set(0, 1, 1.0);
+        m.set(1, 0, 1.0);
+        let e = m.symmetric_eigenvalues();
+        assert!((e[0] - 1.0).abs() < 1e-12 && (e[1] - 3.0).abs() < 1e-12);
+        let e3 = spd3().symmetric_eigenvalues();
+        let trace: f64 = e3.iter().sum();
+        assert!((trace - 9.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,378 @@
+//! The true plant: what the arm really does, including what a controller does not know — a
+//! payload (the paper's 10 kg tool on link 3, via [`crate::Model::with_payload`]), joint
+//! friction and rotor inertia — and the fixed-step integrator that advances it.
+//!
+//! Integration: semi-implicit (symplectic) Euler by default: `qd += dt qdd(q, qd)`, then
+//! `q += dt qd_new`. One dynamics evaluation per step (the 10 kHz loop's budget is 0.5 us),
+//! no secular energy drift on the conservative arm (the error oscillates, bounded, O(dt)), and
+//! it handles the contact and Coulomb discontinuities no worse than a higher-order method,
+//! whose order they destroy anyway. Classic RK4 is available as the reference for convergence
+//! checks.
+//!
+//! Friction: `f = -(Fv qd + Fc(sign qd))`, with separate Coulomb levels for each direction
+//! (the motor data are asymmetric). The sign is a linear ramp over |qd| < `smoothing`
+//! ([`smooth_sign`]): exact outside the ramp, continuous inside, so a joint at rest feels no
+//! chattering torque. Stiction is not modelled. Keep `dt * Fc / smoothing` well below the
+//! joint's inertia (explicit stability of the ramp's slope); [`Plant::check_step`] tests it.
+
+use crate::description::Drive;
+use crate::dynamics::{ExternalForce, Workspace, crba, forward_dynamics};
+use crate::error::DynamicsError;
+use crate::linalg::{JointArray, MAX_DOF};
+use crate::model::Model;
+
+/// Sign of `v` ramped linearly over |v| < `smoothing` (exact sign beyond; 0 at 0).
+#[inline]
+pub fn smooth_sign(v: f64, smoothing: f64) -> f64 {
+    if smoothing > 0.0 {
+        (v / smoothing).clamp(-1.0, 1.0)
+    } else {
+        v.signum() * f64::from(u8::from(v != 0.0))
+    }
+}
+
+/// Link-side friction of one joint.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct JointFriction {
+    /// Coulomb torque magnitude while qd > 0, N m (>= 0).
+    pub coulomb_pos_n_m: f64,
+    /// Coulomb torque magnitude while qd < 0, N m (>= 0).
+    pub coulomb_neg_n_m: f64,
+    /// Viscous coefficient, N m s/rad (>= 0).
+    pub viscous_n_m_s_per_rad: f64,
+}
+
+impl JointFriction {
+    /// Symmetric friction `coulomb * sgn(qd) + viscous * qd` (the paper's 5.0 and 8.0).
+    pub fn symmetric(coulomb_n_m: f64, viscous_n_m_s_per_rad: f64) -> Self {
+        Self {
+            coulomb_pos_n_m: coulomb_n_m,
+            coulomb_neg_n_m: coulomb_n_m,
+            viscous_n_m_s_per_rad,
+        }
+    }
+
+    /// The link-side equivalent of a drive's motor friction. Motor velocity is `G qd`; the
+    /// motor-side friction `B w + Tc(sign w)` appears at the link multiplied by G, so the
+    /// viscous term is `G^2 B` and the Coulomb level for qd > 0 is `|G| Tc+` when G > 0 and
+    /// `|G| |Tc-|` when G < 0 (the motor then turns backwards).
+    pub fn from_drive(d: &Drive) -> Self {
+        let g = d.gear_ratio;
+        let (pos, neg) = if g > 0.0 {
+            (d.motor_coulomb_pos_n_m, -d.motor_coulomb_neg_n_m)
+        } else {
+            (-d.motor_coulomb_neg_n_m, d.motor_coulomb_pos_n_m)
+        };
+        Self {
+            coulomb_pos_n_m: g.abs() * pos,
+            coulomb_neg_n_m: g.abs() * neg,
+            viscous_n_m_s_per_rad: g * g * d.motor_viscous_n_m_s_per_rad,
+        }
+    }
+
+    /// Sum of two friction sources.
+    pub fn plus(&self, other: &Self) -> Self {
+        Self {
+            coulomb_pos_n_m: self.coulomb_pos_n_m + other.coulomb_pos_n_m,
+            coulomb_neg_n_m: self.coulomb_neg_n_m + other.coulomb_neg_n_m,
+            viscous_n_m_s_per_rad: self.viscous_n_m_s_per_rad + other.viscous_n_m_s_per_rad,
+        }
+    }
+
+    /// Friction torque on the joint at velocity `qd` (opposes the motion).
+    #[inline]
+    pub fn torque(&self, qd: f64, smoothing_rad_per_s: f64) -> f64 {
+        let s = smooth_sign(qd, smoothing_rad_per_s);
+        let coulomb = if s >= 0.0 {
+            self.coulomb_pos_n_m * s
+        } else {
+            self.coulomb_neg_n_m * s
+        };
+        -(self.viscous_n_m_s_per_rad * qd + coulomb)
+    }
+}
+
+/// Which fixed-step integrator advances the plant.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Symplectic Euler (default; see the module docs).
+    #[default]
+    SemiImplicitEuler,
+    /// Classic fourth-order Runge-Kutta, for convergence checks.
+    Rk4,
+}
+
+/// Joint state and time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantState {
+    /// Joint angles, rad.
+    pub q: JointArray,
+    /// Joint rates, rad/s.
+    pub qd: JointArray,
+    /// Simulated time, s.
+    pub time_s: f64,
+}
+
+impl PlantState {
+    /// At rest at `q` (first `dof` entries), time 0.
+    pub fn at_rest(q: &[f64]) -> Self {
+        let mut s = Self {
+            q: [0.0; MAX_DOF],
+            qd: [0.0; MAX_DOF],
+            time_s: 0.0,
+        };
+        s.q[..q.len()].copy_from_slice(q);
+        s
+    }
+}
+
+/// The true arm: its model (payload and rotor inertia included) and friction.
+#[derive(Clone, Debug)]
+pub struct Plant {
+    /// The true model.
+    pub model: Model,
+    /// Per-joint friction (length `model.dof()`).
+    pub friction: Vec<JointFriction>,
+    /// Width of the Coulomb sign ramp, rad/s.
+    pub friction_smoothing_rad_per_s: f64,
+}
+
+/// Default width of the Coulomb ramp, rad/s.
+pub const DEFAULT_FRICTION_SMOOTHING_RAD_PER_S: f64 = 0.01;
+
+impl Plant {
+    /// A frictionless plant of `model`.
+    pub fn frictionless(model: Model) -> Self {
+        let n = model.dof();
+        Self {
+            model,
+            friction: vec![JointFriction::default(); n],
+            friction_smoothing_rad_per_s: DEFAULT_FRICTION_SMOOTHING_RAD_PER_S,
+        }
+    }
+
+    /// Adds each joint's drive (motor) friction, where the URDF has drive data.
+    pub fn with_drive_friction(mut self) -> Self {
+        for (f, j) in self.friction.iter_mut().zip(&self.model.joints) {
+            if let Some(d) = &j.drive {
+                *f = f.plus(&JointFriction::from_drive(d));
+            }
+        }
+        self
+    }
+
+    /// Adds the same friction to every joint.
+    pub fn with_uniform_friction(mut self, extra: JointFriction) -> Self {
+        for f in &mut self.friction {
+            *f = f.plus(&extra);
+        }
+        self
+    }
+
+    /// Friction torques at joint rates `qd`.
+    pub fn friction_torque(&self, qd: &[f64]) -> JointArray {
+        let mut out = [0.0; MAX_DOF];
+        for (i, f) in self.friction.iter().enumerate() {
+            out[i] = f.torque(qd[i], self.friction_smoothing_rad_per_s);
+        }
+        out
+    }
+
+    /// Joint accelerations under motor torques `tau`, friction and external forces.
+    pub fn acceleration(
+        &self,
+        ws: &mut Workspace,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        ext: &[ExternalForce],
+    ) -> Result<JointArray, DynamicsError> {
+        let fr = self.friction_torque(qd);
+        let mut total = [0.0; MAX_DOF];
+        for i in 0..self.model.dof() {
+            total[i] = tau[i] + fr[i];
+        }
+        forward_dynamics(&self.model, ws, q, qd, &total, ext)
+    }
+
+    /// Advances `state` by `dt_secs` with torques `tau` held constant (zero-order hold);
+    /// `ext(q, qd)` gives the external force on the robot at a state (contact), evaluated
+    /// once per dynamics evaluation.
+    pub fn step(
+        &self,
+        ws: &mut Workspace,
+        state: &mut PlantState,
+        tau: &[f64],
+        ext: &mut impl FnMut(&[f64], &[f64]) -> Option<ExternalForce>,
+        dt_secs: f64,
+        integrator: Integrator,
+    ) -> Result<(), DynamicsError> {
+        let n = self.model.dof();
+        let mut eval = |ws: &mut Workspace,
+                        q: &JointArray,
+                        qd: &JointArray|
+         -> Result<JointArray, DynamicsError> {
+            let e = ext(&q[..n], &qd[..n]);
+            let forces: &[ExternalForce] = match &e {
+                Some(f) => std::slice::from_ref(f),
+                None => &[],
+            };
+            self.acceleration(ws, q, qd, tau, forces)
+        };
+        match integrator {
+            Integrator::SemiImplicitEuler => {
+                let qdd = eval(ws, &state.q, &state.qd)?;
+                for i in 0..n {
+                    state.qd[i] += dt_secs * qdd[i];
+                    state.q[i] += dt_secs * state.qd[i];
+                }
+            }
+            Integrator::Rk4 => {
+                let (q0, v0) = (state.q, state.qd);
+                let a1 = eval(ws, &q0, &v0)?;
+                let (mut q, mut v) = (q0, v0);
+                let h = 0.5 * dt_secs;
+                for i in 0..n {
+                    q[i] = q0[i] + h * v0[i];
+                    v[i] = v0[i] + h * a1[i];
+                }
+                let v2 = v;
+                let a2 = eval(ws, &q, &v)?;
+                for i in 0..n {
+                    q[i] = q0[i] + h * v2[i];
+                    v[i] = v0[i] + h * a2[i];
+                }
+                let v3 = v;
+                let a3 = eval(ws, &q, &v)?;
+                for i in 0..n {
+                    q[i] = q0[i] + dt_secs * v3[i];
+                    v[i] = v0[i] + dt_secs * a3[i];
+                }
+                let v4 = v;
+                let a4 = eval(ws, &q, &v)?;
+                for i in 0..n {
+                    state.q[i] =
+                        q0[i] + dt_secs / 6.0 * (v0[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
+                    state.qd[i] =
+                        v0[i] + dt_secs / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
+                }
+            }
+        }
+        state.time_s += dt_secs;
+        Ok(())
+    }
+
+    /// Total mechanical energy (kinetic with rotor inertia, plus gravitational potential), J.
+    pub fn energy(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) -> f64 {
+        let n = self.model.dof();
+        let m = crba(&self.model, ws, q);
+        let mut mq = [0.0; MAX_DOF];
+        m.mul_vec(qd, &mut mq);
+        let kinetic = 0.5 * (0..n).map(|i| qd[i] * mq[i]).sum::<f64>();
+        crate::dynamics::forward_kinematics(&self.model, ws, q);
+        let potential: f64 = (0..n)
+            .map(|i| {
+                let b = &self.model.bodies[i];
+                -b.mass_kg
+                    * self
+                        .model
+                        .gravity_world
+                        .dot(ws.world_from_body[i].transform_point(b.com))
+            })
+            .sum();
+        kinetic + potential
+    }
+
+    /// Checks that `dt_secs` resolves the friction ramp: the ramp acts as a viscous slope
+    /// `Fc / smoothing`; explicit integration needs `dt * slope / M_ii < 1` at `q`.
+    pub fn check_step(&self, ws: &mut Workspace, q: &[f64], dt_secs: f64) -> Result<(), String> {
+        let m = crba(&self.model, ws, q);
+        for (i, f) in self.friction.iter().enumerate() {
+            let slope = f.coulomb_pos_n_m.max(f.coulomb_neg_n_m)
+                / self.friction_smoothing_rad_per_s.max(1e-300)
+                + f.viscous_n_m_s_per_rad;
+            let ratio = dt_secs * slope / m.get(i, i);
+            if ratio >= 1.0 {
+                return Err(format!(
+                    "joint '{}': physics step {dt_secs} s is too long for its friction (Coulomb ramp slope {slope:.1} N m s/rad against inertia {:.3} kg m^2: dt*slope/M = {ratio:.2}, needs < 1); shorten the step or widen friction smoothing",
+                    self.model.joints[i].name,
+                    m.get(i, i)
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::test_support::puma;
+
+    #[test]
+    fn friction_opposes_motion_and_ramps_through_zero() {
+        let f = JointFriction {
+            coulomb_pos_n_m: 5.0,
+            coulomb_neg_n_m: 3.0,
+            viscous_n_m_s_per_rad: 8.0,
+        };
+        assert_eq!(f.torque(0.0, 0.01), 0.0);
+        assert!((f.torque(1.0, 0.01) - (-13.0)).abs() < 1e-12);
+        assert!((f.torque(-1.0, 0.01) - 11.0).abs() < 1e-12);
+        assert!((f.torque(0.005, 0.01) - (-(0.04 + 2.5))).abs() < 1e-12);
+        for k in -100..=100 {
+            let v = f64::from(k) * 0.013;
+            assert!(f.torque(v, 0.01) * v <= 0.0, "friction does work at {v}");
+        }
+    }
+
+    #[test]
+    fn drive_friction_follows_the_motor_direction() {
+        // G < 0: positive joint motion turns the motor backwards, so Tc- sets the level.
+        let d = Drive {
+            motor_inertia_kg_m2: 0.0,
+            gear_ratio: -2.0,
+            motor_viscous_n_m_s_per_rad: 0.5,
+            motor_coulomb_pos_n_m: 0.3,
+            motor_coulomb_neg_n_m: -0.4,
+        };
+        let f = JointFriction::from_drive(&d);
+        assert!((f.coulomb_pos_n_m - 0.8).abs() < 1e-15 && (f.coulomb_neg_n_m - 0.6).abs() < 1e-15);
+        assert!((f.viscous_n_m_s_per_rad - 2.0).abs() < 1e-15);
+    }
+
+    /// The frictionless free arm conserves energy: symplectic Euler keeps the error bounded
+    /// (no drift) and RK4 keeps it tiny. The measured figures are in docs/dynamics.md.
+    #[test]
+    fn free_frictionless_arm_conserves_energy_over_10_s() {
+        let plant = Plant::frictionless(puma(true));
+        let mut ws = Workspace::new(&plant.model);
+        for (integrator, tol_j) in [
+            (Integrator::SemiImplicitEuler, 0.05),
+            (Integrator::Rk4, 1e-6),
+        ] {
+            let mut s = PlantState::at_rest(&[0.3, 0.6, 2.5, 0.2, 0.5, 0.1]);
+            s.qd[..6].copy_from_slice(&[0.5, -0.3, 0.4, 1.0, -0.8, 0.6]);
+            let e0 = plant.energy(&mut ws, &s.q, &s.qd);
+            let mut worst: f64 = 0.0;
+            for _ in 0..100_000 {
+                plant
+                    .step(
+                        &mut ws,
+                        &mut s,
+                        &[0.0; 6],
+                        &mut |_, _| None,
+                        1e-4,
+                        integrator,
+                    )
+                    .unwrap();
+                worst = worst.max((plant.energy(&mut ws, &s.q, &s.qd) - e0).abs());
+            }
+            assert!(
+                worst < tol_j,
+                "{integrator:?}: worst energy error {worst} J over 10 s (E0 = {e0} J)"
+            );
+        }
+    }
+}

@@ -1,0 +1,818 @@
+//! Loads a URDF into a validated [`RobotDescription`].
+//!
+//! urdf-rs parses the document; roxmltree reads it a second time for what urdf-rs cannot say:
+//! line numbers, whether an element was present at all (urdf-rs silently fills in a missing
+//! `<limit>` or `<inertial>` with zeros), and ForceLab's extension elements in the
+//! `urn:forcelab:urdf-extensions:1` namespace:
+//!
+//! ```xml
+//! <forcelab:drive joint="joint1" motor_inertia="200e-6" gear_ratio="-62.6111"
+//!     motor_viscous="1.48e-3" motor_coulomb_pos="0.395" motor_coulomb_neg="-0.435"/>
+//! <forcelab:inertia_exemption link="link3" check="triangle_inequality" reason="..."/>
+//! ```
+//!
+//! Every rejection names the file, the line, the link or joint, and what was expected.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use glam::{DMat3, DVec3};
+
+use crate::description::{Drive, JointDesc, JointKind, LinkDesc, RobotDescription, Shape, Visual};
+use crate::error::ModelError;
+use crate::linalg::JointMatrix;
+use crate::spatial::{Iso, RigidInertia};
+
+/// The XML namespace of ForceLab's URDF extension elements.
+pub const EXTENSION_NAMESPACE: &str = "urn:forcelab:urdf-extensions:1";
+
+/// Relative tolerance for the inertia checks (positive semi-definite, triangle inequality).
+const INERTIA_TOLERANCE: f64 = 1e-9;
+
+/// Reads and validates a URDF file.
+pub fn load_urdf_file(path: &Path) -> Result<RobotDescription, ModelError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    load_urdf_str(&text, &path.display().to_string())
+}
+
+struct Ctx<'a> {
+    source_name: &'a str,
+    text: &'a str,
+    doc: &'a roxmltree::Document<'a>,
+}
+
+impl Ctx<'_> {
+    fn line(&self, node: roxmltree::Node<'_, '_>) -> u32 {
+        self.doc.text_pos_at(node.range().start).row
+    }
+
+    fn invalid(&self, line: u32, what: impl Into<String>) -> ModelError {
+        ModelError::Invalid {
+            source_name: self.source_name.to_string(),
+            line,
+            what: what.into(),
+        }
+    }
+
+    fn attr_f64(
+        &self,
+        node: roxmltree::Node<'_, '_>,
+        name: &str,
+        what: &str,
+    ) -> Result<f64, ModelError> {
+        let Some(raw) = node.attribute(name) else {
+            return Err(self.invalid(
+                self.line(node),
+                format!("{what}: missing attribute '{name}'"),
+            ));
+        };
+        match raw.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(self.invalid(
+                self.line(node),
+                format!("{what}: attribute '{name}' = '{raw}' is not a finite number"),
+            )),
+        }
+    }
+}
+
+/// Validates a URDF held in memory; `source_name` names it in messages.
+pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, ModelError> {
+    let doc = roxmltree::Document::parse(text).map_err(|e| ModelError::Xml {
+        source_name: source_name.to_string(),
+        message: e.to_string(),
+    })?;
+    let ctx = Ctx {
+        source_name,
+        text,
+        doc: &doc,
+    };
+    let root = doc.root_element();
+    if root.tag_name().name() != "robot" {
+        return Err(ctx.invalid(
+            ctx.line(root),
+            format!(
+                "the root element is <{}>, expected <robot>",
+                root.tag_name().name()
+            ),
+        ));
+    }
+    let robot = urdf_rs::read_from_string(ctx.text).map_err(|e| ModelError::Urdf {
+        source_name: source_name.to_string(),
+        message: e.to_string(),
+    })?;
+
+    // Element positions and presence, by name.
+    let mut link_nodes: HashMap<&str, roxmltree::Node<'_, '_>> = HashMap::new();
+    let mut joint_nodes: HashMap<&str, roxmltree::Node<'_, '_>> = HashMap::new();
+    for child in root
+        .children()
+        .filter(|n| n.is_element() && n.tag_name().namespace().is_none())
+    {
+        let name = child.attribute("name").unwrap_or("");
+        let map = match child.tag_name().name() {
+            "link" => &mut link_nodes,
+            "joint" => &mut joint_nodes,
+            _ => continue,
+        };
+        if name.is_empty() {
+            return Err(ctx.invalid(
+                ctx.line(child),
+                format!("<{}> without a name", child.tag_name().name()),
+            ));
+        }
+        if map.insert(name, child).is_some() {
+            return Err(ctx.invalid(
+                ctx.line(child),
+                format!("{} '{name}' is defined twice", child.tag_name().name()),
+            ));
+        }
+    }
+
+    let materials: HashMap<&str, [f32; 4]> = robot
+        .materials
+        .iter()
+        .filter_map(|m| {
+            m.color
+                .as_ref()
+                .map(|c| (m.name.as_str(), rgba_f32(&c.rgba)))
+        })
+        .collect();
+
+    let mut links = Vec::with_capacity(robot.links.len());
+    let mut link_index: HashMap<&str, usize> = HashMap::new();
+    for link in &robot.links {
+        let Some(&node) = link_nodes.get(link.name.as_str()) else {
+            return Err(ctx.invalid(0, format!("link '{}' not found in the document", link.name)));
+        };
+        let line = ctx.line(node);
+        let has_inertial = node.children().any(|c| c.has_tag_name("inertial"));
+        let inertia = if has_inertial {
+            let i = &link.inertial;
+            let m = i.mass.value;
+            let tensor = DMat3::from_cols(
+                DVec3::new(i.inertia.ixx, i.inertia.ixy, i.inertia.ixz),
+                DVec3::new(i.inertia.ixy, i.inertia.iyy, i.inertia.iyz),
+                DVec3::new(i.inertia.ixz, i.inertia.iyz, i.inertia.izz),
+            );
+            if !m.is_finite() || m < 0.0 {
+                return Err(ctx.invalid(
+                    line,
+                    format!(
+                        "link '{}': mass {m} kg, expected a finite value >= 0",
+                        link.name
+                    ),
+                ));
+            }
+            if tensor.to_cols_array().iter().any(|v| !v.is_finite()) {
+                return Err(ctx.invalid(
+                    line,
+                    format!("link '{}': inertia has a non-finite entry", link.name),
+                ));
+            }
+            let origin = Iso::from_xyz_rpy(*i.origin.xyz, *i.origin.rpy);
+            // The URDF inertia is about the COM in the inertial frame; express it in the link frame.
+            Some(
+                RigidInertia {
+                    mass_kg: m,
+                    com: DVec3::ZERO,
+                    inertia_about_com: tensor,
+                }
+                .transformed(&origin),
+            )
+        } else {
+            None
+        };
+        let mut visuals = Vec::new();
+        for (k, v) in link.visual.iter().enumerate() {
+            let name = v
+                .name
+                .clone()
+                .unwrap_or_else(|| format!("{}/visual_{k}", link.name));
+            let shape = match &v.geometry {
+                urdf_rs::Geometry::Box { size } => Shape::Box { size_m: **size },
+                urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder {
+                    radius_m: *radius,
+                    length_m: *length,
+                },
+                urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius_m: *radius },
+                other => {
+                    return Err(ctx.invalid(
+                        line,
+                        format!(
+                            "link '{}', visual '{name}': geometry {} is not supported; use box, cylinder or sphere",
+                            link.name,
+                            geometry_kind(other)
+                        ),
+                    ));
+                }
+            };
+            let dims_ok = match &shape {
+                Shape::Box { size_m } => size_m.iter().all(|s| s.is_finite() && *s > 0.0),
+                Shape::Cylinder { radius_m, length_m } => *radius_m > 0.0 && *length_m > 0.0,
+                Shape::Sphere { radius_m } => *radius_m > 0.0,
+            };
+            if !dims_ok {
+                return Err(ctx.invalid(
+                    line,
+                    format!(
+                        "link '{}', visual '{name}': dimensions must be positive",
+                        link.name
+                    ),
+                ));
+            }
+            let rgba = v
+                .material
+                .as_ref()
+                .and_then(|m| {
+                    m.color
+                        .as_ref()
+                        .map(|c| rgba_f32(&c.rgba))
+                        .or_else(|| materials.get(m.name.as_str()).copied())
+                })
+                .unwrap_or([0.6, 0.6, 0.6, 1.0]);
+            visuals.push(Visual {
+                name,
+                link_from_visual: Iso::from_xyz_rpy(*v.origin.xyz, *v.origin.rpy),
+                shape,
+                rgba,
+            });
+        }
+        link_index.insert(link.name.as_str(), links.len());
+        links.push(LinkDesc {
+            name: link.name.clone(),
+            inertia,
+            visuals,
+            line,
+        });
+    }
+
+    let mut joints = Vec::with_capacity(robot.joints.len());
+    let mut parent_of: Vec<Option<usize>> = vec![None; links.len()];
+    for joint in &robot.joints {
+        let Some(&node) = joint_nodes.get(joint.name.as_str()) else {
+            return Err(ctx.invalid(
+                0,
+                format!("joint '{}' not found in the document", joint.name),
+            ));
+        };
+        let line = ctx.line(node);
+        let find = |role: &str, name: &str| -> Result<usize, ModelError> {
+            link_index.get(name).copied().ok_or_else(|| {
+                ctx.invalid(
+                    line,
+                    format!(
+                        "joint '{}': {role} link '{name}' does not exist",
+                        joint.name
+                    ),
+                )
+            })
+        };
+        let parent = find("parent", &joint.parent.link)?;
+        let child = find("child", &joint.child.link)?;
+        if parent == child {
+            return Err(ctx.invalid(
+                line,
+                format!(
+                    "joint '{}': parent and child are the same link '{}'",
+                    joint.name, joint.parent.link
+                ),
+            ));
+        }
+        if let Some(other) = parent_of[child] {
+            return Err(ctx.invalid(
+                line,
+                format!(
+                    "joint '{}': link '{}' already has parent joint '{}'; a link may have only one parent",
+                    joint.name, joint.child.link, robot.joints[other].name
+                ),
+            ));
+        }
+        parent_of[child] = Some(joints.len());
+        let kind = match joint.joint_type {
+            urdf_rs::JointType::Fixed => JointKind::Fixed,
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+                let axis = DVec3::from_array(*joint.axis.xyz);
+                if !axis.is_finite() || axis.length() < 1e-9 {
+                    return Err(ctx.invalid(
+                        line,
+                        format!(
+                            "joint '{}': axis {axis} is not a non-zero finite vector",
+                            joint.name
+                        ),
+                    ));
+                }
+                let (lower_rad, upper_rad) = if joint.joint_type == urdf_rs::JointType::Continuous {
+                    (f64::NEG_INFINITY, f64::INFINITY)
+                } else {
+                    let Some(limit) = node.children().find(|c| c.has_tag_name("limit")) else {
+                        return Err(ctx.invalid(
+                            line,
+                            format!("revolute joint '{}' has no <limit>; give lower and upper in radians (or use type=\"continuous\")", joint.name),
+                        ));
+                    };
+                    let what = format!("revolute joint '{}' <limit>", joint.name);
+                    let lower = ctx.attr_f64(limit, "lower", &what)?;
+                    let upper = ctx.attr_f64(limit, "upper", &what)?;
+                    if lower >= upper {
+                        return Err(ctx.invalid(
+                            line,
+                            format!("{what}: lower {lower} must be below upper {upper}"),
+                        ));
+                    }
+                    (lower, upper)
+                };
+                JointKind::Revolute {
+                    axis: axis.normalize(),
+                    lower_rad,
+                    upper_rad,
+                }
+            }
+            ref other => {
+                return Err(ctx.invalid(
+                    line,
+                    format!("joint '{}' has type {other:?}; ForceLab supports revolute, continuous and fixed joints", joint.name),
+                ));
+            }
+        };
+        joints.push(JointDesc {
+            name: joint.name.clone(),
+            kind,
+            parent,
+            child,
+            parent_from_joint: Iso::from_xyz_rpy(*joint.origin.xyz, *joint.origin.rpy),
+            line,
+        });
+    }
+
+    // Tree shape: one root, every link reachable from it (else there is a cycle).
+    let roots: Vec<usize> = (0..links.len())
+        .filter(|&l| parent_of[l].is_none())
+        .collect();
+    let root_link = match roots.as_slice() {
+        [one] => *one,
+        [] => {
+            return Err(ctx.invalid(
+                ctx.line(root),
+                "no root link: every link has a parent joint, so the joints form a cycle",
+            ));
+        }
+        many => {
+            let names: Vec<&str> = many.iter().map(|&l| links[l].name.as_str()).collect();
+            return Err(ctx.invalid(
+                links[many[1]].line,
+                format!(
+                    "{} root links ({}); a robot needs exactly one link without a parent joint",
+                    names.len(),
+                    names.join(", ")
+                ),
+            ));
+        }
+    };
+    let mut reached = vec![false; links.len()];
+    let mut stack = vec![root_link];
+    while let Some(l) = stack.pop() {
+        reached[l] = true;
+        stack.extend(joints.iter().filter(|j| j.parent == l).map(|j| j.child));
+    }
+    if let Some(l) = reached.iter().position(|r| !r) {
+        return Err(ctx.invalid(
+            links[l].line,
+            format!(
+                "link '{}' is on a cycle of joints and cannot be reached from the root '{}'",
+                links[l].name, links[root_link].name
+            ),
+        ));
+    }
+
+    // Extension elements.
+    let mut drives: Vec<Option<Drive>> = vec![None; joints.len()];
+    let mut triangle_exemptions = Vec::new();
+    for ext in root
+        .children()
+        .filter(|n| n.is_element() && n.tag_name().namespace() == Some(EXTENSION_NAMESPACE))
+    {
+        let line = ctx.line(ext);
+        match ext.tag_name().name() {
+            "drive" => {
+                let joint_name = ext.attribute("joint").unwrap_or("");
+                let Some(j) = joints.iter().position(|j| j.name == joint_name) else {
+                    return Err(ctx.invalid(
+                        line,
+                        format!("forcelab:drive names joint '{joint_name}', which does not exist"),
+                    ));
+                };
+                if joints[j].kind == JointKind::Fixed {
+                    return Err(ctx.invalid(
+                        line,
+                        format!("forcelab:drive for joint '{joint_name}': the joint is fixed"),
+                    ));
+                }
+                let what = format!("forcelab:drive for joint '{joint_name}'");
+                let drive = Drive {
+                    motor_inertia_kg_m2: ctx.attr_f64(ext, "motor_inertia", &what)?,
+                    gear_ratio: ctx.attr_f64(ext, "gear_ratio", &what)?,
+                    motor_viscous_n_m_s_per_rad: ctx.attr_f64(ext, "motor_viscous", &what)?,
+                    motor_coulomb_pos_n_m: ctx.attr_f64(ext, "motor_coulomb_pos", &what)?,
+                    motor_coulomb_neg_n_m: ctx.attr_f64(ext, "motor_coulomb_neg", &what)?,
+                };
+                let checks = [
+                    (
+                        drive.motor_inertia_kg_m2 >= 0.0,
+                        "motor_inertia must be >= 0",
+                    ),
+                    (drive.gear_ratio != 0.0, "gear_ratio must not be 0"),
+                    (
+                        drive.motor_viscous_n_m_s_per_rad >= 0.0,
+                        "motor_viscous must be >= 0",
+                    ),
+                    (
+                        drive.motor_coulomb_pos_n_m >= 0.0,
+                        "motor_coulomb_pos must be >= 0",
+                    ),
+                    (
+                        drive.motor_coulomb_neg_n_m <= 0.0,
+                        "motor_coulomb_neg must be <= 0",
+                    ),
+                ];
+                if let Some((_, msg)) = checks.iter().find(|(ok, _)| !ok) {
+                    return Err(ctx.invalid(line, format!("{what}: {msg}")));
+                }
+                if drives[j].replace(drive).is_some() {
+                    return Err(ctx.invalid(
+                        line,
+                        format!("{what}: a second forcelab:drive for the same joint"),
+                    ));
+                }
+            }
+            "inertia_exemption" => {
+                let link_name = ext.attribute("link").unwrap_or("");
+                if !link_index.contains_key(link_name) {
+                    return Err(ctx.invalid(line, format!("forcelab:inertia_exemption names link '{link_name}', which does not exist")));
+                }
+                if ext.attribute("check") != Some("triangle_inequality") {
+                    return Err(ctx.invalid(
+                        line,
+                        "forcelab:inertia_exemption: check must be \"triangle_inequality\"",
+                    ));
+                }
+                let reason = ext.attribute("reason").unwrap_or("").trim();
+                if reason.is_empty() {
+                    return Err(ctx.invalid(
+                        line,
+                        format!("forcelab:inertia_exemption for link '{link_name}' needs a reason"),
+                    ));
+                }
+                triangle_exemptions.push((link_name.to_string(), reason.to_string()));
+            }
+            other => {
+                return Err(ctx.invalid(line, format!("unknown ForceLab extension element <forcelab:{other}>; expected drive or inertia_exemption")));
+            }
+        }
+    }
+
+    // Inertial checks: moving links need one with positive mass; every given inertia must be physical.
+    for (l, link) in links.iter().enumerate() {
+        let moving =
+            parent_of[l].is_some_and(|j| matches!(joints[j].kind, JointKind::Revolute { .. }));
+        match link.inertia {
+            None if moving => {
+                let jname = parent_of[l].map_or("", |j| joints[j].name.as_str());
+                return Err(ctx.invalid(
+                    link.line,
+                    format!("link '{}' moves with joint '{jname}' but has no <inertial>; give its mass, origin and inertia", link.name),
+                ));
+            }
+            None => {}
+            Some(inertia) => {
+                if moving && inertia.mass_kg <= 0.0 {
+                    return Err(ctx.invalid(
+                        link.line,
+                        format!(
+                            "link '{}' moves but its mass is {} kg; expected a positive mass",
+                            link.name, inertia.mass_kg
+                        ),
+                    ));
+                }
+                let exempt = triangle_exemptions.iter().any(|(n, _)| n == &link.name);
+                check_inertia(&ctx, link, &inertia.inertia_about_com, exempt)?;
+            }
+        }
+    }
+
+    Ok(RobotDescription {
+        name: robot.name.clone(),
+        source_name: source_name.to_string(),
+        links,
+        joints,
+        root: root_link,
+        drives,
+        triangle_exemptions,
+    })
+}
+
+fn check_inertia(
+    ctx: &Ctx<'_>,
+    link: &LinkDesc,
+    tensor: &DMat3,
+    triangle_exempt: bool,
+) -> Result<(), ModelError> {
+    let mut m = JointMatrix::zeros(3);
+    for r in 0..3 {
+        for c in 0..3 {
+            m.set(r, c, tensor.col(c)[r]);
+        }
+    }
+    let eig = m.symmetric_eigenvalues();
+    let scale = eig.iter().fold(0.0_f64, |a, e| a.max(e.abs())).max(1e-12);
+    if eig[0] < -INERTIA_TOLERANCE * scale {
+        return Err(ctx.invalid(
+            link.line,
+            format!(
+                "link '{}': inertia is not positive semi-definite (principal moments {:.6e}, {:.6e}, {:.6e} kg m^2)",
+                link.name, eig[0], eig[1], eig[2]
+            ),
+        ));
+    }
+    // Sorted ascending, the only inequality that can fail is eig0 + eig1 >= eig2.
+    if !triangle_exempt && eig[0] + eig[1] < eig[2] - INERTIA_TOLERANCE * scale {
+        return Err(ctx.invalid(
+            link.line,
+            format!(
+                "link '{}': principal moments {:.6e}, {:.6e}, {:.6e} kg m^2 break the triangle inequality ({:.6e} + {:.6e} < {:.6e}); no rigid body has such an inertia",
+                link.name, eig[0], eig[1], eig[2], eig[0], eig[1], eig[2]
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn rgba_f32(v: &urdf_rs::Vec4) -> [f32; 4] {
+    // Colours are display data; f32 is what every renderer takes.
+    v.map(|c| c as f32)
+}
+
+fn geometry_kind(g: &urdf_rs::Geometry) -> &'static str {
+    match g {
+        urdf_rs::Geometry::Box { .. } => "box",
+        urdf_rs::Geometry::Cylinder { .. } => "cylinder",
+        urdf_rs::Geometry::Capsule { .. } => "capsule",
+        urdf_rs::Geometry::Sphere { .. } => "sphere",
+        urdf_rs::Geometry::Mesh { .. } => "mesh",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A valid two-joint arm with a fixed tool frame; each bad-input test breaks one thing.
+    const GOOD: &str = r#"<?xml version="1.0"?>
+<robot name="two" xmlns:forcelab="urn:forcelab:urdf-extensions:1">
+  <link name="base"/>
+  <link name="upper">
+    <inertial><origin xyz="0.2 0 0" rpy="0 0 0"/><mass value="2"/>
+      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial>
+  </link>
+  <link name="lower">
+    <inertial><origin xyz="0.15 0 0" rpy="0 0 0"/><mass value="1"/>
+      <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+  </link>
+  <link name="tool"/>
+  <joint name="shoulder" type="revolute">
+    <parent link="base"/><child link="upper"/><origin xyz="0 0 0.5" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="0" velocity="0"/>
+  </joint>
+  <joint name="elbow" type="revolute">
+    <parent link="upper"/><child link="lower"/><origin xyz="0.4 0 0" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="0" velocity="0"/>
+  </joint>
+  <joint name="tool_mount" type="fixed">
+    <parent link="lower"/><child link="tool"/><origin xyz="0.3 0 0" rpy="0 0 0"/>
+  </joint>
+  <forcelab:drive joint="elbow" motor_inertia="1e-4" gear_ratio="50" motor_viscous="1e-3" motor_coulomb_pos="0.1" motor_coulomb_neg="-0.1"/>
+</robot>
+"#;
+
+    fn err_of(text: &str) -> String {
+        match load_urdf_str(text, "bad.urdf") {
+            Ok(_) => panic!("accepted a bad URDF"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    fn assert_mentions(msg: &str, parts: &[&str]) {
+        for p in parts {
+            assert!(msg.contains(p), "message {msg:?} should mention {p:?}");
+        }
+    }
+
+    #[test]
+    fn good_file_loads_with_drive_and_tree() {
+        let d = load_urdf_str(GOOD, "good.urdf").unwrap();
+        assert_eq!(d.links.len(), 4);
+        assert_eq!(d.links[d.root].name, "base");
+        let elbow = d.joint_index("elbow").unwrap();
+        assert_eq!(d.drives[elbow].unwrap().gear_ratio, 50.0);
+        assert!(d.drives[d.joint_index("shoulder").unwrap()].is_none());
+    }
+
+    #[test]
+    fn rejects_missing_parent_link() {
+        let msg = err_of(&GOOD.replace(r#"<parent link="upper"/>"#, r#"<parent link="uper"/>"#));
+        assert_mentions(
+            &msg,
+            &[
+                "bad.urdf:17",
+                "joint 'elbow'",
+                "parent link 'uper' does not exist",
+            ],
+        );
+    }
+
+    #[test]
+    fn rejects_revolute_without_limits() {
+        let msg = err_of(&GOOD.replace(
+            r#"<axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="0" velocity="0"/>
+  </joint>
+  <joint name="elbow""#,
+            r#"<axis xyz="0 1 0"/>
+  </joint>
+  <joint name="elbow""#,
+        ));
+        assert_mentions(
+            &msg,
+            &["bad.urdf:13", "revolute joint 'shoulder' has no <limit>"],
+        );
+    }
+
+    #[test]
+    fn rejects_limit_without_bounds_or_inverted() {
+        let msg =
+            err_of(&GOOD.replacen(r#"<limit lower="-2" upper="2""#, r#"<limit upper="2""#, 1));
+        assert_mentions(&msg, &["joint 'shoulder'", "missing attribute 'lower'"]);
+        let msg = err_of(&GOOD.replacen(
+            r#"<limit lower="-2" upper="2""#,
+            r#"<limit lower="2" upper="-2""#,
+            1,
+        ));
+        assert_mentions(&msg, &["lower 2 must be below upper -2"]);
+    }
+
+    #[test]
+    fn rejects_moving_link_without_inertial() {
+        let text = GOOD.replace(
+            r#"<inertial><origin xyz="0.15 0 0" rpy="0 0 0"/><mass value="1"/>
+      <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#,
+            "",
+        );
+        let msg = err_of(&text);
+        assert_mentions(
+            &msg,
+            &[
+                "bad.urdf:8",
+                "link 'lower' moves with joint 'elbow' but has no <inertial>",
+            ],
+        );
+    }
+
+    #[test]
+    fn rejects_non_positive_mass_on_moving_link() {
+        let msg = err_of(&GOOD.replace(r#"<mass value="1"/>"#, r#"<mass value="0"/>"#));
+        assert_mentions(&msg, &["link 'lower' moves but its mass is 0 kg"]);
+        let msg = err_of(&GOOD.replace(r#"<mass value="1"/>"#, r#"<mass value="-3"/>"#));
+        assert_mentions(&msg, &["link 'lower'", "mass -3 kg"]);
+    }
+
+    #[test]
+    fn rejects_indefinite_inertia() {
+        let msg = err_of(&GOOD.replace(r#"ixx="0.005" ixy="0""#, r#"ixx="0.005" ixy="0.05""#));
+        assert_mentions(&msg, &["link 'lower'", "not positive semi-definite"]);
+    }
+
+    #[test]
+    fn rejects_triangle_inequality_unless_exempted() {
+        let broken = GOOD.replace(
+            r#"ixx="0.005" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01""#,
+            r#"ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.01""#,
+        );
+        let msg = err_of(&broken);
+        assert_mentions(&msg, &["link 'lower'", "triangle inequality"]);
+        let exempt = broken.replace(
+            "</robot>",
+            r#"<forcelab:inertia_exemption link="lower" check="triangle_inequality" reason="test data"/></robot>"#,
+        );
+        assert!(load_urdf_str(&exempt, "ok.urdf").is_ok());
+    }
+
+    #[test]
+    fn rejects_cycles_and_several_roots() {
+        // base -> upper -> lower -> tool, plus tool -> base closes a loop: no root remains.
+        let cyc = GOOD.replace(
+            "<forcelab:drive",
+            r#"<joint name="loop" type="fixed"><parent link="tool"/><child link="base"/></joint>
+  <forcelab:drive"#,
+        );
+        assert_mentions(&err_of(&cyc), &["no root link", "cycle"]);
+        // A loop that leaves the root alone: upper <- lower via a second joint is a double parent.
+        let two_parents = GOOD.replace(
+            "<forcelab:drive",
+            r#"<joint name="again" type="fixed"><parent link="base"/><child link="lower"/></joint>
+  <forcelab:drive"#,
+        );
+        assert_mentions(
+            &err_of(&two_parents),
+            &["joint 'again'", "already has parent joint 'elbow'"],
+        );
+        let roots = GOOD.replace(
+            r#"<link name="tool"/>"#,
+            r#"<link name="tool"/><link name="stray"/>"#,
+        );
+        assert_mentions(&err_of(&roots), &["2 root links", "base", "stray"]);
+    }
+
+    #[test]
+    fn rejects_unsupported_joint_types() {
+        let msg = err_of(&GOOD.replace(
+            r#"name="elbow" type="revolute""#,
+            r#"name="elbow" type="prismatic""#,
+        ));
+        assert_mentions(
+            &msg,
+            &[
+                "joint 'elbow' has type Prismatic",
+                "revolute, continuous and fixed",
+            ],
+        );
+    }
+
+    #[test]
+    fn rejects_branching_moving_chains_when_building_a_model() {
+        let branched = GOOD.replace(
+            "<forcelab:drive",
+            r#"<link name="side"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="side_joint" type="revolute"><parent link="upper"/><child link="side"/><limit lower="-1" upper="1" effort="0" velocity="0"/></joint>
+  <forcelab:drive"#,
+        );
+        let desc = load_urdf_str(&branched, "branch.urdf").unwrap();
+        let msg = crate::Model::from_description(&desc, &crate::ModelOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert_mentions(
+            &msg,
+            &[
+                "branch.urdf:4",
+                "link 'upper' starts 2 moving branches",
+                "elbow",
+                "side_joint",
+                "serial chain",
+            ],
+        );
+        // Locking one branch makes it serial again.
+        let opts = crate::ModelOptions {
+            locked_joints: vec![("side_joint".into(), 0.0)],
+            ..Default::default()
+        };
+        assert_eq!(
+            crate::Model::from_description(&desc, &opts).unwrap().dof(),
+            2
+        );
+    }
+
+    #[test]
+    fn rejects_malformed_xml_and_bad_extensions() {
+        let msg = err_of(&GOOD.replace("</robot>", ""));
+        assert_mentions(&msg, &["bad.urdf", "not well-formed XML"]);
+        let msg = err_of(&GOOD.replace(r#"gear_ratio="50""#, r#"gear_ratio="fifty""#));
+        assert_mentions(
+            &msg,
+            &[
+                "forcelab:drive for joint 'elbow'",
+                "gear_ratio",
+                "not a finite number",
+            ],
+        );
+        let msg = err_of(&GOOD.replace(r#"joint="elbow" motor"#, r#"joint="knee" motor"#));
+        assert_mentions(&msg, &["forcelab:drive names joint 'knee'"]);
+        let msg = err_of(&GOOD.replace("<forcelab:drive", "<forcelab:motor"));
+        assert_mentions(
+            &msg,
+            &["unknown ForceLab extension element <forcelab:motor>"],
+        );
+    }
+
+    #[test]
+    fn rejects_mesh_visuals() {
+        let text = GOOD.replace(
+            r#"<link name="tool"/>"#,
+            r#"<link name="tool"><visual><geometry><mesh filename="tool.stl"/></geometry></visual></link>"#,
+        );
+        assert_mentions(
+            &err_of(&text),
+            &["link 'tool'", "geometry mesh is not supported"],
+        );
+    }
+}
