@@ -149,8 +149,7 @@ impl RobotDescription {
     /// True when the subtree below `link` holds a revolute joint.
     pub fn subtree_moves(&self, link: usize) -> bool {
         self.child_joints(link).any(|j| {
-            matches!(self.joints[j].kind, JointKind::Revolute { .. })
-                || self.subtree_moves(self.joints[j].child)
+            matches!(self.joints[j].kind, JointKind::Revolute { .. }) || self.subtree_moves(self.joints[j].child)
         })
     }
 }

@@ -72,9 +72,7 @@ impl JointMatrix {
 
     /// Rows as vectors (for printing and JSON).
     pub fn to_rows(&self) -> Vec<Vec<f64>> {
-        (0..self.n)
-            .map(|r| self.data[r][..self.n].to_vec())
-            .collect()
+        (0..self.n).map(|r| self.data[r][..self.n].to_vec()).collect()
     }
 
     /// `y = A x` for the first `n` entries.
@@ -104,8 +102,8 @@ impl JointMatrix {
             for k in 0..j {
                 d -= self.data[j][k] * self.data[j][k];
             }
-            // Written as a negated comparison so that NaN also fails.
-            if !(d > 0.0) {
+            // `d > 0.0` is false for NaN too, so a NaN pivot fails here as well.
+            if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
                 return Err(NotPositiveDefinite { index: j, value: d });
             }
             let l_jj = d.sqrt();

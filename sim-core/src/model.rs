@@ -54,6 +54,35 @@ pub struct Joint {
     pub upper_rad: f64,
     /// Drive data from the URDF extension, if any.
     pub drive: Option<Drive>,
+    /// `R0 [axis]x` and `R0 [axis]x^2` (R0 = `parent_from_joint.rotation`), so that
+    /// `R0 Rot(axis, q) = R0 + sin q * rot_sin + (1 - cos q) * rot_versine` (Rodrigues, pre-multiplied).
+    pub(crate) rot_sin: glam::DMat3,
+    pub(crate) rot_versine: glam::DMat3,
+}
+
+impl Joint {
+    /// A joint from its zero-angle placement and unit axis.
+    pub fn new(
+        name: String,
+        parent_from_joint: Iso,
+        axis: DVec3,
+        lower_rad: f64,
+        upper_rad: f64,
+        drive: Option<Drive>,
+    ) -> Self {
+        let k = crate::spatial::skew(axis);
+        let r0 = parent_from_joint.rotation;
+        Self {
+            name,
+            parent_from_joint,
+            axis,
+            lower_rad,
+            upper_rad,
+            drive,
+            rot_sin: r0 * k,
+            rot_versine: r0 * k * k,
+        }
+    }
 }
 
 /// Where a URDF link sits in the built model.
@@ -114,10 +143,7 @@ impl Model {
 
     /// Builds the model: walks the chain from the root, merges fixed and locked joints into
     /// the moving body above them, and rejects a tree where more than one branch moves.
-    pub fn from_description(
-        desc: &RobotDescription,
-        options: &ModelOptions,
-    ) -> Result<Self, ModelError> {
+    pub fn from_description(desc: &RobotDescription, options: &ModelOptions) -> Result<Self, ModelError> {
         let mut locks: BTreeMap<&str, f64> = BTreeMap::new();
         for (name, angle) in &options.locked_joints {
             let Some(j) = desc.joint_index(name) else {
@@ -132,9 +158,7 @@ impl Model {
                 )));
             };
             let JointKind::Revolute {
-                lower_rad,
-                upper_rad,
-                ..
+                lower_rad, upper_rad, ..
             } = desc.joints[j].kind
             else {
                 return Err(ModelError::Request(format!(
@@ -193,10 +217,7 @@ impl Model {
                 })
                 .collect();
             if moving_children.len() > 1 {
-                let names: Vec<&str> = moving_children
-                    .iter()
-                    .map(|&j| desc.joints[j].name.as_str())
-                    .collect();
+                let names: Vec<&str> = moving_children.iter().map(|&j| desc.joints[j].name.as_str()).collect();
                 return Err(ModelError::Invalid {
                     source_name: desc.source_name.clone(),
                     line: l.line,
@@ -214,8 +235,7 @@ impl Model {
                 match (joint.kind, locks.get(joint.name.as_str())) {
                     (JointKind::Fixed, _) => stack.push((joint.child, body, body_from_joint)),
                     (JointKind::Revolute { axis, .. }, Some(&angle)) => {
-                        let turned = body_from_joint
-                            .mul(&Iso::new(rotation_about_axis(axis, angle), DVec3::ZERO));
+                        let turned = body_from_joint.mul(&Iso::new(rotation_about_axis(axis, angle), DVec3::ZERO));
                         stack.push((joint.child, body, turned));
                     }
                     (
@@ -242,15 +262,15 @@ impl Model {
                         let rotor = drive.map_or(0.0, |d| d.link_side_rotor_inertia());
                         model.rotor_inertia_data[index] = rotor;
                         model.armature[index] = if options.rotor_inertia { rotor } else { 0.0 };
-                        model.joints.push(Joint {
-                            name: joint.name.clone(),
-                            // The body frame we are in is `body`; the new joint's parent body is it.
-                            parent_from_joint: body_from_joint,
+                        // The body frame we are in is `body`; the new joint's parent body is it.
+                        model.joints.push(Joint::new(
+                            joint.name.clone(),
+                            body_from_joint,
                             axis,
                             lower_rad,
                             upper_rad,
                             drive,
-                        });
+                        ));
                         model.bodies.push(RigidInertia::ZERO);
                         model.body_names.push(desc.links[joint.child].name.clone());
                         stack.push((joint.child, Some(index), Iso::IDENTITY));
@@ -285,11 +305,7 @@ impl Model {
 
     /// A copy with a payload rigidly attached to URDF link `link_name` (its inertia given in
     /// that link's frame), as the true plant's unknown tool.
-    pub fn with_payload(
-        &self,
-        link_name: &str,
-        payload: &RigidInertia,
-    ) -> Result<Self, ModelError> {
+    pub fn with_payload(&self, link_name: &str, payload: &RigidInertia) -> Result<Self, ModelError> {
         let Some(link) = self.link(link_name) else {
             return Err(ModelError::Request(format!(
                 "{}: no link '{link_name}' to carry the payload (links: {})",
@@ -316,8 +332,9 @@ impl Model {
     #[inline]
     pub fn parent_from_body(&self, i: usize, q_i: f64) -> Iso {
         let j = &self.joints[i];
+        let (s, c) = q_i.sin_cos();
         Iso::new(
-            j.parent_from_joint.rotation * rotation_about_axis(j.axis, q_i),
+            j.parent_from_joint.rotation + j.rot_sin * s + j.rot_versine * (1.0 - c),
             j.parent_from_joint.translation,
         )
     }
@@ -328,15 +345,10 @@ impl Model {
     }
 }
 
-fn subtree_moves_unlocked(
-    desc: &RobotDescription,
-    link: usize,
-    locks: &BTreeMap<&str, f64>,
-) -> bool {
+fn subtree_moves_unlocked(desc: &RobotDescription, link: usize, locks: &BTreeMap<&str, f64>) -> bool {
     desc.child_joints(link).any(|j| {
         let joint = &desc.joints[j];
-        (matches!(joint.kind, JointKind::Revolute { .. })
-            && !locks.contains_key(joint.name.as_str()))
+        (matches!(joint.kind, JointKind::Revolute { .. }) && !locks.contains_key(joint.name.as_str()))
             || subtree_moves_unlocked(desc, joint.child, locks)
     })
 }
@@ -400,19 +412,12 @@ mod tests {
             let ff = link_pose(
                 &full,
                 &wf,
-                full.links
-                    .iter()
-                    .position(|l| l.name == "tool_flange")
-                    .unwrap(),
+                full.links.iter().position(|l| l.name == "tool_flange").unwrap(),
             );
             let f3 = link_pose(
                 &three,
                 &w3,
-                three
-                    .links
-                    .iter()
-                    .position(|l| l.name == "tool_flange")
-                    .unwrap(),
+                three.links.iter().position(|l| l.name == "tool_flange").unwrap(),
             );
             assert!((ff.translation - f3.translation).length() < 1e-12);
             assert_eq!(three.link("tool_flange").unwrap().body, Some(2));
@@ -425,9 +430,7 @@ mod tests {
     fn payload_adds_its_weight_through_the_jacobian() {
         let three = locked_puma([0.0, 0.0, 0.0]);
         let point = DVec3::new(0.02, 0.3, 0.15);
-        let heavy = three
-            .with_payload("link3", &RigidInertia::point(10.0, point))
-            .unwrap();
+        let heavy = three.with_payload("link3", &RigidInertia::point(10.0, point)).unwrap();
         let mut ws = Workspace::new(&three);
         for s in random_states(&three, 50, 43) {
             let g0 = gravity_torque(&three, &mut ws, &s.q[..3]);

@@ -209,10 +209,7 @@ impl Plant {
         integrator: Integrator,
     ) -> Result<(), DynamicsError> {
         let n = self.model.dof();
-        let mut eval = |ws: &mut Workspace,
-                        q: &JointArray,
-                        qd: &JointArray|
-         -> Result<JointArray, DynamicsError> {
+        let mut eval = |ws: &mut Workspace, q: &JointArray, qd: &JointArray| -> Result<JointArray, DynamicsError> {
             let e = ext(&q[..n], &qd[..n]);
             let forces: &[ExternalForce] = match &e {
                 Some(f) => std::slice::from_ref(f),
@@ -252,10 +249,8 @@ impl Plant {
                 let v4 = v;
                 let a4 = eval(ws, &q, &v)?;
                 for i in 0..n {
-                    state.q[i] =
-                        q0[i] + dt_secs / 6.0 * (v0[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
-                    state.qd[i] =
-                        v0[i] + dt_secs / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
+                    state.q[i] = q0[i] + dt_secs / 6.0 * (v0[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
+                    state.qd[i] = v0[i] + dt_secs / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
                 }
             }
         }
@@ -289,8 +284,7 @@ impl Plant {
     pub fn check_step(&self, ws: &mut Workspace, q: &[f64], dt_secs: f64) -> Result<(), String> {
         let m = crba(&self.model, ws, q);
         for (i, f) in self.friction.iter().enumerate() {
-            let slope = f.coulomb_pos_n_m.max(f.coulomb_neg_n_m)
-                / self.friction_smoothing_rad_per_s.max(1e-300)
+            let slope = f.coulomb_pos_n_m.max(f.coulomb_neg_n_m) / self.friction_smoothing_rad_per_s.max(1e-300)
                 + f.viscous_n_m_s_per_rad;
             let ratio = dt_secs * slope / m.get(i, i);
             if ratio >= 1.0 {
@@ -348,24 +342,14 @@ mod tests {
     fn free_frictionless_arm_conserves_energy_over_10_s() {
         let plant = Plant::frictionless(puma(true));
         let mut ws = Workspace::new(&plant.model);
-        for (integrator, tol_j) in [
-            (Integrator::SemiImplicitEuler, 0.05),
-            (Integrator::Rk4, 1e-6),
-        ] {
+        for (integrator, tol_j) in [(Integrator::SemiImplicitEuler, 0.05), (Integrator::Rk4, 1e-6)] {
             let mut s = PlantState::at_rest(&[0.3, 0.6, 2.5, 0.2, 0.5, 0.1]);
             s.qd[..6].copy_from_slice(&[0.5, -0.3, 0.4, 1.0, -0.8, 0.6]);
             let e0 = plant.energy(&mut ws, &s.q, &s.qd);
             let mut worst: f64 = 0.0;
             for _ in 0..100_000 {
                 plant
-                    .step(
-                        &mut ws,
-                        &mut s,
-                        &[0.0; 6],
-                        &mut |_, _| None,
-                        1e-4,
-                        integrator,
-                    )
+                    .step(&mut ws, &mut s, &[0.0; 6], &mut |_, _| None, 1e-4, integrator)
                     .unwrap();
                 worst = worst.max((plant.energy(&mut ws, &s.q, &s.qd) - e0).abs());
             }

@@ -84,10 +84,7 @@ pub const URDF_TEXT: &str = include_str!("../../assets/puma560.urdf");
 
 /// Where the shipped URDF lives in the source tree.
 pub fn urdf_path() -> PathBuf {
-    PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../assets/puma560.urdf"
-    ))
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets/puma560.urdf"))
 }
 
 #[cfg(test)]
@@ -121,10 +118,7 @@ mod tests {
         }
         for (r, c, expect) in MASS_OFF_DIAGONAL_AT_QN {
             let v = m.get(r - 1, c - 1);
-            assert!(
-                (v - expect).abs() <= 0.5e-4 + 1e-12,
-                "M[{r}][{c}] = {v} vs {expect}"
-            );
+            assert!((v - expect).abs() <= 0.5e-4 + 1e-12, "M[{r}][{c}] = {v} vs {expect}");
         }
         for i in 0..6 {
             assert!(

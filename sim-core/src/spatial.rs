@@ -30,10 +30,7 @@ impl Iso {
 
     /// From a rotation and a translation.
     pub const fn new(rotation: DMat3, translation: DVec3) -> Self {
-        Self {
-            rotation,
-            translation,
-        }
+        Self { rotation, translation }
     }
 
     /// URDF `<origin xyz rpy>`: rotation Rz(yaw) Ry(pitch) Rx(roll) (fixed axes X, Y, Z).
@@ -194,13 +191,7 @@ mod tests {
         for &angle in &[0.0, 0.4, -2.1, 3.0] {
             let ours = rotation_about_axis(axis, angle);
             let glams = DMat3::from_axis_angle(axis, angle);
-            assert!(
-                (ours - glams)
-                    .abs()
-                    .to_cols_array()
-                    .iter()
-                    .all(|&e| e < 1e-14)
-            );
+            assert!((ours - glams).abs().to_cols_array().iter().all(|&e| e < 1e-14));
         }
     }
 

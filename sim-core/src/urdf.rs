@@ -57,17 +57,9 @@ impl Ctx<'_> {
         }
     }
 
-    fn attr_f64(
-        &self,
-        node: roxmltree::Node<'_, '_>,
-        name: &str,
-        what: &str,
-    ) -> Result<f64, ModelError> {
+    fn attr_f64(&self, node: roxmltree::Node<'_, '_>, name: &str, what: &str) -> Result<f64, ModelError> {
         let Some(raw) = node.attribute(name) else {
-            return Err(self.invalid(
-                self.line(node),
-                format!("{what}: missing attribute '{name}'"),
-            ));
+            return Err(self.invalid(self.line(node), format!("{what}: missing attribute '{name}'")));
         };
         match raw.trim().parse::<f64>() {
             Ok(v) if v.is_finite() => Ok(v),
@@ -94,10 +86,7 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
     if root.tag_name().name() != "robot" {
         return Err(ctx.invalid(
             ctx.line(root),
-            format!(
-                "the root element is <{}>, expected <robot>",
-                root.tag_name().name()
-            ),
+            format!("the root element is <{}>, expected <robot>", root.tag_name().name()),
         ));
     }
     let robot = urdf_rs::read_from_string(ctx.text).map_err(|e| ModelError::Urdf {
@@ -119,10 +108,7 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
             _ => continue,
         };
         if name.is_empty() {
-            return Err(ctx.invalid(
-                ctx.line(child),
-                format!("<{}> without a name", child.tag_name().name()),
-            ));
+            return Err(ctx.invalid(ctx.line(child), format!("<{}> without a name", child.tag_name().name())));
         }
         if map.insert(name, child).is_some() {
             return Err(ctx.invalid(
@@ -135,11 +121,7 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
     let materials: HashMap<&str, [f32; 4]> = robot
         .materials
         .iter()
-        .filter_map(|m| {
-            m.color
-                .as_ref()
-                .map(|c| (m.name.as_str(), rgba_f32(&c.rgba)))
-        })
+        .filter_map(|m| m.color.as_ref().map(|c| (m.name.as_str(), rgba_f32(&c.rgba))))
         .collect();
 
     let mut links = Vec::with_capacity(robot.links.len());
@@ -161,17 +143,11 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
             if !m.is_finite() || m < 0.0 {
                 return Err(ctx.invalid(
                     line,
-                    format!(
-                        "link '{}': mass {m} kg, expected a finite value >= 0",
-                        link.name
-                    ),
+                    format!("link '{}': mass {m} kg, expected a finite value >= 0", link.name),
                 ));
             }
             if tensor.to_cols_array().iter().any(|v| !v.is_finite()) {
-                return Err(ctx.invalid(
-                    line,
-                    format!("link '{}': inertia has a non-finite entry", link.name),
-                ));
+                return Err(ctx.invalid(line, format!("link '{}': inertia has a non-finite entry", link.name)));
             }
             let origin = Iso::from_xyz_rpy(*i.origin.xyz, *i.origin.rpy);
             // The URDF inertia is about the COM in the inertial frame; express it in the link frame.
@@ -188,10 +164,7 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
         };
         let mut visuals = Vec::new();
         for (k, v) in link.visual.iter().enumerate() {
-            let name = v
-                .name
-                .clone()
-                .unwrap_or_else(|| format!("{}/visual_{k}", link.name));
+            let name = v.name.clone().unwrap_or_else(|| format!("{}/visual_{k}", link.name));
             let shape = match &v.geometry {
                 urdf_rs::Geometry::Box { size } => Shape::Box { size_m: **size },
                 urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder {
@@ -218,10 +191,7 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
             if !dims_ok {
                 return Err(ctx.invalid(
                     line,
-                    format!(
-                        "link '{}', visual '{name}': dimensions must be positive",
-                        link.name
-                    ),
+                    format!("link '{}', visual '{name}': dimensions must be positive", link.name),
                 ));
             }
             let rgba = v
@@ -254,20 +224,14 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
     let mut parent_of: Vec<Option<usize>> = vec![None; links.len()];
     for joint in &robot.joints {
         let Some(&node) = joint_nodes.get(joint.name.as_str()) else {
-            return Err(ctx.invalid(
-                0,
-                format!("joint '{}' not found in the document", joint.name),
-            ));
+            return Err(ctx.invalid(0, format!("joint '{}' not found in the document", joint.name)));
         };
         let line = ctx.line(node);
         let find = |role: &str, name: &str| -> Result<usize, ModelError> {
             link_index.get(name).copied().ok_or_else(|| {
                 ctx.invalid(
                     line,
-                    format!(
-                        "joint '{}': {role} link '{name}' does not exist",
-                        joint.name
-                    ),
+                    format!("joint '{}': {role} link '{name}' does not exist", joint.name),
                 )
             })
         };
@@ -299,10 +263,7 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
                 if !axis.is_finite() || axis.length() < 1e-9 {
                     return Err(ctx.invalid(
                         line,
-                        format!(
-                            "joint '{}': axis {axis} is not a non-zero finite vector",
-                            joint.name
-                        ),
+                        format!("joint '{}': axis {axis} is not a non-zero finite vector", joint.name),
                     ));
                 }
                 let (lower_rad, upper_rad) = if joint.joint_type == urdf_rs::JointType::Continuous {
@@ -318,10 +279,7 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
                     let lower = ctx.attr_f64(limit, "lower", &what)?;
                     let upper = ctx.attr_f64(limit, "upper", &what)?;
                     if lower >= upper {
-                        return Err(ctx.invalid(
-                            line,
-                            format!("{what}: lower {lower} must be below upper {upper}"),
-                        ));
+                        return Err(ctx.invalid(line, format!("{what}: lower {lower} must be below upper {upper}")));
                     }
                     (lower, upper)
                 };
@@ -334,7 +292,10 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
             ref other => {
                 return Err(ctx.invalid(
                     line,
-                    format!("joint '{}' has type {other:?}; ForceLab supports revolute, continuous and fixed joints", joint.name),
+                    format!(
+                        "joint '{}' has type {other:?}; ForceLab supports revolute, continuous and fixed joints",
+                        joint.name
+                    ),
                 ));
             }
         };
@@ -349,9 +310,7 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
     }
 
     // Tree shape: one root, every link reachable from it (else there is a cycle).
-    let roots: Vec<usize> = (0..links.len())
-        .filter(|&l| parent_of[l].is_none())
-        .collect();
+    let roots: Vec<usize> = (0..links.len()).filter(|&l| parent_of[l].is_none()).collect();
     let root_link = match roots.as_slice() {
         [one] => *one,
         [] => {
@@ -420,38 +379,26 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
                     motor_coulomb_neg_n_m: ctx.attr_f64(ext, "motor_coulomb_neg", &what)?,
                 };
                 let checks = [
-                    (
-                        drive.motor_inertia_kg_m2 >= 0.0,
-                        "motor_inertia must be >= 0",
-                    ),
+                    (drive.motor_inertia_kg_m2 >= 0.0, "motor_inertia must be >= 0"),
                     (drive.gear_ratio != 0.0, "gear_ratio must not be 0"),
-                    (
-                        drive.motor_viscous_n_m_s_per_rad >= 0.0,
-                        "motor_viscous must be >= 0",
-                    ),
-                    (
-                        drive.motor_coulomb_pos_n_m >= 0.0,
-                        "motor_coulomb_pos must be >= 0",
-                    ),
-                    (
-                        drive.motor_coulomb_neg_n_m <= 0.0,
-                        "motor_coulomb_neg must be <= 0",
-                    ),
+                    (drive.motor_viscous_n_m_s_per_rad >= 0.0, "motor_viscous must be >= 0"),
+                    (drive.motor_coulomb_pos_n_m >= 0.0, "motor_coulomb_pos must be >= 0"),
+                    (drive.motor_coulomb_neg_n_m <= 0.0, "motor_coulomb_neg must be <= 0"),
                 ];
                 if let Some((_, msg)) = checks.iter().find(|(ok, _)| !ok) {
                     return Err(ctx.invalid(line, format!("{what}: {msg}")));
                 }
                 if drives[j].replace(drive).is_some() {
-                    return Err(ctx.invalid(
-                        line,
-                        format!("{what}: a second forcelab:drive for the same joint"),
-                    ));
+                    return Err(ctx.invalid(line, format!("{what}: a second forcelab:drive for the same joint")));
                 }
             }
             "inertia_exemption" => {
                 let link_name = ext.attribute("link").unwrap_or("");
                 if !link_index.contains_key(link_name) {
-                    return Err(ctx.invalid(line, format!("forcelab:inertia_exemption names link '{link_name}', which does not exist")));
+                    return Err(ctx.invalid(
+                        line,
+                        format!("forcelab:inertia_exemption names link '{link_name}', which does not exist"),
+                    ));
                 }
                 if ext.attribute("check") != Some("triangle_inequality") {
                     return Err(ctx.invalid(
@@ -469,21 +416,28 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
                 triangle_exemptions.push((link_name.to_string(), reason.to_string()));
             }
             other => {
-                return Err(ctx.invalid(line, format!("unknown ForceLab extension element <forcelab:{other}>; expected drive or inertia_exemption")));
+                return Err(ctx.invalid(
+                    line,
+                    format!(
+                        "unknown ForceLab extension element <forcelab:{other}>; expected drive or inertia_exemption"
+                    ),
+                ));
             }
         }
     }
 
     // Inertial checks: moving links need one with positive mass; every given inertia must be physical.
     for (l, link) in links.iter().enumerate() {
-        let moving =
-            parent_of[l].is_some_and(|j| matches!(joints[j].kind, JointKind::Revolute { .. }));
+        let moving = parent_of[l].is_some_and(|j| matches!(joints[j].kind, JointKind::Revolute { .. }));
         match link.inertia {
             None if moving => {
                 let jname = parent_of[l].map_or("", |j| joints[j].name.as_str());
                 return Err(ctx.invalid(
                     link.line,
-                    format!("link '{}' moves with joint '{jname}' but has no <inertial>; give its mass, origin and inertia", link.name),
+                    format!(
+                        "link '{}' moves with joint '{jname}' but has no <inertial>; give its mass, origin and inertia",
+                        link.name
+                    ),
                 ));
             }
             None => {}
@@ -514,12 +468,7 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
     })
 }
 
-fn check_inertia(
-    ctx: &Ctx<'_>,
-    link: &LinkDesc,
-    tensor: &DMat3,
-    triangle_exempt: bool,
-) -> Result<(), ModelError> {
+fn check_inertia(ctx: &Ctx<'_>, link: &LinkDesc, tensor: &DMat3, triangle_exempt: bool) -> Result<(), ModelError> {
     let mut m = JointMatrix::zeros(3);
     for r in 0..3 {
         for c in 0..3 {
@@ -625,11 +574,7 @@ mod tests {
         let msg = err_of(&GOOD.replace(r#"<parent link="upper"/>"#, r#"<parent link="uper"/>"#));
         assert_mentions(
             &msg,
-            &[
-                "bad.urdf:17",
-                "joint 'elbow'",
-                "parent link 'uper' does not exist",
-            ],
+            &["bad.urdf:17", "joint 'elbow'", "parent link 'uper' does not exist"],
         );
     }
 
@@ -643,22 +588,14 @@ mod tests {
   </joint>
   <joint name="elbow""#,
         ));
-        assert_mentions(
-            &msg,
-            &["bad.urdf:13", "revolute joint 'shoulder' has no <limit>"],
-        );
+        assert_mentions(&msg, &["bad.urdf:13", "revolute joint 'shoulder' has no <limit>"]);
     }
 
     #[test]
     fn rejects_limit_without_bounds_or_inverted() {
-        let msg =
-            err_of(&GOOD.replacen(r#"<limit lower="-2" upper="2""#, r#"<limit upper="2""#, 1));
+        let msg = err_of(&GOOD.replacen(r#"<limit lower="-2" upper="2""#, r#"<limit upper="2""#, 1));
         assert_mentions(&msg, &["joint 'shoulder'", "missing attribute 'lower'"]);
-        let msg = err_of(&GOOD.replacen(
-            r#"<limit lower="-2" upper="2""#,
-            r#"<limit lower="2" upper="-2""#,
-            1,
-        ));
+        let msg = err_of(&GOOD.replacen(r#"<limit lower="-2" upper="2""#, r#"<limit lower="2" upper="-2""#, 1));
         assert_mentions(&msg, &["lower 2 must be below upper -2"]);
     }
 
@@ -727,25 +664,16 @@ mod tests {
             &err_of(&two_parents),
             &["joint 'again'", "already has parent joint 'elbow'"],
         );
-        let roots = GOOD.replace(
-            r#"<link name="tool"/>"#,
-            r#"<link name="tool"/><link name="stray"/>"#,
-        );
+        let roots = GOOD.replace(r#"<link name="tool"/>"#, r#"<link name="tool"/><link name="stray"/>"#);
         assert_mentions(&err_of(&roots), &["2 root links", "base", "stray"]);
     }
 
     #[test]
     fn rejects_unsupported_joint_types() {
-        let msg = err_of(&GOOD.replace(
-            r#"name="elbow" type="revolute""#,
-            r#"name="elbow" type="prismatic""#,
-        ));
+        let msg = err_of(&GOOD.replace(r#"name="elbow" type="revolute""#, r#"name="elbow" type="prismatic""#));
         assert_mentions(
             &msg,
-            &[
-                "joint 'elbow' has type Prismatic",
-                "revolute, continuous and fixed",
-            ],
+            &["joint 'elbow' has type Prismatic", "revolute, continuous and fixed"],
         );
     }
 
@@ -776,10 +704,7 @@ mod tests {
             locked_joints: vec![("side_joint".into(), 0.0)],
             ..Default::default()
         };
-        assert_eq!(
-            crate::Model::from_description(&desc, &opts).unwrap().dof(),
-            2
-        );
+        assert_eq!(crate::Model::from_description(&desc, &opts).unwrap().dof(), 2);
     }
 
     #[test]
@@ -789,19 +714,12 @@ mod tests {
         let msg = err_of(&GOOD.replace(r#"gear_ratio="50""#, r#"gear_ratio="fifty""#));
         assert_mentions(
             &msg,
-            &[
-                "forcelab:drive for joint 'elbow'",
-                "gear_ratio",
-                "not a finite number",
-            ],
+            &["forcelab:drive for joint 'elbow'", "gear_ratio", "not a finite number"],
         );
         let msg = err_of(&GOOD.replace(r#"joint="elbow" motor"#, r#"joint="knee" motor"#));
         assert_mentions(&msg, &["forcelab:drive names joint 'knee'"]);
         let msg = err_of(&GOOD.replace("<forcelab:drive", "<forcelab:motor"));
-        assert_mentions(
-            &msg,
-            &["unknown ForceLab extension element <forcelab:motor>"],
-        );
+        assert_mentions(&msg, &["unknown ForceLab extension element <forcelab:motor>"]);
     }
 
     #[test]
@@ -810,9 +728,6 @@ mod tests {
             r#"<link name="tool"/>"#,
             r#"<link name="tool"><visual><geometry><mesh filename="tool.stl"/></geometry></visual></link>"#,
         );
-        assert_mentions(
-            &err_of(&text),
-            &["link 'tool'", "geometry mesh is not supported"],
-        );
+        assert_mentions(&err_of(&text), &["link 'tool'", "geometry mesh is not supported"]);
     }
 }

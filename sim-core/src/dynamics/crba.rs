@@ -1,21 +1,83 @@
 //! Composite-rigid-body algorithm (Walker and Orin 1982): the joint-space mass matrix M(q),
 //! rotor inertia (`model.armature`) added on the diagonal.
 
+use glam::{DMat3, DVec3};
+
 use crate::dynamics::Workspace;
+use crate::dynamics::fk::update_transforms;
 use crate::linalg::JointMatrix;
 use crate::model::Model;
+use crate::spatial::{Iso, RigidInertia};
 
 /// Fills `ws.mass_matrix` with M(q) and returns a copy.
 pub fn crba(model: &Model, ws: &mut Workspace, q: &[f64]) -> JointMatrix {
-    let n = model.dof();
-    for i in 0..n {
-        ws.parent_from_body[i] = model.parent_from_body(i, q[i]);
+    update_transforms(model, ws, q, false);
+    crba_pass(model, ws);
+    ws.mass_matrix
+}
+
+/// A composite rigid body in a body frame: mass, first mass moment `h = m c`, and rotational
+/// inertia about the frame origin. This form moves between frames without divisions.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Composite {
+    mass_kg: f64,
+    first_moment: DVec3,
+    inertia_about_origin: DMat3,
+}
+
+impl Composite {
+    pub(crate) const ZERO: Self = Self {
+        mass_kg: 0.0,
+        first_moment: DVec3::ZERO,
+        inertia_about_origin: DMat3::ZERO,
+    };
+
+    fn of(b: &RigidInertia) -> Self {
+        Self {
+            mass_kg: b.mass_kg,
+            first_moment: b.com * b.mass_kg,
+            inertia_about_origin: b.inertia_about_origin(),
+        }
     }
+
+    /// Expressed in the parent frame through `parent_from_child = (R, p)`:
+    /// `I' = R I R^T + (2 h'.p + m |p|^2) 1 - (h' p^T + p h'^T + m p p^T)` with `h' = R h`.
+    fn in_parent(&self, x: &Iso) -> Self {
+        let (r, p) = (x.rotation, x.translation);
+        let m = self.mass_kg;
+        let h = r * self.first_moment;
+        let i_rot = r * self.inertia_about_origin * r.transpose();
+        let diag = 2.0 * h.dot(p) + m * p.length_squared();
+        let mp = p * m;
+        let shift = DMat3::from_cols(
+            DVec3::new(diag, 0.0, 0.0) - (h * p.x + p * h.x + mp * p.x),
+            DVec3::new(0.0, diag, 0.0) - (h * p.y + p * h.y + mp * p.y),
+            DVec3::new(0.0, 0.0, diag) - (h * p.z + p * h.z + mp * p.z),
+        );
+        Self {
+            mass_kg: m,
+            first_moment: h + mp,
+            inertia_about_origin: i_rot + shift,
+        }
+    }
+
+    fn plus(&self, o: &Self) -> Self {
+        Self {
+            mass_kg: self.mass_kg + o.mass_kg,
+            first_moment: self.first_moment + o.first_moment,
+            inertia_about_origin: self.inertia_about_origin + o.inertia_about_origin,
+        }
+    }
+}
+
+/// CRBA on the transforms already in `ws`.
+pub(crate) fn crba_pass(model: &Model, ws: &mut Workspace) {
+    let n = model.dof();
     // Composite inertias, tip to base, each in its own body frame.
-    ws.composite[n - 1] = model.bodies[n - 1];
+    ws.composite[n - 1] = Composite::of(&model.bodies[n - 1]);
     for i in (0..n - 1).rev() {
-        let child = ws.composite[i + 1].transformed(&ws.parent_from_body[i + 1]);
-        ws.composite[i] = model.bodies[i].combined(&child);
+        let child = ws.composite[i + 1].in_parent(&ws.parent_from_body[i + 1]);
+        ws.composite[i] = Composite::of(&model.bodies[i]).plus(&child);
     }
     let m = &mut ws.mass_matrix;
     *m = JointMatrix::zeros(n);
@@ -23,9 +85,9 @@ pub fn crba(model: &Model, ws: &mut Workspace, q: &[f64]) -> JointMatrix {
         let ci = &ws.composite[i];
         let s = model.joints[i].axis;
         // Momentum of composite i turning at unit rate about its axis (which passes through the
-        // frame origin): moment about the origin I_o s, linear m s x c.
-        let mut moment = ci.inertia_about_origin() * s;
-        let mut force = s.cross(ci.com) * ci.mass_kg;
+        // frame origin): moment about the origin I_o s, linear s x h.
+        let mut moment = ci.inertia_about_origin * s;
+        let mut force = s.cross(ci.first_moment);
         m.set(i, i, s.dot(moment) + model.armature[i]);
         for j in (0..i).rev() {
             let x = &ws.parent_from_body[j + 1];
@@ -36,7 +98,6 @@ pub fn crba(model: &Model, ws: &mut Workspace, q: &[f64]) -> JointMatrix {
             m.set(j, i, v);
         }
     }
-    *m
 }
 
 #[cfg(test)]
@@ -62,8 +123,7 @@ mod tests {
                 let iw = r * b.inertia_about_com * r.transpose();
                 for a in 0..6 {
                     for c in 0..6 {
-                        expect[a][c] += b.mass_kg * j.linear[a].dot(j.linear[c])
-                            + j.angular[a].dot(iw * j.angular[c]);
+                        expect[a][c] += b.mass_kg * j.linear[a].dot(j.linear[c]) + j.angular[a].dot(iw * j.angular[c]);
                     }
                 }
             }

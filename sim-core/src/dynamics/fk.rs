@@ -6,12 +6,22 @@ use crate::spatial::Iso;
 
 /// Fills `ws.world_from_body` (and `ws.parent_from_body`) for joint angles `q`.
 pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
+    update_transforms(model, ws, q, true);
+}
+
+/// Computes `ws.parent_from_body` for `q`, and `ws.world_from_body` too when `world` is set:
+/// the one place the joint rotations (and their sines and cosines) are evaluated, so that an
+/// algorithm combining RNEA and CRBA pays for them once.
+#[inline]
+pub(crate) fn update_transforms(model: &Model, ws: &mut Workspace, q: &[f64], world: bool) {
     let mut world_from_parent = Iso::IDENTITY;
     for i in 0..model.dof() {
         let parent_from_body = model.parent_from_body(i, q[i]);
         ws.parent_from_body[i] = parent_from_body;
-        world_from_parent = world_from_parent.mul(&parent_from_body);
-        ws.world_from_body[i] = world_from_parent;
+        if world {
+            world_from_parent = world_from_parent.mul(&parent_from_body);
+            ws.world_from_body[i] = world_from_parent;
+        }
     }
 }
 
@@ -37,11 +47,7 @@ mod tests {
     fn urdf_matches_an_independent_dh_product_at_random_states() {
         let model = puma(true);
         let mut ws = Workspace::new(&model);
-        let flange = model
-            .links
-            .iter()
-            .position(|l| l.name == "tool_flange")
-            .unwrap();
+        let flange = model.links.iter().position(|l| l.name == "tool_flange").unwrap();
         for s in random_states(&model, 200, 7) {
             forward_kinematics(&model, &mut ws, &s.q);
             let frames = dh_world_from_frame(&s.q);

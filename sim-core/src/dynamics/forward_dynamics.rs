@@ -2,8 +2,10 @@
 //! bias b is RNEA at qdd = 0. For six joints this beats ABA's recursion in practice (see
 //! BENCHMARKS.md) and reuses the two algorithms that are already cross-checked.
 
-use crate::dynamics::rnea::rnea_with_gravity;
-use crate::dynamics::{ExternalForce, Workspace, crba};
+use crate::dynamics::crba::crba_pass;
+use crate::dynamics::fk::update_transforms;
+use crate::dynamics::rnea::rnea_pass;
+use crate::dynamics::{ExternalForce, Workspace};
 use crate::error::DynamicsError;
 use crate::linalg::{JointArray, MAX_DOF};
 use crate::model::Model;
@@ -18,12 +20,14 @@ pub fn forward_dynamics(
     ext: &[ExternalForce],
 ) -> Result<JointArray, DynamicsError> {
     let n = model.dof();
-    let bias = rnea_with_gravity(model, ws, q, qd, &[0.0; MAX_DOF], ext, model.gravity_world);
+    // One kinematics pass serves both the bias (RNEA at qdd = 0) and the mass matrix.
+    update_transforms(model, ws, q, !ext.is_empty());
+    let bias = rnea_pass(model, ws, qd, &[0.0; MAX_DOF], ext, model.gravity_world);
     let mut qdd = [0.0; MAX_DOF];
     for i in 0..n {
         qdd[i] = tau[i] - bias[i];
     }
-    crba(model, ws, q);
+    crba_pass(model, ws);
     ws.cholesky = ws.mass_matrix;
     ws.cholesky
         .cholesky_in_place()

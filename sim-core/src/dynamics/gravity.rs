@@ -30,9 +30,7 @@ pub fn gravity_torque(model: &Model, ws: &mut Workspace, q: &[f64]) -> JointArra
         mass += b.mass_kg;
         moment += b.com * b.mass_kg;
         // Torque about the axis of the weight m g acting at the subtree COM.
-        let g_body = ws.world_from_body[i]
-            .rotation
-            .mul_transpose_vec3(model.gravity_world);
+        let g_body = ws.world_from_body[i].rotation.mul_transpose_vec3(model.gravity_world);
         tau[i] = -model.joints[i].axis.dot(moment.cross(g_body));
     }
     ws.tau = tau;

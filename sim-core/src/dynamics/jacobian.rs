@@ -29,12 +29,7 @@ impl FrameJacobian {
 }
 
 /// Jacobian of `point_in_body` on `body`, after [`crate::dynamics::forward_kinematics`].
-pub fn frame_jacobian(
-    model: &Model,
-    ws: &Workspace,
-    body: usize,
-    point_in_body: DVec3,
-) -> FrameJacobian {
+pub fn frame_jacobian(model: &Model, ws: &Workspace, body: usize, point_in_body: DVec3) -> FrameJacobian {
     let mut jac = FrameJacobian {
         linear: [DVec3::ZERO; MAX_DOF],
         angular: [DVec3::ZERO; MAX_DOF],
@@ -90,10 +85,7 @@ mod tests {
 
     fn point_world(model: &Model, ws: &mut Workspace, q: &[f64], p: DVec3) -> (DVec3, glam::DMat3) {
         forward_kinematics(model, ws, q);
-        (
-            ws.world_from_body[5].transform_point(p),
-            ws.world_from_body[5].rotation,
-        )
+        (ws.world_from_body[5].transform_point(p), ws.world_from_body[5].rotation)
     }
 
     /// Columns of J against central differences of forward kinematics.
@@ -120,10 +112,7 @@ mod tests {
                 let (_, r0) = point_world(&model, &mut ws, &s.q, p);
                 let w = dr * r0.transpose();
                 let omega = DVec3::new(w.y_axis.z, w.z_axis.x, w.x_axis.y);
-                assert!(
-                    (omega - jac.angular[j]).length() < 1e-8,
-                    "angular column {j}"
-                );
+                assert!((omega - jac.angular[j]).length() < 1e-8, "angular column {j}");
             }
         }
     }

@@ -4,6 +4,7 @@
 
 use glam::DVec3;
 
+use crate::dynamics::fk::update_transforms;
 use crate::dynamics::{ExternalForce, Workspace};
 use crate::linalg::JointArray;
 use crate::model::Model;
@@ -32,22 +33,27 @@ pub(crate) fn rnea_with_gravity(
     ext: &[ExternalForce],
     gravity_world: DVec3,
 ) -> JointArray {
+    update_transforms(model, ws, q, !ext.is_empty());
+    rnea_pass(model, ws, qd, qdd, ext, gravity_world)
+}
+
+/// RNEA on the transforms already in `ws` (from [`update_transforms`]; with world poses when
+/// `ext` is not empty).
+pub(crate) fn rnea_pass(
+    model: &Model,
+    ws: &mut Workspace,
+    qd: &[f64],
+    qdd: &[f64],
+    ext: &[ExternalForce],
+    gravity_world: DVec3,
+) -> JointArray {
     let n = model.dof();
-    let need_world = !ext.is_empty();
     // The base frame is the world frame; a fixed base "accelerates" upward to stand for gravity.
     let mut omega_p = DVec3::ZERO;
     let mut domega_p = DVec3::ZERO;
     let mut acc_p = -gravity_world;
     for i in 0..n {
-        let x = model.parent_from_body(i, q[i]);
-        ws.parent_from_body[i] = x;
-        if need_world {
-            ws.world_from_body[i] = if i == 0 {
-                x
-            } else {
-                ws.world_from_body[i - 1].mul(&x)
-            };
-        }
+        let x = ws.parent_from_body[i];
         let s = model.joints[i].axis;
         let r = x.rotation;
         let p = x.translation;

@@ -27,10 +27,7 @@ pub(crate) fn dh_world_from_frame(q: &[f64]) -> [Iso; 7] {
     for i in 0..6 {
         let dh = &puma560::DH[i];
         let rz = Iso::new(DMat3::from_rotation_z(q[i]), DVec3::ZERO);
-        let c = Iso::new(
-            DMat3::from_rotation_x(dh.alpha_rad),
-            DVec3::new(dh.a_m, 0.0, dh.d_m),
-        );
+        let c = Iso::new(DMat3::from_rotation_x(dh.alpha_rad), DVec3::new(dh.a_m, 0.0, dh.d_m));
         t = t.mul(&rz).mul(&c);
         out[i + 1] = t;
     }

@@ -5,7 +5,7 @@ use glam::DVec3;
 
 use crate::linalg::{JointArray, JointMatrix, MAX_DOF};
 use crate::model::Model;
-use crate::spatial::{Iso, RigidInertia};
+use crate::spatial::Iso;
 
 /// A force (and optional moment) applied ON the robot at a point of a body, world axes.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -33,7 +33,7 @@ pub struct Workspace {
     pub(crate) acc: [DVec3; MAX_DOF],
     pub(crate) force: [DVec3; MAX_DOF],
     pub(crate) moment: [DVec3; MAX_DOF],
-    pub(crate) composite: [RigidInertia; MAX_DOF],
+    pub(crate) composite: [crate::dynamics::crba::Composite; MAX_DOF],
     /// Joint torques of the last [`crate::dynamics::rnea`] or gravity call.
     pub tau: JointArray,
     /// Joint accelerations of the last [`crate::dynamics::forward_dynamics`] call.
@@ -56,7 +56,7 @@ impl Workspace {
             acc: [DVec3::ZERO; MAX_DOF],
             force: [DVec3::ZERO; MAX_DOF],
             moment: [DVec3::ZERO; MAX_DOF],
-            composite: [RigidInertia::ZERO; MAX_DOF],
+            composite: [crate::dynamics::crba::Composite::ZERO; MAX_DOF],
             tau: [0.0; MAX_DOF],
             qdd: [0.0; MAX_DOF],
             mass_matrix: JointMatrix::zeros(n),

@@ -1,0 +1,505 @@
+//! `forcelab model inspect|dynamics|bench|energy`: the robot model from the command line.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use clap::{Args, Subcommand};
+use serde::{Deserialize, Serialize};
+use sim_core::dynamics::{Workspace, crba, forward_dynamics, gravity_torque, rnea};
+use sim_core::plant::{Integrator, JointFriction, Plant, PlantState};
+use sim_core::rng::SplitMix64;
+use sim_core::{Model, ModelOptions};
+
+#[derive(Debug, Subcommand)]
+pub enum ModelCommand {
+    /// Joints, links, masses, limits and drive (rotor) data.
+    Inspect {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Gravity torque, inverse dynamics and mass matrix at one or more states, as JSON.
+    Dynamics {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Joint angles, rad, comma-separated.
+        #[arg(long, allow_hyphen_values = true, conflicts_with = "states")]
+        q: Option<String>,
+        /// Joint rates, rad/s, comma-separated (default zeros).
+        #[arg(long, allow_hyphen_values = true, conflicts_with = "states")]
+        qd: Option<String>,
+        /// Joint accelerations, rad/s^2, comma-separated (default zeros).
+        #[arg(long, allow_hyphen_values = true, conflicts_with = "states")]
+        qdd: Option<String>,
+        /// A JSON file holding a list of {"q": [..], "qd": [..], "qdd": [..]}.
+        #[arg(long)]
+        states: Option<PathBuf>,
+    },
+    /// Median time per call of RNEA, CRBA and forward dynamics over random states.
+    Bench {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Calls per algorithm.
+        #[arg(long, default_value_t = 200_000)]
+        iters: usize,
+    },
+    /// Energy drift of the free, frictionless arm (a check of the integrator).
+    Energy {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Simulated time, s.
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        /// Physics step, s.
+        #[arg(long, default_value_t = 1e-4)]
+        dt: f64,
+        /// semi-implicit-euler or rk4.
+        #[arg(long, default_value = "semi-implicit-euler")]
+        integrator: String,
+    },
+}
+
+#[derive(Debug, Args)]
+pub struct ModelArgs {
+    /// The URDF file.
+    urdf: PathBuf,
+    /// Lock a joint at an angle (rad), e.g. --lock joint4=0; repeat for several.
+    #[arg(long = "lock", value_name = "JOINT=RAD")]
+    locks: Vec<String>,
+    /// Leave the drives' rotor inertia out of the dynamics.
+    #[arg(long)]
+    no_rotor_inertia: bool,
+}
+
+impl ModelArgs {
+    fn options(&self) -> anyhow::Result<ModelOptions> {
+        let mut locked = Vec::new();
+        for l in &self.locks {
+            let Some((name, angle)) = l.split_once('=') else {
+                bail!("--lock {l:?}: expected JOINT=RADIANS, e.g. --lock joint4=0");
+            };
+            let angle: f64 = angle
+                .trim()
+                .parse()
+                .with_context(|| format!("--lock {l:?}: '{angle}' is not a number of radians"))?;
+            locked.push((name.trim().to_string(), angle));
+        }
+        Ok(ModelOptions {
+            locked_joints: locked,
+            rotor_inertia: !self.no_rotor_inertia,
+            ..ModelOptions::default()
+        })
+    }
+
+    fn load(&self, rotor: Option<bool>) -> anyhow::Result<Model> {
+        let mut options = self.options()?;
+        if let Some(r) = rotor {
+            options.rotor_inertia = r;
+        }
+        load_model(&self.urdf, &options)
+    }
+}
+
+fn load_model(path: &Path, options: &ModelOptions) -> anyhow::Result<Model> {
+    let desc = sim_core::urdf::load_urdf_file(path)?;
+    Ok(Model::from_description(&desc, options)?)
+}
+
+pub fn run(cmd: ModelCommand, out: &mut impl Write) -> anyhow::Result<()> {
+    match cmd {
+        ModelCommand::Inspect { model, json } => inspect(&model.load(None)?, json, out),
+        ModelCommand::Dynamics {
+            model,
+            q,
+            qd,
+            qdd,
+            states,
+        } => {
+            let rigid = model.load(Some(false))?;
+            let states = match (states, q) {
+                (Some(path), _) => read_states(&path, rigid.dof())?,
+                (None, Some(q)) => vec![state_from_args(&q, qd.as_deref(), qdd.as_deref(), rigid.dof())?],
+                (None, None) => bail!("give the state with --q (and optionally --qd, --qdd), or a file with --states"),
+            };
+            let with_rotor = model.load(Some(true))?;
+            dynamics(&rigid, &with_rotor, &states, out)
+        }
+        ModelCommand::Bench { model, iters } => bench(&model.load(None)?, iters, out),
+        ModelCommand::Energy {
+            model,
+            seconds,
+            dt,
+            integrator,
+        } => {
+            let integrator = match integrator.as_str() {
+                "semi-implicit-euler" => Integrator::SemiImplicitEuler,
+                "rk4" => Integrator::Rk4,
+                other => bail!("--integrator {other:?}: expected semi-implicit-euler or rk4"),
+            };
+            if !(dt > 0.0 && seconds > 0.0 && seconds / dt <= 1e8) {
+                bail!("--dt {dt} and --seconds {seconds}: both must be positive with at most 1e8 steps");
+            }
+            energy(&model.load(None)?, seconds, dt, integrator, out)
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct JointInfo<'a> {
+    name: &'a str,
+    axis: [f64; 3],
+    lower_rad: f64,
+    upper_rad: f64,
+    lower_deg: f64,
+    upper_deg: f64,
+    rotor_inertia_kg_m2: f64,
+    rotor_inertia_applied: bool,
+    drive: Option<sim_core::description::Drive>,
+    link_side_friction: Option<JointFriction>,
+}
+
+#[derive(Serialize)]
+struct BodyInfo<'a> {
+    link: &'a str,
+    mass_kg: f64,
+    com_m: [f64; 3],
+    inertia_about_com_kg_m2: [[f64; 3]; 3],
+}
+
+#[derive(Serialize)]
+struct LinkInfo<'a> {
+    name: &'a str,
+    body: Option<&'a str>,
+}
+
+#[derive(Serialize)]
+struct Inspect<'a> {
+    robot: &'a str,
+    source: &'a str,
+    dof: usize,
+    moving_mass_kg: f64,
+    gravity_m_per_s2: [f64; 3],
+    locked_joints: &'a [(String, f64)],
+    joints: Vec<JointInfo<'a>>,
+    bodies: Vec<BodyInfo<'a>>,
+    links: Vec<LinkInfo<'a>>,
+}
+
+fn inspect(model: &Model, json: bool, out: &mut impl Write) -> anyhow::Result<()> {
+    let info = Inspect {
+        robot: &model.name,
+        source: &model.source_name,
+        dof: model.dof(),
+        moving_mass_kg: model.moving_mass_kg(),
+        gravity_m_per_s2: model.gravity_world.to_array(),
+        locked_joints: &model.locked_joints,
+        joints: model
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| JointInfo {
+                name: &j.name,
+                axis: j.axis.to_array(),
+                lower_rad: j.lower_rad,
+                upper_rad: j.upper_rad,
+                lower_deg: j.lower_rad.to_degrees(),
+                upper_deg: j.upper_rad.to_degrees(),
+                rotor_inertia_kg_m2: model.rotor_inertia_data[i],
+                rotor_inertia_applied: model.armature[i] != 0.0,
+                drive: j.drive,
+                link_side_friction: j.drive.as_ref().map(JointFriction::from_drive),
+            })
+            .collect(),
+        bodies: model
+            .bodies
+            .iter()
+            .zip(&model.body_names)
+            .map(|(b, name)| BodyInfo {
+                link: name,
+                mass_kg: b.mass_kg,
+                com_m: b.com.to_array(),
+                inertia_about_com_kg_m2: b.inertia_about_com.transpose().to_cols_array_2d(),
+            })
+            .collect(),
+        links: model
+            .links
+            .iter()
+            .map(|l| LinkInfo {
+                name: &l.name,
+                body: l.body.map(|b| model.body_names[b].as_str()),
+            })
+            .collect(),
+    };
+    if json {
+        serde_json::to_writer_pretty(&mut *out, &info)?;
+        writeln!(out)?;
+        return Ok(());
+    }
+    writeln!(out, "robot {} from {}", info.robot, info.source)?;
+    writeln!(
+        out,
+        "{} moving joints, moving mass {:.3} kg, gravity {:?} m/s^2",
+        info.dof, info.moving_mass_kg, info.gravity_m_per_s2
+    )?;
+    for (name, angle) in info.locked_joints {
+        writeln!(out, "locked: {name} at {angle} rad")?;
+    }
+    writeln!(
+        out,
+        "\n{:<10} {:>18} {:>18} {:>14} {:>8}",
+        "joint", "limits (deg)", "axis", "G^2 Jm kg m^2", "applied"
+    )?;
+    for j in &info.joints {
+        writeln!(
+            out,
+            "{:<10} {:>8.1} .. {:>6.1} {:>18} {:>14.5} {:>8}",
+            j.name,
+            j.lower_deg,
+            j.upper_deg,
+            format!("({:.2}, {:.2}, {:.2})", j.axis[0], j.axis[1], j.axis[2]),
+            j.rotor_inertia_kg_m2,
+            if j.rotor_inertia_applied { "yes" } else { "no" }
+        )?;
+    }
+    writeln!(
+        out,
+        "\n{:<10} {:>9} {:>28}  diagonal of I about COM, body axes (kg m^2)",
+        "body", "mass kg", "com (m, body frame)"
+    )?;
+    for b in &info.bodies {
+        let i = b.inertia_about_com_kg_m2;
+        writeln!(
+            out,
+            "{:<10} {:>9.4} {:>28}  {:.5} {:.5} {:.5}",
+            b.link,
+            b.mass_kg,
+            format!("({:.4}, {:.4}, {:.4})", b.com_m[0], b.com_m[1], b.com_m[2]),
+            i[0][0],
+            i[1][1],
+            i[2][2]
+        )?;
+    }
+    writeln!(
+        out,
+        "\nlinks: {}",
+        info.links
+            .iter()
+            .map(|l| format!("{} -> {}", l.name, l.body.unwrap_or("base")))
+            .collect::<Vec<_>>()
+            .join(", ")
+    )?;
+    Ok(())
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StateIn {
+    q: Vec<f64>,
+    #[serde(default)]
+    qd: Option<Vec<f64>>,
+    #[serde(default)]
+    qdd: Option<Vec<f64>>,
+}
+
+struct JointState {
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    qdd: Vec<f64>,
+}
+
+fn parse_list(field: &str, text: &str, dof: usize) -> anyhow::Result<Vec<f64>> {
+    let values: Vec<f64> = text
+        .split(',')
+        .enumerate()
+        .map(|(i, s)| {
+            let v: f64 = s
+                .trim()
+                .parse()
+                .with_context(|| format!("--{field}: entry {} '{}' is not a number", i + 1, s.trim()))?;
+            if !v.is_finite() {
+                bail!("--{field}: entry {} is {v}; expected a finite number", i + 1);
+            }
+            Ok(v)
+        })
+        .collect::<anyhow::Result<_>>()?;
+    if values.len() != dof {
+        bail!("--{field}: {} values given, the model has {dof} joints", values.len());
+    }
+    Ok(values)
+}
+
+fn state_from_args(q: &str, qd: Option<&str>, qdd: Option<&str>, dof: usize) -> anyhow::Result<JointState> {
+    Ok(JointState {
+        q: parse_list("q", q, dof)?,
+        qd: qd
+            .map(|t| parse_list("qd", t, dof))
+            .transpose()?
+            .unwrap_or_else(|| vec![0.0; dof]),
+        qdd: qdd
+            .map(|t| parse_list("qdd", t, dof))
+            .transpose()?
+            .unwrap_or_else(|| vec![0.0; dof]),
+    })
+}
+
+fn read_states(path: &Path, dof: usize) -> anyhow::Result<Vec<JointState>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read states file {}", path.display()))?;
+    let raw: Vec<StateIn> = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: expected a JSON list of {{\"q\": [..], \"qd\": [..], \"qdd\": [..]}}",
+            path.display()
+        )
+    })?;
+    if raw.is_empty() {
+        bail!("{}: the list of states is empty", path.display());
+    }
+    raw.into_iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let check = |field: &str, v: Option<Vec<f64>>| -> anyhow::Result<Vec<f64>> {
+                let v = v.unwrap_or_else(|| vec![0.0; dof]);
+                if v.len() != dof {
+                    bail!(
+                        "{}: state {k}: \"{field}\" has {} values, the model has {dof} joints",
+                        path.display(),
+                        v.len()
+                    );
+                }
+                Ok(v)
+            };
+            Ok(JointState {
+                q: check("q", Some(s.q))?,
+                qd: check("qd", s.qd)?,
+                qdd: check("qdd", s.qdd)?,
+            })
+        })
+        .collect()
+}
+
+#[derive(Serialize)]
+struct DynamicsOut<'a> {
+    q: &'a [f64],
+    qd: &'a [f64],
+    qdd: &'a [f64],
+    gravity_torque: Vec<f64>,
+    rigid_tau: Vec<f64>,
+    rigid_mass_matrix: Vec<Vec<f64>>,
+    rotor_inertia: Vec<f64>,
+    tau_with_rotor_inertia: Vec<f64>,
+    mass_matrix_with_rotor_inertia: Vec<Vec<f64>>,
+}
+
+fn dynamics(rigid: &Model, with_rotor: &Model, states: &[JointState], out: &mut impl Write) -> anyhow::Result<()> {
+    let n = rigid.dof();
+    let mut ws = Workspace::new(rigid);
+    let mut results = Vec::with_capacity(states.len());
+    for s in states {
+        let g = gravity_torque(rigid, &mut ws, &s.q);
+        let tau = rnea(rigid, &mut ws, &s.q, &s.qd, &s.qdd, &[]);
+        let m = crba(rigid, &mut ws, &s.q);
+        let tau_r = rnea(with_rotor, &mut ws, &s.q, &s.qd, &s.qdd, &[]);
+        let m_r = crba(with_rotor, &mut ws, &s.q);
+        results.push(DynamicsOut {
+            q: &s.q,
+            qd: &s.qd,
+            qdd: &s.qdd,
+            gravity_torque: g[..n].to_vec(),
+            rigid_tau: tau[..n].to_vec(),
+            rigid_mass_matrix: m.to_rows(),
+            rotor_inertia: with_rotor.armature[..n].to_vec(),
+            tau_with_rotor_inertia: tau_r[..n].to_vec(),
+            mass_matrix_with_rotor_inertia: m_r.to_rows(),
+        });
+    }
+    serde_json::to_writer_pretty(&mut *out, &results)?;
+    writeln!(out)?;
+    Ok(())
+}
+
+fn bench(model: &Model, iters: usize, out: &mut impl Write) -> anyhow::Result<()> {
+    if iters < 1000 {
+        bail!("--iters {iters}: use at least 1000 calls for a meaningful median");
+    }
+    let n = model.dof();
+    let mut rng = SplitMix64::new(2024);
+    let states: Vec<[[f64; 6]; 3]> = (0..1024)
+        .map(|_| {
+            let mut s = [[0.0; 6]; 3];
+            for i in 0..n {
+                let j = &model.joints[i];
+                let (lo, hi) = (j.lower_rad.max(-3.0), j.upper_rad.min(3.0));
+                s[0][i] = lo + (hi - lo) * rng.next_f64();
+                s[1][i] = 2.0 * rng.next_f64() - 1.0;
+                s[2][i] = 2.0 * rng.next_f64() - 1.0;
+            }
+            s
+        })
+        .collect();
+    let mut ws = Workspace::new(model);
+    // Batches of 1024 calls; the median over batches of the per-call time resists noise.
+    let batches = (iters / states.len()).max(5);
+    let mut sink = 0.0;
+    let mut time = |f: &mut dyn FnMut(&[[f64; 6]; 3]) -> f64| -> f64 {
+        let mut per_call = Vec::with_capacity(batches);
+        for _ in 0..batches {
+            let t0 = Instant::now();
+            for s in &states {
+                sink += f(s);
+            }
+            per_call.push(t0.elapsed().as_nanos() as f64 / states.len() as f64);
+        }
+        per_call.sort_by(f64::total_cmp);
+        per_call[per_call.len() / 2]
+    };
+    let rnea_ns = time(&mut |s| rnea(model, &mut ws, &s[0], &s[1], &s[2], &[])[0]);
+    let crba_ns = time(&mut |s| crba(model, &mut ws, &s[0]).get(0, 0));
+    let fd_ns = time(&mut |s| forward_dynamics(model, &mut ws, &s[0], &s[1], &s[2], &[]).map_or(f64::NAN, |a| a[0]));
+    let gravity_ns = time(&mut |s| gravity_torque(model, &mut ws, &s[0])[1]);
+    writeln!(out, "rnea_ns {rnea_ns:.1}")?;
+    writeln!(out, "crba_ns {crba_ns:.1}")?;
+    writeln!(out, "forward_dynamics_ns {fd_ns:.1}")?;
+    writeln!(out, "gravity_ns {gravity_ns:.1}")?;
+    // Printed so the optimiser cannot drop the work; NaN would mean a failed solve.
+    writeln!(
+        out,
+        "# {} joints, {} calls each, checksum {sink:.3e}",
+        n,
+        batches * states.len()
+    )?;
+    Ok(())
+}
+
+fn energy(model: &Model, seconds: f64, dt: f64, integrator: Integrator, out: &mut impl Write) -> anyhow::Result<()> {
+    let plant = Plant::frictionless(model.clone());
+    let n = model.dof();
+    let mut ws = Workspace::new(model);
+    let q0 = [0.3, 0.6, 2.5, 0.2, 0.5, 0.1];
+    let qd0 = [0.5, -0.3, 0.4, 1.0, -0.8, 0.6];
+    let mut s = PlantState::at_rest(&q0[..n]);
+    s.qd[..n].copy_from_slice(&qd0[..n]);
+    let e0 = plant.energy(&mut ws, &s.q, &s.qd);
+    let steps = (seconds / dt).round() as u64;
+    let mut worst: f64 = 0.0;
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        plant.step(&mut ws, &mut s, &[0.0; 6], &mut |_, _| None, dt, integrator)?;
+        worst = worst.max((plant.energy(&mut ws, &s.q, &s.qd) - e0).abs());
+    }
+    let drift = plant.energy(&mut ws, &s.q, &s.qd) - e0;
+    writeln!(
+        out,
+        "integrator {integrator:?}, dt {dt} s, {seconds} s, {steps} steps, start q {:?} qd {:?}",
+        &q0[..n],
+        &qd0[..n]
+    )?;
+    writeln!(out, "initial_energy_j {e0:.6}")?;
+    writeln!(out, "final_drift_j {drift:.3e}")?;
+    writeln!(out, "max_abs_error_j {worst:.3e}")?;
+    writeln!(out, "relative_max_error {:.3e}", worst / e0.abs().max(1e-12))?;
+    writeln!(out, "wall_s {:.3}", t0.elapsed().as_secs_f64())?;
+    Ok(())
+}
