@@ -16,6 +16,7 @@
 //! assert!((g[1] - 31.6399).abs() < 1e-4);
 //! ```
 
+pub mod contact;
 pub mod description;
 pub mod dynamics;
 pub mod error;

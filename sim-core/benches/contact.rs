@@ -1,0 +1,79 @@
+//! Contact query cost per physics step along the paper's paths: the crack wall (Task A) and the
+//! sinusoid (Task B), the tool ball in contact at a penetration of f_d / k_e, sweeping the whole
+//! path (flat parts, lips, slopes, bottom). `cargo bench -p sim-core --bench contact`.
+
+// Benchmark code: a shipped surface failing to build is a broken checkout, so expect() is right;
+// criterion_group! generates an undocumented function.
+#![allow(clippy::expect_used, missing_docs)]
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use glam::DVec3;
+use sim_core::contact::{ContactSet, Surface, SurfaceKind, paper_wall_placement};
+
+const RADIUS_M: f64 = 0.005;
+
+fn path(surface: &Surface, steps: usize, penetration_m: f64) -> Vec<DVec3> {
+    let [x0, x1] = surface.placement.x_range_m;
+    (0..steps)
+        .map(|i| {
+            let x = x0 + (x1 - x0) * (i as f64 + 0.5) / steps as f64;
+            // The ball's centre sits one radius above the surface, minus the penetration,
+            // along the local normal.
+            let local = DVec3::new(x, 0.0, surface.height_at(x) + RADIUS_M - penetration_m);
+            surface.local_to_world(local)
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let crack = Surface::new(
+        SurfaceKind::Crack {
+            center_x_m: 0.0,
+            half_width_m: 0.05,
+            depth_m: 0.02,
+            thickness_m: 0.05,
+        },
+        paper_wall_placement(),
+        RADIUS_M,
+        "crack",
+    )
+    .expect("crack builds");
+    let sine = Surface::new(
+        SurfaceKind::Sinusoid {
+            amplitude_m: 0.01,
+            wavelength_m: 0.1,
+            phase_rad: 0.0,
+        },
+        paper_wall_placement(),
+        RADIUS_M,
+        "sinusoid",
+    )
+    .expect("sinusoid builds");
+    for (name, surface) in [("crack", &crack), ("sinusoid", &sine)] {
+        // 6 s of a 10 kHz physics loop along the path; 20 N at 40000 N/m is 0.5 mm.
+        let points = path(surface, 60_000, 5e-4);
+        let mut set = ContactSet::default();
+        let mut k = 0;
+        c.bench_function(&format!("contact/{name}/in_contact_along_path"), |b| {
+            b.iter(|| {
+                k = (k + 1) % points.len();
+                surface.contacts(points[k], RADIUS_M, &mut set);
+                set.len()
+            })
+        });
+        let free: Vec<DVec3> = points
+            .iter()
+            .map(|p| *p + surface.nominal_normal_world() * 0.05)
+            .collect();
+        c.bench_function(&format!("contact/{name}/free_space"), |b| {
+            b.iter(|| {
+                k = (k + 1) % free.len();
+                surface.contacts(free[k], RADIUS_M, &mut set);
+                set.len()
+            })
+        });
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
