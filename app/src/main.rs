@@ -3,6 +3,7 @@
 //! same sim-core.
 
 mod cli;
+mod scenarios;
 
 use std::process::ExitCode;
 

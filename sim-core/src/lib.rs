@@ -17,15 +17,22 @@
 //! ```
 
 pub mod contact;
+pub mod control;
 pub mod description;
 pub mod dynamics;
 pub mod error;
+pub mod ik;
 pub mod linalg;
+pub mod metrics;
 pub mod model;
 pub mod plant;
 pub mod puma560;
 pub mod rng;
+pub mod scenario;
+pub mod sim;
 pub mod spatial;
+pub mod stability;
+pub mod trace;
 pub mod urdf;
 
 pub use error::{DynamicsError, ModelError};

@@ -140,6 +140,46 @@ impl JointMatrix {
         }
     }
 
+    /// Solves `A x = b` in place by Gaussian elimination with partial pivoting (for the
+    /// square task Jacobian). Returns the smallest pivot magnitude relative to the largest
+    /// entry, a cheap conditioning indicator; `None` when the matrix is singular.
+    pub fn solve_in_place(&self, x: &mut [f64]) -> Option<f64> {
+        let n = self.n;
+        let mut a = self.data;
+        let scale = (0..n)
+            .flat_map(|r| (0..n).map(move |c| (r, c)))
+            .fold(0.0_f64, |m, (r, c)| m.max(a[r][c].abs()));
+        if !(scale > 0.0 && scale.is_finite()) {
+            return None;
+        }
+        let mut smallest = f64::INFINITY;
+        for col in 0..n {
+            let pivot = (col..n).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+            let p = a[pivot][col];
+            if p.abs() <= 1e-14 * scale {
+                return None;
+            }
+            smallest = smallest.min(p.abs() / scale);
+            a.swap(col, pivot);
+            x.swap(col, pivot);
+            for r in (col + 1)..n {
+                let f = a[r][col] / a[col][col];
+                for c in col..n {
+                    a[r][c] -= f * a[col][c];
+                }
+                x[r] -= f * x[col];
+            }
+        }
+        for r in (0..n).rev() {
+            let mut s = x[r];
+            for c in (r + 1)..n {
+                s -= a[r][c] * x[c];
+            }
+            x[r] = s / a[r][r];
+        }
+        Some(smallest)
+    }
+
     /// Eigenvalues of the symmetric matrix by cyclic Jacobi rotations, ascending. For analysis
     /// (smallest inertia eigenvalue for the TDE bound), not for the hot loop.
     pub fn symmetric_eigenvalues(&self) -> Vec<f64> {
@@ -223,6 +263,30 @@ mod tests {
         let mut b = spd3();
         b.set(0, 0, f64::NAN);
         assert!(b.cholesky_in_place().is_err());
+    }
+
+    #[test]
+    fn lu_solves_a_non_symmetric_system_and_flags_singular() {
+        let mut a = JointMatrix::zeros(3);
+        let rows = [[0.0, 2.0, 1.0], [1.0, -1.0, 0.0], [3.0, 0.5, -2.0]];
+        for r in 0..3 {
+            for c in 0..3 {
+                a.set(r, c, rows[r][c]);
+            }
+        }
+        let x_true = [0.5, -1.5, 2.0];
+        let mut b = [0.0; 3];
+        a.mul_vec(&x_true, &mut b);
+        assert!(a.solve_in_place(&mut b).is_some());
+        for i in 0..3 {
+            assert!((b[i] - x_true[i]).abs() < 1e-14);
+        }
+        let mut s = JointMatrix::zeros(2);
+        s.set(0, 0, 1.0);
+        s.set(0, 1, 2.0);
+        s.set(1, 0, 2.0);
+        s.set(1, 1, 4.0);
+        assert!(s.solve_in_place(&mut [1.0, 2.0]).is_none());
     }
 
     #[test]

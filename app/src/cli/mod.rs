@@ -2,6 +2,7 @@
 //! given writer, so the integration tests can run the binary and read plain text or JSON.
 
 mod model_cmd;
+mod run_cmd;
 
 use std::io::Write;
 
@@ -20,11 +21,32 @@ enum Command {
     /// Inspect and exercise a robot model (URDF).
     #[command(subcommand)]
     Model(model_cmd::ModelCommand),
+    /// Run a scenario headless and print its metrics.
+    Run {
+        /// Scenario TOML file, or builtin:NAME.
+        scenario: std::path::PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Write the trace (one row per control step) to this CSV file.
+        #[arg(long)]
+        csv: Option<std::path::PathBuf>,
+    },
+    /// The force loop's characteristic polynomial, poles and bounds for a scenario.
+    Stability {
+        /// Scenario TOML file, or builtin:NAME.
+        scenario: std::path::PathBuf,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 /// Runs the parsed command.
 pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
     match cli.command {
         Command::Model(cmd) => model_cmd::run(cmd, out),
+        Command::Run { scenario, json, csv } => run_cmd::run(&scenario, json, csv.as_ref(), out),
+        Command::Stability { scenario, json } => run_cmd::stability(&scenario, json, out),
     }
 }

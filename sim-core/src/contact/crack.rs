@@ -64,7 +64,7 @@ impl Crack {
         )?;
         require(
             tool_radius_m < 0.5 * half_width_m,
-            "tool.radius_m",
+            "robot.tool_radius_m",
             tool_radius_m,
             &format!(
                 "a tool ball smaller than half the crack's half-width ({} m)",

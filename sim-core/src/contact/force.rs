@@ -173,6 +173,9 @@ pub struct ContactResult {
     pub force_on_robot_world: DVec3,
     /// Sum of the normal force magnitudes, N (>= 0).
     pub normal_force_n: f64,
+    /// Moment of the contact forces about the ball's centre, world frame, N m (friction only:
+    /// normal forces pass through the centre).
+    pub moment_about_centre_world: DVec3,
     /// The geometric contacts.
     pub contacts: ContactSet,
 }
@@ -232,6 +235,7 @@ impl Environment {
                 }
             }
             out.force_on_robot_world += f;
+            out.moment_about_centre_world += (c.point_world - center_world).cross(f);
             out.normal_force_n += normal_force;
         }
         out

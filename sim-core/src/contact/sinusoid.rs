@@ -40,7 +40,7 @@ impl Sinusoid {
         let min_curvature_radius = 1.0 / (amplitude_m * k * k).max(1e-300);
         require(
             tool_radius_m < 0.9 * min_curvature_radius,
-            "tool.radius_m",
+            "robot.tool_radius_m",
             tool_radius_m,
             &format!(
                 "a tool ball smaller than the troughs' radius of curvature ({min_curvature_radius:.4} m; 90 % of it at most)"

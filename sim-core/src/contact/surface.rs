@@ -144,7 +144,9 @@ impl Surface {
         tool_radius_m: f64,
         prefix: &str,
     ) -> Result<Self, EnvironmentError> {
-        let field = |f: &str| format!("{prefix}.{f}");
+        let field = |f: &str| format!("{prefix}.placement.{f}");
+        let surface_prefix = format!("{prefix}.surface");
+        let prefix = surface_prefix.as_str();
         let p = &placement;
         for (name, v) in [
             ("origin_m", p.origin_m),

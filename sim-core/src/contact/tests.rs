@@ -373,11 +373,7 @@ fn sensor_is_deterministic_noisy_and_filtered() {
 #[test]
 fn bad_parameters_name_the_field() {
     let p = || local_placement([-0.2, 0.2]);
-    let err = |kind: SurfaceKind| {
-        Surface::new(kind, p(), R, "environment.surface")
-            .unwrap_err()
-            .to_string()
-    };
+    let err = |kind: SurfaceKind| Surface::new(kind, p(), R, "environment").unwrap_err().to_string();
     let e = err(SurfaceKind::Sinusoid {
         amplitude_m: 0.01,
         wavelength_m: 0.0,
@@ -416,12 +412,12 @@ fn bad_parameters_name_the_field() {
     assert!(e.contains("k.segments[1]") && e.contains("increase"), "{e}");
     let mut far = p();
     far.origin_m = [5.0, 0.0, 0.0];
-    let s = Surface::new(SurfaceKind::Flat, far, R, "environment.surface").unwrap();
-    let e = check_reachable(&s, DVec3::new(0.0, 0.0, 0.6718), 0.9, "environment.surface")
+    let s = Surface::new(SurfaceKind::Flat, far, R, "environment").unwrap();
+    let e = check_reachable(&s, DVec3::new(0.0, 0.0, 0.6718), 0.9, "environment.placement")
         .unwrap_err()
         .to_string();
     assert!(
-        e.starts_with("environment.surface.origin_m = [5.0, 0.0, 0.0]: a surface the arm can reach"),
+        e.starts_with("environment.placement.origin_m = [5.0, 0.0, 0.0]: a surface the arm can reach"),
         "{e}"
     );
     let e = Surface::new(
@@ -431,11 +427,11 @@ fn bad_parameters_name_the_field() {
             ..p()
         },
         R,
-        "environment.surface",
+        "environment",
     )
     .unwrap_err()
     .to_string();
-    assert!(e.starts_with("environment.surface.normal"), "{e}");
+    assert!(e.starts_with("environment.placement.normal"), "{e}");
 }
 
 #[test]

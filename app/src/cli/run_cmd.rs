@@ -1,0 +1,227 @@
+//! `forcelab run SCENARIO` and `forcelab stability SCENARIO`: headless runs and their analysis.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use serde::Serialize;
+use sim_core::metrics::Metrics;
+use sim_core::sim::{Simulation, StabilitySummary};
+
+/// Loads and builds a scenario (file path, or `builtin:NAME` for a shipped one).
+pub fn build(path: &Path) -> anyhow::Result<Simulation> {
+    let loaded = crate::scenarios::load(path)?;
+    Ok(Simulation::new(loaded)?)
+}
+
+#[derive(Serialize)]
+struct RunReport<'a> {
+    scenario: &'a str,
+    seed: u64,
+    simulated_s: f64,
+    control_steps: u64,
+    physics_steps: u64,
+    wall_s: f64,
+    real_time_factor: f64,
+    ns_per_physics_step: f64,
+    metrics: &'a Metrics,
+    error: Option<String>,
+}
+
+/// Runs a scenario; writes the CSV (also when the run stops early) and prints the report.
+pub fn run(path: &Path, json: bool, csv: Option<&PathBuf>, out: &mut impl Write) -> anyhow::Result<()> {
+    let mut sim = build(path)?;
+    let t0 = Instant::now();
+    let result = sim.run();
+    let wall_s = t0.elapsed().as_secs_f64();
+    if let Some(csv_path) = csv {
+        write_csv(&sim, csv_path)?;
+    }
+    let metrics = sim.metrics();
+    let control_steps = sim.control_steps_done();
+    let physics_steps = control_steps * u64::from(sim.substeps());
+    let simulated_s = sim.state.time_s;
+    let report = RunReport {
+        scenario: &sim.loaded.scenario.name,
+        seed: sim.loaded.scenario.seed,
+        simulated_s,
+        control_steps,
+        physics_steps,
+        wall_s,
+        real_time_factor: simulated_s / wall_s.max(1e-12),
+        ns_per_physics_step: wall_s * 1e9 / (physics_steps.max(1) as f64),
+        metrics: &metrics,
+        error: result.as_ref().err().map(ToString::to_string),
+    };
+    if json {
+        serde_json::to_writer_pretty(&mut *out, &report)?;
+        writeln!(out)?;
+    } else {
+        print_report(&report, out)?;
+    }
+    // The error is reported once, by main, after the data is safe on disk.
+    result
+        .map_err(anyhow::Error::from)
+        .with_context(|| format!("scenario {}", path.display()))
+}
+
+fn opt(v: Option<f64>, unit: &str) -> String {
+    v.map_or_else(|| "-".to_string(), |x| format!("{x:.4} {unit}"))
+}
+
+fn print_report(r: &RunReport<'_>, out: &mut impl Write) -> anyhow::Result<()> {
+    let m = r.metrics;
+    writeln!(out, "scenario {} (seed {})", r.scenario, r.seed)?;
+    writeln!(
+        out,
+        "simulated {:.3} s: {} control steps, {} physics steps",
+        r.simulated_s, r.control_steps, r.physics_steps
+    )?;
+    writeln!(
+        out,
+        "wall time {:.4} s, real-time factor {:.1}, {:.0} ns per physics step",
+        r.wall_s, r.real_time_factor, r.ns_per_physics_step
+    )?;
+    writeln!(out, "desired force          {:.3} N", m.force_desired_n)?;
+    writeln!(out, "first contact          {}", opt(m.first_contact_time_s, "s"))?;
+    writeln!(out, "impact peak            {}", opt(m.impact_peak_n, "N"))?;
+    writeln!(out, "overshoot              {}", opt(m.overshoot_percent, "%"))?;
+    writeln!(out, "settling (5 %)         {}", opt(m.settling_time_s, "s"))?;
+    writeln!(out, "steady-state error     {:.4} N", m.steady_state_error_n)?;
+    writeln!(out, "RMS error moving       {}", opt(m.rms_error_moving_n, "N"))?;
+    writeln!(
+        out,
+        "max |error| moving     {} ({})",
+        opt(m.max_abs_error_moving_n, "N"),
+        opt(m.max_abs_error_moving_percent, "%")
+    )?;
+    writeln!(out, "contact losses         {}", m.contact_losses)?;
+    Ok(())
+}
+
+/// Writes the trace as CSV.
+pub fn write_csv(sim: &Simulation, path: &Path) -> anyhow::Result<()> {
+    let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+    let mut w = std::io::BufWriter::new(file);
+    let trace = &sim.trace;
+    writeln!(w, "{}", trace.csv_header()).with_context(|| format!("writing {}", path.display()))?;
+    for row in &trace.rows {
+        writeln!(w, "{}", trace.csv_row(row)).with_context(|| format!("writing {}", path.display()))?;
+    }
+    w.flush().with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct StabilityReport<'a> {
+    scenario: &'a str,
+    summary: &'a StabilitySummary,
+}
+
+/// Prints the stability analysis of a scenario.
+pub fn stability(path: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<()> {
+    let sim = build(path)?;
+    let summary = sim.stability();
+    let report = StabilityReport {
+        scenario: &sim.loaded.scenario.name,
+        summary: &summary,
+    };
+    if json {
+        serde_json::to_writer_pretty(&mut *out, &report)?;
+        writeln!(out)?;
+        return Ok(());
+    }
+    let s = report.summary;
+    writeln!(out, "scenario {}", report.scenario)?;
+    writeln!(
+        out,
+        "force loop in contact (proposed law, per-sample integral, lambda = {} s): m = {}, b = {}, gamma = {}",
+        s.dt_secs, s.m, s.b, s.gamma
+    )?;
+    writeln!(
+        out,
+        "continuous bound: gamma < lambda b / m = {:.4}",
+        s.gamma_bound_continuous
+    )?;
+    writeln!(
+        out,
+        "discrete analysis at the most critical of {} poses along the path: {:.4} m from the start",
+        s.along_path.len(),
+        s.path_position_m
+    )?;
+    for c in &s.per_stiffness {
+        let p = c.continuous_polynomial;
+        writeln!(out, "k_e = {} N/m:", c.stiffness_n_per_m)?;
+        writeln!(
+            out,
+            "  characteristic polynomial  {} s^3 + {} s^2 + {} s + {}",
+            p[0], p[1], p[2], p[3]
+        )?;
+        let poles: Vec<String> = c
+            .continuous_poles
+            .iter()
+            .map(|z| format!("{:.3}{:+.3}i", z.re, z.im))
+            .collect();
+        writeln!(out, "  continuous poles (1/s)     {}", poles.join(", "))?;
+        writeln!(
+            out,
+            "  discrete (implemented law with TDE) bound: gamma < {}; spectral radius at gamma: {:.6} ({})",
+            c.gamma_bound_discrete
+                .map_or_else(|| "none (unstable)".into(), |b| format!("{b:.4}")),
+            c.spectral_radius,
+            if c.spectral_radius < 1.0 { "stable" } else { "UNSTABLE" }
+        )?;
+    }
+    match s.alpha {
+        Some(a) => {
+            let inside = if a < s.alpha_bound_at_start {
+                "alpha inside"
+            } else {
+                "alpha OUTSIDE"
+            };
+            writeln!(
+                out,
+                "TDE: alpha = {a}; smallest 2 lambda_min(D_true) along the path = {:.4} kg m^2 ({inside})",
+                s.alpha_bound_at_start
+            )?;
+            writeln!(
+                out,
+                "     along the force axis: effective inertia {:.4} kg, alpha seen in task space {:.4} kg",
+                s.effective_inertia_kg,
+                s.alpha_task_kg.unwrap_or(f64::NAN)
+            )?;
+            if let sim_core::stability::InnerModel::Tde { damping_n_s_per_m, .. } = s.inner_model {
+                writeln!(
+                    out,
+                    "     joint friction linearised along the path, seen along the force axis: {damping_n_s_per_m:.1} N s/m"
+                )?;
+                writeln!(
+                    out,
+                    "     joint speeds of the path motion (rad/s): {:?}",
+                    s.joint_path_speed_rad_per_s
+                )?;
+            }
+        }
+        None => writeln!(
+            out,
+            "inner loop: computed torque with the nominal model (no alpha bound)"
+        )?,
+    }
+    writeln!(
+        out,
+        "along the path (m: gamma bound, 2 lambda_min, friction damping N s/m):"
+    )?;
+    for p in &s.along_path {
+        writeln!(
+            out,
+            "  {:.4}: {}, {:.4}, {:.1}",
+            p.path_position_m,
+            p.gamma_bound_discrete
+                .map_or_else(|| "unstable".into(), |b| format!("{b:.4}")),
+            p.alpha_bound,
+            p.friction_damping_n_s_per_m
+        )?;
+    }
+    Ok(())
+}

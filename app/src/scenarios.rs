@@ -1,0 +1,26 @@
+//! The shipped scenarios, embedded so the binary runs anywhere: `builtin:NAME` names one.
+
+use std::path::Path;
+
+use sim_core::scenario::{self, LoadedScenario};
+
+/// (name, TOML text) of every shipped scenario.
+pub const BUILTIN: &[(&str, &str)] = &[(
+    "paper-crack-integral",
+    include_str!("../../assets/scenarios/paper-crack-integral.toml"),
+)];
+
+/// Loads a scenario file, or a shipped one by `builtin:NAME`.
+pub fn load(path: &Path) -> anyhow::Result<LoadedScenario> {
+    let text = path.to_string_lossy();
+    if let Some(name) = text.strip_prefix("builtin:") {
+        let Some((_, toml)) = BUILTIN.iter().find(|(n, _)| *n == name) else {
+            anyhow::bail!(
+                "no built-in scenario '{name}'; the shipped ones are: {}",
+                BUILTIN.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+            );
+        };
+        return Ok(scenario::load_str(toml, &format!("builtin:{name}"), Path::new("."))?);
+    }
+    Ok(scenario::load_file(path)?)
+}

@@ -1,0 +1,477 @@
+//! Scenario files (TOML, `assets/scenarios/`): robot, plant uncertainties, environment, sensor,
+//! task, controller and simulation settings. Unknown keys and wrong types are reported by the
+//! TOML reader with line and column; values out of range are reported here, also with the
+//! line and column of the offending value.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::contact::{ContactParams, SensorParams, SurfaceKind, SurfacePlacement};
+use crate::control::{AxisGains, ControllerConfig, ForceLaw, InnerLoop};
+use crate::plant::Integrator;
+
+/// A whole scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name.
+    pub name: String,
+    /// What it shows.
+    #[serde(default)]
+    pub description: String,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// Seed of every random stream (sensor noise).
+    #[serde(default)]
+    pub seed: u64,
+    /// The arm.
+    pub robot: RobotSpec,
+    /// What the true plant adds to the nominal model.
+    #[serde(default)]
+    pub plant: PlantSpec,
+    /// The surface and contact law.
+    pub environment: EnvironmentSpec,
+    /// The wrist force sensor.
+    #[serde(default)]
+    pub sensor: SensorParams,
+    /// Force and path.
+    pub task: TaskSpec,
+    /// The controller.
+    pub controller: ControllerConfig,
+    /// Physics settings.
+    #[serde(default)]
+    pub simulation: SimulationSpec,
+    /// Metric windows.
+    #[serde(default)]
+    pub metrics: MetricsSpec,
+}
+
+/// The arm and its tool.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    /// URDF path relative to the scenario file, or `builtin:puma560` for the embedded PUMA.
+    pub urdf: String,
+    /// Joints held at fixed angles, rad (the paper's three-link arm locks joints 4-6).
+    #[serde(default)]
+    pub locked_joints: BTreeMap<String, f64>,
+    /// Include the drives' rotor inertia in the arm (the real PUMA has it).
+    #[serde(default = "yes")]
+    pub rotor_inertia: bool,
+    /// Initial joint angles (moving joints), rad; the IK seed when `initial_tip_m` is given.
+    pub initial_q_rad: Vec<f64>,
+    /// Where the ball centre starts, world frame, m (solved by IK from `initial_q_rad`).
+    #[serde(default)]
+    pub initial_tip_m: Option<[f64; 3]>,
+    /// The link the tool is mounted on (its frame is also the sensor's).
+    #[serde(default = "tool_flange")]
+    pub tool_link: String,
+    /// Ball centre in the tool link's frame, m.
+    #[serde(default)]
+    pub tool_offset_m: [f64; 3],
+    /// Ball radius, m.
+    pub tool_radius_m: f64,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn tool_flange() -> String {
+    "tool_flange".to_string()
+}
+
+/// The true plant's extras (unknown to the controller).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSpec {
+    /// A rigid payload (the paper's 10 kg tool).
+    #[serde(default)]
+    pub payload: Option<PayloadSpec>,
+    /// Friction added to every joint (the paper's 5.0 sgn(qd) + 8.0 qd).
+    #[serde(default)]
+    pub friction: Option<FrictionSpec>,
+    /// Add the drives' motor friction from the URDF too.
+    #[serde(default)]
+    pub drive_friction: bool,
+    /// Width of the Coulomb sign ramp, rad/s (default 0.01).
+    #[serde(default)]
+    pub friction_smoothing_rad_per_s: Option<f64>,
+}
+
+/// A payload.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadSpec {
+    /// URDF link it is fixed to.
+    pub link: String,
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// Centre of mass in the link frame, m.
+    pub com_m: [f64; 3],
+    /// Principal inertia about the COM (link axes), kg m^2.
+    #[serde(default)]
+    pub inertia_kg_m2: [f64; 3],
+}
+
+/// Symmetric joint friction.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionSpec {
+    /// Coulomb level, N m.
+    pub coulomb_n_m: f64,
+    /// Viscous coefficient, N m s/rad.
+    pub viscous_n_m_s_per_rad: f64,
+}
+
+/// Surface and contact.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentSpec {
+    /// The geometry.
+    pub surface: SurfaceKind,
+    /// Where it is.
+    pub placement: SurfacePlacement,
+    /// The contact law.
+    pub contact: ContactParams,
+}
+
+/// What the controller is asked to do.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskSpec {
+    /// Desired contact force, N (> 0).
+    pub force_desired_n: f64,
+    /// How far inside the surface (along the force axis) the controller's wall estimate lies,
+    /// relative to the true nominal surface, m (the paper: 0.03).
+    pub wall_estimate_offset_m: f64,
+    /// The motion along the surface.
+    pub path: PathSpec,
+}
+
+/// Constant-speed motion along the surface's path direction from the start point.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PathSpec {
+    /// When the motion starts, s.
+    pub start_time_s: f64,
+    /// Speed, m/s.
+    pub speed_m_per_s: f64,
+    /// Length, m.
+    pub length_m: f64,
+}
+
+/// Physics settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSpec {
+    /// Physics rate, Hz (an integer multiple of the control rate).
+    #[serde(default = "default_physics_rate")]
+    pub physics_rate_hz: f64,
+    /// Integrator.
+    #[serde(default)]
+    pub integrator: Integrator,
+    /// Stop with an error if the true contact force exceeds this, N (default: 100 f_d, at
+    /// least 2000 N).
+    #[serde(default)]
+    pub runaway_force_n: Option<f64>,
+}
+
+fn default_physics_rate() -> f64 {
+    10_000.0
+}
+
+impl Default for SimulationSpec {
+    fn default() -> Self {
+        Self {
+            physics_rate_hz: default_physics_rate(),
+            integrator: Integrator::default(),
+            runaway_force_n: None,
+        }
+    }
+}
+
+/// Windows of the metrics (see `crate::metrics`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsSpec {
+    /// How long the force must stay within the band for "settled", s.
+    #[serde(default = "half_second")]
+    pub settle_hold_s: f64,
+    /// Band for settling, fraction of f_d.
+    #[serde(default = "five_percent")]
+    pub settle_band: f64,
+    /// Window at the end of the run for the steady-state error, s.
+    #[serde(default = "half_second")]
+    pub steady_window_s: f64,
+}
+
+fn half_second() -> f64 {
+    0.5
+}
+
+fn five_percent() -> f64 {
+    0.05
+}
+
+impl Default for MetricsSpec {
+    fn default() -> Self {
+        Self {
+            settle_hold_s: 0.5,
+            settle_band: 0.05,
+            steady_window_s: 0.5,
+        }
+    }
+}
+
+/// A problem with a scenario file.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// Cannot read it.
+    #[error("{path}: cannot read the scenario: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// TOML syntax, unknown key or wrong type (the message carries line and column).
+    #[error("{file}: {message}")]
+    Parse {
+        /// The file.
+        file: String,
+        /// toml's message.
+        message: String,
+    },
+    /// A value out of range.
+    #[error("{file}:{line}:{column}: {field}: {message}")]
+    Invalid {
+        /// The file.
+        file: String,
+        /// 1-based line (0: unknown).
+        line: usize,
+        /// 1-based column (0: unknown).
+        column: usize,
+        /// Dotted path of the field.
+        field: String,
+        /// What is wrong and what was expected.
+        message: String,
+    },
+}
+
+/// A parsed scenario with where it came from (for relative paths and messages).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadedScenario {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// File name for messages.
+    pub source_name: String,
+    /// Directory relative paths are resolved against.
+    pub base_dir: PathBuf,
+    /// The TOML text (for locating fields in later errors, and to record with results).
+    pub text: String,
+}
+
+impl LoadedScenario {
+    /// An `Invalid` error for `field`, located in the text.
+    pub fn invalid(&self, field: &str, message: impl Into<String>) -> ScenarioError {
+        let (line, column) = locate(&self.text, field).unwrap_or((0, 0));
+        ScenarioError::Invalid {
+            file: self.source_name.clone(),
+            line,
+            column,
+            field: field.to_string(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Reads, parses and validates a scenario file.
+pub fn load_file(path: &Path) -> Result<LoadedScenario, ScenarioError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    load_str(&text, &path.display().to_string(), &base)
+}
+
+/// Parses and validates scenario text; `base_dir` resolves relative URDF paths.
+pub fn load_str(text: &str, source_name: &str, base_dir: &Path) -> Result<LoadedScenario, ScenarioError> {
+    let scenario: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+        file: source_name.to_string(),
+        message: e.to_string(),
+    })?;
+    let loaded = LoadedScenario {
+        scenario,
+        source_name: source_name.to_string(),
+        base_dir: base_dir.to_path_buf(),
+        text: text.to_string(),
+    };
+    validate(&loaded)?;
+    Ok(loaded)
+}
+
+fn validate(l: &LoadedScenario) -> Result<(), ScenarioError> {
+    let s = &l.scenario;
+    let check = |ok: bool, field: &str, msg: String| if ok { Ok(()) } else { Err(l.invalid(field, msg)) };
+    let positive = |v: f64, field: &str, what: &str| {
+        check(v.is_finite() && v > 0.0, field, format!("{v} is not a positive {what}"))
+    };
+    let non_negative =
+        |v: f64, field: &str, what: &str| check(v.is_finite() && v >= 0.0, field, format!("{v} is not a {what} >= 0"));
+    positive(s.duration_s, "duration_s", "duration in s")?;
+    check(
+        s.duration_s <= 3600.0,
+        "duration_s",
+        format!("{} s is longer than the 3600 s a run may last", s.duration_s),
+    )?;
+    positive(s.robot.tool_radius_m, "robot.tool_radius_m", "radius in m")?;
+    check(
+        s.robot.initial_q_rad.iter().all(|q| q.is_finite()),
+        "robot.initial_q_rad",
+        "every angle must be a finite number of radians".into(),
+    )?;
+    for (name, angle) in &s.robot.locked_joints {
+        check(
+            angle.is_finite(),
+            &format!("robot.locked_joints.{name}"),
+            format!("{angle} is not a finite angle"),
+        )?;
+    }
+    if let Some(p) = &s.plant.payload {
+        non_negative(p.mass_kg, "plant.payload.mass_kg", "mass in kg")?;
+        check(
+            p.inertia_kg_m2.iter().all(|i| i.is_finite() && *i >= 0.0),
+            "plant.payload.inertia_kg_m2",
+            "principal moments must be >= 0".into(),
+        )?;
+    }
+    if let Some(f) = &s.plant.friction {
+        non_negative(f.coulomb_n_m, "plant.friction.coulomb_n_m", "Coulomb level in N m")?;
+        non_negative(
+            f.viscous_n_m_s_per_rad,
+            "plant.friction.viscous_n_m_s_per_rad",
+            "viscous coefficient",
+        )?;
+    }
+    if let Some(w) = s.plant.friction_smoothing_rad_per_s {
+        positive(w, "plant.friction_smoothing_rad_per_s", "ramp width in rad/s")?;
+    }
+    positive(s.task.force_desired_n, "task.force_desired_n", "force in N")?;
+    check(
+        s.task.wall_estimate_offset_m.is_finite(),
+        "task.wall_estimate_offset_m",
+        "must be a finite distance in m".into(),
+    )?;
+    non_negative(s.task.path.start_time_s, "task.path.start_time_s", "time in s")?;
+    non_negative(s.task.path.speed_m_per_s, "task.path.speed_m_per_s", "speed in m/s")?;
+    non_negative(s.task.path.length_m, "task.path.length_m", "length in m")?;
+    let c = &s.controller;
+    positive(c.control_rate_hz, "controller.control_rate_hz", "rate in Hz")?;
+    for (axis, g) in [
+        ("force", &c.gains.force),
+        ("lateral", &c.gains.lateral),
+        ("path", &c.gains.path),
+    ] {
+        check_gains(l, &format!("controller.gains.{axis}"), g)?;
+    }
+    if let Some(g) = &c.gains.rotation {
+        check_gains(l, "controller.gains.rotation", g)?;
+    }
+    if let ForceLaw::Proposed { gamma } = c.law {
+        non_negative(gamma, "controller.law.gamma", "per-sample integral gain")?;
+    }
+    if let InnerLoop::Tde { alpha } = c.inner_loop {
+        positive(alpha, "controller.inner_loop.alpha", "inertia in kg m^2")?;
+    }
+    let d = &c.contact;
+    non_negative(d.off_threshold_n, "controller.contact.off_threshold_n", "force in N")?;
+    check(
+        d.on_threshold_n.is_finite() && d.on_threshold_n > d.off_threshold_n,
+        "controller.contact.on_threshold_n",
+        format!(
+            "{} N must exceed off_threshold_n ({} N)",
+            d.on_threshold_n, d.off_threshold_n
+        ),
+    )?;
+    non_negative(d.off_time_s, "controller.contact.off_time_s", "time in s")?;
+    let sim = &s.simulation;
+    positive(sim.physics_rate_hz, "simulation.physics_rate_hz", "rate in Hz")?;
+    let ratio = sim.physics_rate_hz / c.control_rate_hz;
+    check(
+        (ratio - ratio.round()).abs() < 1e-9 && ratio.round() >= 1.0,
+        "simulation.physics_rate_hz",
+        format!(
+            "{} Hz must be an integer multiple of the control rate {} Hz",
+            sim.physics_rate_hz, c.control_rate_hz
+        ),
+    )?;
+    check(
+        s.duration_s * sim.physics_rate_hz <= 2e9,
+        "simulation.physics_rate_hz",
+        "too many physics steps for one run (at most 2e9)".into(),
+    )?;
+    if let Some(f) = sim.runaway_force_n {
+        positive(f, "simulation.runaway_force_n", "force in N")?;
+    }
+    positive(s.metrics.settle_hold_s, "metrics.settle_hold_s", "time in s")?;
+    check(
+        s.metrics.settle_band > 0.0 && s.metrics.settle_band < 1.0,
+        "metrics.settle_band",
+        format!("{} must be a fraction between 0 and 1", s.metrics.settle_band),
+    )?;
+    positive(s.metrics.steady_window_s, "metrics.steady_window_s", "time in s")?;
+    Ok(())
+}
+
+fn check_gains(l: &LoadedScenario, prefix: &str, g: &AxisGains) -> Result<(), ScenarioError> {
+    let bad = |f: &str, v: f64, what: &str| Err(l.invalid(&format!("{prefix}.{f}"), format!("{v} is not {what}")));
+    if !(g.m.is_finite() && g.m > 0.0) {
+        return bad("m", g.m, "a positive target inertia");
+    }
+    if !(g.b.is_finite() && g.b >= 0.0) {
+        return bad("b", g.b, "a damping >= 0");
+    }
+    if !(g.k.is_finite() && g.k >= 0.0) {
+        return bad("k", g.k, "a stiffness >= 0");
+    }
+    Ok(())
+}
+
+/// 1-based (line, column) of the value at a dotted path (`a.b[2].c`) in TOML text; the
+/// deepest existing prefix when the full path is absent.
+pub fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
+    let doc = toml::de::DeTable::parse(text).ok()?;
+    let mut span = doc.span();
+    let mut table = Some(doc.get_ref());
+    for part in path.split('.') {
+        let (key, index) = match part.split_once('[') {
+            Some((k, rest)) => (k, rest.trim_end_matches(']').parse::<usize>().ok()),
+            None => (part, None),
+        };
+        let Some(t) = table else { break };
+        let Some((_, value)) = t.iter().find(|(k, _)| k.get_ref().as_ref() == key) else {
+            break;
+        };
+        span = value.span();
+        table = None;
+        let mut current = value.get_ref();
+        if let Some(i) = index
+            && let toml::de::DeValue::Array(a) = current
+            && let Some(item) = a.get(i)
+        {
+            span = item.span();
+            current = item.get_ref();
+        }
+        if let toml::de::DeValue::Table(t) = current {
+            table = Some(t);
+        }
+    }
+    let before = &text[..span.start.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    Some((line, column))
+}

@@ -1,0 +1,101 @@
+//! The record of a run: one row per control step.
+
+/// One control step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TraceRow {
+    /// Time at the start of the step, s.
+    pub time_s: f64,
+    /// Desired force, N.
+    pub force_desired_n: f64,
+    /// Measured normal force (what the controller read), N, positive pushing.
+    pub force_n: f64,
+    /// True normal contact force, N.
+    pub force_true_n: f64,
+    /// The controller's contact state.
+    pub in_contact: bool,
+    /// Geometric contact.
+    pub touching: bool,
+    /// Ball centre, world frame, m.
+    pub tip_m: [f64; 3],
+    /// Ball centre along the force axis, m.
+    pub tip_force_axis_m: f64,
+    /// True surface position along the force axis under the tip, minus the ball radius (where
+    /// the centre would touch), m.
+    pub wall_depth_m: f64,
+    /// The controller's wall estimate along the force axis, m.
+    pub wall_estimate_m: f64,
+    /// Desired and actual path coordinate, m.
+    pub path_desired_m: f64,
+    /// Actual path coordinate, m.
+    pub path_m: f64,
+    /// Lateral error (desired - actual), m.
+    pub lateral_error_m: f64,
+    /// The integral term gamma * S, N.
+    pub integral_n: f64,
+    /// Joint torques, N m.
+    pub tau_n_m: [f64; 6],
+    /// TDE estimate of the unknown dynamics w, N m.
+    pub w_hat_n_m: [f64; 6],
+    /// The true w = tau - Dbar qdd over the step (what the TDE estimates), N m.
+    pub w_true_n_m: [f64; 6],
+    /// Joint angles, rad.
+    pub q_rad: [f64; 6],
+    /// Environment stiffness at the contact (or the schedule's value at the tip), N/m.
+    pub stiffness_n_per_m: f64,
+}
+
+/// A run's rows plus the number of joints (how many torque columns are meaningful).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Trace {
+    /// The rows.
+    pub rows: Vec<TraceRow>,
+    /// Moving joints.
+    pub dof: usize,
+}
+
+impl Trace {
+    /// CSV header (the columns [`Self::write_csv_row`] writes).
+    pub fn csv_header(&self) -> String {
+        let mut h = String::from(
+            "time_s,force_desired_n,force_n,force_true_n,in_contact,touching,tip_x_m,tip_y_m,tip_z_m,tip_force_axis_m,wall_depth_m,wall_estimate_m,path_desired_m,path_m,lateral_error_m,integral_n,stiffness_n_per_m",
+        );
+        for prefix in ["tau", "w_hat", "w_true", "q"] {
+            for j in 0..self.dof {
+                let unit = if prefix == "q" { "rad" } else { "n_m" };
+                h.push_str(&format!(",{prefix}_{j}_{unit}"));
+            }
+        }
+        h
+    }
+
+    /// One row as CSV (shortest round-trip float formatting).
+    pub fn csv_row(&self, r: &TraceRow) -> String {
+        let mut s = format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.time_s,
+            r.force_desired_n,
+            r.force_n,
+            r.force_true_n,
+            u8::from(r.in_contact),
+            u8::from(r.touching),
+            r.tip_m[0],
+            r.tip_m[1],
+            r.tip_m[2],
+            r.tip_force_axis_m,
+            r.wall_depth_m,
+            r.wall_estimate_m,
+            r.path_desired_m,
+            r.path_m,
+            r.lateral_error_m,
+            r.integral_n,
+            r.stiffness_n_per_m
+        );
+        for arr in [&r.tau_n_m, &r.w_hat_n_m, &r.w_true_n_m, &r.q_rad] {
+            for v in &arr[..self.dof] {
+                s.push(',');
+                s.push_str(&v.to_string());
+            }
+        }
+        s
+    }
+}
