@@ -5,10 +5,32 @@ use std::path::Path;
 use sim_core::scenario::{self, LoadedScenario};
 
 /// (name, TOML text) of every shipped scenario.
-pub const BUILTIN: &[(&str, &str)] = &[(
-    "paper-crack-integral",
-    include_str!("../../assets/scenarios/paper-crack-integral.toml"),
-)];
+pub const BUILTIN: &[(&str, &str)] = &[
+    (
+        "paper-crack-integral",
+        include_str!("../../assets/scenarios/paper-crack-integral.toml"),
+    ),
+    (
+        "paper-crack-no-integral",
+        include_str!("../../assets/scenarios/paper-crack-no-integral.toml"),
+    ),
+    (
+        "paper-sinusoid",
+        include_str!("../../assets/scenarios/paper-sinusoid.toml"),
+    ),
+    (
+        "conventional-impedance-crack",
+        include_str!("../../assets/scenarios/conventional-impedance-crack.toml"),
+    ),
+    (
+        "puma-flat-surface",
+        include_str!("../../assets/scenarios/puma-flat-surface.toml"),
+    ),
+    (
+        "puma-curved-sheet",
+        include_str!("../../assets/scenarios/puma-curved-sheet.toml"),
+    ),
+];
 
 /// Loads a scenario file, or a shipped one by `builtin:NAME`.
 pub fn load(path: &Path) -> anyhow::Result<LoadedScenario> {

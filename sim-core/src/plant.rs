@@ -16,7 +16,9 @@
 //! joint's inertia (explicit stability of the ramp's slope); [`Plant::check_step`] tests it.
 
 use crate::description::Drive;
-use crate::dynamics::{ExternalForce, Workspace, crba, forward_dynamics};
+use crate::dynamics::{
+    ExternalForce, Workspace, crba, forward_dynamics, forward_dynamics_from_transforms, forward_kinematics,
+};
 use crate::error::DynamicsError;
 use crate::linalg::{JointArray, MAX_DOF};
 use crate::model::Model;
@@ -197,25 +199,32 @@ impl Plant {
     }
 
     /// Advances `state` by `dt_secs` with torques `tau` held constant (zero-order hold);
-    /// `ext(q, qd)` gives the external force on the robot at a state (contact), evaluated
-    /// once per dynamics evaluation.
+    /// `ext(ws, q, qd)` gives the external force on the robot at a state (contact), evaluated
+    /// once per dynamics evaluation, with `ws.world_from_body` already computed for `q` (the
+    /// same kinematics pass then serves the dynamics).
     pub fn step(
         &self,
         ws: &mut Workspace,
         state: &mut PlantState,
         tau: &[f64],
-        ext: &mut impl FnMut(&[f64], &[f64]) -> Option<ExternalForce>,
+        ext: &mut impl FnMut(&Workspace, &[f64], &[f64]) -> Option<ExternalForce>,
         dt_secs: f64,
         integrator: Integrator,
     ) -> Result<(), DynamicsError> {
         let n = self.model.dof();
         let mut eval = |ws: &mut Workspace, q: &JointArray, qd: &JointArray| -> Result<JointArray, DynamicsError> {
-            let e = ext(&q[..n], &qd[..n]);
+            forward_kinematics(&self.model, ws, &q[..n]);
+            let e = ext(ws, &q[..n], &qd[..n]);
             let forces: &[ExternalForce] = match &e {
                 Some(f) => std::slice::from_ref(f),
                 None => &[],
             };
-            self.acceleration(ws, q, qd, tau, forces)
+            let fr = self.friction_torque(qd);
+            let mut total = [0.0; MAX_DOF];
+            for i in 0..n {
+                total[i] = tau[i] + fr[i];
+            }
+            forward_dynamics_from_transforms(&self.model, ws, qd, &total, forces)
         };
         match integrator {
             Integrator::SemiImplicitEuler => {
@@ -349,7 +358,7 @@ mod tests {
             let mut worst: f64 = 0.0;
             for _ in 0..100_000 {
                 plant
-                    .step(&mut ws, &mut s, &[0.0; 6], &mut |_, _| None, 1e-4, integrator)
+                    .step(&mut ws, &mut s, &[0.0; 6], &mut |_, _, _| None, 1e-4, integrator)
                     .unwrap();
                 worst = worst.max((plant.energy(&mut ws, &s.q, &s.qd) - e0).abs());
             }

@@ -375,7 +375,11 @@ impl Simulation {
     /// One control period: sense, control, then the physics substeps with the torque held.
     pub fn step(&mut self) -> Result<(), SimError> {
         let n = self.plant.model.dof();
-        let t = self.state.time_s;
+        // Times come from step counts, never from sums of dt, so that events such as a stiffness
+        // switch at 3 s fall on the same step whatever the physics rate.
+        let rate = self.loaded.scenario.controller.control_rate_hz;
+        let t = self.control_steps_done as f64 / rate;
+        self.state.time_s = t;
         let control_dt = self.controller.dt_secs();
         let (centre, vel, world_from_sensor) = Self::tool_state(
             &self.plant.model,
@@ -402,7 +406,6 @@ impl Simulation {
         let Self {
             plant,
             ws,
-            ws_tool,
             tool,
             environment,
             state,
@@ -412,9 +415,12 @@ impl Simulation {
             ..
         } = self;
         for k in 0..self.substeps {
-            let t_sub = t + f64::from(k) * *physics_dt_secs;
-            let mut ext = |q: &[f64], qd: &[f64]| -> Option<ExternalForce> {
-                let (c, v, _) = Self::tool_state(&plant.model, ws_tool, tool, q, qd);
+            let t_sub = t + f64::from(k) / (rate * f64::from(self.substeps));
+            let mut ext = |ws: &Workspace, _q: &[f64], qd: &[f64]| -> Option<ExternalForce> {
+                let x = ws.world_from_body[tool.body];
+                let c = x.transform_point(tool.ball_centre_in_body);
+                let (v, _) = frame_jacobian(&plant.model, ws, tool.body, tool.ball_centre_in_body)
+                    .velocity(qd, plant.model.dof());
                 let r = environment.reaction(t_sub, c, v);
                 *last_reaction = r;
                 r.in_contact().then_some(ExternalForce {
@@ -471,6 +477,7 @@ impl Simulation {
         self.last_control = control;
         self.last_reaction = reaction;
         self.control_steps_done += 1;
+        self.state.time_s = self.control_steps_done as f64 / rate;
         self.check_divergence()
     }
 

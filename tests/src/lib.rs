@@ -17,23 +17,39 @@ pub fn asset(rel: &str) -> PathBuf {
     repo_root().join("assets").join(rel)
 }
 
-/// The `forcelab` binary of this build. `cargo test --workspace` builds it (the app package's
-/// own integration tests make cargo produce it in the same profile directory as this test).
+/// The `forcelab` binary of this build, brought up to date once per test process: this
+/// package cannot depend on a binary, so `cargo test -p forcelab-tests` alone would otherwise
+/// run a stale one. The build is a no-op when `cargo test --workspace` already built it.
 pub fn forcelab_bin() -> PathBuf {
-    // The test executable lives in target/<profile>/deps/; the binary in target/<profile>/.
-    let exe = std::env::current_exe().unwrap_or_default();
-    let profile_dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .map(Path::to_path_buf)
-        .unwrap_or_default();
-    let bin = profile_dir.join(format!("forcelab{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.exists(),
-        "{} is missing: run the tests with `cargo test --workspace` (or `cargo build -p forcelab` first)",
-        bin.display()
-    );
-    bin
+    static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    BUILT
+        .get_or_init(|| {
+            // The test executable lives in target/<profile>/deps/; the binary in target/<profile>/.
+            let exe = std::env::current_exe().unwrap_or_default();
+            let profile_dir = exe
+                .parent()
+                .and_then(Path::parent)
+                .map(Path::to_path_buf)
+                .unwrap_or_default();
+            let target_dir = profile_dir.parent().map(Path::to_path_buf).unwrap_or_default();
+            let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+            let mut cmd = Command::new(cargo);
+            cmd.args(["build", "--quiet", "-p", "forcelab", "--bin", "forcelab"])
+                .arg("--target-dir")
+                .arg(&target_dir);
+            if profile_dir.file_name().is_some_and(|n| n == "release") {
+                cmd.arg("--release");
+            }
+            let status = cmd
+                .current_dir(repo_root())
+                .status()
+                .unwrap_or_else(|e| panic!("cannot run cargo build: {e}"));
+            assert!(status.success(), "cargo build -p forcelab failed");
+            let bin = profile_dir.join(format!("forcelab{}", std::env::consts::EXE_SUFFIX));
+            assert!(bin.exists(), "{} is missing after cargo build", bin.display());
+            bin
+        })
+        .clone()
 }
 
 /// Result of one run of the binary.

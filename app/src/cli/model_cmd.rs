@@ -39,6 +39,14 @@ pub enum ModelCommand {
         #[arg(long)]
         states: Option<PathBuf>,
     },
+    /// Forward kinematics: every link's world position and axes at joint angles Q.
+    Fk {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Joint angles, rad, comma-separated.
+        #[arg(long, allow_hyphen_values = true)]
+        q: String,
+    },
     /// Median time per call of RNEA, CRBA and forward dynamics over random states.
     Bench {
         #[command(flatten)]
@@ -129,6 +137,11 @@ pub fn run(cmd: ModelCommand, out: &mut impl Write) -> anyhow::Result<()> {
             dynamics(&rigid, &with_rotor, &states, out)
         }
         ModelCommand::Bench { model, iters } => bench(&model.load(None)?, iters, out),
+        ModelCommand::Fk { model, q } => {
+            let m = model.load(None)?;
+            let q = parse_list("q", &q, m.dof())?;
+            fk(&m, &q, out)
+        }
         ModelCommand::Energy {
             model,
             seconds,
@@ -420,6 +433,38 @@ fn dynamics(rigid: &Model, with_rotor: &Model, states: &[JointState], out: &mut 
     Ok(())
 }
 
+#[derive(Serialize)]
+struct LinkPose<'a> {
+    link: &'a str,
+    position_m: [f64; 3],
+    x_axis: [f64; 3],
+    y_axis: [f64; 3],
+    z_axis: [f64; 3],
+}
+
+fn fk(model: &Model, q: &[f64], out: &mut impl Write) -> anyhow::Result<()> {
+    let mut ws = Workspace::new(model);
+    sim_core::dynamics::forward_kinematics(model, &mut ws, q);
+    let poses: Vec<LinkPose<'_>> = model
+        .links
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            let x = sim_core::dynamics::link_pose(model, &ws, i);
+            LinkPose {
+                link: &l.name,
+                position_m: x.translation.to_array(),
+                x_axis: x.rotation.x_axis.to_array(),
+                y_axis: x.rotation.y_axis.to_array(),
+                z_axis: x.rotation.z_axis.to_array(),
+            }
+        })
+        .collect();
+    serde_json::to_writer_pretty(&mut *out, &poses)?;
+    writeln!(out)?;
+    Ok(())
+}
+
 fn bench(model: &Model, iters: usize, out: &mut impl Write) -> anyhow::Result<()> {
     if iters < 1000 {
         bail!("--iters {iters}: use at least 1000 calls for a meaningful median");
@@ -486,7 +531,7 @@ fn energy(model: &Model, seconds: f64, dt: f64, integrator: Integrator, out: &mu
     let mut worst: f64 = 0.0;
     let t0 = Instant::now();
     for _ in 0..steps {
-        plant.step(&mut ws, &mut s, &[0.0; 6], &mut |_, _| None, dt, integrator)?;
+        plant.step(&mut ws, &mut s, &[0.0; 6], &mut |_, _, _| None, dt, integrator)?;
         worst = worst.max((plant.energy(&mut ws, &s.q, &s.qd) - e0).abs());
     }
     let drift = plant.energy(&mut ws, &s.q, &s.qd) - e0;

@@ -193,7 +193,7 @@ impl Surface {
         )?;
         require(
             tool_radius_m.is_finite() && tool_radius_m > 0.0,
-            "tool.radius_m",
+            "robot.tool_radius_m",
             tool_radius_m,
             "a positive radius",
         )?;

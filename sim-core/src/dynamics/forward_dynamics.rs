@@ -19,9 +19,22 @@ pub fn forward_dynamics(
     tau: &[f64],
     ext: &[ExternalForce],
 ) -> Result<JointArray, DynamicsError> {
-    let n = model.dof();
     // One kinematics pass serves both the bias (RNEA at qdd = 0) and the mass matrix.
     update_transforms(model, ws, q, !ext.is_empty());
+    forward_dynamics_from_transforms(model, ws, qd, tau, ext)
+}
+
+/// [`forward_dynamics`] on the transforms already in `ws` (`parent_from_body`, and
+/// `world_from_body` when `ext` is not empty), e.g. after [`crate::dynamics::forward_kinematics`]
+/// at the same q: lets a caller that needed the poses anyway (contact) skip a second pass.
+pub fn forward_dynamics_from_transforms(
+    model: &Model,
+    ws: &mut Workspace,
+    qd: &[f64],
+    tau: &[f64],
+    ext: &[ExternalForce],
+) -> Result<JointArray, DynamicsError> {
+    let n = model.dof();
     let bias = rnea_pass(model, ws, qd, &[0.0; MAX_DOF], ext, model.gravity_world);
     let mut qdd = [0.0; MAX_DOF];
     for i in 0..n {

@@ -15,7 +15,7 @@ mod workspace;
 
 pub use crba::crba;
 pub use fk::{forward_kinematics, link_pose};
-pub use forward_dynamics::forward_dynamics;
+pub use forward_dynamics::{forward_dynamics, forward_dynamics_from_transforms};
 pub use gravity::gravity_torque;
 pub use jacobian::{FrameJacobian, frame_jacobian, frame_jdot_qdot};
 pub use rnea::rnea;

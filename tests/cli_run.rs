@@ -1,0 +1,171 @@
+//! End-to-end tests of `forcelab run` and `forcelab stability`, and of scenario-file errors.
+
+// Test code: an unwrap that fails is a test failure with a clear location.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use forcelab_tests::{forcelab, repo_root, scratch_dir};
+use serde_json::Value;
+
+#[test]
+fn run_prints_metrics_timing_and_writes_the_csv() {
+    let dir = scratch_dir("run-csv");
+    let csv = dir.join("trace.csv");
+    let run = forcelab(&[
+        "run",
+        "assets/scenarios/paper-crack-integral.toml",
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(run.success, "{}", run.stderr);
+    let v: Value = serde_json::from_str(&run.stdout).unwrap();
+    assert_eq!(v["control_steps"], 6000);
+    assert_eq!(v["physics_steps"], 60000);
+    assert!(v["real_time_factor"].as_f64().unwrap() > 1.0);
+    assert!(v["metrics"]["rms_error_moving_n"].as_f64().unwrap() < 1.0);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    for col in [
+        "time_s",
+        "force_desired_n",
+        "force_n",
+        "in_contact",
+        "tip_x_m",
+        "tip_y_m",
+        "tip_z_m",
+        "wall_depth_m",
+        "wall_estimate_m",
+        "tau_0_n_m",
+        "tau_2_n_m",
+    ] {
+        assert!(header.contains(&col), "missing column {col}");
+    }
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 6000);
+    assert!(rows.iter().all(|r| r.len() == header.len()));
+    let idx = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let last = rows.last().unwrap();
+    assert!((last[idx("force_n")] - 20.0).abs() < 0.1);
+    assert_eq!(last[idx("in_contact")], 1.0);
+    // The wall is at x = 0.60 m; the estimate 3 cm inside it, both for the ball's centre.
+    assert!((last[idx("wall_estimate_m")] - (0.60 - 0.005 + 0.03)).abs() < 1e-12);
+}
+
+#[test]
+fn text_report_and_builtin_scenarios() {
+    let run = forcelab(&["run", "builtin:paper-sinusoid"]);
+    assert!(run.success, "{}", run.stderr);
+    for key in [
+        "real-time factor",
+        "first contact",
+        "overshoot",
+        "settling (5 %)",
+        "RMS error moving",
+        "contact losses",
+    ] {
+        assert!(run.stdout.contains(key), "{key} missing from {}", run.stdout);
+    }
+    let bad = forcelab(&["run", "builtin:nope"]);
+    assert!(
+        !bad.success
+            && bad.stderr.contains("no built-in scenario 'nope'")
+            && bad.stderr.contains("paper-crack-integral")
+    );
+}
+
+#[test]
+fn stability_reports_polynomial_poles_and_bounds() {
+    let run = forcelab(&["stability", "assets/scenarios/paper-crack-integral.toml", "--json"]);
+    assert!(run.success, "{}", run.stderr);
+    let v: Value = serde_json::from_str(&run.stdout).unwrap();
+    let s = &v["summary"];
+    assert!((s["gamma_bound_continuous"].as_f64().unwrap() - 0.44).abs() < 1e-12);
+    let cases = s["per_stiffness"].as_array().unwrap();
+    assert_eq!(cases.len(), 2);
+    assert_eq!(
+        cases[0]["continuous_polynomial"][3].as_f64().unwrap(),
+        40_000.0 * 0.3 / 1e-3
+    );
+    assert_eq!(cases[0]["continuous_poles"].as_array().unwrap().len(), 3);
+    let bound = cases[0]["gamma_bound_discrete"].as_f64().unwrap();
+    assert!(bound > 0.3 && bound < 1.0, "{bound}");
+    assert!(s["alpha_bound_at_start"].as_f64().unwrap() > s["alpha"].as_f64().unwrap());
+    let text = forcelab(&["stability", "assets/scenarios/paper-crack-integral.toml"]);
+    assert!(
+        text.stdout
+            .contains("characteristic polynomial  1 s^3 + 440 s^2 + 40000 s + 12000000"),
+        "{}",
+        text.stdout
+    );
+}
+
+fn scenario_error(edit: impl Fn(&str) -> String) -> String {
+    let dir = scratch_dir(&format!("bad-scenario-{}", std::process::id()));
+    let text = std::fs::read_to_string(repo_root().join("assets/scenarios/paper-crack-integral.toml")).unwrap();
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, edit(&text)).unwrap();
+    let run = forcelab(&["run", path.to_str().unwrap()]);
+    assert!(!run.success);
+    let _ = std::fs::remove_dir_all(&dir);
+    run.stderr
+}
+
+/// 1-based line of the first line of the shipped crack scenario that starts with `prefix`.
+fn line_of(prefix: &str) -> usize {
+    let text = std::fs::read_to_string(repo_root().join("assets/scenarios/paper-crack-integral.toml")).unwrap();
+    text.lines().position(|l| l.starts_with(prefix)).unwrap() + 1
+}
+
+#[test]
+fn scenario_errors_give_file_line_column_and_field() {
+    let e = scenario_error(|t| t.replace("duration_s = 6.0", "duration_s = 6.0\nduraton = 1"));
+    assert!(
+        e.contains("bad.toml") && e.contains("line 6") && e.contains("unknown field `duraton`"),
+        "{e}"
+    );
+    let e = scenario_error(|t| t.replace("force_desired_n = 20.0", "force_desired_n = \"twenty\""));
+    assert!(
+        e.contains("bad.toml") && e.contains("force_desired_n") && e.contains("line"),
+        "{e}"
+    );
+    let e = scenario_error(|t| {
+        t.replace(
+            "path = { m = 1.0, b = 440.0, k = 300.0 }",
+            "path = { m = 1.0, b = -440.0, k = 300.0 }",
+        )
+    });
+    let line = line_of("path = { m = 1.0");
+    assert!(
+        e.contains(&format!("bad.toml:{line}:")) && e.contains("controller.gains.path.b: -440 is not a damping >= 0"),
+        "{e}"
+    );
+    let e = scenario_error(|t| t.replace("depth_m = 0.02 ", "depth_m = 0.08 "));
+    assert!(
+        e.contains("environment.surface.thickness_m") && e.contains("thicker than the crack is deep"),
+        "{e}"
+    );
+    let e = scenario_error(|t| {
+        t.replace(
+            "segments = [[0.0, 40000.0], [3.0, 80000.0]]",
+            "segments = [[0.0, 40000.0], [3.0, -80000.0]]",
+        )
+    });
+    assert!(
+        e.contains(&format!("bad.toml:{}:", line_of("segments =")))
+            && e.contains("environment.contact.stiffness.segments[1]"),
+        "{e}"
+    );
+    let e = scenario_error(|t| t.replace("origin_m = [0.60, -0.15, 0.75]", "origin_m = [3.60, -0.15, 0.75]"));
+    assert!(
+        e.contains("environment.placement.origin_m") && e.contains("a surface the arm can reach"),
+        "{e}"
+    );
+    let e = scenario_error(|t| t.replace("physics_rate_hz = 10000.0", "physics_rate_hz = 2500.0"));
+    assert!(
+        e.contains("simulation.physics_rate_hz") && e.contains("integer multiple of the control rate"),
+        "{e}"
+    );
+}
