@@ -3,6 +3,7 @@
 //! same sim-core.
 
 mod cli;
+mod plot;
 mod scenarios;
 
 use std::process::ExitCode;

@@ -30,6 +30,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "puma-curved-sheet",
         include_str!("../../assets/scenarios/puma-curved-sheet.toml"),
     ),
+    (
+        "sweep-flat-wall",
+        include_str!("../../assets/scenarios/sweep-flat-wall.toml"),
+    ),
 ];
 
 /// Loads a scenario file, or a shipped one by `builtin:NAME`.

@@ -52,6 +52,19 @@ impl JointMatrix {
         self.n
     }
 
+    /// Sets the dimension without clearing (for algorithms that then write every entry).
+    pub(crate) fn set_dim(&mut self, n: usize) {
+        self.n = n.min(MAX_DOF);
+    }
+
+    /// Copies the lower triangle (diagonal included) of `other`'s n x n block, and its size.
+    pub(crate) fn copy_lower_from(&mut self, other: &Self) {
+        self.n = other.n;
+        for r in 0..other.n {
+            self.data[r][..=r].copy_from_slice(&other.data[r][..=r]);
+        }
+    }
+
     /// Entry (row, col).
     #[inline]
     pub fn get(&self, row: usize, col: usize) -> f64 {

@@ -259,6 +259,16 @@ pub enum ScenarioError {
         /// What is wrong and what was expected.
         message: String,
     },
+    /// A parameter set from outside the file (a sweep) is unknown or out of range.
+    #[error("{file}: parameter {field}: {message}")]
+    Parameter {
+        /// The scenario file.
+        file: String,
+        /// The parameter name(s).
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 /// A parsed scenario with where it came from (for relative paths and messages).
@@ -474,4 +484,188 @@ pub fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     Some((line, column))
+}
+
+/// Short names for parameters a sweep often varies, mapped to their paths.
+pub const PARAMETER_ALIASES: &[(&str, &str)] = &[
+    ("controller.gamma", "controller.law.gamma"),
+    ("controller.alpha", "controller.inner_loop.alpha"),
+    ("environment.stiffness", "environment.contact.stiffness"),
+    ("task.force_desired", "task.force_desired_n"),
+];
+
+/// A copy of `loaded` with numeric parameters replaced, given as dotted TOML paths (or an
+/// alias from [`PARAMETER_ALIASES`]; `environment.stiffness` makes the stiffness constant).
+/// Unknown paths and values out of range are errors naming the parameter.
+pub fn with_overrides(loaded: &LoadedScenario, overrides: &[(String, f64)]) -> Result<LoadedScenario, ScenarioError> {
+    let invalid = |field: &str, message: String| ScenarioError::Parameter {
+        file: loaded.source_name.clone(),
+        field: field.to_string(),
+        message,
+    };
+    let mut table: toml::Table = loaded.text.parse().map_err(|e: toml::de::Error| ScenarioError::Parse {
+        file: loaded.source_name.clone(),
+        message: e.to_string(),
+    })?;
+    for (name, value) in overrides {
+        let path = PARAMETER_ALIASES
+            .iter()
+            .find(|(a, _)| a == name)
+            .map_or(name.as_str(), |(_, p)| p);
+        let parts: Vec<&str> = path.split('.').collect();
+        let Some((last, parents)) = parts.split_last() else {
+            return Err(invalid(name, "empty parameter name".into()));
+        };
+        let mut t = &mut table;
+        for p in parents {
+            let keys = t.keys().cloned().collect::<Vec<_>>().join(", ");
+            t = match t.get_mut(*p) {
+                Some(toml::Value::Table(inner)) => inner,
+                _ => {
+                    return Err(invalid(
+                        name,
+                        format!("unknown parameter: no table '{p}' here (keys: {keys})"),
+                    ));
+                }
+            };
+        }
+        if path == "environment.contact.stiffness" {
+            let mut constant = toml::Table::new();
+            constant.insert("kind".into(), toml::Value::String("constant".into()));
+            constant.insert("stiffness_n_per_m".into(), toml::Value::Float(*value));
+            t.insert((*last).to_string(), toml::Value::Table(constant));
+            continue;
+        }
+        match t.get(*last) {
+            Some(toml::Value::Float(_)) => {
+                t.insert((*last).to_string(), toml::Value::Float(*value));
+            }
+            // An absent key takes the narrowest type: integral values as integers (which serde
+            // also accepts for float fields), others as floats.
+            None if value.fract() == 0.0 && value.abs() <= 9.0e15 => {
+                // Checked: an exact integer within i64's range.
+                t.insert((*last).to_string(), toml::Value::Integer(*value as i64));
+            }
+            None => {
+                t.insert((*last).to_string(), toml::Value::Float(*value));
+            }
+            Some(toml::Value::Integer(_)) => {
+                if value.fract() != 0.0 || value.abs() > 9.0e15 {
+                    return Err(invalid(
+                        name,
+                        format!("{value} is not an integer, which this parameter needs"),
+                    ));
+                }
+                // Checked above: an exact integer within i64's range.
+                t.insert((*last).to_string(), toml::Value::Integer(*value as i64));
+            }
+            Some(other) => return Err(invalid(name, format!("is a {}, not a number", other.type_str()))),
+        }
+    }
+    let text = toml::to_string(&table).map_err(|e| invalid("", e.to_string()))?;
+    let scenario: Scenario = toml::from_str(&text).map_err(|e| {
+        let names: Vec<&str> = overrides.iter().map(|(n, _)| n.as_str()).collect();
+        invalid(
+            &names.join(", "),
+            format!("not a valid scenario with these parameters: {}", e.message()),
+        )
+    })?;
+    let out = LoadedScenario {
+        scenario,
+        source_name: loaded.source_name.clone(),
+        base_dir: loaded.base_dir.clone(),
+        text,
+    };
+    validate(&out).map_err(|e| match e {
+        ScenarioError::Invalid { field, message, .. } => ScenarioError::Parameter {
+            file: loaded.source_name.clone(),
+            field,
+            message,
+        },
+        other => other,
+    })?;
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = r#"
+name = "t"
+duration_s = 1.0
+[robot]
+urdf = "builtin:puma560"
+initial_q_rad = [0.0, 0.5, -3.3]
+tool_radius_m = 0.005
+[environment]
+surface = { kind = "flat" }
+placement = { origin_m = [0.6, -0.15, 0.75], normal = [-1.0, 0.0, 0.0], path_direction = [0.0, 0.0, -1.0], x_range_m = [-0.2, 0.2], half_width_m = 0.1 }
+contact = { stiffness = { kind = "piecewise_time", segments = [[0.0, 40000.0], [3.0, 80000.0]] } }
+[task]
+force_desired_n = 20.0
+wall_estimate_offset_m = 0.03
+path = { start_time_s = 0.0, speed_m_per_s = 0.03, length_m = 0.1 }
+[controller]
+control_rate_hz = 1000.0
+law = { kind = "proposed", gamma = 0.3 }
+inner_loop = { kind = "tde", alpha = 2.0 }
+gains = { force = { m = 1.0, b = 440.0, k = 300.0 }, lateral = { m = 1.0, b = 40.0, k = 100.0 }, path = { m = 1.0, b = 440.0, k = 300.0 } }
+"#;
+
+    #[test]
+    fn locate_finds_nested_values_and_array_items() {
+        assert_eq!(locate(TEXT, "duration_s"), Some((3, 14)));
+        let (line, col) = locate(TEXT, "environment.contact.stiffness.segments[1]").unwrap();
+        assert_eq!(line, 11);
+        assert_eq!(&TEXT.lines().nth(line - 1).unwrap()[col - 1..col + 12], "[3.0, 80000.0");
+        let (line, _) = locate(TEXT, "controller.gains.path.b").unwrap();
+        assert_eq!(line, 20);
+        // A missing leaf points at its deepest existing parent.
+        assert_eq!(
+            locate(TEXT, "task.nope").map(|p| p.0),
+            locate(TEXT, "task").map(|p| p.0)
+        );
+    }
+
+    #[test]
+    fn overrides_set_values_aliases_and_reject_unknown_names() {
+        let base = load_str(TEXT, "t.toml", Path::new(".")).unwrap();
+        let l = with_overrides(
+            &base,
+            &[
+                ("controller.gamma".into(), 0.1),
+                ("environment.stiffness".into(), 5e4),
+                ("seed".into(), 7.0),
+            ],
+        )
+        .unwrap();
+        assert_eq!(l.scenario.controller.law, ForceLaw::Proposed { gamma: 0.1 });
+        assert_eq!(
+            l.scenario.environment.contact.stiffness,
+            crate::contact::StiffnessSchedule::Constant { stiffness_n_per_m: 5e4 }
+        );
+        assert_eq!(l.scenario.seed, 7);
+        let e = with_overrides(&base, &[("controller.gains.force.c".into(), 1.0)])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("controller.gains.force.c") && e.contains("unknown field `c`"),
+            "{e}"
+        );
+        let e = with_overrides(&base, &[("controler.gamma".into(), 1.0)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown parameter: no table 'controler'"), "{e}");
+        let e = with_overrides(&base, &[("controller.gains.force.b".into(), -1.0)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("controller.gains.force.b: -1 is not a damping >= 0"), "{e}");
+        let e = with_overrides(&base, &[("seed".into(), 1.5)]).unwrap_err().to_string();
+        assert!(e.contains("parameter seed") && e.contains("expected u64"), "{e}");
+        let e = with_overrides(&base, &[("duration_s".into(), -1.0)])
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "t.toml: parameter duration_s: -1 is not a positive duration in s");
+    }
 }

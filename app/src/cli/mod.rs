@@ -1,8 +1,10 @@
 //! Command-line parsing and dispatch. Each subcommand lives in its own module and writes to the
 //! given writer, so the integration tests can run the binary and read plain text or JSON.
 
+mod figures_cmd;
 mod model_cmd;
 mod run_cmd;
+mod sweep_cmd;
 
 use std::io::Write;
 
@@ -31,6 +33,17 @@ enum Command {
         /// Write the trace (one row per control step) to this CSV file.
         #[arg(long)]
         csv: Option<std::path::PathBuf>,
+        /// Plot force and position against time to this PNG.
+        #[arg(long)]
+        plot: Option<std::path::PathBuf>,
+    },
+    /// Run a grid of scenario variants in parallel; one CSV row per run.
+    Sweep(sweep_cmd::SweepCommand),
+    /// Run every paper scenario and write fig2.png ... fig8.png and report.md.
+    Figures {
+        /// Output directory.
+        #[arg(long, default_value = "figures")]
+        out: std::path::PathBuf,
     },
     /// The force loop's characteristic polynomial, poles and bounds for a scenario.
     Stability {
@@ -46,7 +59,14 @@ enum Command {
 pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
     match cli.command {
         Command::Model(cmd) => model_cmd::run(cmd, out),
-        Command::Run { scenario, json, csv } => run_cmd::run(&scenario, json, csv.as_ref(), out),
+        Command::Run {
+            scenario,
+            json,
+            csv,
+            plot,
+        } => run_cmd::run(&scenario, json, csv.as_ref(), plot.as_ref(), out),
+        Command::Sweep(cmd) => sweep_cmd::run(cmd, out),
+        Command::Figures { out: dir } => figures_cmd::run(&dir, out),
         Command::Stability { scenario, json } => run_cmd::stability(&scenario, json, out),
     }
 }

@@ -30,13 +30,26 @@ struct RunReport<'a> {
 }
 
 /// Runs a scenario; writes the CSV (also when the run stops early) and prints the report.
-pub fn run(path: &Path, json: bool, csv: Option<&PathBuf>, out: &mut impl Write) -> anyhow::Result<()> {
+pub fn run(
+    path: &Path,
+    json: bool,
+    csv: Option<&PathBuf>,
+    plot: Option<&PathBuf>,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
     let mut sim = build(path)?;
+    // Outputs that cannot be created fail before the run, not after it.
+    for p in [csv, plot].into_iter().flatten() {
+        std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+    }
     let t0 = Instant::now();
     let result = sim.run();
     let wall_s = t0.elapsed().as_secs_f64();
     if let Some(csv_path) = csv {
         write_csv(&sim, csv_path)?;
+    }
+    if let Some(png) = plot {
+        crate::plot::run_plot(&sim.trace.rows, &sim.loaded.scenario.name, png)?;
     }
     let metrics = sim.metrics();
     let control_steps = sim.control_steps_done();

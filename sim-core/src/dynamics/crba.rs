@@ -80,7 +80,8 @@ pub(crate) fn crba_pass(model: &Model, ws: &mut Workspace) {
         ws.composite[i] = Composite::of(&model.bodies[i]).plus(&child);
     }
     let m = &mut ws.mass_matrix;
-    *m = JointMatrix::zeros(n);
+    // Every entry of the n x n block is written below.
+    m.set_dim(n);
     for i in 0..n {
         let ci = &ws.composite[i];
         let s = model.joints[i].axis;

@@ -41,7 +41,8 @@ pub fn forward_dynamics_from_transforms(
         qdd[i] = tau[i] - bias[i];
     }
     crba_pass(model, ws);
-    ws.cholesky = ws.mass_matrix;
+    // Cholesky reads only the lower triangle.
+    ws.cholesky.copy_lower_from(&ws.mass_matrix);
     ws.cholesky
         .cholesky_in_place()
         .map_err(|e| DynamicsError::MassMatrixNotPositiveDefinite {

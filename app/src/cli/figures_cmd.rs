@@ -1,0 +1,143 @@
+//! `forcelab figures`: runs the paper's scenarios and writes fig2.png ... fig8.png in the
+//! paper's layout, plus report.md with each figure's metrics next to the paper's claims.
+
+use std::io::Write;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::Context;
+use rayon::prelude::*;
+use sim_core::metrics::Metrics;
+use sim_core::sim::Simulation;
+
+/// (figure, scenario, kind, what the paper says).
+const FIGURES: &[(&str, &str, &str, &str)] = &[
+    (
+        "fig2",
+        "paper-crack-no-integral",
+        "force",
+        "good force tracking on the flat; notable error along the crack",
+    ),
+    (
+        "fig3",
+        "paper-crack-integral",
+        "force",
+        "with the integral (gamma = 0.3) the crack is tracked well",
+    ),
+    (
+        "fig4",
+        "paper-crack-integral",
+        "position",
+        "the tip follows the real wall; the estimate lies 0.03 m inside",
+    ),
+    (
+        "fig5",
+        "paper-sinusoid",
+        "force",
+        "excellent force tracking on the sinusoid (gamma = 0.2)",
+    ),
+    ("fig6", "paper-sinusoid", "position", "excellent position tracking"),
+    (
+        "fig7",
+        "puma-flat-surface",
+        "force",
+        "~60 % overshoot at contact, settles to 20 N in ~2 s, within 20 % while moving",
+    ),
+    (
+        "fig8",
+        "puma-curved-sheet",
+        "force",
+        "~60 % overshoot at contact, settles to 20 N in ~2 s, within 20 % while moving",
+    ),
+];
+
+struct Done {
+    name: &'static str,
+    sim: Simulation,
+    metrics: Metrics,
+    error: Option<String>,
+    wall_s: f64,
+}
+
+fn opt(v: Option<f64>, unit: &str) -> String {
+    v.map_or_else(|| "-".into(), |x| format!("{x:.3} {unit}"))
+}
+
+pub fn run(dir: &Path, out: &mut impl Write) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create the output directory {}", dir.display()))?;
+    let mut names: Vec<&'static str> = FIGURES.iter().map(|f| f.1).collect();
+    names.dedup();
+    let t0 = Instant::now();
+    let runs: Vec<anyhow::Result<Done>> = names
+        .par_iter()
+        .map(|&name| {
+            let mut sim = super::run_cmd::build(Path::new(&format!("builtin:{name}")))?;
+            let t = Instant::now();
+            let error = sim.run().err().map(|e| e.to_string());
+            let metrics = sim.metrics();
+            Ok(Done {
+                name,
+                sim,
+                metrics,
+                error,
+                wall_s: t.elapsed().as_secs_f64(),
+            })
+        })
+        .collect();
+    let runs: Vec<Done> = runs.into_iter().collect::<anyhow::Result<_>>()?;
+    let find = |name: &str| runs.iter().find(|d| d.name == name);
+    let mut report = String::from("# ForceLab: the paper's figures, reproduced\n\n");
+    report.push_str("Written by `forcelab figures`. Each row: the scenario behind the figure, the measured metrics, and what the paper reports. docs/paper-reproduction.md explains the numbers.\n\n");
+    report.push_str("| figure | scenario | first contact | overshoot | settling (5 %) | steady error | RMS error moving | max error moving | contact losses | paper |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    for (fig, name, kind, claim) in FIGURES {
+        let Some(d) = find(name) else { continue };
+        let title = format!(
+            "{} ({}): {}",
+            fig.replace("fig", "Fig. "),
+            name,
+            if *kind == "force" {
+                "contact force"
+            } else {
+                "tip against the wall"
+            }
+        );
+        let path = dir.join(format!("{fig}.png"));
+        if *kind == "force" {
+            crate::plot::force_figure(&d.sim.trace.rows, &title, &path)?;
+        } else {
+            crate::plot::position_figure(&d.sim.trace.rows, &title, &path)?;
+        }
+        let m = &d.metrics;
+        report.push_str(&format!(
+            "| [{fig}]({fig}.png) | `{name}` | {} | {} | {} | {:.3} N | {} | {} | {} | {claim} |\n",
+            opt(m.first_contact_time_s, "s"),
+            opt(m.overshoot_percent, "%"),
+            opt(m.settling_time_s, "s"),
+            m.steady_state_error_n,
+            opt(m.rms_error_moving_n, "N"),
+            opt(m.max_abs_error_moving_percent, "% of f_d"),
+            m.contact_losses,
+        ));
+        writeln!(out, "wrote {}", path.display())?;
+    }
+    report.push_str("\n| scenario | simulated | wall time | error |\n|---|---|---|---|\n");
+    for d in &runs {
+        report.push_str(&format!(
+            "| `{}` | {:.1} s | {:.3} s | {} |\n",
+            d.name,
+            d.sim.state.time_s,
+            d.wall_s,
+            d.error.as_deref().unwrap_or("none")
+        ));
+    }
+    let report_path = dir.join("report.md");
+    std::fs::write(&report_path, report).with_context(|| format!("cannot write {}", report_path.display()))?;
+    writeln!(
+        out,
+        "wrote {} ({} scenarios in {:.2} s)",
+        report_path.display(),
+        runs.len(),
+        t0.elapsed().as_secs_f64()
+    )?;
+    Ok(())
+}

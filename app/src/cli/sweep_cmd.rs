@@ -1,0 +1,416 @@
+//! `forcelab sweep`: a grid of scenario variants run in parallel (rayon), one CSV row per run,
+//! deterministic whatever the number of threads; `--shard I/N` runs a deterministic part of the
+//! grid (for Slurm array jobs or Kubernetes Indexed Jobs) and `sweep merge` joins the parts.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use clap::{Args, Subcommand};
+use rayon::prelude::*;
+use sim_core::scenario::{self, LoadedScenario};
+use sim_core::sim::Simulation;
+
+#[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct SweepCommand {
+    #[command(subcommand)]
+    merge: Option<SweepSub>,
+    /// Scenario TOML file, or builtin:NAME.
+    scenario: Option<PathBuf>,
+    /// A swept parameter: NAME=START:STOP:STEP (STOP included), e.g. controller.gamma=0:0.6:0.05.
+    #[arg(long = "grid", value_name = "NAME=START:STOP:STEP")]
+    grids: Vec<String>,
+    /// Results CSV.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Heat map of --metric over the first two grid parameters.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// The metric the heat map shows (a results column).
+    #[arg(long, default_value = "rms_error_moving_n")]
+    metric: String,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Run only part I of N of the grid (1-based), e.g. 3/8.
+    #[arg(long)]
+    shard: Option<String>,
+}
+
+#[derive(Debug, Subcommand)]
+enum SweepSub {
+    /// Join shard CSVs into one, checking that every grid point is there exactly once.
+    Merge {
+        /// The merged CSV.
+        out: PathBuf,
+        /// The shards.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+    },
+}
+
+/// One swept parameter.
+#[derive(Debug, Clone)]
+struct Axis {
+    name: String,
+    values: Vec<f64>,
+}
+
+fn parse_axis(spec: &str) -> anyhow::Result<Axis> {
+    let Some((name, range)) = spec.split_once('=') else {
+        bail!("--grid {spec:?}: expected NAME=START:STOP:STEP");
+    };
+    let parts: Vec<&str> = range.split(':').collect();
+    let [start, stop, step] = parts.as_slice() else {
+        bail!("--grid {spec:?}: expected START:STOP:STEP after '=', got {range:?}");
+    };
+    let num = |what: &str, s: &str| -> anyhow::Result<f64> {
+        let v: f64 = s
+            .trim()
+            .parse()
+            .with_context(|| format!("--grid {spec:?}: {what} '{s}' is not a number"))?;
+        if !v.is_finite() {
+            bail!("--grid {spec:?}: {what} must be finite");
+        }
+        Ok(v)
+    };
+    let (start, stop, step) = (num("START", start)?, num("STOP", stop)?, num("STEP", step)?);
+    if step <= 0.0 {
+        bail!("--grid {spec:?}: STEP must be positive");
+    }
+    if stop < start {
+        bail!("--grid {spec:?}: the range is reversed (STOP {stop} < START {start})");
+    }
+    let count = ((stop - start) / step + 1e-9).floor() as usize + 1;
+    if count > 1_000_000 {
+        bail!("--grid {spec:?}: {count} values is too many");
+    }
+    // Values from the index, not by accumulation, so they are exact multiples of the step.
+    let values = (0..count).map(|i| start + step * i as f64).collect();
+    Ok(Axis {
+        name: name.trim().to_string(),
+        values,
+    })
+}
+
+fn parse_shard(s: &str) -> anyhow::Result<(usize, usize)> {
+    let parse = || -> Option<(usize, usize)> {
+        let (i, n) = s.split_once('/')?;
+        Some((i.trim().parse().ok()?, n.trim().parse().ok()?))
+    };
+    match parse() {
+        Some((i, n)) if n >= 1 && (1..=n).contains(&i) => Ok((i, n)),
+        _ => bail!("--shard {s:?}: expected I/N with 1 <= I <= N, e.g. 3/8"),
+    }
+}
+
+/// The metric columns, in order.
+const METRICS: [&str; 9] = [
+    "first_contact_time_s",
+    "impact_peak_n",
+    "overshoot_percent",
+    "settling_time_s",
+    "steady_state_error_n",
+    "rms_error_moving_n",
+    "max_abs_error_moving_n",
+    "contact_losses",
+    "wall_s",
+];
+
+struct Row {
+    index: usize,
+    params: Vec<f64>,
+    status: &'static str,
+    metrics: [Option<f64>; 9],
+    message: String,
+}
+
+fn run_point(base: &LoadedScenario, axes: &[Axis], index: usize) -> Row {
+    let params = point(axes, index);
+    let overrides: Vec<(String, f64)> = axes.iter().zip(&params).map(|(a, v)| (a.name.clone(), *v)).collect();
+    let mut row = Row {
+        index,
+        params,
+        status: "stable",
+        metrics: [None; 9],
+        message: String::new(),
+    };
+    let t0 = Instant::now();
+    let built = scenario::with_overrides(base, &overrides)
+        .map_err(|e| e.to_string())
+        .and_then(|l| Simulation::new(l).map_err(|e| e.to_string()));
+    let mut sim = match built {
+        Ok(sim) => sim,
+        Err(e) => {
+            row.status = "invalid";
+            row.message = e;
+            return row;
+        }
+    };
+    if let Err(e) = sim.run() {
+        row.status = "diverged";
+        row.message = e.to_string();
+    }
+    let m = sim.metrics();
+    if row.status == "stable" && m.contact_losses > 0 {
+        row.status = "bouncing";
+    }
+    row.metrics = [
+        m.first_contact_time_s,
+        m.impact_peak_n,
+        m.overshoot_percent,
+        m.settling_time_s,
+        Some(m.steady_state_error_n),
+        m.rms_error_moving_n,
+        m.max_abs_error_moving_n,
+        Some(m.contact_losses as f64),
+        Some(t0.elapsed().as_secs_f64()),
+    ];
+    row
+}
+
+/// Grid point `index` in row-major order (the first axis varies slowest).
+fn point(axes: &[Axis], mut index: usize) -> Vec<f64> {
+    let mut out = vec![0.0; axes.len()];
+    for (k, a) in axes.iter().enumerate().rev() {
+        out[k] = a.values[index % a.values.len()];
+        index /= a.values.len();
+    }
+    out
+}
+
+fn header(axes: &[Axis]) -> String {
+    let mut h = String::from("index");
+    for a in axes {
+        h.push(',');
+        h.push_str(&a.name);
+    }
+    h.push_str(",status");
+    for m in METRICS {
+        h.push(',');
+        h.push_str(m);
+    }
+    h.push_str(",message");
+    h
+}
+
+fn csv_line(r: &Row) -> String {
+    let mut s = r.index.to_string();
+    for p in &r.params {
+        s.push(',');
+        s.push_str(&p.to_string());
+    }
+    s.push(',');
+    s.push_str(r.status);
+    for m in &r.metrics {
+        s.push(',');
+        if let Some(v) = m {
+            s.push_str(&v.to_string());
+        }
+    }
+    // Messages are free text: quote them for CSV.
+    s.push_str(&format!(",\"{}\"", r.message.replace('"', "'")));
+    s
+}
+
+pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
+    if let Some(SweepSub::Merge { out: merged, shards }) = cmd.merge {
+        return merge(&merged, &shards, out);
+    }
+    let Some(scenario_path) = cmd.scenario else {
+        bail!("give a scenario: forcelab sweep SCENARIO --grid NAME=START:STOP:STEP --out results.csv");
+    };
+    let Some(out_path) = cmd.out else {
+        bail!("give the results file with --out results.csv");
+    };
+    if cmd.grids.is_empty() {
+        bail!("give at least one --grid NAME=START:STOP:STEP");
+    }
+    let axes: Vec<Axis> = cmd.grids.iter().map(|g| parse_axis(g)).collect::<anyhow::Result<_>>()?;
+    let base = crate::scenarios::load(&scenario_path)?;
+    // Every parameter name must exist before any work starts: try the grid's first point.
+    let first: Vec<(String, f64)> = axes.iter().map(|a| (a.name.clone(), a.values[0])).collect();
+    scenario::with_overrides(&base, &first).with_context(|| format!("sweeping {}", scenario_path.display()))?;
+    if cmd.plot.is_some() && !METRICS.contains(&cmd.metric.as_str()) {
+        bail!("--metric {:?}: expected one of {}", cmd.metric, METRICS.join(", "));
+    }
+    if cmd.plot.is_some() && axes.len() < 2 {
+        bail!("--plot needs two --grid parameters (x and y of the map)");
+    }
+    let total: usize = axes.iter().map(|a| a.values.len()).product();
+    let (shard_i, shard_n) = cmd.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((1, 1));
+    let indices: Vec<usize> = (0..total).filter(|k| k % shard_n == shard_i - 1).collect();
+    // Fail on an unwritable output before running anything.
+    let mut file = std::io::BufWriter::new(
+        std::fs::File::create(&out_path).with_context(|| format!("cannot create {}", out_path.display()))?,
+    );
+    if let Some(p) = &cmd.plot {
+        std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+    }
+    let threads = cmd
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if threads == 0 {
+        bail!("--jobs 0: use at least one thread");
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the worker threads")?;
+    let bar = indicatif::ProgressBar::new(indices.len() as u64);
+    if !std::io::stdout().is_terminal() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let t0 = Instant::now();
+    let rows: Vec<Row> = pool.install(|| {
+        indices
+            .par_iter()
+            .map(|&k| {
+                let r = run_point(&base, &axes, k);
+                bar.inc(1);
+                r
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let wall = t0.elapsed().as_secs_f64();
+    writeln!(file, "{}", header(&axes)).with_context(|| format!("writing {}", out_path.display()))?;
+    for r in &rows {
+        writeln!(file, "{}", csv_line(r)).with_context(|| format!("writing {}", out_path.display()))?;
+    }
+    file.flush()
+        .with_context(|| format!("writing {}", out_path.display()))?;
+    let busy: f64 = rows.iter().filter_map(|r| r.metrics[8]).sum();
+    let count = |s: &str| rows.iter().filter(|r| r.status == s).count();
+    writeln!(
+        out,
+        "{} runs (shard {shard_i}/{shard_n} of {total}) on {threads} threads in {wall:.2} s: {:.1} ms per run",
+        rows.len(),
+        1e3 * wall / rows.len().max(1) as f64
+    )?;
+    writeln!(
+        out,
+        "parallel efficiency {:.1} % (sum of run times {busy:.2} s / (threads x wall))",
+        100.0 * busy / (threads as f64 * wall).max(1e-12)
+    )?;
+    writeln!(
+        out,
+        "stable {}, bouncing {}, diverged {}, invalid {}",
+        count("stable"),
+        count("bouncing"),
+        count("diverged"),
+        count("invalid")
+    )?;
+    writeln!(out, "results: {}", out_path.display())?;
+    if let Some(p) = &cmd.plot {
+        let boundary = analytic_boundary(&base, &axes);
+        let metric_col = METRICS.iter().position(|m| *m == cmd.metric).unwrap_or(5);
+        let cells: Vec<crate::plot::Cell> = rows
+            .iter()
+            .map(|r| crate::plot::Cell {
+                x: r.params[0],
+                y: r.params[1],
+                value: r.metrics[metric_col],
+                diverged: matches!(r.status, "diverged" | "bouncing" | "invalid"),
+            })
+            .collect();
+        crate::plot::heat_map(&cells, (&axes[0].name, &axes[1].name, &cmd.metric), &boundary, p)?;
+        writeln!(
+            out,
+            "map: {}{}",
+            p.display(),
+            if boundary.is_empty() {
+                " (no analytic boundary for these parameters)"
+            } else {
+                " (with the analytic gamma bound)"
+            }
+        )?;
+    }
+    Ok(())
+}
+
+/// The discrete gamma bound against the other axis, when one axis is gamma and the other the
+/// environment stiffness: (x, y) points of the boundary in the map's axes.
+fn analytic_boundary(base: &LoadedScenario, axes: &[Axis]) -> Vec<(f64, f64)> {
+    let is_gamma = |n: &str| n == "controller.gamma" || n == "controller.law.gamma";
+    let is_stiffness = |n: &str| n == "environment.stiffness";
+    let (gamma_axis, k_axis) = match (&axes[0].name, &axes[1].name) {
+        (a, b) if is_gamma(a) && is_stiffness(b) => (0, 1),
+        (a, b) if is_stiffness(a) && is_gamma(b) => (1, 0),
+        _ => return Vec::new(),
+    };
+    let ks = &axes[k_axis].values;
+    let samples: Vec<f64> = (0..=20)
+        .map(|i| ks[0] + (ks[ks.len() - 1] - ks[0]) * f64::from(i) / 20.0)
+        .collect();
+    samples
+        .par_iter()
+        .filter_map(|&k| {
+            let l = scenario::with_overrides(
+                base,
+                &[("environment.stiffness".into(), k), ("controller.gamma".into(), 0.0)],
+            )
+            .ok()?;
+            let bound = Simulation::new(l)
+                .ok()?
+                .stability()
+                .per_stiffness
+                .first()?
+                .gamma_bound_discrete?;
+            Some(if gamma_axis == 0 { (bound, k) } else { (k, bound) })
+        })
+        .collect()
+}
+
+fn merge(out_path: &Path, shards: &[PathBuf], out: &mut impl Write) -> anyhow::Result<()> {
+    let mut header: Option<String> = None;
+    let mut rows: Vec<(usize, String)> = Vec::new();
+    for s in shards {
+        let text = std::fs::read_to_string(s).with_context(|| format!("cannot read shard {}", s.display()))?;
+        let mut lines = text.lines();
+        let Some(h) = lines.next() else {
+            bail!("{}: empty file, expected a sweep CSV", s.display());
+        };
+        match &header {
+            None => header = Some(h.to_string()),
+            Some(prev) if prev != h => bail!(
+                "{}: its columns differ from the first shard's (different grids?)",
+                s.display()
+            ),
+            _ => {}
+        }
+        for (n, line) in lines.enumerate() {
+            let index: usize = line
+                .split(',')
+                .next()
+                .and_then(|i| i.parse().ok())
+                .with_context(|| format!("{}:{}: no grid index in the first column", s.display(), n + 2))?;
+            rows.push((index, line.to_string()));
+        }
+    }
+    rows.sort_by_key(|r| r.0);
+    if let Some(w) = rows.windows(2).find(|w| w[0].0 == w[1].0) {
+        bail!("grid point {} appears in more than one shard", w[0].0);
+    }
+    if let Some((k, _)) = rows.iter().enumerate().find(|(k, r)| *k != r.0) {
+        bail!("grid point {k} is missing from the shards (is a shard absent?)");
+    }
+    let mut f = std::io::BufWriter::new(
+        std::fs::File::create(out_path).with_context(|| format!("cannot create {}", out_path.display()))?,
+    );
+    writeln!(f, "{}", header.unwrap_or_default())?;
+    for (_, line) in &rows {
+        writeln!(f, "{line}")?;
+    }
+    f.flush().with_context(|| format!("writing {}", out_path.display()))?;
+    writeln!(
+        out,
+        "merged {} rows from {} shards into {}",
+        rows.len(),
+        shards.len(),
+        out_path.display()
+    )?;
+    Ok(())
+}

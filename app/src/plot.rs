@@ -1,0 +1,361 @@
+//! PNG figures with plotters: a run's force and position against time, the paper's figure
+//! layouts, and sweep heat maps. Everything here reads finished traces; nothing simulates.
+
+use std::path::Path;
+
+use anyhow::{Context, anyhow};
+use plotters::prelude::*;
+use sim_core::trace::TraceRow;
+
+/// Figure size in pixels.
+pub const SIZE: (u32, u32) = (1000, 700);
+
+const MEASURED: RGBColor = RGBColor(31, 119, 180);
+const DESIRED: RGBColor = RGBColor(214, 39, 40);
+const WALL: RGBColor = RGBColor(60, 60, 60);
+const ESTIMATE: RGBColor = RGBColor(255, 127, 14);
+
+/// A line of a position plot: label, colour, and the trace value it draws.
+type Series = (&'static str, RGBColor, fn(&TraceRow) -> f64);
+
+/// The real wall, the estimated wall and the tip, along the force axis.
+const POSITION_SERIES: [Series; 3] = [
+    ("real wall", WALL, |r| r.wall_depth_m),
+    ("estimated wall", ESTIMATE, |r| r.wall_estimate_m),
+    ("tip", MEASURED, |r| r.tip_force_axis_m),
+];
+
+fn plot_err(path: &Path) -> impl Fn(String) -> anyhow::Error + '_ {
+    move |e| anyhow!("cannot draw {}: {e}", path.display())
+}
+
+fn range(values: impl Iterator<Item = f64>, pad_frac: f64) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * pad_frac).max(1e-6);
+    (lo - pad, hi + pad)
+}
+
+type Chart<'a, DB> =
+    ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
+
+/// A titled chart with light grid lines and axis labels: the frame every figure here shares.
+fn chart_on<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    (x_desc, y_desc): (&str, &str),
+) -> Result<Chart<'a, DB>, String>
+where
+    DB::ErrorType: 'static,
+{
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x, y)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .light_line_style(RGBColor(238, 238, 238))
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(chart)
+}
+
+/// Draws the legend box.
+fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>, position: SeriesLabelPosition) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| e.to_string())
+}
+
+/// Force panel: desired (dashed) and measured (solid) normal force against time.
+fn force_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    rows: &[TraceRow],
+    title: &str,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let t_end = rows.last().map_or(1.0, |r| r.time_s);
+    let (lo, hi) = range(rows.iter().flat_map(|r| [r.force_n, r.force_desired_n, 0.0]), 0.08);
+    let mut chart = chart_on(area, title, 0.0..t_end, lo..hi, ("time (s)", "normal force (N)"))?;
+    chart
+        .draw_series(DashedLineSeries::new(
+            rows.iter().map(|r| (r.time_s, r.force_desired_n)),
+            10,
+            6,
+            DESIRED.stroke_width(2),
+        ))
+        .map_err(|e| e.to_string())?
+        .label("desired")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], DESIRED.stroke_width(2)));
+    chart
+        .draw_series(LineSeries::new(
+            rows.iter().map(|r| (r.time_s, r.force_n)),
+            MEASURED.stroke_width(2),
+        ))
+        .map_err(|e| e.to_string())?
+        .label("measured")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], MEASURED.stroke_width(2)));
+    legend(&mut chart, SeriesLabelPosition::LowerRight)?;
+    Ok(())
+}
+
+/// Position panel: the tip, the real wall and the estimated wall along the force axis.
+fn position_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    rows: &[TraceRow],
+    title: &str,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let t_end = rows.last().map_or(1.0, |r| r.time_s);
+    let (lo, hi) = range(
+        rows.iter()
+            .flat_map(|r| [r.tip_force_axis_m, r.wall_depth_m, r.wall_estimate_m]),
+        0.08,
+    );
+    let mut chart = chart_on(
+        area,
+        title,
+        0.0..t_end,
+        lo..hi,
+        ("time (s)", "along the force axis (m)"),
+    )?;
+    for (label, color, f) in POSITION_SERIES {
+        chart
+            .draw_series(LineSeries::new(
+                rows.iter().map(|r| (r.time_s, f(r))),
+                color.stroke_width(2),
+            ))
+            .map_err(|e| e.to_string())?
+            .label(label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    legend(&mut chart, SeriesLabelPosition::LowerRight)?;
+    Ok(())
+}
+
+/// `forcelab run --plot`: force on top, position below.
+pub fn run_plot(rows: &[TraceRow], name: &str, path: &Path) -> anyhow::Result<()> {
+    let err = plot_err(path);
+    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let areas = root.split_evenly((2, 1));
+    force_panel(&areas[0], rows, &format!("{name}: contact force")).map_err(&err)?;
+    position_panel(&areas[1], rows, &format!("{name}: position along the force axis")).map_err(&err)?;
+    root.present()
+        .map_err(|e| err(e.to_string()))
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+/// A force-only figure (the paper's Figs. 2, 3, 5, 7, 8).
+pub fn force_figure(rows: &[TraceRow], title: &str, path: &Path) -> anyhow::Result<()> {
+    let err = plot_err(path);
+    let root = BitMapBackend::new(path, (SIZE.0, SIZE.1 / 2 + 80)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    force_panel(&root, rows, title).map_err(&err)?;
+    root.present().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}
+
+/// The paper's position figures (Figs. 4, 6): the path coordinate (vertical) against the force
+/// axis (horizontal), with the real wall's profile and the estimate.
+pub fn position_figure(rows: &[TraceRow], title: &str, path: &Path) -> anyhow::Result<()> {
+    let err = plot_err(path);
+    let root = BitMapBackend::new(path, (SIZE.0, SIZE.1)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let (xlo, xhi) = range(
+        rows.iter()
+            .flat_map(|r| [r.tip_force_axis_m, r.wall_depth_m, r.wall_estimate_m]),
+        0.1,
+    );
+    let (ylo, yhi) = range(rows.iter().map(|r| r.tip_m[2]), 0.05);
+    let mut chart = chart_on(
+        &root,
+        title,
+        xlo..xhi,
+        ylo..yhi,
+        ("x: along the force axis (m)", "z (m)"),
+    )
+    .map_err(&err)?;
+    for (label, color, f) in POSITION_SERIES {
+        chart
+            .draw_series(LineSeries::new(
+                rows.iter().map(|r| (f(r), r.tip_m[2])),
+                color.stroke_width(2),
+            ))
+            .map_err(|e| err(e.to_string()))?
+            .label(label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}
+
+/// One cell of a heat map.
+pub struct Cell {
+    /// Parameter values (x, y).
+    pub x: f64,
+    /// Second parameter.
+    pub y: f64,
+    /// The metric (None: not defined, e.g. diverged).
+    pub value: Option<f64>,
+    /// The run diverged.
+    pub diverged: bool,
+}
+
+fn colour(t: f64) -> RGBColor {
+    // A perceptual blue-to-yellow ramp (approximately viridis), t in [0, 1].
+    let stops = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let t = t.clamp(0.0, 1.0) * (stops.len() - 1) as f64;
+    let i = (t.floor() as usize).min(stops.len() - 2);
+    let f = t - i as f64;
+    let lerp = |a: f64, b: f64| (a + (b - a) * f).round().clamp(0.0, 255.0) as u8;
+    RGBColor(
+        lerp(stops[i].0, stops[i + 1].0),
+        lerp(stops[i].1, stops[i + 1].1),
+        lerp(stops[i].2, stops[i + 1].2),
+    )
+}
+
+/// A heat map of `cells` over two parameters, with an optional boundary curve (y against x)
+/// drawn over it; diverged cells are dark grey with a cross.
+pub fn heat_map(
+    cells: &[Cell],
+    (x_name, y_name, metric): (&str, &str, &str),
+    boundary: &[(f64, f64)],
+    path: &Path,
+) -> anyhow::Result<()> {
+    let err = plot_err(path);
+    let xs: Vec<f64> = dedup_sorted(cells.iter().map(|c| c.x));
+    let ys: Vec<f64> = dedup_sorted(cells.iter().map(|c| c.y));
+    let step = |v: &[f64]| if v.len() > 1 { v[1] - v[0] } else { 1.0 };
+    let (dx, dy) = (step(&xs), step(&ys));
+    let x_range = (xs[0] - dx / 2.0)..(xs[xs.len() - 1] + dx / 2.0);
+    let y_range = (ys[0] - dy / 2.0)..(ys[ys.len() - 1] + dy / 2.0);
+    let (vlo, vhi) = range(cells.iter().filter_map(|c| c.value), 0.0);
+    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let (main, legend) = root.split_horizontally(SIZE.0 - 130);
+    let mut chart = ChartBuilder::on(&main)
+        .caption(format!("{metric} over {x_name} and {y_name}"), ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x_range.clone(), y_range.clone())
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(x_name)
+        .y_desc(y_name)
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .draw_series(cells.iter().map(|c| {
+            let fill = match (c.diverged, c.value) {
+                (true, _) | (_, None) => RGBColor(70, 70, 70),
+                (false, Some(v)) => colour(if vhi > vlo { (v - vlo) / (vhi - vlo) } else { 0.5 }),
+            };
+            Rectangle::new(
+                [(c.x - dx / 2.0, c.y - dy / 2.0), (c.x + dx / 2.0, c.y + dy / 2.0)],
+                fill.filled(),
+            )
+        }))
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .draw_series(
+            cells
+                .iter()
+                .filter(|c| c.diverged)
+                .map(|c| Cross::new((c.x, c.y), 4, WHITE.stroke_width(1))),
+        )
+        .map_err(|e| err(e.to_string()))?;
+    if !boundary.is_empty() {
+        chart
+            .draw_series(LineSeries::new(
+                boundary
+                    .iter()
+                    .copied()
+                    .filter(|(x, y)| x_range.contains(x) && y_range.contains(y)),
+                RED.stroke_width(3),
+            ))
+            .map_err(|e| err(e.to_string()))?
+            .label("analytic stability boundary")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(3)));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+    }
+    // Colour bar.
+    let mut bar = ChartBuilder::on(&legend)
+        .margin(20)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..1.0, vlo..vhi.max(vlo + 1e-12))
+        .map_err(|e| err(e.to_string()))?;
+    bar.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 14))
+        .y_desc(metric)
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    let n = 100;
+    bar.draw_series((0..n).map(|i| {
+        let a = vlo + (vhi - vlo) * i as f64 / n as f64;
+        let b = vlo + (vhi - vlo) * (i + 1) as f64 / n as f64;
+        Rectangle::new([(0.0, a), (1.0, b)], colour(i as f64 / n as f64).filled())
+    }))
+    .map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}
+
+fn dedup_sorted(values: impl Iterator<Item = f64>) -> Vec<f64> {
+    let mut v: Vec<f64> = values.collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * a.abs().max(1.0));
+    if v.is_empty() {
+        v.push(0.0);
+    }
+    v
+}

@@ -1,0 +1,229 @@
+//! End-to-end tests of `forcelab sweep`, its shards and merge, and `forcelab figures`.
+
+// Test code: an unwrap that fails is a test failure with a clear location.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use forcelab_tests::{forcelab, scratch_dir};
+
+const SCENARIO: &str = "assets/scenarios/sweep-flat-wall.toml";
+
+/// The CSV without the wall_s column (the only one that depends on the machine's load).
+fn without_timing(text: &str) -> Vec<String> {
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "wall_s").unwrap();
+    text.lines()
+        .map(|l| {
+            l.split(',')
+                .enumerate()
+                .filter(|(i, _)| *i != col)
+                .map(|(_, v)| v)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
+}
+
+#[test]
+fn sweep_is_deterministic_whatever_the_threads_and_shards() {
+    let dir = scratch_dir("sweep-determinism");
+    let path = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let grid = [
+        "--grid",
+        "controller.gamma=0:0.6:0.2",
+        "--grid",
+        "environment.stiffness=20000:60000:20000",
+    ];
+    let one = forcelab(
+        &[
+            &["sweep", SCENARIO],
+            &grid[..],
+            &["--out", &path("one.csv"), "--jobs", "1"],
+        ]
+        .concat(),
+    );
+    assert!(one.success, "{}", one.stderr);
+    assert!(one.stdout.contains("12 runs"), "{}", one.stdout);
+    let two = forcelab(
+        &[
+            &["sweep", SCENARIO],
+            &grid[..],
+            &["--out", &path("two.csv"), "--jobs", "2"],
+        ]
+        .concat(),
+    );
+    assert!(two.success, "{}", two.stderr);
+    let a = std::fs::read_to_string(path("one.csv")).unwrap();
+    let b = std::fs::read_to_string(path("two.csv")).unwrap();
+    assert_eq!(without_timing(&a), without_timing(&b));
+    assert_eq!(a.lines().count(), 13);
+    assert!(a.lines().nth(1).unwrap().starts_with("0,0,20000,"), "{a}");
+    for (i, name) in ["s1.csv", "s2.csv", "s3.csv"].iter().enumerate() {
+        let shard = format!("{}/3", i + 1);
+        let r = forcelab(
+            &[
+                &["sweep", SCENARIO],
+                &grid[..],
+                &["--out", &path(name), "--shard", &shard],
+            ]
+            .concat(),
+        );
+        assert!(r.success, "{}", r.stderr);
+        assert!(
+            r.stdout.contains(&format!("4 runs (shard {shard} of 12)")),
+            "{}",
+            r.stdout
+        );
+    }
+    let merged = forcelab(&[
+        "sweep",
+        "merge",
+        &path("merged.csv"),
+        &path("s3.csv"),
+        &path("s1.csv"),
+        &path("s2.csv"),
+    ]);
+    assert!(merged.success, "{}", merged.stderr);
+    assert_eq!(
+        without_timing(&std::fs::read_to_string(path("merged.csv")).unwrap()),
+        without_timing(&a)
+    );
+    let missing = forcelab(&["sweep", "merge", &path("bad.csv"), &path("s1.csv"), &path("s3.csv")]);
+    assert!(
+        !missing.success && missing.stderr.contains("is missing from the shards"),
+        "{}",
+        missing.stderr
+    );
+    let twice = forcelab(&[
+        "sweep",
+        "merge",
+        &path("bad.csv"),
+        &path("s1.csv"),
+        &path("s1.csv"),
+        &path("s2.csv"),
+        &path("s3.csv"),
+    ]);
+    assert!(
+        !twice.success && twice.stderr.contains("appears in more than one shard"),
+        "{}",
+        twice.stderr
+    );
+}
+
+#[test]
+fn sweep_rows_mark_divergence_and_the_map_is_drawn() {
+    let dir = scratch_dir("sweep-diverged");
+    let out = dir.join("r.csv");
+    let map = dir.join("map.png");
+    let r = forcelab(&[
+        "sweep",
+        SCENARIO,
+        "--grid",
+        "controller.gamma=0.2:20.2:20",
+        "--grid",
+        "environment.stiffness=40000:40000:1",
+        "--grid",
+        "simulation.runaway_force_n=100:100:1",
+        "--out",
+        out.to_str().unwrap(),
+        "--plot",
+        map.to_str().unwrap(),
+    ]);
+    assert!(r.success, "{}", r.stderr);
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert_eq!(rows.len(), 2);
+    assert!(rows[0].contains(",stable,"), "{}", rows[0]);
+    assert!(
+        rows[1].contains(",diverged,") && rows[1].contains("runaway contact force"),
+        "{}",
+        rows[1]
+    );
+    let png = std::fs::read(&map).unwrap();
+    assert!(png.starts_with(b"\x89PNG") && png.len() > 10_000);
+}
+
+#[test]
+fn sweep_input_errors_come_before_any_work() {
+    let dir = scratch_dir("sweep-errors");
+    let out = dir.join("r.csv");
+    let o = out.to_str().unwrap();
+    let cases: [(&[&str], &str); 6] = [
+        (
+            &["sweep", SCENARIO, "--grid", "controller.gama=0:1:0.1", "--out", o],
+            "parameter controller.gama",
+        ),
+        (
+            &["sweep", SCENARIO, "--grid", "controller.gamma=1:0:0.1", "--out", o],
+            "the range is reversed",
+        ),
+        (
+            &["sweep", SCENARIO, "--grid", "controller.gamma=0:1:0", "--out", o],
+            "STEP must be positive",
+        ),
+        (
+            &["sweep", SCENARIO, "--grid", "controller.gamma=", "--out", o],
+            "expected START:STOP:STEP",
+        ),
+        (
+            &[
+                "sweep",
+                SCENARIO,
+                "--grid",
+                "controller.gamma=0:1:0.5",
+                "--out",
+                "/no/such/dir/r.csv",
+            ],
+            "cannot create /no/such/dir/r.csv",
+        ),
+        (
+            &[
+                "sweep",
+                SCENARIO,
+                "--grid",
+                "controller.gamma=0:1:0.5",
+                "--out",
+                o,
+                "--shard",
+                "4/3",
+            ],
+            "expected I/N with 1 <= I <= N",
+        ),
+    ];
+    for (args, expect) in cases {
+        let r = forcelab(args);
+        assert!(!r.success, "{args:?} should fail");
+        assert!(r.stderr.contains(expect), "{args:?}: {}", r.stderr);
+        assert!(!r.stdout.contains("runs ("), "{args:?} ran work before failing");
+    }
+}
+
+#[test]
+fn figures_writes_every_figure_and_the_report() {
+    let dir = scratch_dir("figures");
+    let r = forcelab(&["figures", "--out", dir.to_str().unwrap()]);
+    assert!(r.success, "{}", r.stderr);
+    for k in 2..=8 {
+        let png = std::fs::read(dir.join(format!("fig{k}.png"))).unwrap();
+        assert!(png.starts_with(b"\x89PNG") && png.len() > 10_000, "fig{k}");
+    }
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(
+        report.contains("| [fig3](fig3.png) | `paper-crack-integral` |") && report.contains("~60 % overshoot"),
+        "{report}"
+    );
+}
+
+#[test]
+fn run_plot_writes_a_png_and_bad_paths_fail_first() {
+    let dir = scratch_dir("run-plot");
+    let png = dir.join("run.png");
+    let r = forcelab(&["run", "builtin:sweep-flat-wall", "--plot", png.to_str().unwrap()]);
+    assert!(r.success, "{}", r.stderr);
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    let bad = forcelab(&["run", "builtin:sweep-flat-wall", "--csv", "/no/such/dir/t.csv"]);
+    assert!(
+        !bad.success && bad.stderr.contains("cannot create /no/such/dir/t.csv") && !bad.stdout.contains("simulated"),
+        "{}",
+        bad.stderr
+    );
+}
