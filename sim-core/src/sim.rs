@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use crate::contact::{ContactResult, Environment, ForceSensor, Surface, check_reachable};
 use crate::control::{ControlError, ControlStep, Controller, ForceLaw, InnerLoop, TaskReference, ToolMount};
-use crate::dynamics::{ExternalForce, Workspace, crba, forward_kinematics, frame_jacobian};
+use crate::dynamics::{ExternalForce, Workspace, crba, forward_kinematics, frame_jacobian, point_velocity};
 use crate::linalg::{JointArray, MAX_DOF};
 use crate::metrics::{Metrics, compute};
 use crate::model::{Model, ModelOptions};
@@ -409,7 +409,7 @@ impl Simulation {
             tool,
             environment,
             state,
-            last_reaction,
+
             physics_dt_secs,
             integrator,
             ..
@@ -419,10 +419,8 @@ impl Simulation {
             let mut ext = |ws: &Workspace, _q: &[f64], qd: &[f64]| -> Option<ExternalForce> {
                 let x = ws.world_from_body[tool.body];
                 let c = x.transform_point(tool.ball_centre_in_body);
-                let (v, _) = frame_jacobian(&plant.model, ws, tool.body, tool.ball_centre_in_body)
-                    .velocity(qd, plant.model.dof());
+                let v = point_velocity(&plant.model, ws, tool.body, c, qd);
                 let r = environment.reaction(t_sub, c, v);
-                *last_reaction = r;
                 r.in_contact().then_some(ExternalForce {
                     body: tool.body,
                     point_in_body: tool.ball_centre_in_body,

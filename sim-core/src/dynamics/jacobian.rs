@@ -44,6 +44,19 @@ pub fn frame_jacobian(model: &Model, ws: &Workspace, body: usize, point_in_body:
     jac
 }
 
+/// Linear velocity of the world point `point_world` moving with `body` at joint rates `qd`,
+/// after [`crate::dynamics::forward_kinematics`]: `sum_j z_j x (p - o_j) qd_j` (the Jacobian's
+/// product without building it, for the physics loop).
+#[inline]
+pub fn point_velocity(model: &Model, ws: &Workspace, body: usize, point_world: DVec3, qd: &[f64]) -> DVec3 {
+    let mut v = DVec3::ZERO;
+    for j in 0..=body.min(model.dof().saturating_sub(1)) {
+        let x = &ws.world_from_body[j];
+        v += (x.rotation * model.joints[j].axis).cross(point_world - x.translation) * qd[j];
+    }
+    v
+}
+
 /// `J_dot * q_dot` of `point_in_body` on `body` (linear, angular; world axes): the point's
 /// classical acceleration when `qdd = 0` and gravity is off. Computes its own kinematics.
 pub fn frame_jdot_qdot(
@@ -86,6 +99,19 @@ mod tests {
     fn point_world(model: &Model, ws: &mut Workspace, q: &[f64], p: DVec3) -> (DVec3, glam::DMat3) {
         forward_kinematics(model, ws, q);
         (ws.world_from_body[5].transform_point(p), ws.world_from_body[5].rotation)
+    }
+
+    #[test]
+    fn point_velocity_equals_the_jacobian_product() {
+        let model = puma(true);
+        let mut ws = Workspace::new(&model);
+        let p = DVec3::new(0.02, 0.01, 0.1);
+        for s in random_states(&model, 20, 3) {
+            forward_kinematics(&model, &mut ws, &s.q);
+            let (v, _) = frame_jacobian(&model, &ws, 5, p).velocity(&s.qd, 6);
+            let pw = ws.world_from_body[5].transform_point(p);
+            assert!((point_velocity(&model, &ws, 5, pw, &s.qd) - v).length() < 1e-14);
+        }
     }
 
     /// Columns of J against central differences of forward kinematics.

@@ -17,7 +17,7 @@ pub use crba::crba;
 pub use fk::{forward_kinematics, link_pose};
 pub use forward_dynamics::{forward_dynamics, forward_dynamics_from_transforms};
 pub use gravity::gravity_torque;
-pub use jacobian::{FrameJacobian, frame_jacobian, frame_jdot_qdot};
+pub use jacobian::{FrameJacobian, frame_jacobian, frame_jdot_qdot, point_velocity};
 pub use rnea::rnea;
 pub use workspace::{ExternalForce, Workspace};
 
