@@ -4,6 +4,7 @@
 
 mod cli;
 mod plot;
+mod record;
 mod scenarios;
 
 use std::process::ExitCode;

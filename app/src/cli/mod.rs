@@ -36,6 +36,9 @@ enum Command {
         /// Plot force and position against time to this PNG.
         #[arg(long)]
         plot: Option<std::path::PathBuf>,
+        /// Write a Rerun recording (.rrd) of the run.
+        #[arg(long)]
+        rrd: Option<std::path::PathBuf>,
     },
     /// Run a grid of scenario variants in parallel; one CSV row per run.
     Sweep(sweep_cmd::SweepCommand),
@@ -64,7 +67,17 @@ pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
             json,
             csv,
             plot,
-        } => run_cmd::run(&scenario, json, csv.as_ref(), plot.as_ref(), out),
+            rrd,
+        } => run_cmd::run(
+            &scenario,
+            json,
+            run_cmd::Outputs {
+                csv: csv.as_ref(),
+                plot: plot.as_ref(),
+                rrd: rrd.as_ref(),
+            },
+            out,
+        ),
         Command::Sweep(cmd) => sweep_cmd::run(cmd, out),
         Command::Figures { out: dir } => figures_cmd::run(&dir, out),
         Command::Stability { scenario, json } => run_cmd::stability(&scenario, json, out),

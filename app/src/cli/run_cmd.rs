@@ -2,6 +2,8 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 use anyhow::Context;
@@ -25,32 +27,84 @@ struct RunReport<'a> {
     wall_s: f64,
     real_time_factor: f64,
     ns_per_physics_step: f64,
+    /// Time to write the recording's time series and close it, s (with --rrd).
+    recording_finish_s: Option<f64>,
     metrics: &'a Metrics,
     error: Option<String>,
 }
 
-/// Runs a scenario; writes the CSV (also when the run stops early) and prints the report.
-pub fn run(
-    path: &Path,
-    json: bool,
-    csv: Option<&PathBuf>,
-    plot: Option<&PathBuf>,
-    out: &mut impl Write,
-) -> anyhow::Result<()> {
+/// Where a run's outputs go.
+pub struct Outputs<'a> {
+    /// The trace as CSV.
+    pub csv: Option<&'a PathBuf>,
+    /// Force and position plot.
+    pub plot: Option<&'a PathBuf>,
+    /// Rerun recording.
+    pub rrd: Option<&'a PathBuf>,
+}
+
+/// Set by Ctrl-C; the run loop stops at the next control step and every output is still
+/// written and closed.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let f = Arc::clone(&flag);
+        // Without a handler Ctrl-C kills the process, which is what we fall back to.
+        if ctrlc::set_handler(move || f.store(true, Ordering::SeqCst)).is_err() {
+            eprintln!("warning: cannot install a Ctrl-C handler; Ctrl-C will not close the outputs");
+        }
+        flag
+    })
+    .clone()
+}
+
+/// Runs a scenario; writes the CSV, plot and recording (also when the run stops early) and
+/// prints the report.
+pub fn run(path: &Path, json: bool, outputs: Outputs<'_>, out: &mut impl Write) -> anyhow::Result<()> {
     let mut sim = build(path)?;
     // Outputs that cannot be created fail before the run, not after it.
-    for p in [csv, plot].into_iter().flatten() {
+    for p in [outputs.csv, outputs.plot].into_iter().flatten() {
         std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
     }
+    let mut recorder = outputs
+        .rrd
+        .map(|p| crate::record::Recorder::create(p, &sim, 60.0))
+        .transpose()?;
+    let interrupted = interrupt_flag();
     let t0 = Instant::now();
-    let result = sim.run();
+    let result: anyhow::Result<()> = loop {
+        if let Some(r) = recorder.as_mut() {
+            r.frame(&sim);
+        }
+        if sim.finished() {
+            break Ok(());
+        }
+        if interrupted.load(Ordering::SeqCst) {
+            break Err(anyhow::anyhow!(
+                "interrupted (Ctrl-C) at t = {:.4} s; the outputs hold the run up to there",
+                sim.state.time_s
+            ));
+        }
+        if let Err(e) = sim.step() {
+            break Err(e.into());
+        }
+    };
     let wall_s = t0.elapsed().as_secs_f64();
-    if let Some(csv_path) = csv {
+    if let Some(csv_path) = outputs.csv {
         write_csv(&sim, csv_path)?;
     }
-    if let Some(png) = plot {
+    if let Some(png) = outputs.plot {
         crate::plot::run_plot(&sim.trace.rows, &sim.loaded.scenario.name, png)?;
     }
+    let recording_finish_s = match recorder {
+        Some(r) => {
+            let t = Instant::now();
+            r.finish(&sim)?;
+            Some(t.elapsed().as_secs_f64())
+        }
+        None => None,
+    };
     let metrics = sim.metrics();
     let control_steps = sim.control_steps_done();
     let physics_steps = control_steps * u64::from(sim.substeps());
@@ -64,8 +118,9 @@ pub fn run(
         wall_s,
         real_time_factor: simulated_s / wall_s.max(1e-12),
         ns_per_physics_step: wall_s * 1e9 / (physics_steps.max(1) as f64),
+        recording_finish_s,
         metrics: &metrics,
-        error: result.as_ref().err().map(ToString::to_string),
+        error: result.as_ref().err().map(|e| format!("{e:#}")),
     };
     if json {
         serde_json::to_writer_pretty(&mut *out, &report)?;
@@ -74,9 +129,7 @@ pub fn run(
         print_report(&report, out)?;
     }
     // The error is reported once, by main, after the data is safe on disk.
-    result
-        .map_err(anyhow::Error::from)
-        .with_context(|| format!("scenario {}", path.display()))
+    result.with_context(|| format!("scenario {}", path.display()))
 }
 
 fn opt(v: Option<f64>, unit: &str) -> String {
@@ -96,6 +149,9 @@ fn print_report(r: &RunReport<'_>, out: &mut impl Write) -> anyhow::Result<()> {
         "wall time {:.4} s, real-time factor {:.1}, {:.0} ns per physics step",
         r.wall_s, r.real_time_factor, r.ns_per_physics_step
     )?;
+    if let Some(f) = r.recording_finish_s {
+        writeln!(out, "recording: time series written and the file closed in {f:.4} s")?;
+    }
     writeln!(out, "desired force          {:.3} N", m.force_desired_n)?;
     writeln!(out, "first contact          {}", opt(m.first_contact_time_s, "s"))?;
     writeln!(out, "impact peak            {}", opt(m.impact_peak_n, "N"))?;

@@ -1,0 +1,162 @@
+//! `forcelab run --rrd`: the recording read back with Rerun's own decoder (re_log_encoding),
+//! checking entity paths, row counts, the blueprint, and that the file is closed properly (its
+//! footer present) after a normal end, a simulation error and Ctrl-C.
+
+// Test code: an unwrap that fails is a test failure with a clear location.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use forcelab_tests::{forcelab, forcelab_bin, repo_root, scratch_dir};
+
+struct Contents {
+    /// Rows per entity path in the recording store.
+    rows: BTreeMap<String, usize>,
+    /// A blueprint store was present.
+    blueprint: bool,
+    /// The footer was found (the stream was closed properly).
+    closed: bool,
+}
+
+fn read(path: &Path) -> Contents {
+    let file = std::fs::File::open(path).unwrap();
+    let mut it = re_log_encoding::Decoder::<re_log_types::LogMsg>::decode_eager(std::io::BufReader::new(file)).unwrap();
+    let mut rows = BTreeMap::new();
+    let mut blueprint = false;
+    for msg in it.by_ref() {
+        match msg.unwrap() {
+            re_log_types::LogMsg::ArrowMsg(store, arrow) => {
+                if store.kind() == re_log_types::StoreKind::Blueprint {
+                    blueprint = true;
+                    continue;
+                }
+                let chunk = re_chunk::Chunk::from_arrow_msg(&arrow).unwrap();
+                *rows.entry(chunk.entity_path().to_string()).or_insert(0) += chunk.num_rows();
+            }
+            re_log_types::LogMsg::SetStoreInfo(info) => {
+                blueprint |= info.info.store_id.kind() == re_log_types::StoreKind::Blueprint
+            }
+            re_log_types::LogMsg::BlueprintActivationCommand(_) => blueprint = true,
+        }
+    }
+    let closed = !it.rrd_manifests().unwrap().is_empty();
+    Contents {
+        rows,
+        blueprint,
+        closed,
+    }
+}
+
+#[test]
+fn recording_holds_the_arm_surface_and_series() {
+    let dir = scratch_dir("rrd");
+    let rrd = dir.join("crack.rrd");
+    let run = forcelab(&[
+        "run",
+        "assets/scenarios/paper-crack-integral.toml",
+        "--rrd",
+        rrd.to_str().unwrap(),
+    ]);
+    assert!(run.success, "{}", run.stderr);
+    assert!(run.stdout.contains("recording: time series written"), "{}", run.stdout);
+    let c = read(&rrd);
+    assert!(c.closed, "no footer: the file was not closed");
+    assert!(c.blueprint, "no blueprint");
+    let get = |p: &str| {
+        c.rows
+            .get(p)
+            .copied()
+            .unwrap_or_else(|| panic!("no entity {p}; have {:?}", c.rows.keys().collect::<Vec<_>>()))
+    };
+    // 6 s at 1 kHz control: one row per control step per series.
+    for series in [
+        "/plots/force/measured",
+        "/plots/force/desired",
+        "/plots/force_error/error",
+        "/plots/position/tip",
+        "/plots/torque/joint0",
+        "/plots/tde/w_hat_2",
+    ] {
+        assert_eq!(get(series), 6000, "{series}");
+    }
+    // 6 s at 60 Hz: 361 frames of link transforms.
+    assert_eq!(get("/world/arm/link2"), 361);
+    for static_entity in ["/world/surface", "/info/scenario", "/info/run"] {
+        assert!(get(static_entity) >= 1);
+    }
+    assert!(
+        c.rows.keys().any(|k| k.starts_with("/world/arm/link3/")),
+        "arm visuals missing"
+    );
+    assert!(get("/world/contact/measured_force") > 100);
+}
+
+#[test]
+fn recording_is_closed_after_a_simulation_error() {
+    let dir = scratch_dir("rrd-error");
+    let scenario = dir.join("bad-gamma.toml");
+    let text = std::fs::read_to_string(repo_root().join("assets/scenarios/paper-crack-integral.toml")).unwrap();
+    let text = text.replace("gamma = 0.3 }", "gamma = 20.0 }").replace(
+        "integrator = \"semi_implicit_euler\"",
+        "integrator = \"semi_implicit_euler\"\nrunaway_force_n = 150.0",
+    );
+    std::fs::write(&scenario, text).unwrap();
+    let rrd = dir.join("bad.rrd");
+    let run = forcelab(&["run", scenario.to_str().unwrap(), "--rrd", rrd.to_str().unwrap()]);
+    assert!(
+        !run.success && run.stderr.contains("runaway contact force"),
+        "{}",
+        run.stderr
+    );
+    let c = read(&rrd);
+    assert!(c.closed, "no footer after the error");
+    let rows = c.rows["/plots/force/measured"];
+    assert!(rows > 0 && rows < 6000, "{rows}");
+}
+
+#[test]
+fn recording_is_closed_after_ctrl_c() {
+    let dir = scratch_dir("rrd-sigint");
+    let scenario = dir.join("long.toml");
+    let text = std::fs::read_to_string(repo_root().join("assets/scenarios/paper-crack-integral.toml")).unwrap();
+    std::fs::write(
+        &scenario,
+        text.replace("duration_s = 6.0", "duration_s = 600.0")
+            .replace("length_m = 0.22", "length_m = 0.0"),
+    )
+    .unwrap();
+    let rrd = dir.join("long.rrd");
+    let csv = dir.join("long.csv");
+    let child = std::process::Command::new(forcelab_bin())
+        .args([
+            "run",
+            scenario.to_str().unwrap(),
+            "--rrd",
+            rrd.to_str().unwrap(),
+            "--csv",
+            csv.to_str().unwrap(),
+        ])
+        .current_dir(repo_root())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("interrupted (Ctrl-C)"),
+        "{stderr}"
+    );
+    let c = read(&rrd);
+    assert!(c.closed, "no footer after Ctrl-C");
+    let rows = c.rows["/plots/force/measured"];
+    let csv_rows = std::fs::read_to_string(&csv).unwrap().lines().count() - 1;
+    assert!(rows > 0 && rows == csv_rows, "rrd {rows} rows, csv {csv_rows}");
+}
