@@ -17,9 +17,37 @@ pub fn asset(rel: &str) -> PathBuf {
     repo_root().join("assets").join(rel)
 }
 
-/// The `forcelab` binary of this build, brought up to date once per test process: this
-/// package cannot depend on a binary, so `cargo test -p forcelab-tests` alone would otherwise
-/// run a stale one. The build is a no-op when `cargo test --workspace` already built it.
+/// Newest modification time of the files the binary is built from.
+fn newest_source() -> std::time::SystemTime {
+    fn walk(dir: &Path, newest: &mut std::time::SystemTime) {
+        let Ok(entries) = std::fs::read_dir(dir) else { return };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(&p, newest);
+            } else if let Ok(t) = e.metadata().and_then(|m| m.modified()) {
+                *newest = (*newest).max(t);
+            }
+        }
+    }
+    let root = repo_root();
+    let mut newest = std::time::SystemTime::UNIX_EPOCH;
+    for d in ["app", "sim-core/src", "assets"] {
+        walk(&root.join(d), &mut newest);
+    }
+    for f in ["Cargo.toml", "Cargo.lock", "sim-core/Cargo.toml"] {
+        if let Ok(t) = std::fs::metadata(root.join(f)).and_then(|m| m.modified()) {
+            newest = newest.max(t);
+        }
+    }
+    newest
+}
+
+/// The `forcelab` binary of this build. `cargo test --workspace` builds it (the app package's
+/// own integration tests make cargo produce it); when it is older than its sources (e.g. after
+/// `cargo test -p forcelab-tests` alone) it is rebuilt, once per test process. A fresh binary is
+/// not rebuilt: a plain `cargo build` resolves dependency features without the tests'
+/// dev-dependencies and would rebuild part of the Rerun tree for nothing.
 pub fn forcelab_bin() -> PathBuf {
     static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     BUILT
@@ -31,6 +59,13 @@ pub fn forcelab_bin() -> PathBuf {
                 .and_then(Path::parent)
                 .map(Path::to_path_buf)
                 .unwrap_or_default();
+            let bin = profile_dir.join(format!("forcelab{}", std::env::consts::EXE_SUFFIX));
+            let fresh = std::fs::metadata(&bin)
+                .and_then(|m| m.modified())
+                .is_ok_and(|t| t >= newest_source());
+            if fresh {
+                return bin;
+            }
             let target_dir = profile_dir.parent().map(Path::to_path_buf).unwrap_or_default();
             let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
             let mut cmd = Command::new(cargo);
@@ -45,7 +80,6 @@ pub fn forcelab_bin() -> PathBuf {
                 .status()
                 .unwrap_or_else(|e| panic!("cannot run cargo build: {e}"));
             assert!(status.success(), "cargo build -p forcelab failed");
-            let bin = profile_dir.join(format!("forcelab{}", std::env::consts::EXE_SUFFIX));
             assert!(bin.exists(), "{} is missing after cargo build", bin.display());
             bin
         })
