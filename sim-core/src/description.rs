@@ -145,11 +145,4 @@ impl RobotDescription {
             .filter(move |(_, j)| j.parent == link)
             .map(|(i, _)| i)
     }
-
-    /// True when the subtree below `link` holds a revolute joint.
-    pub fn subtree_moves(&self, link: usize) -> bool {
-        self.child_joints(link).any(|j| {
-            matches!(self.joints[j].kind, JointKind::Revolute { .. }) || self.subtree_moves(self.joints[j].child)
-        })
-    }
 }

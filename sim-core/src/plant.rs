@@ -16,9 +16,7 @@
 //! joint's inertia (explicit stability of the ramp's slope); [`Plant::check_step`] tests it.
 
 use crate::description::Drive;
-use crate::dynamics::{
-    ExternalForce, Workspace, crba, forward_dynamics, forward_dynamics_from_transforms, forward_kinematics,
-};
+use crate::dynamics::{ExternalForce, Workspace, crba, forward_dynamics_from_transforms, forward_kinematics};
 use crate::error::DynamicsError;
 use crate::linalg::{JointArray, MAX_DOF};
 use crate::model::Model;
@@ -179,23 +177,6 @@ impl Plant {
             out[i] = f.torque(qd[i], self.friction_smoothing_rad_per_s);
         }
         out
-    }
-
-    /// Joint accelerations under motor torques `tau`, friction and external forces.
-    pub fn acceleration(
-        &self,
-        ws: &mut Workspace,
-        q: &[f64],
-        qd: &[f64],
-        tau: &[f64],
-        ext: &[ExternalForce],
-    ) -> Result<JointArray, DynamicsError> {
-        let fr = self.friction_torque(qd);
-        let mut total = [0.0; MAX_DOF];
-        for i in 0..self.model.dof() {
-            total[i] = tau[i] + fr[i];
-        }
-        forward_dynamics(&self.model, ws, q, qd, &total, ext)
     }
 
     /// Advances `state` by `dt_secs` with torques `tau` held constant (zero-order hold);

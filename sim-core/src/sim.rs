@@ -363,11 +363,10 @@ impl Simulation {
     fn tool_state(model: &Model, ws: &mut Workspace, tool: &ToolMount, q: &[f64], qd: &[f64]) -> (DVec3, DVec3, DMat3) {
         forward_kinematics(model, ws, q);
         let x = ws.world_from_body[tool.body];
-        let jac = frame_jacobian(model, ws, tool.body, tool.ball_centre_in_body);
-        let (v, _) = jac.velocity(qd, model.dof());
+        let centre = x.transform_point(tool.ball_centre_in_body);
         (
-            x.transform_point(tool.ball_centre_in_body),
-            v,
+            centre,
+            point_velocity(model, ws, tool.body, centre, qd),
             x.rotation * tool.body_from_sensor,
         )
     }
