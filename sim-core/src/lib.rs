@@ -29,10 +29,12 @@ pub mod plant;
 pub mod puma560;
 pub mod rng;
 pub mod scenario;
+pub mod scene;
 pub mod sim;
 pub mod spatial;
 pub mod stability;
 pub mod trace;
+pub mod tuning;
 pub mod urdf;
 
 pub use error::{DynamicsError, ModelError};

@@ -92,8 +92,8 @@ pub struct StiffnessCase {
     pub continuous_poles: Vec<crate::stability::Complex>,
 }
 
-/// A running simulation.
-#[derive(Debug)]
+/// A running simulation. Cloning it snapshots the whole state (the GUI branches runs so).
+#[derive(Clone, Debug)]
 pub struct Simulation {
     /// The scenario it was built from.
     pub loaded: LoadedScenario,
@@ -357,6 +357,16 @@ impl Simulation {
     /// The latest contact reaction.
     pub fn last_reaction(&self) -> &ContactResult {
         &self.last_reaction
+    }
+
+    /// The force sensor's parameters.
+    pub fn sensor_params(&self) -> &crate::contact::SensorParams {
+        self.sensor.params()
+    }
+
+    /// Changes the sensor noise from the next sample on.
+    pub fn set_sensor_noise(&mut self, noise_std_n: f64) {
+        self.sensor.set_noise_std(noise_std_n);
     }
 
     /// Ball centre and its velocity for the true state.

@@ -61,6 +61,16 @@ impl ForceSensor {
         })
     }
 
+    /// Its parameters.
+    pub fn params(&self) -> &SensorParams {
+        &self.params
+    }
+
+    /// Changes the noise level from the next sample on (the noise stream continues).
+    pub fn set_noise_std(&mut self, noise_std_n: f64) {
+        self.params.noise_std_n = noise_std_n.max(0.0);
+    }
+
     /// One sample: the force the environment exerts ON the tool (world axes) read by a sensor
     /// whose axes are `world_from_sensor`, after `dt_secs` since the last sample.
     pub fn sample(&mut self, force_on_tool_world: DVec3, world_from_sensor: &DMat3, dt_secs: f64) -> DVec3 {

@@ -207,6 +207,11 @@ impl Controller {
         &self.reference
     }
 
+    /// The reference, to change it between steps (the GUI's f_d and path speed).
+    pub(crate) fn reference_mut(&mut self) -> &mut TaskReference {
+        &mut self.reference
+    }
+
     /// Control period, s.
     pub fn dt_secs(&self) -> f64 {
         self.dt_secs

@@ -1,0 +1,144 @@
+//! Plain scene snapshots for whoever draws a simulation (the wgpu renderer, the Rerun export):
+//! what does not change during a run ([`SceneStatic`]: the arm's visual shapes, the surface
+//! mesh, the tool radius) apart from what does ([`SceneFrame`]: link poses, the tip, the contact
+//! and its forces). No GPU or UI types: the renderer turns these into GPU data.
+
+use glam::DVec3;
+
+use crate::contact::SurfaceMesh;
+use crate::description::Shape;
+use crate::dynamics::{Workspace, forward_kinematics};
+use crate::sim::Simulation;
+use crate::spatial::Iso;
+
+/// One visual primitive of the arm.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneVisual {
+    /// The body it moves with (`None`: the fixed base).
+    pub body: Option<usize>,
+    /// Pose of the shape in its body's frame.
+    pub body_from_visual: Iso,
+    /// The primitive.
+    pub shape: Shape,
+    /// Linear RGBA colour, 0..1.
+    pub rgba: [f32; 4],
+}
+
+/// What stays constant during a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneStatic {
+    /// The arm's visuals, URDF order.
+    pub visuals: Vec<SceneVisual>,
+    /// Number of moving bodies (length of [`SceneFrame::world_from_body`]).
+    pub bodies: usize,
+    /// The surface, world frame.
+    pub surface: SurfaceMesh,
+    /// Radius of the tool's ball tip, m.
+    pub tool_radius_m: f64,
+}
+
+/// The contact of one frame, world frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SceneContact {
+    /// A contact point on the surface, m.
+    pub point_world_m: DVec3,
+    /// Measured (true) force on the robot, N.
+    pub force_measured_world_n: DVec3,
+    /// Desired force on the robot, N (along the task's force axis).
+    pub force_desired_world_n: DVec3,
+}
+
+/// What changes from frame to frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneFrame {
+    /// Simulated time, s.
+    pub time_s: f64,
+    /// Pose of every moving body.
+    pub world_from_body: Vec<Iso>,
+    /// The tool ball's centre, m.
+    pub tip_world_m: DVec3,
+    /// The contact, when touching.
+    pub contact: Option<SceneContact>,
+}
+
+/// Surface mesh resolution used for drawing, samples per metre.
+pub const SURFACE_SAMPLES_PER_M: f64 = 2000.0;
+
+impl Simulation {
+    /// The constant part of the scene.
+    pub fn scene_static(&self) -> SceneStatic {
+        SceneStatic {
+            visuals: self
+                .plant
+                .model
+                .visuals
+                .iter()
+                .map(|v| SceneVisual {
+                    body: v.body,
+                    body_from_visual: v.body_from_visual,
+                    shape: v.visual.shape.clone(),
+                    rgba: v.visual.rgba,
+                })
+                .collect(),
+            bodies: self.plant.model.dof(),
+            surface: self.environment.surface.mesh(SURFACE_SAMPLES_PER_M),
+            tool_radius_m: self.environment.tool_radius_m,
+        }
+    }
+
+    /// The current frame: forward kinematics of the true state, the tip, and the contact with
+    /// the measured and desired forces.
+    pub fn scene_frame(&self) -> SceneFrame {
+        let model = &self.plant.model;
+        let mut ws = Workspace::new(model);
+        forward_kinematics(model, &mut ws, &self.state.q[..model.dof()]);
+        let tip = ws.world_from_body[self.tool.body].transform_point(self.tool.ball_centre_in_body);
+        let reaction = self.last_reaction();
+        let reference = self.controller.reference();
+        let contact = reaction.contacts.iter().next().map(|c| SceneContact {
+            point_world_m: c.point_world,
+            force_measured_world_n: reaction.force_on_robot_world,
+            force_desired_world_n: -reference.world_from_task.x_axis * reference.force_desired_n,
+        });
+        SceneFrame {
+            time_s: self.state.time_s,
+            world_from_body: ws.world_from_body[..model.dof()].to_vec(),
+            tip_world_m: tip,
+            contact,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::load_str;
+
+    fn crack() -> Simulation {
+        let text = include_str!("../../assets/scenarios/paper-crack-integral.toml");
+        Simulation::new(load_str(text, "paper-crack-integral.toml", std::path::Path::new(".")).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn frame_tip_matches_the_trace_and_contact_appears() {
+        let mut sim = crack();
+        let stat = sim.scene_static();
+        assert_eq!(stat.bodies, 3);
+        assert!(!stat.visuals.is_empty());
+        assert!(stat.surface.triangles.len() > 10);
+        let f0 = sim.scene_frame();
+        assert_eq!(f0.world_from_body.len(), 3);
+        assert!(f0.contact.is_none(), "starts in free space");
+        while sim.state.time_s < 1.0 {
+            sim.step().unwrap();
+        }
+        let f1 = sim.scene_frame();
+        let c = f1.contact.expect("in contact at 1 s");
+        // Pushing into a wall: the reaction on the robot and the desired force point the same way.
+        assert!(c.force_measured_world_n.dot(c.force_desired_world_n) > 0.0);
+        // The contact point lies one tool radius from the ball centre.
+        let d = (c.point_world_m - f1.tip_world_m).length();
+        assert!((d - stat.tool_radius_m).abs() < 2e-3, "{d}");
+        assert!((f1.tip_world_m - f0.tip_world_m).length() > 1e-3);
+    }
+}
