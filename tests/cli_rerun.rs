@@ -160,3 +160,33 @@ fn recording_is_closed_after_ctrl_c() {
     let csv_rows = std::fs::read_to_string(&csv).unwrap().lines().count() - 1;
     assert!(rows > 0 && rows == csv_rows, "rrd {rows} rows, csv {csv_rows}");
 }
+
+#[test]
+fn frames_are_rendered_offscreen_into_the_recording() {
+    let dir = scratch_dir("rrd-frames");
+    let rrd = dir.join("frames.rrd");
+    let run = forcelab(&[
+        "run",
+        "builtin:paper-crack-integral",
+        "--rrd",
+        rrd.to_str().unwrap(),
+        "--frames",
+        "4",
+        "--frame-size",
+        "160x90",
+    ]);
+    assert!(run.success, "{}", run.stderr);
+    assert!(run.stdout.contains("frames: 4 rendered offscreen"), "{}", run.stdout);
+    let c = read(&rrd);
+    assert!(c.closed);
+    assert_eq!(
+        c.rows.get("/render/frame").copied(),
+        Some(4),
+        "{:?}",
+        c.rows.keys().collect::<Vec<_>>()
+    );
+    // --frames without --rrd is a usage error.
+    let bad = forcelab(&["run", "builtin:paper-crack-integral", "--frames", "4"]);
+    assert!(!bad.success);
+    assert!(bad.stderr.contains("--rrd"), "{}", bad.stderr);
+}

@@ -1,13 +1,8 @@
-//! `forcelab`: the ForceLab command line. Today it inspects and exercises the robot model
-//! (`forcelab model ...`); the headless runner, figures, sweeps, renderer and GUI build on the
-//! same sim-core.
-
-mod cli;
-mod plot;
-mod record;
-mod scenarios;
+//! `forcelab`: the ForceLab command line and GUI (see the `forcelab` library for the parts).
 
 use std::process::ExitCode;
+
+use forcelab::cli;
 
 use clap::Parser;
 

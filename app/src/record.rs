@@ -16,8 +16,11 @@ use sim_core::description::Shape;
 use sim_core::sim::Simulation;
 use sim_core::spatial::Iso;
 
-/// Force arrows: metres of arrow per newton.
-pub const ARROW_M_PER_N: f64 = 0.005;
+/// Entity of the offscreen-rendered frames.
+pub const RENDER_ENTITY: &str = "render/frame";
+
+/// Force arrows: metres of arrow per newton (the renderer's scale).
+pub const ARROW_M_PER_N: f64 = crate::render::ARROW_M_PER_N as f64;
 
 /// Entity path of a body.
 fn body_path(sim: &Simulation, body: Option<usize>) -> String {
@@ -64,7 +67,8 @@ pub struct Recorder {
 
 impl Recorder {
     /// Opens `path` and logs everything static: layout, scenario, arm visuals, surface.
-    pub fn create(path: &Path, sim: &Simulation, visual_rate_hz: f64) -> anyhow::Result<Self> {
+    /// With `frames`, the layout also shows the offscreen-rendered frames (see [`Self::log_image`]).
+    pub fn create(path: &Path, sim: &Simulation, visual_rate_hz: f64, frames: bool) -> anyhow::Result<Self> {
         let dof = sim.plant.model.dof();
         let mut plots: Vec<ContainerLike> = vec![
             TimeSeriesView::new("contact force (N)")
@@ -92,17 +96,25 @@ impl Recorder {
         }
         // The side panels start collapsed: the 3-D view fills the left half, the plots the right.
         let collapsed = rerun::blueprint::components::PanelState::Collapsed;
-        let blueprint = Blueprint::new(Horizontal::new([
-            Spatial3DView::new("arm and surface").with_origin("world").into(),
-            Vertical::new(plots).into(),
-        ]))
-        .with_blueprint_panel(rerun::blueprint::BlueprintPanel::from_state(collapsed))
-        .with_selection_panel(rerun::blueprint::SelectionPanel::from_state(collapsed))
-        .with_time_panel(
-            rerun::blueprint::TimePanel::new()
-                .with_state(collapsed)
-                .with_timeline("sim_time"),
-        );
+        let scene_views: ContainerLike = if frames {
+            Vertical::new([
+                Spatial3DView::new("arm and surface").with_origin("world").into(),
+                rerun::blueprint::Spatial2DView::new("rendered frames")
+                    .with_origin(RENDER_ENTITY)
+                    .into(),
+            ])
+            .into()
+        } else {
+            Spatial3DView::new("arm and surface").with_origin("world").into()
+        };
+        let blueprint = Blueprint::new(Horizontal::new([scene_views, Vertical::new(plots).into()]))
+            .with_blueprint_panel(rerun::blueprint::BlueprintPanel::from_state(collapsed))
+            .with_selection_panel(rerun::blueprint::SelectionPanel::from_state(collapsed))
+            .with_time_panel(
+                rerun::blueprint::TimePanel::new()
+                    .with_state(collapsed)
+                    .with_timeline("sim_time"),
+            );
         let rec = rerun::RecordingStreamBuilder::new("forcelab")
             .with_blueprint(blueprint)
             .save(path)
@@ -177,24 +189,34 @@ impl Recorder {
             return;
         }
         self.next_visual_s += self.visual_period_s;
-        let model = &sim.plant.model;
-        let mut ws = sim_core::dynamics::Workspace::new(model);
-        sim_core::dynamics::forward_kinematics(model, &mut ws, &sim.state.q[..model.dof()]);
-        self.frame_times.push(t);
-        for (b, poses) in self.body_poses.iter_mut().enumerate() {
-            poses.push(ws.world_from_body[b]);
+        self.push_frame(&sim.scene_frame());
+    }
+
+    /// Keeps one frame (the GUI's export feeds its history through this).
+    pub fn push_frame(&mut self, f: &sim_core::scene::SceneFrame) {
+        self.frame_times.push(f.time_s);
+        for (poses, pose) in self.body_poses.iter_mut().zip(&f.world_from_body) {
+            poses.push(*pose);
         }
-        let tip = ws.world_from_body[sim.tool.body].transform_point(sim.tool.ball_centre_in_body);
-        self.tip_path.push(f32s(tip));
-        let reaction = sim.last_reaction();
-        let r = sim.controller.reference();
-        self.contacts.push(reaction.contacts.iter().next().map(|c| {
+        self.tip_path.push(f32s(f.tip_world_m));
+        self.contacts.push(f.contact.map(|c| {
             (
-                f32s(c.point_world),
-                f32s(reaction.force_on_robot_world * ARROW_M_PER_N),
-                f32s(-r.world_from_task.x_axis * r.force_desired_n * ARROW_M_PER_N),
+                f32s(c.point_world_m),
+                f32s(c.force_measured_world_n * ARROW_M_PER_N),
+                f32s(c.force_desired_world_n * ARROW_M_PER_N),
             )
         }));
+    }
+
+    /// Logs one offscreen-rendered frame (PNG bytes) at sim time `time_s`.
+    pub fn log_image(&self, time_s: f64, png: Vec<u8>) -> anyhow::Result<()> {
+        self.rec.set_duration_secs("sim_time", time_s);
+        self.rec.log(
+            RENDER_ENTITY,
+            &rerun::EncodedImage::from_file_contents(png).with_media_type(rerun::MediaType::PNG),
+        )?;
+        self.rec.reset_time();
+        Ok(())
     }
 
     /// Sends the whole trace as time series (columnar) and closes the file.

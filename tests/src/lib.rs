@@ -1,6 +1,9 @@
 //! Helpers for ForceLab's workspace-level integration tests: find and run the `forcelab`
 //! binary, locate the repository's assets, make scratch directories.
 
+// Test-support code: a failed unwrap here is a test failure with a clear location.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -32,7 +35,7 @@ fn newest_source() -> std::time::SystemTime {
     }
     let root = repo_root();
     let mut newest = std::time::SystemTime::UNIX_EPOCH;
-    for d in ["app", "sim-core/src", "assets"] {
+    for d in ["app", "sim-core/src", "assets", "shaders"] {
         walk(&root.join(d), &mut newest);
     }
     for f in ["Cargo.toml", "Cargo.lock", "sim-core/Cargo.toml"] {
@@ -122,4 +125,114 @@ pub fn scratch_dir(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("cannot create {}: {e}", dir.display()));
     dir
+}
+
+/// Snapshot tolerances, in ONE place for every image test (renderer and GUI): a pixel fails
+/// when any channel differs by more than this (0..255) ...
+pub const SNAPSHOT_CHANNEL_THRESHOLD: u8 = 40;
+/// ... and an image fails when more than this fraction of its pixels fail. Software
+/// rasterisers (lavapipe, llvmpipe) differ from each other in edge coverage and in MSAA
+/// resolve, hence a few percent of edge pixels.
+pub const SNAPSHOT_MAX_FAILING_FRACTION: f64 = 0.03;
+
+/// How a comparison went.
+#[derive(Debug)]
+pub struct SnapshotDiff {
+    /// Pixels over the channel threshold.
+    pub failing: usize,
+    /// All pixels.
+    pub total: usize,
+}
+
+/// Counts the pixels of `actual` that differ from `expected` by more than the threshold (None
+/// when the sizes differ).
+pub fn compare_images(actual: &image::RgbaImage, expected: &image::RgbaImage) -> Option<SnapshotDiff> {
+    if actual.dimensions() != expected.dimensions() {
+        return None;
+    }
+    let failing = actual
+        .pixels()
+        .zip(expected.pixels())
+        .filter(|(a, b)| {
+            a.0.iter()
+                .zip(b.0.iter())
+                .any(|(x, y)| x.abs_diff(*y) > SNAPSHOT_CHANNEL_THRESHOLD)
+        })
+        .count();
+    Some(SnapshotDiff {
+        failing,
+        total: actual.pixels().len(),
+    })
+}
+
+/// Compares `actual` with `tests/snapshots/NAME.png` within the tolerances above; with
+/// `UPDATE_SNAPSHOTS=1` it writes the file instead. On failure the actual image and a diff
+/// mask are written to `target/snapshot-failures/` and the panic names them.
+pub fn assert_snapshot(name: &str, actual: &image::RgbaImage) {
+    let path = repo_root().join("tests/snapshots").join(format!("{name}.png"));
+    if std::env::var_os("UPDATE_SNAPSHOTS").is_some_and(|v| v != "0" && !v.is_empty()) {
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).unwrap();
+        }
+        actual.save(&path).unwrap();
+        eprintln!("updated snapshot {}", path.display());
+        return;
+    }
+    let expected = image::open(&path)
+        .unwrap_or_else(|e| {
+            panic!(
+                "snapshot {}: {e} (run with UPDATE_SNAPSHOTS=1 to create it)",
+                path.display()
+            )
+        })
+        .to_rgba8();
+    let failures = repo_root().join("target/snapshot-failures");
+    let diff = compare_images(actual, &expected);
+    let ok = diff
+        .as_ref()
+        .is_some_and(|d| (d.failing as f64) <= SNAPSHOT_MAX_FAILING_FRACTION * d.total as f64);
+    if !ok {
+        std::fs::create_dir_all(&failures).unwrap();
+        let actual_path = failures.join(format!("{name}.actual.png"));
+        actual.save(&actual_path).unwrap();
+        if actual.dimensions() == expected.dimensions() {
+            let mask = image::RgbaImage::from_fn(actual.width(), actual.height(), |x, y| {
+                let (a, b) = (actual.get_pixel(x, y), expected.get_pixel(x, y));
+                let bad =
+                    a.0.iter()
+                        .zip(b.0.iter())
+                        .any(|(p, q)| p.abs_diff(*q) > SNAPSHOT_CHANNEL_THRESHOLD);
+                if bad {
+                    image::Rgba([255, 0, 0, 255])
+                } else {
+                    image::Rgba([b[0] / 3, b[1] / 3, b[2] / 3, 255])
+                }
+            });
+            mask.save(failures.join(format!("{name}.diff.png"))).unwrap();
+        }
+        panic!(
+            "snapshot {name} differs from {}: {:?} (threshold {SNAPSHOT_CHANNEL_THRESHOLD}, at most {:.1} % failing); \
+             actual image in {}; UPDATE_SNAPSHOTS=1 regenerates",
+            path.display(),
+            diff,
+            100.0 * SNAPSHOT_MAX_FAILING_FRACTION,
+            actual_path.display()
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_comparison_counts_only_pixels_over_the_threshold() {
+        let a = image::RgbaImage::from_pixel(10, 10, image::Rgba([100, 100, 100, 255]));
+        let mut b = a.clone();
+        b.put_pixel(0, 0, image::Rgba([100 + SNAPSHOT_CHANNEL_THRESHOLD, 100, 100, 255]));
+        b.put_pixel(1, 0, image::Rgba([100, 100 + SNAPSHOT_CHANNEL_THRESHOLD + 1, 100, 255]));
+        let d = compare_images(&a, &b).unwrap();
+        assert_eq!((d.failing, d.total), (1, 100));
+        assert!(compare_images(&a, &image::RgbaImage::new(5, 5)).is_none());
+    }
 }

@@ -3,7 +3,8 @@
 
 mod figures_cmd;
 mod model_cmd;
-mod run_cmd;
+pub mod render_cmd;
+pub mod run_cmd;
 mod sweep_cmd;
 
 use std::io::Write;
@@ -14,8 +15,9 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "forcelab", version, about)]
 pub struct Cli {
+    /// Without a command, the GUI opens on the default scenario.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -39,7 +41,17 @@ enum Command {
         /// Write a Rerun recording (.rrd) of the run.
         #[arg(long)]
         rrd: Option<std::path::PathBuf>,
+        /// With --rrd: log N offscreen-rendered frames into the recording, evenly spaced in sim time.
+        #[arg(long, value_name = "N", requires = "rrd")]
+        frames: Option<u32>,
+        /// Size of the --frames images, WIDTHxHEIGHT.
+        #[arg(long, default_value = "640x360", value_parser = render_cmd::parse_size)]
+        frame_size: (u32, u32),
     },
+    /// Open the desktop tuning GUI (the default without a command).
+    Gui(crate::gui::GuiCommand),
+    /// Simulate to a time and render the frame offscreen to a PNG (or time frames).
+    Render(render_cmd::RenderCommand),
     /// Run a grid of scenario variants in parallel; one CSV row per run.
     Sweep(sweep_cmd::SweepCommand),
     /// Run every paper scenario and write fig2.png ... fig8.png and report.md.
@@ -60,7 +72,17 @@ enum Command {
 
 /// Runs the parsed command.
 pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
-    match cli.command {
+    let Some(command) = cli.command else {
+        return crate::gui::run(
+            crate::gui::GuiCommand {
+                size: (1280, 720),
+                ..Default::default()
+            },
+            out,
+        );
+    };
+    match command {
+        Command::Gui(cmd) => crate::gui::run(cmd, out),
         Command::Model(cmd) => model_cmd::run(cmd, out),
         Command::Run {
             scenario,
@@ -68,6 +90,8 @@ pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
             csv,
             plot,
             rrd,
+            frames,
+            frame_size,
         } => run_cmd::run(
             &scenario,
             json,
@@ -75,9 +99,11 @@ pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
                 csv: csv.as_ref(),
                 plot: plot.as_ref(),
                 rrd: rrd.as_ref(),
+                frames: frames.map(|n| (n, frame_size)),
             },
             out,
         ),
+        Command::Render(cmd) => render_cmd::run(cmd, out),
         Command::Sweep(cmd) => sweep_cmd::run(cmd, out),
         Command::Figures { out: dir } => figures_cmd::run(&dir, out),
         Command::Stability { scenario, json } => run_cmd::stability(&scenario, json, out),

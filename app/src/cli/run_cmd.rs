@@ -29,6 +29,10 @@ struct RunReport<'a> {
     ns_per_physics_step: f64,
     /// Time to write the recording's time series and close it, s (with --rrd).
     recording_finish_s: Option<f64>,
+    /// Frames rendered into the recording (with --frames), and the time they took, s (not
+    /// counted in wall_s).
+    frames_logged: Option<usize>,
+    frames_s: Option<f64>,
     metrics: &'a Metrics,
     error: Option<String>,
 }
@@ -41,6 +45,80 @@ pub struct Outputs<'a> {
     pub plot: Option<&'a PathBuf>,
     /// Rerun recording.
     pub rrd: Option<&'a PathBuf>,
+    /// Offscreen frames logged into the recording: how many, and their size in pixels.
+    pub frames: Option<(u32, (u32, u32))>,
+}
+
+/// Renders frames at evenly spaced sim times during a run and logs them into the recording.
+struct FrameLogger {
+    offscreen: crate::render::offscreen::Offscreen,
+    camera: crate::render::camera::OrbitCamera,
+    size: (u32, u32),
+    times_s: Vec<f64>,
+    next: usize,
+    path: super::render_cmd::TipPath,
+    spent_s: f64,
+}
+
+impl FrameLogger {
+    fn new(sim: &Simulation, count: u32, size: (u32, u32)) -> anyhow::Result<Self> {
+        if count == 0 {
+            anyhow::bail!("--frames: expected at least 1 frame");
+        }
+        let mut offscreen =
+            crate::render::offscreen::Offscreen::new().context("--frames needs the offscreen renderer")?;
+        let frame = sim.scene_frame();
+        offscreen.renderer.set_scene(&sim.scene_static(), &frame);
+        let duration = sim.loaded.scenario.duration_s;
+        Ok(Self {
+            offscreen,
+            camera: super::render_cmd::default_camera(sim, &frame),
+            size,
+            times_s: (1..=count)
+                .map(|k| duration * f64::from(k) / f64::from(count))
+                .collect(),
+            next: 0,
+            path: super::render_cmd::TipPath::new(2.0, 60.0),
+            spent_s: 0.0,
+        })
+    }
+
+    /// Samples the tip path, and renders and logs a frame if one is due (or if the run ends).
+    fn frame(&mut self, sim: &Simulation, recorder: &crate::record::Recorder, last: bool) -> anyhow::Result<()> {
+        let frame = sim.scene_frame();
+        self.path.push(&frame);
+        let half_step = 0.5 * sim.controller.dt_secs();
+        let due = self
+            .times_s
+            .get(self.next)
+            .is_some_and(|t| frame.time_s + half_step >= *t);
+        if !(due || last && self.next < self.times_s.len()) {
+            return Ok(());
+        }
+        let t0 = Instant::now();
+        let (w, h) = self.size;
+        let points = self.path.points().to_vec();
+        let view = crate::render::SceneView {
+            frame: &frame,
+            tip_path_world_m: &points,
+            ghost_world_from_body: None,
+        };
+        let mut image = self.offscreen.capture(&view, &self.camera, w, h)?;
+        crate::render::offscreen::draw_legend(
+            &mut image,
+            &sim.loaded.scenario.name,
+            frame.time_s,
+            self.offscreen.renderer.options.arrow_m_per_n,
+        )?;
+        let mut png = Vec::new();
+        image
+            .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+            .context("encoding a frame as PNG")?;
+        recorder.log_image(frame.time_s, png)?;
+        self.next += 1;
+        self.spent_s += t0.elapsed().as_secs_f64();
+        Ok(())
+    }
 }
 
 /// Set by Ctrl-C; the run loop stops at the next control step and every output is still
@@ -69,13 +147,22 @@ pub fn run(path: &Path, json: bool, outputs: Outputs<'_>, out: &mut impl Write) 
     }
     let mut recorder = outputs
         .rrd
-        .map(|p| crate::record::Recorder::create(p, &sim, 60.0))
+        .map(|p| crate::record::Recorder::create(p, &sim, 60.0, outputs.frames.is_some()))
         .transpose()?;
+    let mut frames = match (outputs.frames, recorder.as_ref()) {
+        (Some((n, size)), Some(_)) => Some(FrameLogger::new(&sim, n, size)?),
+        _ => None,
+    };
     let interrupted = interrupt_flag();
     let t0 = Instant::now();
     let result: anyhow::Result<()> = loop {
         if let Some(r) = recorder.as_mut() {
             r.frame(&sim);
+            if let Some(f) = frames.as_mut()
+                && let Err(e) = f.frame(&sim, r, sim.finished())
+            {
+                break Err(e);
+            }
         }
         if sim.finished() {
             break Ok(());
@@ -90,7 +177,9 @@ pub fn run(path: &Path, json: bool, outputs: Outputs<'_>, out: &mut impl Write) 
             break Err(e.into());
         }
     };
-    let wall_s = t0.elapsed().as_secs_f64();
+    let frames_s = frames.as_ref().map(|f| f.spent_s);
+    let frames_logged = frames.as_ref().map(|f| f.next);
+    let wall_s = t0.elapsed().as_secs_f64() - frames_s.unwrap_or(0.0);
     if let Some(csv_path) = outputs.csv {
         write_csv(&sim, csv_path)?;
     }
@@ -119,6 +208,8 @@ pub fn run(path: &Path, json: bool, outputs: Outputs<'_>, out: &mut impl Write) 
         real_time_factor: simulated_s / wall_s.max(1e-12),
         ns_per_physics_step: wall_s * 1e9 / (physics_steps.max(1) as f64),
         recording_finish_s,
+        frames_logged,
+        frames_s,
         metrics: &metrics,
         error: result.as_ref().err().map(|e| format!("{e:#}")),
     };
@@ -151,6 +242,9 @@ fn print_report(r: &RunReport<'_>, out: &mut impl Write) -> anyhow::Result<()> {
     )?;
     if let Some(f) = r.recording_finish_s {
         writeln!(out, "recording: time series written and the file closed in {f:.4} s")?;
+    }
+    if let (Some(n), Some(s)) = (r.frames_logged, r.frames_s) {
+        writeln!(out, "frames: {n} rendered offscreen and logged in {s:.3} s")?;
     }
     writeln!(out, "desired force          {:.3} N", m.force_desired_n)?;
     writeln!(out, "first contact          {}", opt(m.first_contact_time_s, "s"))?;

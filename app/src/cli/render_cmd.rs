@@ -1,0 +1,239 @@
+//! `forcelab render SCENARIO --time T --out FILE.png`: simulates to T and writes the frame the
+//! offscreen renderer draws, with a legend; `--bench-frames N` times N frames instead.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use glam::DVec3;
+use sim_core::scene::SceneFrame;
+use sim_core::sim::Simulation;
+
+use crate::render::camera::OrbitCamera;
+use crate::render::offscreen::{Offscreen, draw_legend};
+use crate::render::{SceneView, scene_bounds};
+
+/// Arguments of `forcelab render`.
+#[derive(Debug, clap::Args)]
+pub struct RenderCommand {
+    /// Scenario TOML file, or builtin:NAME.
+    scenario: PathBuf,
+    /// Simulated time of the frame, s.
+    #[arg(long, default_value_t = 0.0)]
+    time: f64,
+    /// Output PNG.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Image size, WIDTHxHEIGHT pixels.
+    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Camera: yaw=DEG,pitch=DEG,distance=M,fov=DEG,target=X;Y;Z (any subset; the default frames
+    /// the arm and the surface).
+    #[arg(long)]
+    camera: Option<String>,
+    /// A second scenario run in lockstep and drawn as a translucent ghost arm.
+    #[arg(long)]
+    ghost: Option<PathBuf>,
+    /// Seconds of tip path to draw.
+    #[arg(long, default_value_t = 2.0)]
+    path_seconds: f64,
+    /// Leave the legend out.
+    #[arg(long)]
+    no_legend: bool,
+    /// Time N frames (render + GPU wait) at --size and print their statistics.
+    #[arg(long, value_name = "N")]
+    bench_frames: Option<u32>,
+}
+
+/// Parses `WIDTHxHEIGHT`.
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT such as 1280x720, got `{s}`"))?;
+    let dim = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|d| (1..=8192).contains(d))
+            .ok_or_else(|| format!("expected a size of 1..8192 pixels, got `{v}` in `{s}`"))
+    };
+    Ok((dim(w)?, dim(h)?))
+}
+
+/// The tip's recent path, sampled at a fixed rate.
+pub struct TipPath {
+    points: std::collections::VecDeque<DVec3>,
+    period_s: f64,
+    next_s: f64,
+    keep: usize,
+}
+
+impl TipPath {
+    /// Keeps `seconds` of path sampled at `rate_hz`.
+    pub fn new(seconds: f64, rate_hz: f64) -> Self {
+        Self {
+            points: Default::default(),
+            period_s: 1.0 / rate_hz,
+            next_s: 0.0,
+            keep: (seconds.max(0.0) * rate_hz).ceil() as usize + 1,
+        }
+    }
+
+    /// Adds the frame's tip if a sample is due.
+    pub fn push(&mut self, frame: &SceneFrame) {
+        if frame.time_s + 1e-12 < self.next_s {
+            return;
+        }
+        self.next_s = frame.time_s + self.period_s;
+        self.points.push_back(frame.tip_world_m);
+        while self.points.len() > self.keep {
+            self.points.pop_front();
+        }
+    }
+
+    /// The points, oldest first.
+    pub fn points(&mut self) -> &[DVec3] {
+        self.points.make_contiguous()
+    }
+}
+
+/// Steps `sim` until `time_s`, sampling the tip path; a diverging simulation is an error that
+/// says when.
+pub fn advance(sim: &mut Simulation, time_s: f64, path: &mut TipPath) -> anyhow::Result<()> {
+    path.push(&sim.scene_frame());
+    while sim.state.time_s + 0.5 * sim.controller.dt_secs() < time_s && !sim.finished() {
+        sim.step()
+            .with_context(|| format!("scenario {}", sim.loaded.source_name))?;
+        if sim.state.time_s + 1e-12 >= path.next_s {
+            path.push(&sim.scene_frame());
+        }
+    }
+    Ok(())
+}
+
+/// The default camera: the default angles, framing the arm (at `frame`) and the surface.
+pub fn default_camera(sim: &Simulation, frame: &SceneFrame) -> OrbitCamera {
+    let (lo, hi) = scene_bounds(&sim.scene_static(), frame);
+    OrbitCamera::framing(lo, hi)
+}
+
+fn check_time(sim: &Simulation, time_s: f64) -> anyhow::Result<()> {
+    let duration = sim.loaded.scenario.duration_s;
+    if !(time_s.is_finite() && (0.0..=duration + 1e-9).contains(&time_s)) {
+        bail!(
+            "--time {time_s}: expected 0..{duration} s (the duration of {})",
+            sim.loaded.source_name
+        );
+    }
+    Ok(())
+}
+
+/// Runs the command.
+pub fn run(cmd: RenderCommand, out: &mut impl Write) -> anyhow::Result<()> {
+    let mut sim = super::run_cmd::build(&cmd.scenario)?;
+    check_time(&sim, cmd.time)?;
+    let mut ghost = cmd.ghost.as_deref().map(super::run_cmd::build).transpose()?;
+    if cmd.out.is_none() && cmd.bench_frames.is_none() {
+        bail!("nothing to do: give --out FILE.png, --bench-frames N, or both");
+    }
+    if let Some(p) = &cmd.out {
+        std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+    }
+    let mut path = TipPath::new(cmd.path_seconds, 60.0);
+    advance(&mut sim, cmd.time, &mut path)?;
+    let mut ghost_path = TipPath::new(0.0, 60.0);
+    let ghost_frame = match ghost.as_mut() {
+        Some(g) => {
+            advance(g, cmd.time, &mut ghost_path)?;
+            Some(g.scene_frame())
+        }
+        None => None,
+    };
+    let frame = sim.scene_frame();
+    let mut camera = default_camera(&sim, &frame);
+    if let Some(spec) = &cmd.camera {
+        camera.apply_spec(spec).map_err(|e| anyhow::anyhow!("--camera: {e}"))?;
+    }
+    let mut offscreen = Offscreen::new()?;
+    offscreen.renderer.set_scene(&sim.scene_static(), &frame);
+    let (w, h) = cmd.size;
+    let points = path.points().to_vec();
+    let view = SceneView {
+        frame: &frame,
+        tip_path_world_m: &points,
+        ghost_world_from_body: ghost_frame.as_ref().map(|g| g.world_from_body.as_slice()),
+    };
+    if let Some(png) = &cmd.out {
+        let mut image = offscreen.capture(&view, &camera, w, h)?;
+        if !cmd.no_legend {
+            draw_legend(
+                &mut image,
+                &sim.loaded.scenario.name,
+                frame.time_s,
+                offscreen.renderer.options.arrow_m_per_n,
+            )?;
+        }
+        save_png(&image, png)?;
+        writeln!(
+            out,
+            "wrote {} ({w}x{h}, t = {:.4} s, {})",
+            png.display(),
+            frame.time_s,
+            offscreen.gpu.describe()
+        )?;
+    }
+    if let Some(n) = cmd.bench_frames {
+        bench(&mut offscreen, &view, camera, (w, h), n, out)?;
+    }
+    Ok(())
+}
+
+/// Writes an image as PNG, naming the file on error.
+pub fn save_png(image: &image::RgbaImage, path: &Path) -> anyhow::Result<()> {
+    image
+        .save_with_format(path, image::ImageFormat::Png)
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Frame-time statistics of `frames` timings, ms.
+pub fn stats_ms(mut frames_ms: Vec<f64>) -> (f64, f64, f64, f64) {
+    if frames_ms.is_empty() {
+        return (0.0, 0.0, 0.0, 0.0);
+    }
+    frames_ms.sort_by(f64::total_cmp);
+    let n = frames_ms.len();
+    let mean = frames_ms.iter().sum::<f64>() / n as f64;
+    let at = |q: f64| frames_ms[((q * (n - 1) as f64).round() as usize).min(n - 1)];
+    (mean, at(0.5), at(0.95), frames_ms[n - 1])
+}
+
+fn bench(
+    offscreen: &mut Offscreen,
+    view: &SceneView<'_>,
+    mut camera: OrbitCamera,
+    (w, h): (u32, u32),
+    n: u32,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
+    if n == 0 {
+        bail!("--bench-frames: expected at least 1 frame");
+    }
+    // One frame to build the targets and warm the pipelines, not counted.
+    offscreen.draw(view, &camera, w, h)?;
+    let mut frames_ms = Vec::with_capacity(n as usize);
+    for _ in 0..n {
+        camera.orbit(0.01, 0.0);
+        let t = Instant::now();
+        offscreen.draw(view, &camera, w, h)?;
+        frames_ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let (mean, median, p95, max) = stats_ms(frames_ms);
+    writeln!(
+        out,
+        "bench: {n} frames at {w}x{h}, {}x MSAA on {}: mean {mean:.2} ms, median {median:.2} ms, p95 {p95:.2} ms, max {max:.2} ms per frame (render + GPU wait, no read-back)",
+        offscreen.renderer.sample_count(),
+        offscreen.gpu.describe()
+    )?;
+    Ok(())
+}

@@ -1,0 +1,171 @@
+//! The desktop tuning GUI (`forcelab gui`, also `forcelab` alone): eframe on wgpu (winit
+//! underneath), the shared renderer in the central viewport through an egui_wgpu paint
+//! callback, the simulation advanced within a per-frame budget on the UI thread.
+//!
+//! - [`session`]: the runs and the queue of pending actions (no UI types);
+//! - [`app`]: the window's panels;
+//! - [`viewport`], [`plots`], [`stability_panel`]: the 3-D view, the plots, the bounds.
+
+pub mod app;
+pub mod plots;
+pub mod session;
+pub mod stability_panel;
+pub mod viewport;
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+
+/// Arguments of `forcelab gui`.
+#[derive(Debug, Default, clap::Args)]
+pub struct GuiCommand {
+    /// Scenario TOML file, or builtin:NAME (default: the crack with integral control).
+    pub scenario: Option<PathBuf>,
+    /// Set a scenario parameter before starting, NAME=VALUE (as `sweep --grid` names them).
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// Start playing at once.
+    #[arg(long)]
+    pub play: bool,
+    /// Simulate this many seconds before the window opens (a long history to look at).
+    #[arg(long, value_name = "SECONDS")]
+    pub prefill: Option<f64>,
+    /// Close the window after this many seconds (wall time); with it, playing starts at once.
+    #[arg(long, value_name = "SECONDS")]
+    pub exit_after: Option<f64>,
+    /// Save a screenshot of the window to this PNG just before closing (needs --exit-after).
+    #[arg(long, requires = "exit_after")]
+    pub screenshot: Option<PathBuf>,
+    /// Time N frames, print the statistics, and close.
+    #[arg(long, value_name = "N")]
+    pub bench_frames: Option<u32>,
+    /// Window test: resize to a few pixels and back, minimise and restore (with --exit-after).
+    #[arg(long, requires = "exit_after")]
+    pub stress_window: bool,
+    /// Window size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720", value_parser = crate::cli::render_cmd::parse_size)]
+    pub size: (u32, u32),
+}
+
+/// The message shown when there is no display.
+pub const NO_DISPLAY: &str = "no display: the GUI needs an X11 or Wayland session (DISPLAY and WAYLAND_DISPLAY \
+are unset). Without a window, use the headless commands: `forcelab run SCENARIO [--csv F] [--plot F.png] \
+[--rrd F.rrd --frames N]`, `forcelab render SCENARIO --time T --out F.png`, `forcelab figures`, \
+`forcelab sweep`; `forcelab --help` lists them all";
+
+fn display_available() -> bool {
+    if !cfg!(target_os = "linux") {
+        return true;
+    }
+    ["DISPLAY", "WAYLAND_DISPLAY"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()))
+}
+
+/// Builds the session the window opens on.
+pub fn initial_session(cmd: &GuiCommand) -> anyhow::Result<session::Session> {
+    let path = cmd
+        .scenario
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("builtin:paper-crack-integral"));
+    let mut loaded = crate::scenarios::load(&path)?;
+    if !cmd.set.is_empty() {
+        let overrides = cmd
+            .set
+            .iter()
+            .map(|kv| {
+                let (k, v) = kv
+                    .split_once('=')
+                    .with_context(|| format!("--set {kv}: expected NAME=VALUE"))?;
+                let v: f64 = v
+                    .trim()
+                    .parse()
+                    .with_context(|| format!("--set {kv}: expected a number after '='"))?;
+                Ok((k.trim().to_string(), v))
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        loaded = sim_core::scenario::with_overrides(&loaded, &overrides)?;
+    }
+    let mut session = session::Session::new(loaded)?;
+    if let Some(secs) = cmd.prefill {
+        if !(secs.is_finite() && secs >= 0.0) {
+            bail!("--prefill {secs}: expected seconds >= 0");
+        }
+        session.playing = true;
+        session.speed = 10.0;
+        while session.main.sim.state.time_s + 1e-9 < secs && !session.main.done() {
+            session.advance(0.1, Duration::from_secs(3600));
+            session.playing = true;
+        }
+        session.playing = false;
+        if let Some(e) = &session.main.error {
+            bail!("--prefill: {e}");
+        }
+    }
+    Ok(session)
+}
+
+/// Opens the window.
+pub fn run(cmd: GuiCommand, out: &mut impl Write) -> anyhow::Result<()> {
+    if !display_available() {
+        bail!(NO_DISPLAY);
+    }
+    if let Some(s) = cmd.exit_after
+        && !(s.is_finite() && s >= 0.0)
+    {
+        bail!("--exit-after {s}: expected seconds >= 0");
+    }
+    let session = initial_session(&cmd)?;
+    let automation = app::Automation {
+        play: cmd.play || cmd.exit_after.is_some() || cmd.bench_frames.is_some(),
+        exit_after: cmd.exit_after.map(Duration::from_secs_f64),
+        screenshot: cmd.screenshot.clone(),
+        bench_frames: cmd.bench_frames,
+        stress_window: cmd.stress_window,
+        window_size: cmd.size,
+    };
+    if let Some(p) = &cmd.screenshot {
+        std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+    }
+    let mut wgpu_options = egui_wgpu::WgpuConfiguration::default();
+    if cmd.bench_frames.is_some() {
+        // Frame times, not the display's refresh rate.
+        wgpu_options.surface.present_mode = wgpu::PresentMode::AutoNoVsync;
+    }
+    let (w, h) = cmd.size;
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("ForceLab")
+            .with_inner_size([w as f32, h as f32]),
+        renderer: eframe::Renderer::Wgpu,
+        wgpu_options,
+        ..Default::default()
+    };
+    let bench_result = std::sync::Arc::new(std::sync::Mutex::new(None));
+    let bench_slot = std::sync::Arc::clone(&bench_result);
+    eframe::run_native(
+        "ForceLab",
+        options,
+        Box::new(move |cc| {
+            let has_gpu = match cc.wgpu_render_state.as_ref() {
+                Some(rs) => {
+                    viewport::ViewportResources::install(rs, 1);
+                    true
+                }
+                None => false,
+            };
+            let mut app = app::ForceLabApp::new(session, automation, has_gpu);
+            app.bench_result = bench_slot;
+            Ok(Box::new(app))
+        }),
+    )
+    .map_err(|e| anyhow::anyhow!("cannot open the window: {e}"))?;
+    if let Ok(slot) = bench_result.lock()
+        && let Some(text) = slot.as_ref()
+    {
+        writeln!(out, "{text}")?;
+    }
+    Ok(())
+}

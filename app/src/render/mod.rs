@@ -1,0 +1,670 @@
+//! The wgpu renderer shared by the GUI and headless rendering. It turns sim-core's plain scene
+//! snapshots ([`sim_core::scene`]) into GPU data and draws the PUMA's links (meshes generated
+//! from their URDF visuals), the surface, a floor grid, the tip's recent path, the contact
+//! point, the measured and desired force arrows, and optionally a translucent ghost arm.
+//!
+//! Long-lived state (pipelines, the static meshes of one scene, render targets) is kept apart
+//! from per-frame data (instances, arrow meshes, lines), whose buffers are reused. One file per
+//! primitive, each with its shader in `shaders/`: [`mesh_pipeline`], [`line_pipeline`],
+//! [`blit_pipeline`] (the GUI's paint callback). Frames are drawn with 4x MSAA where the adapter
+//! supports it into an sRGB texture, then read back ([`offscreen`]) or blitted into egui.
+
+pub mod blit_pipeline;
+pub mod buffer;
+pub mod camera;
+pub mod geometry;
+pub mod line_pipeline;
+pub mod mesh_pipeline;
+pub mod offscreen;
+
+use glam::{DVec3, Mat4, Vec3};
+use sim_core::description::Shape;
+use sim_core::scene::{SceneFrame, SceneStatic};
+use sim_core::spatial::Iso;
+
+use buffer::GrowBuffer;
+use camera::OrbitCamera;
+use geometry::{LineVertex, MeshData};
+use mesh_pipeline::{MeshInstance, MeshPipeline};
+
+/// Colour format of the frame (stored sRGB, written linear).
+pub const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// Depth format.
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Background colour, linear RGB.
+pub const BACKGROUND_LINEAR: [f64; 3] = [0.80, 0.83, 0.87];
+/// Surface colour, linear RGBA.
+pub const SURFACE_RGBA: [f32; 4] = [0.42, 0.48, 0.56, 1.0];
+/// Measured force arrow colour, linear RGBA (blue).
+pub const MEASURED_RGBA: [f32; 4] = [0.02, 0.20, 0.75, 1.0];
+/// Desired force arrow colour, linear RGBA (red).
+pub const DESIRED_RGBA: [f32; 4] = [0.80, 0.03, 0.03, 1.0];
+/// Contact point colour, linear RGBA (yellow).
+pub const CONTACT_RGBA: [f32; 4] = [1.0, 0.65, 0.0, 1.0];
+/// Tip path colour, linear RGB.
+pub const PATH_RGB: [f32; 3] = [0.0, 0.35, 0.9];
+
+/// Default force-arrow scale, metres of arrow per newton (20 N draws 20 cm).
+pub const ARROW_M_PER_N: f32 = 0.01;
+
+/// The largest MSAA sample count (4 or 1) the adapter supports for both targets.
+pub fn supported_sample_count(adapter: &wgpu::Adapter) -> u32 {
+    let ok = |f| adapter.get_texture_format_features(f).flags.sample_count_supported(4);
+    if ok(COLOUR_FORMAT) && ok(DEPTH_FORMAT) { 4 } else { 1 }
+}
+
+/// What to draw besides the scene itself.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DrawOptions {
+    /// Force arrows: metres of arrow per newton.
+    pub arrow_m_per_n: f32,
+    /// Draw the floor grid.
+    pub grid: bool,
+    /// Draw the tip's path.
+    pub path: bool,
+    /// Opacity of the ghost arm, 0..1.
+    pub ghost_alpha: f32,
+}
+
+impl Default for DrawOptions {
+    fn default() -> Self {
+        Self {
+            arrow_m_per_n: ARROW_M_PER_N,
+            grid: true,
+            path: true,
+            ghost_alpha: 0.35,
+        }
+    }
+}
+
+/// One frame to draw.
+#[derive(Clone, Copy, Debug)]
+pub struct SceneView<'a> {
+    /// Poses, tip and contact.
+    pub frame: &'a SceneFrame,
+    /// The tip's recent positions, oldest first, world frame, m.
+    pub tip_path_world_m: &'a [DVec3],
+    /// Body poses of a second arm drawn translucent (a comparison run).
+    pub ghost_world_from_body: Option<&'a [Iso]>,
+}
+
+/// Per-frame uniform block (matches `Frame` in the shaders).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct FrameUniform {
+    clip_from_world: [[f32; 4]; 4],
+    eye_world: [f32; 4],
+    light_dir_world: [f32; 4],
+    light_levels: [f32; 4],
+}
+
+#[derive(Clone, Copy, Debug)]
+struct MeshRange {
+    first_index: u32,
+    index_count: u32,
+    base_vertex: i32,
+}
+
+/// The uploaded static meshes of one scene.
+struct StaticGeometry {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    /// Per visual: its body, `body_from_visual`, colour and mesh.
+    visuals: Vec<(Option<usize>, Mat4, [f32; 4], MeshRange)>,
+    surface: MeshRange,
+    unit_sphere: MeshRange,
+    grid: Vec<LineVertex>,
+    tool_radius_m: f32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Source {
+    Static,
+    Dynamic,
+}
+
+/// Which pass a draw belongs to, in drawing order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Layer {
+    Opaque,
+    Translucent,
+    Overlay,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Draw {
+    source: Source,
+    range: MeshRange,
+    layer: Layer,
+}
+
+/// The textures a frame is drawn into.
+struct Targets {
+    width: u32,
+    height: u32,
+    msaa_view: Option<wgpu::TextureView>,
+    resolve: wgpu::Texture,
+    resolve_view: wgpu::TextureView,
+    depth_view: wgpu::TextureView,
+}
+
+/// A renderer bound to one device.
+pub struct Renderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    sample_count: u32,
+    frame_buffer: wgpu::Buffer,
+    frame_bind_group: wgpu::BindGroup,
+    meshes: MeshPipeline,
+    lines: wgpu::RenderPipeline,
+    scene: Option<StaticGeometry>,
+    instances: GrowBuffer,
+    dynamic_vertices: GrowBuffer,
+    dynamic_indices: GrowBuffer,
+    line_vertices: GrowBuffer,
+    targets: Option<Targets>,
+    /// What to draw besides the scene.
+    pub options: DrawOptions,
+    // Per-frame scratch, kept to reuse its allocations.
+    draws: Vec<Draw>,
+    instance_data: Vec<MeshInstance>,
+    dynamic_mesh: MeshData,
+    line_data: Vec<LineVertex>,
+}
+
+/// `Iso` (f64) as a 4x4 matrix (f32, what the GPU takes).
+fn mat4(x: &Iso) -> Mat4 {
+    let r = x.rotation.as_mat3();
+    Mat4::from_cols(
+        r.x_axis.extend(0.0),
+        r.y_axis.extend(0.0),
+        r.z_axis.extend(0.0),
+        x.translation.as_vec3().extend(1.0),
+    )
+}
+
+fn shape_mesh(shape: &Shape) -> MeshData {
+    match *shape {
+        Shape::Box { size_m } => MeshData::cuboid(Vec3::from(size_m.map(|s| s as f32))),
+        Shape::Cylinder { radius_m, length_m } => MeshData::cylinder(radius_m as f32, length_m as f32),
+        Shape::Sphere { radius_m } => MeshData::sphere(radius_m as f32, 16, 32),
+    }
+}
+
+/// World-frame bounds of the scene at `frame`: the arm's visuals and the surface.
+pub fn scene_bounds(stat: &SceneStatic, frame: &SceneFrame) -> (Vec3, Vec3) {
+    let mut lo = Vec3::splat(f32::MAX);
+    let mut hi = Vec3::splat(f32::MIN);
+    for v in &stat.visuals {
+        let world_from_body = v
+            .body
+            .and_then(|b| frame.world_from_body.get(b))
+            .copied()
+            .unwrap_or(Iso::IDENTITY);
+        let m = mat4(&world_from_body) * mat4(&v.body_from_visual);
+        if let Some((a, b)) = shape_mesh(&v.shape).bounds() {
+            for i in 0..8 {
+                let corner = Vec3::new(
+                    if i & 1 == 0 { a.x } else { b.x },
+                    if i & 2 == 0 { a.y } else { b.y },
+                    if i & 4 == 0 { a.z } else { b.z },
+                );
+                let p = m.transform_point3(corner);
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+    }
+    for p in &stat.surface.positions {
+        lo = lo.min(p.as_vec3());
+        hi = hi.max(p.as_vec3());
+    }
+    if lo.x > hi.x {
+        return (Vec3::splat(-0.5), Vec3::splat(0.5));
+    }
+    (lo, hi)
+}
+
+impl Renderer {
+    /// Pipelines and buffers on `device`; `sample_count` is 1 or 4 (see [`supported_sample_count`]).
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, sample_count: u32) -> Self {
+        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("frame"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            }],
+        });
+        let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("frame uniform"),
+            size: std::mem::size_of::<FrameUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let frame_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("frame"),
+            layout: &frame_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: frame_buffer.as_entire_binding(),
+            }],
+        });
+        let vertex = wgpu::BufferUsages::VERTEX;
+        Self {
+            device: device.clone(),
+            queue: queue.clone(),
+            sample_count,
+            meshes: MeshPipeline::new(device, &frame_layout, sample_count),
+            lines: line_pipeline::line_pipeline(device, &frame_layout, sample_count),
+            frame_buffer,
+            frame_bind_group,
+            scene: None,
+            instances: GrowBuffer::new(device, "instances", vertex, 64 * 1024),
+            dynamic_vertices: GrowBuffer::new(device, "arrow vertices", vertex, 64 * 1024),
+            dynamic_indices: GrowBuffer::new(device, "arrow indices", wgpu::BufferUsages::INDEX, 64 * 1024),
+            line_vertices: GrowBuffer::new(device, "lines", vertex, 256 * 1024),
+            targets: None,
+            options: DrawOptions::default(),
+            draws: Vec::new(),
+            instance_data: Vec::new(),
+            dynamic_mesh: MeshData::default(),
+            line_data: Vec::new(),
+        }
+    }
+
+    /// MSAA sample count of the frame.
+    pub fn sample_count(&self) -> u32 {
+        self.sample_count
+    }
+
+    /// Uploads the static part of a scene (replacing any previous one). `frame` places the floor
+    /// grid under the lowest point of the arm and the surface.
+    pub fn set_scene(&mut self, stat: &SceneStatic, frame: &SceneFrame) {
+        let mut all = MeshData::default();
+        let mut push = |m: &MeshData| {
+            let range = MeshRange {
+                first_index: all.indices.len() as u32,
+                index_count: m.indices.len() as u32,
+                base_vertex: all.vertices.len() as i32,
+            };
+            all.vertices.extend_from_slice(&m.vertices);
+            all.indices.extend_from_slice(&m.indices);
+            range
+        };
+        let visuals = stat
+            .visuals
+            .iter()
+            .map(|v| (v.body, mat4(&v.body_from_visual), v.rgba, push(&shape_mesh(&v.shape))))
+            .collect();
+        let surface_mesh = MeshData {
+            vertices: stat
+                .surface
+                .positions
+                .iter()
+                .zip(&stat.surface.normals)
+                .map(|(p, n)| geometry::MeshVertex {
+                    position: p.as_vec3().to_array(),
+                    normal: n.as_vec3().to_array(),
+                })
+                .collect(),
+            indices: stat.surface.triangles.iter().flatten().copied().collect(),
+        };
+        let surface = push(&surface_mesh);
+        let unit_sphere = push(&MeshData::sphere(1.0, 12, 24));
+        use wgpu::util::DeviceExt;
+        let vertices = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("static vertices"),
+            contents: bytemuck::cast_slice(&all.vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+        let indices = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("static indices"),
+            contents: bytemuck::cast_slice(&all.indices),
+            usage: wgpu::BufferUsages::INDEX,
+        });
+        let (lo, hi) = scene_bounds(stat, frame);
+        let centre = 0.5 * (lo + hi);
+        let half = (0.5 * (hi - lo).truncate().max_element() + 0.5).ceil().max(1.0);
+        self.scene = Some(StaticGeometry {
+            vertices,
+            indices,
+            visuals,
+            surface,
+            unit_sphere,
+            grid: geometry::floor_grid(centre.x.round(), centre.y.round(), lo.z - 1e-3, half, 0.1),
+            tool_radius_m: stat.tool_radius_m as f32,
+        });
+    }
+
+    fn ensure_targets(&mut self, width: u32, height: u32) {
+        if self
+            .targets
+            .as_ref()
+            .is_some_and(|t| t.width == width && t.height == height)
+        {
+            return;
+        }
+        let size = wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        };
+        let texture = |label, format, samples, usage| {
+            self.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size,
+                mip_level_count: 1,
+                sample_count: samples,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let resolve = texture(
+            "frame colour",
+            COLOUR_FORMAT,
+            1,
+            wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::TEXTURE_BINDING,
+        );
+        let msaa_view = (self.sample_count > 1).then(|| {
+            texture(
+                "frame colour msaa",
+                COLOUR_FORMAT,
+                self.sample_count,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+            )
+            .create_view(&Default::default())
+        });
+        let depth_view = texture(
+            "frame depth",
+            DEPTH_FORMAT,
+            self.sample_count,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        )
+        .create_view(&Default::default());
+        let resolve_view = resolve.create_view(&Default::default());
+        self.targets = Some(Targets {
+            width,
+            height,
+            msaa_view,
+            resolve,
+            resolve_view,
+            depth_view,
+        });
+    }
+
+    /// The resolved frame texture (after [`Self::render`]), sRGB, `TEXTURE_BINDING | COPY_SRC`.
+    pub fn frame_view(&self) -> Option<&wgpu::TextureView> {
+        self.targets.as_ref().map(|t| &t.resolve_view)
+    }
+
+    /// The resolved frame texture.
+    pub fn frame_texture(&self) -> Option<&wgpu::Texture> {
+        self.targets.as_ref().map(|t| &t.resolve)
+    }
+
+    /// Fills the per-frame buffers for `view` and records the frame into `encoder` at
+    /// `width` x `height` pixels. Nothing is drawn before [`Self::set_scene`].
+    pub fn render(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        view: &SceneView<'_>,
+        camera: &OrbitCamera,
+        width: u32,
+        height: u32,
+    ) {
+        let (width, height) = (width.max(1), height.max(1));
+        self.ensure_targets(width, height);
+        self.build_frame(view);
+        let eye = camera.eye_world_m();
+        let to_eye = (eye - camera.target_world_m).normalize_or_zero();
+        // The key light follows the camera: from above, 40° to the right of the eye.
+        let side = glam::Quat::from_rotation_z(40f32.to_radians()) * Vec3::new(to_eye.x, to_eye.y, 0.0);
+        let light = (side.normalize_or_zero() + Vec3::new(0.0, 0.0, 1.3)).normalize();
+        let uniform = FrameUniform {
+            clip_from_world: camera.clip_from_world(width, height).to_cols_array_2d(),
+            eye_world: eye.extend(1.0).to_array(),
+            light_dir_world: light.extend(0.0).to_array(),
+            light_levels: [0.28, 0.72, 0.22, 0.25],
+        };
+        self.queue
+            .write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&uniform));
+        self.instances
+            .write(&self.device, &self.queue, bytemuck::cast_slice(&self.instance_data));
+        self.dynamic_vertices.write(
+            &self.device,
+            &self.queue,
+            bytemuck::cast_slice(&self.dynamic_mesh.vertices),
+        );
+        self.dynamic_indices.write(
+            &self.device,
+            &self.queue,
+            bytemuck::cast_slice(&self.dynamic_mesh.indices),
+        );
+        self.line_vertices
+            .write(&self.device, &self.queue, bytemuck::cast_slice(&self.line_data));
+
+        // ensure_targets ran above; the early return only guards the invariant.
+        let Some(targets) = self.targets.as_ref() else {
+            return;
+        };
+        let (colour_view, resolve_target) = match &targets.msaa_view {
+            Some(msaa) => (msaa, Some(&targets.resolve_view)),
+            None => (&targets.resolve_view, None),
+        };
+        let [r, g, b] = BACKGROUND_LINEAR;
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("scene"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: colour_view,
+                resolve_target,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a: 1.0 }),
+                    store: wgpu::StoreOp::Store,
+                },
+                depth_slice: None,
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &targets.depth_view,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        let Some(scene) = self.scene.as_ref() else {
+            return;
+        };
+        pass.set_bind_group(0, &self.frame_bind_group, &[]);
+        pass.set_vertex_buffer(1, self.instances.slice());
+        for layer in [Layer::Opaque, Layer::Translucent, Layer::Overlay] {
+            pass.set_pipeline(match layer {
+                Layer::Opaque => &self.meshes.opaque,
+                Layer::Translucent => &self.meshes.translucent,
+                Layer::Overlay => &self.meshes.overlay,
+            });
+            let mut bound = None;
+            for (i, draw) in self.draws.iter().enumerate() {
+                if draw.layer != layer || draw.range.index_count == 0 {
+                    continue;
+                }
+                if bound != Some(draw.source) {
+                    match draw.source {
+                        Source::Static => {
+                            pass.set_vertex_buffer(0, scene.vertices.slice(..));
+                            pass.set_index_buffer(scene.indices.slice(..), wgpu::IndexFormat::Uint32);
+                        }
+                        Source::Dynamic => {
+                            pass.set_vertex_buffer(0, self.dynamic_vertices.slice());
+                            pass.set_index_buffer(self.dynamic_indices.slice(), wgpu::IndexFormat::Uint32);
+                        }
+                    }
+                    bound = Some(draw.source);
+                }
+                let r = draw.range;
+                let i = i as u32;
+                pass.draw_indexed(r.first_index..r.first_index + r.index_count, r.base_vertex, i..i + 1);
+            }
+            if layer == Layer::Opaque && !self.line_data.is_empty() {
+                pass.set_pipeline(&self.lines);
+                pass.set_vertex_buffer(0, self.line_vertices.slice());
+                pass.draw(0..self.line_data.len() as u32, 0..1);
+            }
+        }
+    }
+
+    /// Builds the draw list, instances, arrow meshes and lines of a frame (CPU only).
+    fn build_frame(&mut self, view: &SceneView<'_>) {
+        self.draws.clear();
+        self.instance_data.clear();
+        self.dynamic_mesh.vertices.clear();
+        self.dynamic_mesh.indices.clear();
+        self.line_data.clear();
+        let Some(scene) = self.scene.as_ref() else {
+            return;
+        };
+        let mut add = |draws: &mut Vec<Draw>, source, range, world_from_mesh: Mat4, colour, layer| {
+            draws.push(Draw { source, range, layer });
+            self.instance_data.push(MeshInstance {
+                world_from_mesh: world_from_mesh.to_cols_array_2d(),
+                colour,
+            });
+        };
+        let body_pose =
+            |poses: &[Iso], body: Option<usize>| body.and_then(|b| poses.get(b)).map(mat4).unwrap_or(Mat4::IDENTITY);
+        for &(body, body_from_visual, rgba, range) in &scene.visuals {
+            let m = body_pose(&view.frame.world_from_body, body) * body_from_visual;
+            add(&mut self.draws, Source::Static, range, m, rgba, Layer::Opaque);
+        }
+        add(
+            &mut self.draws,
+            Source::Static,
+            scene.surface,
+            Mat4::IDENTITY,
+            SURFACE_RGBA,
+            Layer::Opaque,
+        );
+        let tip = view.frame.tip_world_m.as_vec3();
+        let ball = Mat4::from_translation(tip) * Mat4::from_scale(Vec3::splat(scene.tool_radius_m));
+        add(
+            &mut self.draws,
+            Source::Static,
+            scene.unit_sphere,
+            ball,
+            [0.12, 0.12, 0.14, 1.0],
+            Layer::Opaque,
+        );
+        if let Some(c) = &view.frame.contact {
+            let p = c.point_world_m.as_vec3();
+            let dot = Mat4::from_translation(p) * Mat4::from_scale(Vec3::splat(0.006));
+            add(
+                &mut self.draws,
+                Source::Static,
+                scene.unit_sphere,
+                dot,
+                CONTACT_RGBA,
+                Layer::Overlay,
+            );
+            let scale = self.options.arrow_m_per_n;
+            // The desired arrow is thinner, so that equal forces stay distinguishable.
+            for (force, colour, radius) in [
+                (c.force_measured_world_n, MEASURED_RGBA, 0.005),
+                (c.force_desired_world_n, DESIRED_RGBA, 0.0025),
+            ] {
+                let arrow = MeshData::arrow(p, force.as_vec3() * scale, radius);
+                let range = MeshRange {
+                    first_index: self.dynamic_mesh.indices.len() as u32,
+                    index_count: arrow.indices.len() as u32,
+                    base_vertex: 0,
+                };
+                self.dynamic_mesh.append(&arrow);
+                add(
+                    &mut self.draws,
+                    Source::Dynamic,
+                    range,
+                    Mat4::IDENTITY,
+                    colour,
+                    Layer::Overlay,
+                );
+            }
+        }
+        if let Some(ghost) = view.ghost_world_from_body {
+            for &(body, body_from_visual, rgba, range) in &scene.visuals {
+                let m = body_pose(ghost, body) * body_from_visual;
+                let colour = [
+                    0.5 * rgba[0] + 0.3,
+                    0.5 * rgba[1] + 0.3,
+                    0.5 * rgba[2] + 0.45,
+                    self.options.ghost_alpha,
+                ];
+                add(&mut self.draws, Source::Static, range, m, colour, Layer::Translucent);
+            }
+        }
+        if self.options.grid {
+            self.line_data.extend_from_slice(&scene.grid);
+        }
+        if self.options.path && view.tip_path_world_m.len() >= 2 {
+            let n = view.tip_path_world_m.len();
+            for (k, w) in view.tip_path_world_m.windows(2).enumerate() {
+                // Older segments fade out.
+                let alpha = 0.25 + 0.75 * (k + 1) as f32 / (n - 1) as f32;
+                let colour = [PATH_RGB[0], PATH_RGB[1], PATH_RGB[2], alpha];
+                for p in w {
+                    self.line_data.push(LineVertex {
+                        position: p.as_vec3().to_array(),
+                        colour,
+                    });
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// Every WGSL file in `shaders/` parses and validates with naga (the same front end wgpu
+    /// uses), and the pipelines' embedded sources are those files.
+    #[test]
+    fn every_shader_validates_with_naga() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shaders");
+        let mut checked = Vec::new();
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().and_then(|e| e.to_str()) != Some("wgsl") {
+                continue;
+            }
+            let source = std::fs::read_to_string(&path).unwrap();
+            let module = naga::front::wgsl::parse_str(&source)
+                .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&source)));
+            naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::default(),
+            )
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{}: {e:?}", path.display()));
+            checked.push(path.file_name().unwrap().to_string_lossy().to_string());
+        }
+        checked.sort();
+        assert_eq!(checked, ["blit.wgsl", "line.wgsl", "mesh.wgsl"]);
+        for (embedded, file) in [
+            (super::mesh_pipeline::SHADER, "mesh.wgsl"),
+            (super::line_pipeline::SHADER, "line.wgsl"),
+            (super::blit_pipeline::SHADER, "blit.wgsl"),
+        ] {
+            assert_eq!(embedded, std::fs::read_to_string(dir.join(file)).unwrap());
+        }
+    }
+}

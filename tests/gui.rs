@@ -1,0 +1,127 @@
+//! The GUI driven headless with egui_kittest: sliders moved through AccessKit reach the
+//! simulation at the next step, the scenario picker switches scenarios, playback and keyboard
+//! work, and the gains panel and the whole window (with the wgpu 3-D viewport, on the software
+//! adapter) match their snapshots (tolerances in `forcelab_tests`' one helper).
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use egui::accesskit::Role;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use forcelab::gui::app::{Automation, ForceLabApp};
+use forcelab::gui::session::Session;
+use forcelab_tests::assert_snapshot;
+use sim_core::tuning::{Axis, Gain, Tunable};
+
+fn session(name: &str) -> Session {
+    let loaded = forcelab::scenarios::load(std::path::Path::new(&format!("builtin:{name}"))).unwrap();
+    Session::new(loaded).unwrap()
+}
+
+/// The whole window without the GPU viewport (fast, and deterministic on any adapter).
+fn window(name: &str) -> Harness<'static, ForceLabApp> {
+    let app = ForceLabApp::new(session(name), Automation::default(), false);
+    Harness::builder()
+        .with_size(egui::vec2(1280.0, 800.0))
+        .build_ui_state(|ui, app: &mut ForceLabApp| app.window_ui(ui), app)
+}
+
+#[test]
+fn a_slider_moved_through_accesskit_reaches_the_controller_at_the_next_step() {
+    let mut h = window("paper-crack-integral");
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::Slider, "force b (N s/m)")
+        .set_value_accesskit(250.0);
+    h.get_by_role_and_label(Role::Slider, "gamma (per sample)")
+        .set_value_accesskit(0.15);
+    h.run_steps(2);
+    let sim = &h.state().session.main.sim;
+    assert_eq!(sim.controller.config().gains.force.b, 250.0);
+    assert_eq!(Tunable::Gamma.value(sim), Some(0.15));
+    assert_eq!(
+        h.state().session.overrides.get(&Tunable::Gain(Axis::Force, Gain::B)),
+        Some(&250.0)
+    );
+}
+
+#[test]
+fn the_scenario_picker_switches_scenarios() {
+    let mut h = window("paper-crack-integral");
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::ComboBox, "scenario").click();
+    h.run_steps(2);
+    h.get_by_label("paper-sinusoid").click();
+    h.run_steps(3);
+    assert_eq!(h.state().session.base.scenario.name, "paper-sinusoid");
+    assert_eq!(h.state().session.main.sim.state.time_s, 0.0);
+}
+
+#[test]
+fn play_step_reset_buttons_and_keys() {
+    let mut h = window("paper-crack-integral");
+    h.run_steps(1);
+    h.get_by_label("step").click();
+    h.run_steps(2);
+    let t1 = h.state().session.main.sim.state.time_s;
+    assert!((t1 - 0.001).abs() < 1e-9, "one control step: {t1}");
+    h.key_press(egui::Key::ArrowRight);
+    h.run_steps(2);
+    assert!((h.state().session.main.sim.state.time_s - 0.002).abs() < 1e-9);
+    h.key_press(egui::Key::Space);
+    h.run_steps(1);
+    assert!(h.state().session.playing);
+    h.key_press(egui::Key::Space);
+    h.run_steps(1);
+    assert!(!h.state().session.playing);
+    h.key_press(egui::Key::R);
+    h.run_steps(2);
+    assert_eq!(h.state().session.main.sim.state.time_s, 0.0);
+}
+
+#[test]
+fn the_gains_panel_matches_its_snapshot() {
+    let mut app = ForceLabApp::new(session("paper-crack-integral"), Automation::default(), false);
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(320.0, 560.0))
+        .wgpu()
+        .build_ui(move |ui| app.gains_ui(ui));
+    h.run_steps(2);
+    let image = h.render().unwrap();
+    assert_snapshot("gui-gains-panel", &image);
+}
+
+#[test]
+fn the_window_with_its_3d_viewport_matches_its_snapshot() {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 720.0))
+        .wgpu()
+        .build_eframe(|cc| {
+            let rs = cc.wgpu_render_state.as_ref().expect("kittest's wgpu renderer");
+            forcelab::gui::viewport::ViewportResources::install(rs, 1);
+            let mut s = session("paper-crack-integral");
+            s.playing = true;
+            // Two seconds in: in contact, with a path and arrows to see.
+            while s.main.sim.state.time_s < 2.0 {
+                s.advance(0.1, std::time::Duration::from_secs(60));
+            }
+            s.playing = false;
+            ForceLabApp::new(s, Automation::default(), true)
+        });
+    h.run_steps(3);
+    h.state_mut().stability.wait();
+    h.run_steps(2);
+    let image = h.render().unwrap();
+    // The viewport sits in the middle: it must show the scene, not the background only.
+    let mut colours: Vec<[u8; 4]> = (300..900)
+        .flat_map(|x| (120..400).map(move |y| (x, y)))
+        .map(|(x, y)| image.get_pixel(x, y).0)
+        .collect();
+    colours.sort_unstable();
+    colours.dedup();
+    assert!(
+        colours.len() > 100,
+        "the 3-D viewport looks empty ({} colours)",
+        colours.len()
+    );
+    assert_snapshot("gui-window", &image);
+}
