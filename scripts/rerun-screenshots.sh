@@ -30,8 +30,9 @@ fi
 rerun="$venv/bin/rerun"
 python="$venv/bin/python"
 
-# The dev build: the same artefacts the tests build (the core is optimised in dev too).
-cargo build -p forcelab --quiet
+# The dev build, with exactly the package and feature set `cargo test --workspace` builds (a plain
+# `cargo build -p forcelab` unifies features differently and would rebuild half the tree).
+cargo test --workspace --no-run --quiet
 forcelab=target/debug/forcelab
 
 # A scratch HOME: the viewer writes its settings there, and analytics stay off. Keep rustup's and

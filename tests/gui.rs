@@ -125,3 +125,33 @@ fn the_window_with_its_3d_viewport_matches_its_snapshot() {
     );
     assert_snapshot("gui-window", &image);
 }
+
+#[test]
+fn export_buttons_write_the_recording_and_the_csv() {
+    let dir = forcelab_tests::scratch_dir("gui-export");
+    let mut h = window("paper-crack-integral");
+    h.state_mut().session.playing = true;
+    for _ in 0..20 {
+        h.state_mut().session.advance(0.05, std::time::Duration::from_secs(5));
+    }
+    h.state_mut().session.playing = false;
+    let rrd = dir.join("run.rrd");
+    let csv = dir.join("run.csv");
+    h.state_mut().export.rrd = rrd.to_string_lossy().into_owned();
+    h.state_mut().export.csv = csv.to_string_lossy().into_owned();
+    h.run_steps(1);
+    h.get_by_label("save .rrd").click();
+    h.get_by_label("save CSV").click();
+    h.run_steps(2);
+    let rows = h.state().session.main.sim.trace.rows.len();
+    assert!(rows >= 999, "{rows}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), rows + 1, "header + one line per control step");
+    let size = std::fs::metadata(&rrd).unwrap().len();
+    assert!(size > 10_000, "{size} bytes");
+    assert!(
+        h.state().session.messages.iter().any(|m| m.contains("wrote")),
+        "{:?}",
+        h.state().session.messages
+    );
+}

@@ -18,7 +18,7 @@ pub struct Analysis {
     pub key: BTreeMap<Tunable, f64>,
     /// The scenario's summary.
     pub summary: Result<StabilitySummary, String>,
-    /// (k_e N/m, discrete gamma bound) over a range of stiffnesses.
+    /// (k_e N/m, discrete gamma bound; 0 where no gamma is stable) over a range of stiffnesses.
     pub map: Vec<(f64, f64)>,
 }
 
@@ -42,7 +42,8 @@ fn analyse(base: &LoadedScenario, key: BTreeMap<Tunable, f64>) -> Analysis {
         .into_iter()
         .filter_map(|k| {
             let st = build(Some(k)).ok()?.stability();
-            let bound = st.per_stiffness.first()?.gamma_bound_discrete?;
+            // No bound: unstable for every gamma at this stiffness.
+            let bound = st.per_stiffness.first()?.gamma_bound_discrete.unwrap_or(0.0);
             Some((k, bound))
         })
         .collect();
@@ -189,5 +190,25 @@ impl StabilityPanel {
                     );
                 }
             });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_map_agrees_with_the_scenario_analysis_at_its_own_stiffness() {
+        let base = crate::scenarios::load(std::path::Path::new("builtin:paper-crack-integral")).unwrap();
+        // A constant stiffness inside the map's range: the map's point there is the summary's.
+        let key = BTreeMap::from([(Tunable::Stiffness, map_stiffnesses()[3])]);
+        let a = analyse(&base, key);
+        let s = a.summary.unwrap();
+        assert_eq!(s.per_stiffness.len(), 1);
+        let bound = s.per_stiffness[0].gamma_bound_discrete.unwrap();
+        let (k, on_map) = a.map[3];
+        assert_eq!(k, map_stiffnesses()[3]);
+        assert!((on_map - bound).abs() < 1e-9, "{on_map} vs {bound}");
+        assert_eq!(a.map.len(), map_stiffnesses().len());
     }
 }
