@@ -16,9 +16,6 @@ use sim_core::description::Shape;
 use sim_core::sim::Simulation;
 use sim_core::spatial::Iso;
 
-/// Rows of trace (control steps) between two sends of the kept data during a run.
-pub const STREAM_EVERY_ROWS: usize = 500;
-
 /// Entity of the offscreen-rendered frames.
 pub const RENDER_ENTITY: &str = "render/frame";
 
@@ -54,9 +51,8 @@ fn colour(rgba: [f32; 4]) -> rerun::Color {
 /// The contact point and the measured and desired force arrows of one frame, world frame.
 type ContactFrame = ([f32; 3], [f32; 3], [f32; 3]);
 
-/// A recording in progress. Per-frame data is kept in memory and sent in columns every
-/// [`STREAM_EVERY_ROWS`] control steps and at the end, so that Rerun's encoder works while
-/// the simulation runs.
+/// A recording in progress. Per-frame data is kept in memory during the run and sent in
+/// columns at the end, so that recording costs the simulation loop almost nothing.
 pub struct Recorder {
     rec: rerun::RecordingStream,
     visual_period_s: f64,
@@ -67,9 +63,6 @@ pub struct Recorder {
     tip_path: Vec<[f32; 3]>,
     /// Per frame: the contact, when touching.
     contacts: Vec<Option<ContactFrame>>,
-    /// Frames and trace rows already sent.
-    frames_sent: usize,
-    rows_sent: usize,
 }
 
 impl Recorder {
@@ -185,24 +178,18 @@ impl Recorder {
             body_poses: vec![Vec::new(); dof],
             tip_path: Vec::new(),
             contacts: Vec::new(),
-            frames_sent: 0,
-            rows_sent: 0,
         })
     }
 
     /// Keeps the arm's pose, the tip and the contact if a visual frame is due at the current
-    /// time, and sends what was kept every [`STREAM_EVERY_ROWS`] control steps.
-    pub fn frame(&mut self, sim: &Simulation) -> anyhow::Result<()> {
-        if sim.trace.rows.len() >= self.rows_sent + STREAM_EVERY_ROWS {
-            self.send_pending(sim)?;
-        }
+    /// time (cheap: no logging happens here).
+    pub fn frame(&mut self, sim: &Simulation) {
         let t = sim.state.time_s;
         if t + 1e-12 < self.next_visual_s {
-            return Ok(());
+            return;
         }
         self.next_visual_s += self.visual_period_s;
         self.push_frame(&sim.scene_frame());
-        Ok(())
     }
 
     /// Keeps one frame (the GUI's export feeds its history through this).
@@ -232,19 +219,15 @@ impl Recorder {
         Ok(())
     }
 
-    /// Sends the visual frames `range` (poses, tip, contact and arrows) in columns.
-    fn send_frames(&self, sim: &Simulation, range: std::ops::Range<usize>) -> anyhow::Result<()> {
-        if range.is_empty() {
-            return Ok(());
-        }
+    /// Sends the whole trace as time series (columnar) and closes the file.
+    pub fn finish(self, sim: &Simulation) -> anyhow::Result<()> {
         let frames = || {
             [rerun::TimeColumn::new_duration_secs(
                 "sim_time",
-                self.frame_times[range.clone()].iter().copied(),
+                self.frame_times.iter().copied(),
             )]
         };
         for (b, poses) in self.body_poses.iter().enumerate() {
-            let poses = &poses[range.clone()];
             let translations: Vec<[f32; 3]> = poses.iter().map(|x| f32s(x.translation)).collect();
             let mats: Vec<[[f32; 3]; 3]> = poses
                 .iter()
@@ -262,19 +245,22 @@ impl Recorder {
                     .columns_of_unit_batches()?,
             )?;
         }
-        let n = range.len();
+        let n = self.frame_times.len();
         self.rec.send_columns(
             "world/tip",
             frames(),
             rerun::Points3D::update_fields()
-                .with_positions(self.tip_path[range.clone()].to_vec())
+                .with_positions(self.tip_path.clone())
                 .with_radii(vec![sim.environment.tool_radius_m as f32; n])
                 .columns_of_unit_batches()?,
         )?;
+        self.rec.log_static(
+            "world/tip_path",
+            &rerun::LineStrips3D::new([self.tip_path.clone()]).with_colors([rerun::Color::from_rgb(31, 119, 180)]),
+        )?;
         // Contact point and arrows: one instance on frames in contact, none otherwise.
-        let contacts = &self.contacts[range.clone()];
-        let lengths: Vec<usize> = contacts.iter().map(|c| usize::from(c.is_some())).collect();
-        let touching: Vec<&ContactFrame> = contacts.iter().flatten().collect();
+        let lengths: Vec<usize> = self.contacts.iter().map(|c| usize::from(c.is_some())).collect();
+        let touching: Vec<&ContactFrame> = self.contacts.iter().flatten().collect();
         self.rec.send_columns(
             "world/contact/point",
             frames(),
@@ -298,15 +284,22 @@ impl Recorder {
                 .with_origins(touching.iter().map(|c| c.0))
                 .columns(lengths.iter().copied())?,
         )?;
-        Ok(())
-    }
+        self.rec.log_static(
+            "world/contact/measured_force",
+            &rerun::Arrows3D::update_fields().with_colors([rerun::Color::from_rgb(31, 119, 180)]),
+        )?;
+        self.rec.log_static(
+            "world/contact/desired_force",
+            &rerun::Arrows3D::update_fields().with_colors([rerun::Color::from_rgb(214, 39, 40)]),
+        )?;
+        self.rec.log_static(
+            "world/contact/point",
+            &rerun::Points3D::update_fields()
+                .with_radii([0.004])
+                .with_colors([rerun::Color::from_rgb(255, 200, 0)]),
+        )?;
 
-    /// Sends the trace rows `range` as time series, one column per signal.
-    fn send_rows(&self, sim: &Simulation, range: std::ops::Range<usize>) -> anyhow::Result<()> {
-        if range.is_empty() {
-            return Ok(());
-        }
-        let rows = &sim.trace.rows[range];
+        let rows = &sim.trace.rows;
         let times: Vec<f64> = rows.iter().map(|r| r.time_s).collect();
         let send = |path: &str, values: Vec<f64>| -> anyhow::Result<()> {
             self.rec.send_columns(
@@ -360,45 +353,6 @@ impl Recorder {
                 rows.iter().map(|r| r.w_true_n_m[j]).collect(),
             )?;
         }
-        Ok(())
-    }
-
-    /// Sends everything kept since the last send. The run loop calls this every
-    /// [`STREAM_EVERY_ROWS`] control steps, so Rerun's encoder thread writes the file while the
-    /// simulation runs on the other core instead of all at the end.
-    fn send_pending(&mut self, sim: &Simulation) -> anyhow::Result<()> {
-        self.send_frames(sim, self.frames_sent..self.frame_times.len())?;
-        self.frames_sent = self.frame_times.len();
-        self.send_rows(sim, self.rows_sent..sim.trace.rows.len())?;
-        self.rows_sent = sim.trace.rows.len();
-        Ok(())
-    }
-
-    /// Sends the rest of the trace and the static parts that need the whole run (tip path,
-    /// gains), and closes the file.
-    pub fn finish(mut self, sim: &Simulation) -> anyhow::Result<()> {
-        self.send_pending(sim)?;
-        self.rec.log_static(
-            "world/tip_path",
-            &rerun::LineStrips3D::new([self.tip_path.clone()]).with_colors([rerun::Color::from_rgb(31, 119, 180)]),
-        )?;
-        self.rec.log_static(
-            "world/contact/measured_force",
-            &rerun::Arrows3D::update_fields().with_colors([rerun::Color::from_rgb(31, 119, 180)]),
-        )?;
-        self.rec.log_static(
-            "world/contact/desired_force",
-            &rerun::Arrows3D::update_fields().with_colors([rerun::Color::from_rgb(214, 39, 40)]),
-        )?;
-        self.rec.log_static(
-            "world/contact/point",
-            &rerun::Points3D::update_fields()
-                .with_radii([0.004])
-                .with_colors([rerun::Color::from_rgb(255, 200, 0)]),
-        )?;
-        let rows = &sim.trace.rows;
-        let times: Vec<f64> = rows.iter().map(|r| r.time_s).collect();
-
         // The gains are constant in a headless run: their value at the start and at the end.
         let g = &sim.controller.config().gains;
         let ends = [

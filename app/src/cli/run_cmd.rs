@@ -157,9 +157,7 @@ pub fn run(path: &Path, json: bool, outputs: Outputs<'_>, out: &mut impl Write) 
     let t0 = Instant::now();
     let result: anyhow::Result<()> = loop {
         if let Some(r) = recorder.as_mut() {
-            if let Err(e) = r.frame(&sim) {
-                break Err(e);
-            }
+            r.frame(&sim);
             if let Some(f) = frames.as_mut()
                 && let Err(e) = f.frame(&sim, r, sim.finished())
             {
