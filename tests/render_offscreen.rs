@@ -154,7 +154,7 @@ fn the_ghost_arm_is_drawn_translucent() {
     let (_, other, _) = at("paper-crack-integral", 5.0);
     let camera = default_camera(&s, &frame);
     off.renderer.set_scene(&s.scene_static(), &frame);
-    let mut draw = |off: &mut Offscreen, ghost: Option<&[sim_core::spatial::Iso]>| {
+    let draw = |off: &mut Offscreen, ghost: Option<&[sim_core::spatial::Iso]>| {
         let view = SceneView {
             frame: &frame,
             tip_path_world_m: &[],
