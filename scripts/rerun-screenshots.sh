@@ -33,7 +33,7 @@ python="$venv/bin/python"
 # The dev build, with exactly the package and feature set `cargo test --workspace` builds (a plain
 # `cargo build -p forcelab` unifies features differently and would rebuild half the tree).
 cargo test --workspace --no-run --quiet
-forcelab=target/debug/forcelab
+forcelab="${CARGO_TARGET_DIR:-target}/debug/forcelab"
 
 # A scratch HOME: the viewer writes its settings there, and analytics stay off. Keep rustup's and
 # cargo's homes where they are.
