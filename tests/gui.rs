@@ -155,3 +155,20 @@ fn export_buttons_write_the_recording_and_the_csv() {
         h.state().session.messages
     );
 }
+
+#[test]
+fn the_controller_selector_switches_the_force_law() {
+    let mut h = window("paper-crack-integral");
+    h.run_steps(2);
+    h.get_by_role_and_label(Role::ComboBox, "controller").click();
+    h.run_steps(2);
+    h.get_by_label("conventional impedance").click();
+    h.run_steps(3);
+    let sim = &h.state().session.main.sim;
+    assert!(matches!(
+        sim.controller.config().law,
+        sim_core::control::ForceLaw::Conventional
+    ));
+    assert_eq!(sim.state.time_s, 0.0);
+    assert_eq!(h.state().session.base.scenario.name, "paper-crack-integral");
+}

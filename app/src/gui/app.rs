@@ -15,7 +15,7 @@ use sim_core::scene::SceneStatic;
 use sim_core::tuning::{Axis, Gain, Tunable};
 
 use super::plots::{Series, plots_ui};
-use super::session::{Action, CompareWith, Session};
+use super::session::{Action, Law, Session};
 use super::stability_panel::StabilityPanel;
 use super::viewport::{ViewportFrame, viewport_ui};
 use crate::render::camera::OrbitCamera;
@@ -69,6 +69,7 @@ pub struct ForceLabApp {
     scene: Arc<SceneStatic>,
     scene_generation: u64,
     scene_source: (String, u64),
+    scene_name: String,
     metrics: Option<(Metrics, Instant)>,
     last_frame: Instant,
     started: Instant,
@@ -107,6 +108,7 @@ impl ForceLabApp {
             open_path: String::new(),
             arrow_m_per_n: crate::render::ARROW_M_PER_N,
             scene_source: scene_key(&session),
+            scene_name: session.base.scenario.name.clone(),
             scene,
             scene_generation: 0,
             metrics: None,
@@ -133,11 +135,12 @@ impl ForceLabApp {
             self.scene = Arc::new(self.session.main.sim.scene_static());
             self.scene_generation += 1;
             let frame = self.session.main.sim.scene_frame();
-            if key.0 != self.scene_source.0 {
+            if self.session.base.scenario.name != self.scene_name {
                 let (lo, hi) = crate::render::scene_bounds(&self.scene, &frame);
                 self.camera = OrbitCamera::framing(lo, hi);
             }
             self.scene_source = key;
+            self.scene_name = self.session.base.scenario.name.clone();
             self.cursor_s = None;
         }
     }
@@ -167,12 +170,21 @@ impl ForceLabApp {
                 self.load(&path);
             }
             ui.separator();
-            let law = match self.session.main.sim.controller.config().law {
-                sim_core::control::ForceLaw::Conventional => "conventional impedance",
-                sim_core::control::ForceLaw::Proposed { gamma } if gamma > 0.0 => "proposed + integral",
-                sim_core::control::ForceLaw::Proposed { .. } => "proposed, no integral",
-            };
-            ui.label(format!("controller: {law}"));
+            let law = Law::of(&self.session.main.sim);
+            egui::ComboBox::from_label("controller")
+                .selected_text(law.label())
+                .show_ui(ui, |ui| {
+                    for choice in Law::CHOICES {
+                        if ui.selectable_label(choice == law, choice.label()).clicked() && choice != law {
+                            match super::session::with_law(&self.session.base, choice) {
+                                Ok(loaded) => self.session.queue(Action::Load(Box::new(loaded))),
+                                Err(e) => self.session.messages.push(format!("{e:#}")),
+                            }
+                        }
+                    }
+                })
+                .response
+                .on_hover_text("the force law; switching starts the run again from t = 0");
             ui.separator();
             let play_label = if self.session.playing { "pause" } else { "play" };
             if ui.button(play_label).clicked() {
@@ -341,12 +353,12 @@ impl ForceLabApp {
         ui.heading("Compare");
         let current = self.session.compare.as_ref().map(|(k, _)| *k);
         egui::ComboBox::from_label("second controller")
-            .selected_text(current.map_or("none", CompareWith::label))
+            .selected_text(current.map_or("none", Law::label))
             .show_ui(ui, |ui| {
                 if ui.selectable_label(current.is_none(), "none").clicked() {
                     self.session.queue(Action::Compare(None));
                 }
-                for k in CompareWith::ALL {
+                for k in Law::ALL {
                     if ui.selectable_label(current == Some(k), k.label()).clicked() {
                         self.session.queue(Action::Compare(Some(k)));
                     }
@@ -640,8 +652,9 @@ impl ForceLabApp {
                     runs.push(Series {
                         rows: &run.sim.trace.rows,
                         suffix: match kind {
-                            CompareWith::Conventional => " (conventional)",
-                            CompareWith::NoIntegral => " (no integral)",
+                            Law::Conventional => " (conventional)",
+                            Law::NoIntegral => " (no integral)",
+                            Law::Integral => " (integral)",
                         },
                         style: LineStyle::dashed_dense(),
                         dim: true,

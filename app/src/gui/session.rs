@@ -73,24 +73,38 @@ impl Run {
     }
 }
 
-/// What the second, lockstep run is.
+/// A force law to run: the controller selector's choices, and the comparison run's.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum CompareWith {
+pub enum Law {
+    /// The proposed law with the per-sample integral (the scenario's gamma, else the paper's 0.3).
+    Integral,
     /// The conventional impedance controller (fixed K, no integral): the paper's baseline.
     Conventional,
     /// The proposed law without the integral (gamma = 0), as in Fig. 2.
     NoIntegral,
 }
 
-impl CompareWith {
-    /// Both choices.
-    pub const ALL: [CompareWith; 2] = [CompareWith::Conventional, CompareWith::NoIntegral];
+impl Law {
+    /// What a comparison run can be.
+    pub const ALL: [Law; 2] = [Law::Conventional, Law::NoIntegral];
+    /// The controller selector's choices.
+    pub const CHOICES: [Law; 3] = [Law::Integral, Law::NoIntegral, Law::Conventional];
+
+    /// The law a simulation runs.
+    pub fn of(sim: &Simulation) -> Self {
+        match sim.controller.config().law {
+            sim_core::control::ForceLaw::Conventional => Law::Conventional,
+            sim_core::control::ForceLaw::Proposed { gamma } if gamma > 0.0 => Law::Integral,
+            sim_core::control::ForceLaw::Proposed { .. } => Law::NoIntegral,
+        }
+    }
 
     /// Label.
     pub fn label(self) -> &'static str {
         match self {
-            CompareWith::Conventional => "conventional impedance",
-            CompareWith::NoIntegral => "proposed, no integral",
+            Law::Integral => "proposed + integral",
+            Law::Conventional => "conventional impedance",
+            Law::NoIntegral => "proposed, no integral",
         }
     }
 }
@@ -107,7 +121,7 @@ pub enum Action {
     /// Replace the scenario.
     Load(Box<LoadedScenario>),
     /// Start (or stop) a comparison run, from t = 0 (with a reset).
-    Compare(Option<CompareWith>),
+    Compare(Option<Law>),
     /// Copy the main run now into the branch overlay (which keeps the current gains).
     Branch,
     /// Drop the branch overlay.
@@ -123,7 +137,7 @@ pub struct Session {
     /// The main run.
     pub main: Run,
     /// The comparison run, in lockstep with the main one.
-    pub compare: Option<(CompareWith, Run)>,
+    pub compare: Option<(Law, Run)>,
     /// The branch overlay: the main run copied at `branch_time_s`, with the gains it had then.
     pub branch: Option<Run>,
     /// When the branch was taken, s.
@@ -147,8 +161,9 @@ fn build(loaded: &LoadedScenario, overrides: &BTreeMap<Tunable, f64>) -> anyhow:
     Simulation::new(tuned).with_context(|| format!("building {}", loaded.source_name))
 }
 
-/// The scenario text with the controller's force law replaced (for the comparison run).
-fn with_law(loaded: &LoadedScenario, compare: CompareWith) -> anyhow::Result<LoadedScenario> {
+/// The scenario text with the controller's force law replaced (the controller selector and the
+/// comparison run).
+pub fn with_law(loaded: &LoadedScenario, compare: Law) -> anyhow::Result<LoadedScenario> {
     let mut table: toml::Table = loaded
         .text
         .parse()
@@ -157,12 +172,20 @@ fn with_law(loaded: &LoadedScenario, compare: CompareWith) -> anyhow::Result<Loa
         .get_mut("controller")
         .and_then(toml::Value::as_table_mut)
         .with_context(|| format!("{}: no [controller] table", loaded.source_name))?;
+    let scenario_gamma = match &loaded.scenario.controller.law {
+        sim_core::control::ForceLaw::Proposed { gamma } if *gamma > 0.0 => *gamma,
+        _ => 0.3,
+    };
     let mut law = toml::Table::new();
     match compare {
-        CompareWith::Conventional => {
+        Law::Integral => {
+            law.insert("kind".into(), "proposed".into());
+            law.insert("gamma".into(), scenario_gamma.into());
+        }
+        Law::Conventional => {
             law.insert("kind".into(), "conventional".into());
         }
-        CompareWith::NoIntegral => {
+        Law::NoIntegral => {
             law.insert("kind".into(), "proposed".into());
             law.insert("gamma".into(), 0.0.into());
         }
@@ -388,7 +411,7 @@ mod tests {
     #[test]
     fn compare_runs_in_lockstep_and_branch_keeps_the_old_gains() {
         let mut s = session();
-        s.queue(Action::Compare(Some(CompareWith::Conventional)));
+        s.queue(Action::Compare(Some(Law::Conventional)));
         s.playing = true;
         s.advance(0.1, Duration::from_secs(5));
         let (_, cmp) = s.compare.as_ref().unwrap();

@@ -133,6 +133,47 @@ pub fn viewport_ui(ui: &mut egui::Ui, camera: &mut OrbitCamera, mut frame: Viewp
         }
     }
     frame.camera = *camera;
-    ui.painter().add(egui_wgpu::Callback::new_paint_callback(rect, frame));
+    let mm_per_n = 1000.0 * frame.arrow_m_per_n;
+    let time_s = frame.frame.time_s;
+    let painter = ui.painter_at(rect);
+    painter.add(egui_wgpu::Callback::new_paint_callback(rect, frame));
+    legend(&painter, rect, time_s, mm_per_n);
     response
+}
+
+/// The arrows' colours and scale, and the time shown, over the viewport's top-left corner.
+fn legend(painter: &egui::Painter, rect: egui::Rect, time_s: f64, mm_per_n: f32) {
+    let font = egui::FontId::proportional(13.0);
+    let ink = egui::Color32::from_gray(20);
+    let srgb = |c: [f32; 4]| {
+        let e = crate::render::srgb8_from_linear;
+        egui::Color32::from_rgb(e(c[0]), e(c[1]), e(c[2]))
+    };
+    let x = rect.left() + 10.0;
+    let mut y = rect.top() + 8.0;
+    painter.text(
+        egui::pos2(x, y),
+        egui::Align2::LEFT_TOP,
+        format!("t = {time_s:.3} s"),
+        font.clone(),
+        ink,
+    );
+    y += 18.0;
+    for (label, colour) in [
+        ("measured force", crate::render::MEASURED_RGBA),
+        ("desired force", crate::render::DESIRED_RGBA),
+    ] {
+        let swatch = egui::Rect::from_min_size(egui::pos2(x, y + 6.0), egui::vec2(22.0, 4.0));
+        painter.rect_filled(swatch, 0.0, srgb(colour));
+        painter.text(
+            egui::pos2(x + 28.0, y),
+            egui::Align2::LEFT_TOP,
+            label,
+            font.clone(),
+            ink,
+        );
+        y += 18.0;
+    }
+    let scale = format!("arrows: {mm_per_n:.1} mm per N");
+    painter.text(egui::pos2(x, y), egui::Align2::LEFT_TOP, scale, font, ink);
 }

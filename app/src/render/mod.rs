@@ -47,6 +47,17 @@ pub const PATH_RGB: [f32; 3] = [0.0, 0.35, 0.9];
 /// Default force-arrow scale, metres of arrow per newton (20 N draws 20 cm).
 pub const ARROW_M_PER_N: f32 = 0.01;
 
+/// One linear colour channel (0..1) as an 8-bit sRGB value (legends drawn outside the GPU).
+pub fn srgb8_from_linear(c: f32) -> u8 {
+    let c = c.clamp(0.0, 1.0);
+    let s = if c <= 0.003_130_8 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    };
+    (s * 255.0).round() as u8
+}
+
 /// The largest MSAA sample count (4 or 1) the adapter supports for both targets.
 pub fn supported_sample_count(adapter: &wgpu::Adapter) -> u32 {
     let ok = |f| adapter.get_texture_format_features(f).flags.sample_count_supported(4);

@@ -165,15 +165,7 @@ impl Offscreen {
 }
 
 fn srgb8(linear: [f32; 4]) -> RGBColor {
-    let e = |c: f32| {
-        let c = c.clamp(0.0, 1.0);
-        let s = if c <= 0.003_130_8 {
-            12.92 * c
-        } else {
-            1.055 * c.powf(1.0 / 2.4) - 0.055
-        };
-        (s * 255.0).round() as u8
-    };
+    let e = super::srgb8_from_linear;
     RGBColor(e(linear[0]), e(linear[1]), e(linear[2]))
 }
 
