@@ -11,8 +11,10 @@ use std::path::Path;
 use forcelab_tests::{forcelab, forcelab_bin, repo_root, scratch_dir};
 
 struct Contents {
-    /// Rows per entity path in the recording store.
+    /// Temporal rows per entity path in the recording store.
     rows: BTreeMap<String, usize>,
+    /// Entity paths with static data.
+    statics: std::collections::BTreeSet<String>,
     /// A blueprint store was present.
     blueprint: bool,
     /// The footer was found (the stream was closed properly).
@@ -23,6 +25,7 @@ fn read(path: &Path) -> Contents {
     let file = std::fs::File::open(path).unwrap();
     let mut it = re_log_encoding::Decoder::<re_log_types::LogMsg>::decode_eager(std::io::BufReader::new(file)).unwrap();
     let mut rows = BTreeMap::new();
+    let mut statics = std::collections::BTreeSet::new();
     let mut blueprint = false;
     for msg in it.by_ref() {
         match msg.unwrap() {
@@ -32,7 +35,11 @@ fn read(path: &Path) -> Contents {
                     continue;
                 }
                 let chunk = re_chunk::Chunk::from_arrow_msg(&arrow).unwrap();
-                *rows.entry(chunk.entity_path().to_string()).or_insert(0) += chunk.num_rows();
+                if chunk.is_static() {
+                    statics.insert(chunk.entity_path().to_string());
+                } else {
+                    *rows.entry(chunk.entity_path().to_string()).or_insert(0) += chunk.num_rows();
+                }
             }
             re_log_types::LogMsg::SetStoreInfo(info) => {
                 blueprint |= info.info.store_id.kind() == re_log_types::StoreKind::Blueprint
@@ -43,6 +50,7 @@ fn read(path: &Path) -> Contents {
     let closed = !it.rrd_manifests().unwrap().is_empty();
     Contents {
         rows,
+        statics,
         blueprint,
         closed,
     }
@@ -71,22 +79,21 @@ fn recording_holds_the_arm_surface_and_series() {
     };
     // 6 s at 1 kHz control: one row per control step per series.
     for series in [
-        "/plots/force/measured",
-        "/plots/force/desired",
-        "/plots/force_error/error",
-        "/plots/position/tip",
-        "/plots/torque/joint0",
-        "/plots/tde/w_hat_2",
+        "/plots/force",
+        "/plots/force_error",
+        "/plots/position",
+        "/plots/torque",
+        "/plots/tde",
     ] {
         assert_eq!(get(series), 6000, "{series}");
     }
     // 6 s at 60 Hz: 361 frames of link transforms.
     assert_eq!(get("/world/arm/link2"), 361);
-    for static_entity in ["/world/surface", "/info/scenario", "/info/run"] {
-        assert!(get(static_entity) >= 1);
+    for static_entity in ["/world/surface", "/info/scenario", "/info/run", "/plots/force"] {
+        assert!(c.statics.contains(static_entity), "no static {static_entity}");
     }
     assert!(
-        c.rows.keys().any(|k| k.starts_with("/world/arm/link3/")),
+        c.statics.iter().any(|k| k.starts_with("/world/arm/link3/")),
         "arm visuals missing"
     );
     assert!(get("/world/contact/measured_force") > 100);
@@ -111,7 +118,7 @@ fn recording_is_closed_after_a_simulation_error() {
     );
     let c = read(&rrd);
     assert!(c.closed, "no footer after the error");
-    let rows = c.rows["/plots/force/measured"];
+    let rows = c.rows["/plots/force"];
     assert!(rows > 0 && rows < 6000, "{rows}");
 }
 
@@ -156,7 +163,7 @@ fn recording_is_closed_after_ctrl_c() {
     );
     let c = read(&rrd);
     assert!(c.closed, "no footer after Ctrl-C");
-    let rows = c.rows["/plots/force/measured"];
+    let rows = c.rows["/plots/force"];
     let csv_rows = std::fs::read_to_string(&csv).unwrap().lines().count() - 1;
     assert!(rows > 0 && rows == csv_rows, "rrd {rows} rows, csv {csv_rows}");
 }

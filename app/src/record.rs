@@ -301,58 +301,54 @@ impl Recorder {
 
         let rows = &sim.trace.rows;
         let times: Vec<f64> = rows.iter().map(|r| r.time_s).collect();
-        let send = |path: &str, values: Vec<f64>| -> anyhow::Result<()> {
+        // One entity per plot with one scalar per signal in each row: one time column per
+        // group instead of one per signal (the encoding cost is per chunk and per column).
+        let dof = sim.trace.dof;
+        let send = |path: &str, names: Vec<String>, row: &dyn Fn(&sim_core::trace::TraceRow, &mut Vec<f64>)| {
+            let k = names.len();
+            let mut values = Vec::with_capacity(rows.len() * k);
+            for r in rows {
+                row(r, &mut values);
+            }
             self.rec.send_columns(
                 path,
                 [rerun::TimeColumn::new_duration_secs("sim_time", times.iter().copied())],
                 rerun::Scalars::update_fields()
                     .with_scalars(values)
-                    .columns_of_unit_batches()?,
+                    .columns(std::iter::repeat_n(k, rows.len()))?,
             )?;
-            Ok(())
+            self.rec
+                .log_static(path, &rerun::SeriesLines::new().with_names(names))?;
+            anyhow::Ok(())
         };
-        send("plots/force/desired", rows.iter().map(|r| r.force_desired_n).collect())?;
-        send("plots/force/measured", rows.iter().map(|r| r.force_n).collect())?;
-        send("plots/force/true", rows.iter().map(|r| r.force_true_n).collect())?;
+        let names = |list: &[&str]| list.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        send("plots/force", names(&["desired", "measured", "true"]), &|r, v| {
+            v.extend([r.force_desired_n, r.force_n, r.force_true_n])
+        })?;
+        send("plots/force_error", names(&["error", "integral_term"]), &|r, v| {
+            v.extend([r.force_desired_n - r.force_n, r.integral_n])
+        })?;
         send(
-            "plots/force_error/error",
-            rows.iter().map(|r| r.force_desired_n - r.force_n).collect(),
+            "plots/position",
+            names(&["tip", "real_wall", "estimated_wall"]),
+            &|r, v| v.extend([r.tip_force_axis_m, r.wall_depth_m, r.wall_estimate_m]),
         )?;
+        send("plots/contact", names(&["in_contact", "stiffness_n_per_m"]), &|r, v| {
+            v.extend([f64::from(u8::from(r.in_contact)), r.stiffness_n_per_m])
+        })?;
         send(
-            "plots/force_error/integral_term",
-            rows.iter().map(|r| r.integral_n).collect(),
+            "plots/torque",
+            (0..dof).map(|j| format!("joint{j}")).collect(),
+            &|r, v| v.extend_from_slice(&r.tau_n_m[..dof]),
         )?;
-        send("plots/position/tip", rows.iter().map(|r| r.tip_force_axis_m).collect())?;
-        send(
-            "plots/position/real_wall",
-            rows.iter().map(|r| r.wall_depth_m).collect(),
-        )?;
-        send(
-            "plots/position/estimated_wall",
-            rows.iter().map(|r| r.wall_estimate_m).collect(),
-        )?;
-        send(
-            "plots/contact/in_contact",
-            rows.iter().map(|r| f64::from(u8::from(r.in_contact))).collect(),
-        )?;
-        send(
-            "plots/contact/stiffness_n_per_m",
-            rows.iter().map(|r| r.stiffness_n_per_m).collect(),
-        )?;
-        for j in 0..sim.trace.dof {
-            send(
-                &format!("plots/torque/joint{j}"),
-                rows.iter().map(|r| r.tau_n_m[j]).collect(),
-            )?;
-            send(
-                &format!("plots/tde/w_hat_{j}"),
-                rows.iter().map(|r| r.w_hat_n_m[j]).collect(),
-            )?;
-            send(
-                &format!("plots/tde/w_true_{j}"),
-                rows.iter().map(|r| r.w_true_n_m[j]).collect(),
-            )?;
-        }
+        let tde_names = (0..dof)
+            .map(|j| format!("w_hat_{j}"))
+            .chain((0..dof).map(|j| format!("w_true_{j}")))
+            .collect();
+        send("plots/tde", tde_names, &|r, v| {
+            v.extend_from_slice(&r.w_hat_n_m[..dof]);
+            v.extend_from_slice(&r.w_true_n_m[..dof]);
+        })?;
         // The gains are constant in a headless run: their value at the start and at the end.
         let g = &sim.controller.config().gains;
         let ends = [
