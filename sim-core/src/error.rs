@@ -7,7 +7,8 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
     /// The file could not be read.
-    #[error("{path}: cannot read the file: {source}")]
+    // The OS error is the source: `{:#}` (anyhow) prints it after this, once.
+    #[error("{path}: cannot read the file")]
     Io {
         /// The file.
         path: PathBuf,

@@ -230,7 +230,8 @@ impl Default for MetricsSpec {
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// Cannot read it.
-    #[error("{path}: cannot read the scenario: {source}")]
+    // The OS error is the source: `{:#}` (anyhow) prints it after this, once.
+    #[error("{path}: cannot read the scenario")]
     Io {
         /// The file.
         path: PathBuf,
