@@ -7,10 +7,10 @@
 
 use std::sync::Mutex;
 
-use forcelab::cli::render_cmd::{TipPath, advance, default_camera};
-use forcelab::render::SceneView;
+use forcelab::cli::render_cmd::{TipPath, advance};
 use forcelab::render::camera::OrbitCamera;
 use forcelab::render::offscreen::Offscreen;
+use forcelab::render::{SceneView, default_camera};
 use forcelab_tests::{SNAPSHOT_CHANNEL_THRESHOLD, assert_snapshot};
 use sim_core::scene::SceneFrame;
 use sim_core::sim::Simulation;
@@ -79,7 +79,7 @@ fn golden_images_of_the_paper_scenes() {
         ("puma-curved-sheet", 2.0),
     ] {
         let (s, frame, path) = at(name, t);
-        let camera = default_camera(&s, &frame);
+        let camera = default_camera(&s.scene_static(), &frame);
         let image = render(&mut off, &s, &frame, &path, &camera);
         assert_snapshot(&format!("render-{name}"), &image);
     }
@@ -90,7 +90,7 @@ fn the_arm_moves_between_two_times() {
     let mut off = gpu();
     let (s0, f0, _) = at("paper-crack-integral", 0.2);
     let (s1, f1, _) = at("paper-crack-integral", 5.5);
-    let camera = default_camera(&s0, &f0);
+    let camera = default_camera(&s0.scene_static(), &f0);
     let a = render(&mut off, &s0, &f0, &[], &camera);
     let b = render(&mut off, &s1, &f1, &[], &camera);
     let moved = differing_pixels(&a, &b);
@@ -115,7 +115,7 @@ fn the_force_arrow_starts_at_the_projected_contact_point() {
     let (s, frame, _) = at("paper-crack-integral", 2.0);
     let contact = frame.contact.expect("in contact at 2 s");
     // A camera looking along the wall (the arrow is along -x, horizontal): from the side.
-    let mut camera = default_camera(&s, &frame);
+    let mut camera = default_camera(&s.scene_static(), &frame);
     camera.target_world_m = contact.point_world_m.as_vec3();
     camera.yaw_rad = (-90f32).to_radians();
     camera.pitch_rad = 10f32.to_radians();
@@ -152,7 +152,7 @@ fn the_ghost_arm_is_drawn_translucent() {
     let mut off = gpu();
     let (s, frame, _) = at("paper-crack-integral", 1.0);
     let (_, other, _) = at("paper-crack-integral", 5.0);
-    let camera = default_camera(&s, &frame);
+    let camera = default_camera(&s.scene_static(), &frame);
     off.renderer.set_scene(&s.scene_static(), &frame);
     let draw = |off: &mut Offscreen, ghost: Option<&[sim_core::spatial::Iso]>| {
         let view = SceneView {

@@ -51,6 +51,9 @@ fn colour(rgba: [f32; 4]) -> rerun::Color {
 /// The contact point and the measured and desired force arrows of one frame, world frame.
 type ContactFrame = ([f32; 3], [f32; 3], [f32; 3]);
 
+/// Picks one arrow's vector out of a [`ContactFrame`].
+type ArrowOf = fn(&ContactFrame) -> [f32; 3];
+
 /// A recording in progress. Per-frame data is kept in memory during the run and sent in
 /// columns at the end, so that recording costs the simulation loop almost nothing.
 pub struct Recorder {
@@ -268,30 +271,30 @@ impl Recorder {
                 .with_positions(touching.iter().map(|c| c.0))
                 .columns(lengths.iter().copied())?,
         )?;
-        self.rec.send_columns(
-            "world/contact/measured_force",
-            frames(),
-            rerun::Arrows3D::update_fields()
-                .with_vectors(touching.iter().map(|c| c.1))
-                .with_origins(touching.iter().map(|c| c.0))
-                .columns(lengths.iter().copied())?,
-        )?;
-        self.rec.send_columns(
-            "world/contact/desired_force",
-            frames(),
-            rerun::Arrows3D::update_fields()
-                .with_vectors(touching.iter().map(|c| c.2))
-                .with_origins(touching.iter().map(|c| c.0))
-                .columns(lengths.iter().copied())?,
-        )?;
-        self.rec.log_static(
-            "world/contact/measured_force",
-            &rerun::Arrows3D::update_fields().with_colors([rerun::Color::from_rgb(31, 119, 180)]),
-        )?;
-        self.rec.log_static(
-            "world/contact/desired_force",
-            &rerun::Arrows3D::update_fields().with_colors([rerun::Color::from_rgb(214, 39, 40)]),
-        )?;
+        let arrows: [(&str, ArrowOf, rerun::Color); 2] = [
+            (
+                "world/contact/measured_force",
+                |c| c.1,
+                rerun::Color::from_rgb(31, 119, 180),
+            ),
+            (
+                "world/contact/desired_force",
+                |c| c.2,
+                rerun::Color::from_rgb(214, 39, 40),
+            ),
+        ];
+        for (path, vector, colour) in arrows {
+            self.rec.send_columns(
+                path,
+                frames(),
+                rerun::Arrows3D::update_fields()
+                    .with_vectors(touching.iter().map(|c| vector(c)))
+                    .with_origins(touching.iter().map(|c| c.0))
+                    .columns(lengths.iter().copied())?,
+            )?;
+            self.rec
+                .log_static(path, &rerun::Arrows3D::update_fields().with_colors([colour]))?;
+        }
         self.rec.log_static(
             "world/contact/point",
             &rerun::Points3D::update_fields()

@@ -12,7 +12,7 @@ use sim_core::sim::Simulation;
 
 use crate::render::camera::OrbitCamera;
 use crate::render::offscreen::{Offscreen, draw_legend};
-use crate::render::{SceneView, scene_bounds};
+use crate::render::{SceneView, default_camera};
 
 /// Arguments of `forcelab render`.
 #[derive(Debug, clap::Args)]
@@ -80,9 +80,14 @@ impl TipPath {
         }
     }
 
+    /// Whether a sample is due at `time_s`.
+    pub fn due(&self, time_s: f64) -> bool {
+        time_s + 1e-12 >= self.next_s
+    }
+
     /// Adds the frame's tip if a sample is due.
     pub fn push(&mut self, frame: &SceneFrame) {
-        if frame.time_s + 1e-12 < self.next_s {
+        if !self.due(frame.time_s) {
             return;
         }
         self.next_s = frame.time_s + self.period_s;
@@ -105,17 +110,11 @@ pub fn advance(sim: &mut Simulation, time_s: f64, path: &mut TipPath) -> anyhow:
     while sim.state.time_s + 0.5 * sim.controller.dt_secs() < time_s && !sim.finished() {
         sim.step()
             .with_context(|| format!("scenario {}", sim.loaded.source_name))?;
-        if sim.state.time_s + 1e-12 >= path.next_s {
+        if path.due(sim.state.time_s) {
             path.push(&sim.scene_frame());
         }
     }
     Ok(())
-}
-
-/// The default camera: the default angles, framing the arm (at `frame`) and the surface.
-pub fn default_camera(sim: &Simulation, frame: &SceneFrame) -> OrbitCamera {
-    let (lo, hi) = scene_bounds(&sim.scene_static(), frame);
-    OrbitCamera::framing(lo, hi)
 }
 
 fn check_time(sim: &Simulation, time_s: f64) -> anyhow::Result<()> {
@@ -151,12 +150,13 @@ pub fn run(cmd: RenderCommand, out: &mut impl Write) -> anyhow::Result<()> {
         None => None,
     };
     let frame = sim.scene_frame();
-    let mut camera = default_camera(&sim, &frame);
+    let scene = sim.scene_static();
+    let mut camera = default_camera(&scene, &frame);
     if let Some(spec) = &cmd.camera {
         camera.apply_spec(spec).map_err(|e| anyhow::anyhow!("--camera: {e}"))?;
     }
     let mut offscreen = Offscreen::new()?;
-    offscreen.renderer.set_scene(&sim.scene_static(), &frame);
+    offscreen.renderer.set_scene(&scene, &frame);
     let (w, h) = cmd.size;
     let points = path.points().to_vec();
     let view = SceneView {

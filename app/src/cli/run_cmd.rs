@@ -68,11 +68,12 @@ impl FrameLogger {
         let mut offscreen =
             crate::render::offscreen::Offscreen::new().context("--frames needs the offscreen renderer")?;
         let frame = sim.scene_frame();
-        offscreen.renderer.set_scene(&sim.scene_static(), &frame);
+        let scene = sim.scene_static();
+        offscreen.renderer.set_scene(&scene, &frame);
         let duration = sim.loaded.scenario.duration_s;
         Ok(Self {
             offscreen,
-            camera: super::render_cmd::default_camera(sim, &frame),
+            camera: crate::render::default_camera(&scene, &frame),
             size,
             times_s: (1..=count)
                 .map(|k| duration * f64::from(k) / f64::from(count))
@@ -85,14 +86,17 @@ impl FrameLogger {
 
     /// Samples the tip path, and renders and logs a frame if one is due (or if the run ends).
     fn frame(&mut self, sim: &Simulation, recorder: &crate::record::Recorder, last: bool) -> anyhow::Result<()> {
+        // Called every control step: the scene (forward kinematics) only when something is due.
+        let t = sim.state.time_s;
+        let half_step = 0.5 * sim.controller.dt_secs();
+        let due = self.times_s.get(self.next).is_some_and(|at| t + half_step >= *at);
+        let render = due || last && self.next < self.times_s.len();
+        if !render && !self.path.due(t) {
+            return Ok(());
+        }
         let frame = sim.scene_frame();
         self.path.push(&frame);
-        let half_step = 0.5 * sim.controller.dt_secs();
-        let due = self
-            .times_s
-            .get(self.next)
-            .is_some_and(|t| frame.time_s + half_step >= *t);
-        if !(due || last && self.next < self.times_s.len()) {
+        if !render {
             return Ok(());
         }
         let t0 = Instant::now();

@@ -67,8 +67,9 @@ pub struct ForceLabApp {
     /// Force arrow scale, m per N.
     pub arrow_m_per_n: f32,
     scene: Arc<SceneStatic>,
+    /// The session generation `scene` was read at (the renderer re-uploads on a change).
     scene_generation: u64,
-    scene_source: (String, u64),
+    /// The scenario `camera` was framed for.
     scene_name: String,
     metrics: Option<(Metrics, Instant)>,
     last_frame: Instant,
@@ -85,19 +86,13 @@ pub struct ForceLabApp {
     pub bench_result: Arc<std::sync::Mutex<Option<String>>>,
 }
 
-fn scene_key(session: &Session) -> (String, u64) {
-    (session.base.source_name.clone(), session.generation)
-}
-
 impl ForceLabApp {
     /// A paused app on `session`; `has_gpu` says whether the wgpu viewport was installed.
     pub fn new(session: Session, automation: Automation, has_gpu: bool) -> Self {
         let scene = Arc::new(session.main.sim.scene_static());
-        let frame = session.main.sim.scene_frame();
-        let (lo, hi) = crate::render::scene_bounds(&scene, &frame);
         let name = session.base.scenario.name.clone();
         let mut app = Self {
-            camera: OrbitCamera::framing(lo, hi),
+            camera: crate::render::default_camera(&scene, &session.main.sim.scene_frame()),
             cursor_s: None,
             stability: StabilityPanel::default(),
             export: ExportState {
@@ -107,10 +102,9 @@ impl ForceLabApp {
             },
             open_path: String::new(),
             arrow_m_per_n: crate::render::ARROW_M_PER_N,
-            scene_source: scene_key(&session),
             scene_name: session.base.scenario.name.clone(),
             scene,
-            scene_generation: 0,
+            scene_generation: session.generation,
             metrics: None,
             last_frame: Instant::now(),
             started: Instant::now(),
@@ -130,17 +124,13 @@ impl ForceLabApp {
     }
 
     fn refresh_scene(&mut self) {
-        let key = scene_key(&self.session);
-        if key != self.scene_source {
+        if self.session.generation != self.scene_generation {
             self.scene = Arc::new(self.session.main.sim.scene_static());
-            self.scene_generation += 1;
-            let frame = self.session.main.sim.scene_frame();
+            self.scene_generation = self.session.generation;
             if self.session.base.scenario.name != self.scene_name {
-                let (lo, hi) = crate::render::scene_bounds(&self.scene, &frame);
-                self.camera = OrbitCamera::framing(lo, hi);
+                self.camera = crate::render::default_camera(&self.scene, &self.session.main.sim.scene_frame());
+                self.scene_name = self.session.base.scenario.name.clone();
             }
-            self.scene_source = key;
-            self.scene_name = self.session.base.scenario.name.clone();
             self.cursor_s = None;
         }
     }
@@ -276,11 +266,7 @@ impl ForceLabApp {
         let summary = self.stability.latest.as_ref().and_then(|a| a.summary.as_ref().ok());
         match (t, summary) {
             (Tunable::Gamma, Some(st)) => {
-                let discrete = st
-                    .per_stiffness
-                    .iter()
-                    .filter_map(|c| c.gamma_bound_discrete)
-                    .fold(f64::INFINITY, f64::min);
+                let discrete = super::stability_panel::discrete_gamma_bound(st);
                 s += &format!(
                     "\nstable for gamma < {discrete:.4} (discrete, TDE + friction)\ncontinuous bound lambda b/m = {:.4}",
                     st.gamma_bound_continuous

@@ -97,7 +97,6 @@ pub fn initial_session(cmd: &GuiCommand) -> anyhow::Result<session::Session> {
         session.speed = 10.0;
         while session.main.sim.state.time_s + 1e-9 < secs && !session.main.done() {
             session.advance(0.1, Duration::from_secs(3600));
-            session.playing = true;
         }
         session.playing = false;
         if let Some(e) = &session.main.error {

@@ -61,7 +61,8 @@ impl Run {
         match self.sim.step() {
             Ok(()) => self.record(),
             Err(e) => {
-                self.error = Some(format!("{e}. {}", self.sim.likely_cause()));
+                // The error says when, what, and the likely cause.
+                self.error = Some(e.to_string());
             }
         }
     }
@@ -245,18 +246,37 @@ impl Session {
         }
     }
 
-    fn reset(&mut self) -> anyhow::Result<()> {
-        self.main = Run::new(build(&self.base, &self.overrides)?);
-        self.generation += 1;
-        if let Some((kind, _)) = self.compare.take() {
-            let loaded = with_law(&self.base, kind)?;
-            // The comparison shares every tuned parameter except the law's own.
-            let mut overrides = self.overrides.clone();
-            overrides.remove(&Tunable::Gamma);
-            self.compare = Some((kind, Run::new(build(&loaded, &overrides)?)));
-        }
+    /// Rebuilds every run at t = 0: the main one from `base` with `overrides`, and the
+    /// comparison (with `compare`) with the same overrides except the law's own. The branch is
+    /// dropped. Nothing changes when a build fails.
+    fn rebuild(
+        &mut self,
+        base: LoadedScenario,
+        overrides: BTreeMap<Tunable, f64>,
+        compare: Option<Law>,
+    ) -> anyhow::Result<()> {
+        let main = Run::new(build(&base, &overrides)?);
+        let compare = match compare {
+            Some(kind) => {
+                let mut shared = overrides.clone();
+                shared.remove(&Tunable::Gamma);
+                Some((kind, Run::new(build(&with_law(&base, kind)?, &shared)?)))
+            }
+            None => None,
+        };
+        self.base = base;
+        self.overrides = overrides;
+        self.main = main;
+        self.compare = compare;
         self.branch = None;
+        self.generation += 1;
         Ok(())
+    }
+
+    /// Starts again from t = 0 with the current scenario, parameters and comparison.
+    fn reset(&mut self) -> anyhow::Result<()> {
+        let compare = self.compare.as_ref().map(|(k, _)| *k);
+        self.rebuild(self.base.clone(), self.overrides.clone(), compare)
     }
 
     /// Applies the queued actions (this is a step boundary).
@@ -290,27 +310,10 @@ impl Session {
                 self.step_all();
             }
             Action::Load(loaded) => {
-                let sim = build(&loaded, &BTreeMap::new())?;
-                self.base = *loaded;
-                self.overrides.clear();
-                self.main = Run::new(sim);
-                self.generation += 1;
-                let kind = self.compare.take().map(|(k, _)| k);
-                self.branch = None;
-                if let Some(k) = kind {
-                    self.compare = Some((k, Run::new(build(&with_law(&self.base, k)?, &BTreeMap::new())?)));
-                }
+                let compare = self.compare.as_ref().map(|(k, _)| *k);
+                self.rebuild(*loaded, BTreeMap::new(), compare)?;
             }
-            Action::Compare(kind) => {
-                self.compare = kind.map(|k| {
-                    (
-                        k,
-                        // Placeholder replaced by reset() right below.
-                        Run::new(self.main.sim.clone()),
-                    )
-                });
-                self.reset()?;
-            }
+            Action::Compare(kind) => self.rebuild(self.base.clone(), self.overrides.clone(), kind)?,
             Action::Branch => {
                 self.branch_time_s = self.main.sim.state.time_s;
                 let mut copy = Run::new(self.main.sim.clone());

@@ -22,6 +22,15 @@ pub struct Analysis {
     pub map: Vec<(f64, f64)>,
 }
 
+/// The smallest discrete gamma bound over the scenario's stiffnesses that have one (infinite
+/// when none has).
+pub fn discrete_gamma_bound(s: &StabilitySummary) -> f64 {
+    s.per_stiffness
+        .iter()
+        .filter_map(|c| c.gamma_bound_discrete)
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// Stiffnesses of the map, N/m (log-spaced, 5e3..3e5).
 pub fn map_stiffnesses() -> Vec<f64> {
     (0..9).map(|i| 5e3 * (60.0f64).powf(f64::from(i) / 8.0)).collect()
@@ -120,11 +129,7 @@ impl StabilityPanel {
                     "continuous: gamma < lambda b / m = {:.4}",
                     s.gamma_bound_continuous
                 ));
-                let discrete = s
-                    .per_stiffness
-                    .iter()
-                    .filter_map(|c| c.gamma_bound_discrete)
-                    .fold(f64::INFINITY, f64::min);
+                let discrete = discrete_gamma_bound(s);
                 if discrete.is_finite() {
                     ui.label(format!("discrete (TDE, friction, worst pose): gamma < {discrete:.4}"));
                 } else {

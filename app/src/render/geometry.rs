@@ -171,13 +171,6 @@ impl MeshData {
         }
         m
     }
-
-    /// Axis-aligned bounds of the vertices (None when empty).
-    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
-        let mut it = self.vertices.iter().map(|v| Vec3::from(v.position));
-        let first = it.next()?;
-        Some(it.fold((first, first), |(lo, hi), p| (lo.min(p), hi.max(p))))
-    }
 }
 
 /// A square grid of lines on the plane z = `z`, centred on (cx, cy), `half_extent` wide each
@@ -212,6 +205,13 @@ pub fn floor_grid(cx: f32, cy: f32, z: f32, half_extent: f32, spacing: f32) -> V
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Axis-aligned bounds of the vertices (None when empty).
+    fn bounds(m: &MeshData) -> Option<(Vec3, Vec3)> {
+        let mut it = m.vertices.iter().map(|v| Vec3::from(v.position));
+        let first = it.next()?;
+        Some(it.fold((first, first), |(lo, hi), p| (lo.min(p), hi.max(p))))
+    }
 
     /// Sum over triangles of (centroid . area normal) / 3 = enclosed volume for a closed,
     /// outward-wound mesh; and every vertex normal points away from the centre for convex shapes.
@@ -249,7 +249,7 @@ mod tests {
         let from = Vec3::new(0.1, 0.2, 0.3);
         let v = Vec3::new(0.0, -0.2, 0.1);
         let m = MeshData::arrow(from, v, 0.003);
-        let (lo, hi) = m.bounds().unwrap();
+        let (lo, hi) = bounds(&m).unwrap();
         let tip = from + v;
         assert!(lo.y <= tip.y + 1e-6 && hi.y >= from.y - 1e-6);
         // The apex is the farthest vertex along the arrow and sits at from + v.

@@ -202,6 +202,15 @@ fn shape_mesh(shape: &Shape) -> MeshData {
     }
 }
 
+/// Half the extent of a shape along its own axes, m (its meshes are centred on the origin).
+fn shape_half_extents(shape: &Shape) -> Vec3 {
+    match *shape {
+        Shape::Box { size_m } => 0.5 * Vec3::from(size_m.map(|s| s as f32)),
+        Shape::Cylinder { radius_m, length_m } => Vec3::new(radius_m as f32, radius_m as f32, 0.5 * length_m as f32),
+        Shape::Sphere { radius_m } => Vec3::splat(radius_m as f32),
+    }
+}
+
 /// World-frame bounds of the scene at `frame`: the arm's visuals and the surface.
 pub fn scene_bounds(stat: &SceneStatic, frame: &SceneFrame) -> (Vec3, Vec3) {
     let mut lo = Vec3::splat(f32::MAX);
@@ -213,17 +222,16 @@ pub fn scene_bounds(stat: &SceneStatic, frame: &SceneFrame) -> (Vec3, Vec3) {
             .copied()
             .unwrap_or(Iso::IDENTITY);
         let m = mat4(&world_from_body) * mat4(&v.body_from_visual);
-        if let Some((a, b)) = shape_mesh(&v.shape).bounds() {
-            for i in 0..8 {
-                let corner = Vec3::new(
-                    if i & 1 == 0 { a.x } else { b.x },
-                    if i & 2 == 0 { a.y } else { b.y },
-                    if i & 4 == 0 { a.z } else { b.z },
-                );
-                let p = m.transform_point3(corner);
-                lo = lo.min(p);
-                hi = hi.max(p);
-            }
+        let h = shape_half_extents(&v.shape);
+        for i in 0..8 {
+            let corner = Vec3::new(
+                if i & 1 == 0 { -h.x } else { h.x },
+                if i & 2 == 0 { -h.y } else { h.y },
+                if i & 4 == 0 { -h.z } else { h.z },
+            );
+            let p = m.transform_point3(corner);
+            lo = lo.min(p);
+            hi = hi.max(p);
         }
     }
     for p in &stat.surface.positions {
@@ -234,6 +242,12 @@ pub fn scene_bounds(stat: &SceneStatic, frame: &SceneFrame) -> (Vec3, Vec3) {
         return (Vec3::splat(-0.5), Vec3::splat(0.5));
     }
     (lo, hi)
+}
+
+/// The default camera: the default angles, framing the arm (at `frame`) and the surface.
+pub fn default_camera(stat: &SceneStatic, frame: &SceneFrame) -> OrbitCamera {
+    let (lo, hi) = scene_bounds(stat, frame);
+    OrbitCamera::framing(lo, hi)
 }
 
 impl Renderer {
