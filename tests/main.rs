@@ -1,0 +1,15 @@
+//! ForceLab's workspace-level integration tests, as one test binary.
+//!
+//! Each module is one area: the CLI (`cli_*`), the paper's results (`paper_reproduction`), the
+//! offscreen renderer (`render_offscreen`), the GUI driven through egui_kittest (`gui`) and in a
+//! real window under Xvfb (`gui_window`). Filter by module: `cargo test -p forcelab-tests gui::`.
+
+mod cli_model;
+mod cli_render;
+mod cli_rerun;
+mod cli_run;
+mod cli_sweep;
+mod gui;
+mod gui_window;
+mod paper_reproduction;
+mod render_offscreen;
