@@ -92,11 +92,18 @@ fn recording_holds_the_arm_surface_and_series() {
     for static_entity in ["/world/surface", "/info/scenario", "/info/run", "/plots/force"] {
         assert!(c.statics.contains(static_entity), "no static {static_entity}");
     }
-    assert!(
-        c.statics.iter().any(|k| k.starts_with("/world/arm/link3/")),
-        "arm visuals missing"
-    );
-    assert!(get("/world/contact/measured_force") > 100);
+    // The arm's visuals: one static mesh per body, on the body's own (moving) entity.
+    for body in [
+        "/world/arm/base",
+        "/world/arm/link1",
+        "/world/arm/link2",
+        "/world/arm/link3",
+    ] {
+        assert!(c.statics.contains(body), "no arm mesh on {body}");
+    }
+    assert!(get("/world/contact/forces") > 100);
+    // The nine gains, at the first and the last time.
+    assert_eq!(get("/plots/gains"), 2);
 }
 
 #[test]
@@ -196,4 +203,43 @@ fn frames_are_rendered_offscreen_into_the_recording() {
     let bad = forcelab(&["run", "builtin:paper-crack-integral", "--frames", "4"]);
     assert!(!bad.success);
     assert!(bad.stderr.contains("--rrd"), "{}", bad.stderr);
+}
+
+#[test]
+fn lz4_and_uncompressed_recordings_hold_the_same_data() {
+    let dir = scratch_dir("rrd-compression");
+    let mut contents = Vec::new();
+    let mut sizes = Vec::new();
+    for compression in ["off", "lz4"] {
+        let rrd = dir.join(format!("{compression}.rrd"));
+        let run = forcelab(&[
+            "run",
+            "builtin:paper-sinusoid",
+            "--rrd",
+            rrd.to_str().unwrap(),
+            "--rrd-compression",
+            compression,
+        ]);
+        assert!(run.success, "{}", run.stderr);
+        let c = read(&rrd);
+        assert!(c.closed && c.blueprint, "{compression}");
+        contents.push((c.rows, c.statics));
+        sizes.push(std::fs::metadata(&rrd).unwrap().len());
+    }
+    assert_eq!(contents[0], contents[1]);
+    assert!(sizes[1] < sizes[0], "lz4 {} B, off {} B", sizes[1], sizes[0]);
+    // A value it does not know names the choices.
+    let bad = forcelab(&[
+        "run",
+        "builtin:paper-sinusoid",
+        "--rrd",
+        dir.join("x.rrd").to_str().unwrap(),
+        "--rrd-compression",
+        "zstd",
+    ]);
+    assert!(
+        !bad.success && bad.stderr.contains("off") && bad.stderr.contains("lz4"),
+        "{}",
+        bad.stderr
+    );
 }

@@ -41,6 +41,10 @@ enum Command {
         /// Write a Rerun recording (.rrd) of the run.
         #[arg(long)]
         rrd: Option<std::path::PathBuf>,
+        /// How the recording is stored: off writes about twice the bytes and costs the run least;
+        /// lz4 is what Rerun's own file sink writes.
+        #[arg(long, value_enum, default_value = "off", requires = "rrd")]
+        rrd_compression: crate::record::RrdCompression,
         /// With --rrd: log N offscreen-rendered frames into the recording, evenly spaced in sim time.
         #[arg(long, value_name = "N", requires = "rrd")]
         frames: Option<u32>,
@@ -90,6 +94,7 @@ pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
             csv,
             plot,
             rrd,
+            rrd_compression,
             frames,
             frame_size,
         } => run_cmd::run(
@@ -99,6 +104,7 @@ pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
                 csv: csv.as_ref(),
                 plot: plot.as_ref(),
                 rrd: rrd.as_ref(),
+                rrd_compression,
                 frames: frames.map(|n| (n, frame_size)),
             },
             out,

@@ -45,6 +45,8 @@ pub struct Outputs<'a> {
     pub plot: Option<&'a PathBuf>,
     /// Rerun recording.
     pub rrd: Option<&'a PathBuf>,
+    /// How the recording is compressed.
+    pub rrd_compression: crate::record::RrdCompression,
     /// Offscreen frames logged into the recording: how many, and their size in pixels.
     pub frames: Option<(u32, (u32, u32))>,
 }
@@ -85,7 +87,7 @@ impl FrameLogger {
     }
 
     /// Samples the tip path, and renders and logs a frame if one is due (or if the run ends).
-    fn frame(&mut self, sim: &Simulation, recorder: &crate::record::Recorder, last: bool) -> anyhow::Result<()> {
+    fn frame(&mut self, sim: &Simulation, recorder: &mut crate::record::Recorder, last: bool) -> anyhow::Result<()> {
         // Called every control step: the scene (forward kinematics) only when something is due.
         let t = sim.state.time_s;
         let half_step = 0.5 * sim.controller.dt_secs();
@@ -151,7 +153,7 @@ pub fn run(path: &Path, json: bool, outputs: Outputs<'_>, out: &mut impl Write) 
     }
     let mut recorder = outputs
         .rrd
-        .map(|p| crate::record::Recorder::create(p, &sim, 60.0, outputs.frames.is_some()))
+        .map(|p| crate::record::Recorder::create(p, outputs.rrd_compression, &sim, 60.0, outputs.frames.is_some()))
         .transpose()?;
     let mut frames = match (outputs.frames, recorder.as_ref()) {
         (Some((n, size)), Some(_)) => Some(FrameLogger::new(&sim, n, size)?),
@@ -162,6 +164,9 @@ pub fn run(path: &Path, json: bool, outputs: Outputs<'_>, out: &mut impl Write) 
     let result: anyhow::Result<()> = loop {
         if let Some(r) = recorder.as_mut() {
             r.frame(&sim);
+            if let Err(e) = r.stream_series(&sim) {
+                break Err(e);
+            }
             if let Some(f) = frames.as_mut()
                 && let Err(e) = f.frame(&sim, r, sim.finished())
             {

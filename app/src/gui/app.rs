@@ -446,7 +446,13 @@ impl ForceLabApp {
     fn save_rrd(&self) -> anyhow::Result<String> {
         let path = PathBuf::from(&self.export.rrd);
         let run = &self.session.main;
-        let mut recorder = crate::record::Recorder::create(&path, &run.sim, super::session::HISTORY_RATE_HZ, false)?;
+        let mut recorder = crate::record::Recorder::create(
+            &path,
+            crate::record::RrdCompression::Off,
+            &run.sim,
+            super::session::HISTORY_RATE_HZ,
+            false,
+        )?;
         for f in &run.history {
             recorder.push_frame(f);
         }

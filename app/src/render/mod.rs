@@ -194,7 +194,8 @@ fn mat4(x: &Iso) -> Mat4 {
     )
 }
 
-fn shape_mesh(shape: &Shape) -> MeshData {
+/// A visual primitive tessellated in its own frame (also the Rerun recording's arm meshes).
+pub(crate) fn shape_mesh(shape: &Shape) -> MeshData {
     match *shape {
         Shape::Box { size_m } => MeshData::cuboid(Vec3::from(size_m.map(|s| s as f32))),
         Shape::Cylinder { radius_m, length_m } => MeshData::cylinder(radius_m as f32, length_m as f32),
