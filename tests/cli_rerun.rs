@@ -243,3 +243,18 @@ fn lz4_and_uncompressed_recordings_hold_the_same_data() {
         bad.stderr
     );
 }
+
+/// A disk that fills up during the run (Linux's /dev/full accepts the open and fails every
+/// write): the run stops with one error naming the file, not a panic or a silent truncated file.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_disk_is_one_clear_error_naming_the_recording() {
+    let run = forcelab(&["run", "builtin:paper-crack-integral", "--rrd", "/dev/full"]);
+    assert!(!run.success);
+    assert!(
+        run.stderr.contains("cannot write the recording /dev/full") && run.stderr.contains("No space left on device"),
+        "{}",
+        run.stderr
+    );
+    assert_eq!(run.stderr.matches("error:").count(), 1, "{}", run.stderr);
+}

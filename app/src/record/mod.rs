@@ -299,10 +299,12 @@ impl Recorder {
         })
     }
 
-    /// Hands a job to the recording thread; if that thread has stopped, returns its error.
+    /// Hands a job to the recording thread; if that thread has stopped, returns its error, once:
+    /// later calls (e.g. `finish` after the run loop stopped on that error) do nothing, so the
+    /// error is reported by whoever got it first.
     fn send(&mut self, job: Job) -> anyhow::Result<()> {
         let Some(worker) = self.worker.as_ref() else {
-            anyhow::bail!("the recording is already finished");
+            return Ok(());
         };
         if worker.jobs.send(job).is_ok() {
             return Ok(());
@@ -406,10 +408,11 @@ fn record(
     let rec = rerun::RecordingStreamBuilder::new("forcelab")
         .with_blueprint(blueprint(setup))
         .set_sinks(vec![file.sink()])
-        .context("cannot start the Rerun stream")?;
+        .with_context(|| format!("cannot start the Rerun stream for {}", path.display()))?;
     log_static_scene(&rec, setup)?;
     // Let Rerun's threads encode the static scene now, not at the end.
-    rec.flush_async().context("cannot flush the recording")?;
+    rec.flush_async()
+        .with_context(|| format!("cannot write the recording {}", path.display()))?;
     for job in jobs {
         match job {
             Job::Rows(rows) => send_rows(&rec, &rows, setup.dof)?,
@@ -428,7 +431,8 @@ fn record(
             }
         }
     }
-    rec.flush_blocking().context("cannot flush the recording")?;
+    rec.flush_blocking()
+        .with_context(|| format!("cannot write the recording {}", path.display()))?;
     // Every message is in the file now; the footer and the end-of-stream marker go last.
     file.close()?;
     Ok(rec)
