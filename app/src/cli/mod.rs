@@ -41,8 +41,8 @@ enum Command {
         /// Write a Rerun recording (.rrd) of the run.
         #[arg(long)]
         rrd: Option<std::path::PathBuf>,
-        /// How the recording is stored: off writes about twice the bytes and costs the run least;
-        /// lz4 is what Rerun's own file sink writes.
+        /// How the recording is stored: off writes about 1.7 times the bytes and costs the run
+        /// least; lz4 is what Rerun's own file sink writes.
         #[arg(long, value_enum, default_value = "off", requires = "rrd")]
         rrd_compression: crate::record::RrdCompression,
         /// With --rrd: log N offscreen-rendered frames into the recording, evenly spaced in sim time.

@@ -225,18 +225,6 @@ impl Worker {
             },
         }
     }
-
-    /// Like [`Self::finish`], and waits for the thread to end.
-    fn join(self) -> anyhow::Result<()> {
-        drop(self.jobs);
-        let result = self.done.recv().ok();
-        let panicked = self.handle.join().is_err();
-        match result {
-            Some(result) => result,
-            None if panicked => Err(anyhow::anyhow!("the recording thread panicked")),
-            None => Err(anyhow::anyhow!("the recording thread stopped without a result")),
-        }
-    }
 }
 
 impl Drop for Recorder {
@@ -244,7 +232,7 @@ impl Drop for Recorder {
         // Dropped without `finish` (a panic unwinding, an early return): the thread sends what
         // it has, flushes and closes the file. Its errors cannot be reported any more.
         if let Some(worker) = self.worker.take() {
-            let _ = worker.join();
+            let _ = worker.finish();
         }
     }
 }
@@ -282,7 +270,7 @@ impl Recorder {
                     Ok(stream) => (Ok(()), Some(stream)),
                     Err(e) => (Err(e), None),
                 };
-                // Nobody listens if the recorder was dropped; then this thread is joined.
+                // The recorder waits for this (in `finish` or its drop); a failed send means it is gone.
                 let _ = report.send(result);
                 drop(stream);
             })
@@ -309,7 +297,7 @@ impl Recorder {
         if worker.jobs.send(job).is_ok() {
             return Ok(());
         }
-        match self.worker.take().map(Worker::join) {
+        match self.worker.take().map(Worker::finish) {
             Some(Err(e)) => Err(e),
             _ => Err(anyhow::anyhow!("the recording thread stopped")),
         }
@@ -506,31 +494,24 @@ fn log_static_scene(rec: &rerun::RecordingStream, setup: &Setup) -> anyhow::Resu
     // the body's own entity (which carries its per-frame transform). One entity and one chunk per
     // body rather than per visual primitive: writing a recording costs mostly per chunk and per
     // entity and component (the footer's index), not per byte.
-    let mut meshes: Vec<(String, crate::render::geometry::MeshData, Vec<rerun::Color>)> = Vec::new();
+    // Index 0: the fixed base; b + 1: moving body b.
+    let mut meshes = vec![(crate::render::geometry::MeshData::default(), Vec::new()); setup.body_paths.len() + 1];
     for (body, body_from_visual, shape, rgba) in &setup.visuals {
-        let path = match *body {
-            Some(b) => &setup.body_paths[b],
-            None => &setup.base_path,
-        };
-        let k = match meshes.iter().position(|(p, _, _)| p == path) {
-            Some(k) => k,
-            None => {
-                meshes.push((path.clone(), Default::default(), Vec::new()));
-                meshes.len() - 1
-            }
-        };
+        let body_from_mesh = crate::render::mat4(body_from_visual);
         let mut part = crate::render::shape_mesh(shape);
         for v in &mut part.vertices {
-            let p = body_from_visual.transform_point(glam::Vec3::from(v.position).as_dvec3());
-            let n = body_from_visual.rotation * glam::Vec3::from(v.normal).as_dvec3();
-            v.position = f32s(p);
-            v.normal = f32s(n);
+            v.position = body_from_mesh.transform_point3(v.position.into()).to_array();
+            v.normal = body_from_mesh.transform_vector3(v.normal.into()).to_array();
         }
-        let (_, mesh, colors) = &mut meshes[k];
+        let (mesh, colors) = &mut meshes[body.map_or(0, |b| b + 1)];
         mesh.append(&part);
         colors.resize(mesh.vertices.len(), colour(*rgba));
     }
-    for (path, mesh, colors) in meshes {
+    let paths = std::iter::once(&setup.base_path).chain(&setup.body_paths);
+    for (path, (mesh, colors)) in paths.zip(meshes) {
+        if mesh.vertices.is_empty() {
+            continue;
+        }
         rec.log_static(
             path.as_str(),
             &rerun::Mesh3D::new(mesh.vertices.iter().map(|v| v.position))
@@ -549,7 +530,7 @@ fn log_static_scene(rec: &rerun::RecordingStream, setup: &Setup) -> anyhow::Resu
             &rerun::SeriesLines::new().with_names((series.names)(setup.dof)),
         )?;
     }
-    let mesh = setup.surface.mesh(2000.0);
+    let mesh = setup.surface.mesh(sim_core::scene::SURFACE_SAMPLES_PER_M);
     rec.log_static(
         "world/surface",
         &rerun::Mesh3D::new(mesh.positions.iter().map(|p| f32s(*p)))

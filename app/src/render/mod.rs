@@ -183,8 +183,8 @@ pub struct Renderer {
     line_data: Vec<LineVertex>,
 }
 
-/// `Iso` (f64) as a 4x4 matrix (f32, what the GPU takes).
-fn mat4(x: &Iso) -> Mat4 {
+/// `Iso` (f64) as a 4x4 matrix (f32, what the GPU and the Rerun viewer take).
+pub(crate) fn mat4(x: &Iso) -> Mat4 {
     let r = x.rotation.as_mat3();
     Mat4::from_cols(
         r.x_axis.extend(0.0),
