@@ -67,7 +67,11 @@ fn recording_holds_the_arm_surface_and_series() {
         rrd.to_str().unwrap(),
     ]);
     assert!(run.success, "{}", run.stderr);
-    assert!(run.stdout.contains("recording: time series written"), "{}", run.stdout);
+    assert!(
+        run.stdout.contains("recording: written to its end and closed"),
+        "{}",
+        run.stdout
+    );
     let c = read(&rrd);
     assert!(c.closed, "no footer: the file was not closed");
     assert!(c.blueprint, "no blueprint");
@@ -257,4 +261,32 @@ fn a_full_disk_is_one_clear_error_naming_the_recording() {
         run.stderr
     );
     assert_eq!(run.stderr.matches("error:").count(), 1, "{}", run.stderr);
+}
+
+/// The recording is completed while the CSV and the plot are written; if writing the CSV fails,
+/// the error names the CSV and the recording is still closed properly.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_failing_csv_still_leaves_a_complete_recording() {
+    let dir = scratch_dir("rrd-csv-full");
+    let rrd = dir.join("crack.rrd");
+    let run = forcelab(&[
+        "run",
+        "builtin:paper-crack-integral",
+        "--rrd",
+        rrd.to_str().unwrap(),
+        "--csv",
+        "/dev/full",
+    ]);
+    assert!(!run.success);
+    assert!(
+        run.stderr.contains("writing /dev/full") && run.stderr.contains("No space left on device"),
+        "{}",
+        run.stderr
+    );
+    assert_eq!(run.stderr.matches("error:").count(), 1, "{}", run.stderr);
+    let c = read(&rrd);
+    assert!(c.closed, "no footer: the recording was not completed");
+    assert_eq!(c.rows.get("/plots/force").copied(), Some(6000));
+    assert_eq!(c.rows.get("/world/arm/link2").copied(), Some(361));
 }

@@ -27,7 +27,8 @@ struct RunReport<'a> {
     wall_s: f64,
     real_time_factor: f64,
     ns_per_physics_step: f64,
-    /// Time to write the recording's time series and close it, s (with --rrd).
+    /// With --rrd: how long the run waited, after the loop and the CSV and plot, for the recording
+    /// to be written to its end and closed, s.
     recording_finish_s: Option<f64>,
     /// Frames rendered into the recording (with --frames), and the time they took, s (not
     /// counted in wall_s).
@@ -189,16 +190,19 @@ pub fn run(path: &Path, json: bool, outputs: Outputs<'_>, out: &mut impl Write) 
     let frames_s = frames.as_ref().map(|f| f.spent_s);
     let frames_logged = frames.as_ref().map(|f| f.next);
     let wall_s = t0.elapsed().as_secs_f64() - frames_s.unwrap_or(0.0);
+    // The recording thread writes the rest and closes the file while the CSV and the plot are
+    // written (a `Closing` dropped on an error still completes the file).
+    let closing = recorder.map(|r| r.close(&sim));
     if let Some(csv_path) = outputs.csv {
         write_csv(&sim, csv_path)?;
     }
     if let Some(png) = outputs.plot {
         crate::plot::run_plot(&sim.trace.rows, &sim.loaded.scenario.name, png)?;
     }
-    let recording_finish_s = match recorder {
-        Some(r) => {
+    let recording_finish_s = match closing {
+        Some(c) => {
             let t = Instant::now();
-            r.finish(&sim)?;
+            c?.wait()?;
             Some(t.elapsed().as_secs_f64())
         }
         None => None,
@@ -250,7 +254,7 @@ fn print_report(r: &RunReport<'_>, out: &mut impl Write) -> anyhow::Result<()> {
         r.wall_s, r.real_time_factor, r.ns_per_physics_step
     )?;
     if let Some(f) = r.recording_finish_s {
-        writeln!(out, "recording: time series written and the file closed in {f:.4} s")?;
+        writeln!(out, "recording: written to its end and closed {f:.4} s after the run")?;
     }
     if let (Some(n), Some(s)) = (r.frames_logged, r.frames_s) {
         writeln!(out, "frames: {n} rendered offscreen and logged in {s:.3} s")?;

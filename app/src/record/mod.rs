@@ -6,14 +6,17 @@
 //!
 //! Everything Rerun does happens on one recording thread of ours (plus Rerun's own batcher and
 //! encoder threads): opening the stream, the blueprint and the static scene while the simulation
-//! starts, the series in blocks while it runs, the per-frame data at the end. The simulation's
-//! thread only copies rows and poses. On two cores the run then pays for little more than the
-//! file's footer (BENCHMARKS.md, "Rerun recording overhead").
+//! starts, the series in a few blocks while it runs (see [`block_schedule`]), the per-frame data
+//! with the last block before the end. The simulation's thread only copies rows and poses. What
+//! is left after the run is a remainder of rows and frames and the file's footer, which the
+//! recording thread writes while the runner writes the CSV and the plot ([`Recorder::close`]);
+//! BENCHMARKS.md, "Rerun recording overhead", has what this costs.
 //!
-//! The file is closed properly whatever happens: [`Recorder::finish`] writes everything and the
-//! footer; dropping a recorder instead (a panic unwinding, an early return) still flushes what
-//! was sent and closes the file. The runner calls `finish` after a simulation error or Ctrl-C
-//! too (see `run_cmd`).
+//! The file is closed properly whatever happens: [`Recorder::finish`] (or `close` and
+//! [`Closing::wait`]) writes everything and the footer; dropping a recorder or a `Closing`
+//! instead (a panic unwinding, an early return on an error) still flushes what was sent and
+//! closes the file. The runner closes the recording after a simulation error or Ctrl-C too (see
+//! `run_cmd`).
 
 mod rrd_file;
 
@@ -58,6 +61,7 @@ struct Setup {
     tde: bool,
     frames: bool,
     tool_radius_m: f64,
+    gain_names: Vec<String>,
 }
 
 impl Setup {
@@ -89,8 +93,21 @@ impl Setup {
             ),
             frames,
             tool_radius_m: sim.environment.tool_radius_m,
+            gain_names: gains(sim).into_iter().map(|(name, _)| name).collect(),
         }
     }
+}
+
+/// The controller's gains as they are now, named.
+fn gains(sim: &Simulation) -> Vec<(String, f64)> {
+    let g = &sim.controller.config().gains;
+    let mut gains = Vec::new();
+    for (axis, gains_of_axis) in [("force", &g.force), ("lateral", &g.lateral), ("path", &g.path)] {
+        for (name, v) in [("m", gains_of_axis.m), ("b", gains_of_axis.b), ("k", gains_of_axis.k)] {
+            gains.push((format!("{axis}_{name}"), v));
+        }
+    }
+    gains
 }
 
 fn f32s(v: glam::DVec3) -> [f32; 3] {
@@ -106,10 +123,26 @@ fn colour(rgba: [f32; 4]) -> rerun::Color {
 /// The contact point and the measured and desired force arrows of one frame, world frame.
 type ContactFrame = ([f32; 3], [f32; 3], [f32; 3]);
 
-/// Trace rows sent per block while the run goes on: the next block is encoded by Rerun's threads
-/// while the simulation computes, and only the last one is left for the end. Each block costs a
-/// chunk per plot (the per-chunk cost is what makes small blocks expensive).
-pub const SERIES_BLOCK_ROWS: usize = 1000;
+/// At most this many trace rows per block handed over while the run goes on: each block is
+/// encoded by Rerun's threads while the simulation computes. Each block costs a chunk per plot,
+/// and the cost is mostly per chunk, not per row (BENCHMARKS.md).
+pub const SERIES_BLOCK_ROWS_MAX: usize = 2000;
+
+/// Rows left for the end of a run: the last block before it is handed over this many rows early,
+/// with the frames so far, so that its encoding is done by the time the run ends and only a small
+/// remainder (and the file's footer) is left to write after it.
+pub const SERIES_FINAL_ROWS: usize = 500;
+
+/// When the blocks of a run expected to record `expected_rows` trace rows are handed over: blocks
+/// of `.0` rows, the last one when `.1` rows are there. `None`: everything at the end (a short run).
+pub fn block_schedule(expected_rows: usize) -> Option<(usize, usize)> {
+    if expected_rows <= 2 * SERIES_FINAL_ROWS {
+        return None;
+    }
+    let last = expected_rows - SERIES_FINAL_ROWS;
+    let blocks = last.div_ceil(SERIES_BLOCK_ROWS_MAX);
+    Some((last.div_ceil(blocks), last))
+}
 
 /// One plot's time series: its entity, the names of its scalars (given the arm's DOF), and how a
 /// trace row fills them.
@@ -177,16 +210,17 @@ struct FrameLog {
     contacts: Vec<Option<ContactFrame>>,
 }
 
-/// The end of a run: the frames, the gains (named) and the trace's first and last times.
+/// The end of a run: the frames not sent yet, the gains and the trace's first and last times.
 struct Final {
     frames: FrameLog,
-    gains: Vec<(String, f64)>,
+    gains: Vec<f64>,
     ends_s: [f64; 2],
 }
 
 /// Work for the recording thread.
 enum Job {
     Rows(Vec<TraceRow>),
+    Frames(FrameLog),
     Image { time_s: f64, png: Vec<u8> },
     Finish(Box<Final>),
 }
@@ -199,6 +233,10 @@ pub struct Recorder {
     frames: FrameLog,
     /// Trace rows already handed over.
     rows_sent: usize,
+    /// See [`block_schedule`]: the block size and when the last block goes.
+    schedule: Option<(usize, usize)>,
+    /// Hand the rows over once there are this many (`usize::MAX`: at the end).
+    next_block_at: usize,
     /// `None` once finished.
     worker: Option<Worker>,
 }
@@ -260,6 +298,8 @@ impl Recorder {
             .with_context(|| format!("cannot create the recording {}", path.display()))?;
         let setup = Setup::of(sim, frames);
         let dof = sim.plant.model.dof();
+        let steps_left = sim.control_steps_total().saturating_sub(sim.control_steps_done());
+        let schedule = block_schedule(sim.trace.rows.len() + usize::try_from(steps_left).unwrap_or(usize::MAX));
         let (jobs, received) = std::sync::mpsc::channel::<Job>();
         let (report, done) = std::sync::mpsc::channel();
         let path = path.to_path_buf();
@@ -283,6 +323,8 @@ impl Recorder {
                 ..FrameLog::default()
             },
             rows_sent: 0,
+            schedule,
+            next_block_at: schedule.map_or(usize::MAX, |(block, last)| block.min(last)),
             worker: Some(Worker { jobs, done, handle }),
         })
     }
@@ -331,11 +373,26 @@ impl Recorder {
         }));
     }
 
-    /// Hands the trace rows over if a whole block has accumulated (cheap otherwise).
+    /// Hands the trace rows over if a block is due (cheap otherwise); the frames so far go with
+    /// the last block before the end (see [`block_schedule`]).
     pub fn stream_series(&mut self, sim: &Simulation) -> anyhow::Result<()> {
-        if sim.trace.rows.len() >= self.rows_sent + SERIES_BLOCK_ROWS {
-            self.queue_rows(&sim.trace.rows)?;
+        let rows = &sim.trace.rows;
+        if rows.len() < self.next_block_at {
+            return Ok(());
         }
+        self.queue_rows(rows)?;
+        self.next_block_at = match self.schedule {
+            Some((block, last)) if rows.len() < last => (rows.len() + block).min(last),
+            _ => {
+                let frames = FrameLog {
+                    body_poses: vec![Vec::new(); self.frames.body_poses.len()],
+                    ..FrameLog::default()
+                };
+                let frames = std::mem::replace(&mut self.frames, frames);
+                self.send(Job::Frames(frames))?;
+                usize::MAX
+            }
+        };
         Ok(())
     }
 
@@ -357,27 +414,50 @@ impl Recorder {
 
     /// Sends the rest of the trace and the frames, and waits until the file is complete and
     /// closed.
-    pub fn finish(mut self, sim: &Simulation) -> anyhow::Result<()> {
+    pub fn finish(self, sim: &Simulation) -> anyhow::Result<()> {
+        self.close(sim)?.wait()
+    }
+
+    /// Sends the rest of the trace and the frames and lets the recording thread write them and
+    /// close the file while the caller does something else (the CSV, the plot); the returned
+    /// [`Closing`] waits for it.
+    pub fn close(mut self, sim: &Simulation) -> anyhow::Result<Closing> {
         let rows = &sim.trace.rows;
         self.queue_rows(rows)?;
         // The gains as they are now (a headless run keeps them constant; the GUI's export
         // writes the values at export time).
-        let g = &sim.controller.config().gains;
-        let mut gains = Vec::new();
-        for (axis, gains_of_axis) in [("force", &g.force), ("lateral", &g.lateral), ("path", &g.path)] {
-            for (name, v) in [("m", gains_of_axis.m), ("b", gains_of_axis.b), ("k", gains_of_axis.k)] {
-                gains.push((format!("{axis}_{name}"), v));
-            }
-        }
+        let gains = gains(sim).into_iter().map(|(_, v)| v).collect();
         let ends_s = [
             rows.first().map_or(0.0, |r| r.time_s),
             rows.last().map_or(0.0, |r| r.time_s),
         ];
         let frames = std::mem::take(&mut self.frames);
         self.send(Job::Finish(Box::new(Final { frames, gains, ends_s })))?;
-        match self.worker.take() {
-            Some(worker) => worker.finish(),
-            None => Ok(()),
+        Ok(Closing {
+            worker: self.worker.take(),
+        })
+    }
+}
+
+/// A recording being completed by its thread (see [`Recorder::close`]). Dropping it waits too.
+pub struct Closing {
+    /// `None` once waited for, or if the thread had stopped (its error already reported).
+    worker: Option<Worker>,
+}
+
+impl Closing {
+    /// Waits until the file is complete and closed; returns the recording thread's result.
+    pub fn wait(mut self) -> anyhow::Result<()> {
+        self.worker.take().map_or(Ok(()), Worker::finish)
+    }
+}
+
+impl Drop for Closing {
+    fn drop(&mut self) {
+        // Not waited for (an error on the way, e.g. writing the CSV): the file is still completed
+        // before this returns. Its errors cannot be reported any more.
+        if let Some(worker) = self.worker.take() {
+            let _ = worker.finish();
         }
     }
 }
@@ -401,9 +481,12 @@ fn record(
     // Let Rerun's threads encode the static scene now, not at the end.
     rec.flush_async()
         .with_context(|| format!("cannot write the recording {}", path.display()))?;
+    // The tip's whole path, logged at the end as one line.
+    let mut tip_path = Vec::new();
     for job in jobs {
         match job {
             Job::Rows(rows) => send_rows(&rec, &rows, setup.dof)?,
+            Job::Frames(frames) => send_frames(&rec, setup, &frames, &mut tip_path)?,
             Job::Image { time_s, png } => {
                 rec.set_duration_secs("sim_time", time_s);
                 rec.log(
@@ -413,11 +496,17 @@ fn record(
                 rec.reset_time();
             }
             Job::Finish(end) => {
-                send_frames(&rec, setup, &end.frames)?;
+                send_frames(&rec, setup, &end.frames, &mut tip_path)?;
                 send_gains(&rec, &end.gains, end.ends_s)?;
                 break;
             }
         }
+    }
+    if !tip_path.is_empty() {
+        rec.log_static(
+            "world/tip_path",
+            &rerun::LineStrips3D::new([tip_path]).with_colors([rerun::Color::from_rgb(31, 119, 180)]),
+        )?;
     }
     rec.flush_blocking()
         .with_context(|| format!("cannot write the recording {}", path.display()))?;
@@ -530,6 +619,27 @@ fn log_static_scene(rec: &rerun::RecordingStream, setup: &Setup) -> anyhow::Resu
             &rerun::SeriesLines::new().with_names((series.names)(setup.dof)),
         )?;
     }
+    rec.log_static(
+        "plots/gains",
+        &rerun::SeriesLines::new().with_names(setup.gain_names.iter().map(String::as_str)),
+    )?;
+    rec.log_static(
+        "world/contact/point",
+        &rerun::Points3D::update_fields()
+            .with_radii([0.004])
+            .with_colors([rerun::Color::from_rgb(255, 200, 0)]),
+    )?;
+    // Both force arrows in one entity (one chunk a frame block): measured first, desired second.
+    rec.log_static(
+        "world/contact/forces",
+        &rerun::Arrows3D::update_fields()
+            .with_colors([
+                rerun::Color::from_rgb(31, 119, 180),
+                rerun::Color::from_rgb(214, 39, 40),
+            ])
+            .with_labels(["measured", "desired"])
+            .with_show_labels(false),
+    )?;
     let mesh = setup.surface.mesh(sim_core::scene::SURFACE_SAMPLES_PER_M);
     rec.log_static(
         "world/surface",
@@ -562,25 +672,32 @@ fn send_rows(rec: &rerun::RecordingStream, rows: &[TraceRow], dof: usize) -> any
     Ok(())
 }
 
-/// The gains, one entity with a named scalar per gain, at the trace's first and last times.
-fn send_gains(rec: &rerun::RecordingStream, gains: &[(String, f64)], ends_s: [f64; 2]) -> anyhow::Result<()> {
+/// The gains, one entity with a scalar per gain (named in the static scene), at the trace's
+/// first and last times.
+fn send_gains(rec: &rerun::RecordingStream, gains: &[f64], ends_s: [f64; 2]) -> anyhow::Result<()> {
     let k = gains.len();
     rec.send_columns(
         "plots/gains",
         [rerun::TimeColumn::new_duration_secs("sim_time", ends_s)],
         rerun::Scalars::update_fields()
-            .with_scalars(gains.iter().chain(gains).map(|(_, v)| *v))
+            .with_scalars(gains.iter().chain(gains).copied())
             .columns([k, k])?,
-    )?;
-    rec.log_static(
-        "plots/gains",
-        &rerun::SeriesLines::new().with_names(gains.iter().map(|(n, _)| n.as_str())),
     )?;
     Ok(())
 }
 
-/// The per-frame poses, the tip, the contact point and the force arrows, in columns.
-fn send_frames(rec: &rerun::RecordingStream, setup: &Setup, log: &FrameLog) -> anyhow::Result<()> {
+/// The per-frame poses, the tip, the contact point and the force arrows, in columns; the tip's
+/// positions are added to `tip_path`.
+fn send_frames(
+    rec: &rerun::RecordingStream,
+    setup: &Setup,
+    log: &FrameLog,
+    tip_path: &mut Vec<[f32; 3]>,
+) -> anyhow::Result<()> {
+    if log.times.is_empty() {
+        return Ok(());
+    }
+    tip_path.extend_from_slice(&log.tip_path);
     let frames = || {
         [rerun::TimeColumn::new_duration_secs(
             "sim_time",
@@ -614,10 +731,6 @@ fn send_frames(rec: &rerun::RecordingStream, setup: &Setup, log: &FrameLog) -> a
             .with_radii(vec![setup.tool_radius_m as f32; n])
             .columns_of_unit_batches()?,
     )?;
-    rec.log_static(
-        "world/tip_path",
-        &rerun::LineStrips3D::new([log.tip_path.clone()]).with_colors([rerun::Color::from_rgb(31, 119, 180)]),
-    )?;
     // Contact point and arrows: one instance on frames in contact, none otherwise.
     let lengths: Vec<usize> = log.contacts.iter().map(|c| usize::from(c.is_some())).collect();
     let touching: Vec<&ContactFrame> = log.contacts.iter().flatten().collect();
@@ -628,13 +741,6 @@ fn send_frames(rec: &rerun::RecordingStream, setup: &Setup, log: &FrameLog) -> a
             .with_positions(touching.iter().map(|c| c.0))
             .columns(lengths.iter().copied())?,
     )?;
-    rec.log_static(
-        "world/contact/point",
-        &rerun::Points3D::update_fields()
-            .with_radii([0.004])
-            .with_colors([rerun::Color::from_rgb(255, 200, 0)]),
-    )?;
-    // Both force arrows in one entity (one chunk): measured first, desired second.
     rec.send_columns(
         "world/contact/forces",
         frames(),
@@ -642,16 +748,6 @@ fn send_frames(rec: &rerun::RecordingStream, setup: &Setup, log: &FrameLog) -> a
             .with_vectors(touching.iter().flat_map(|c| [c.1, c.2]))
             .with_origins(touching.iter().flat_map(|c| [c.0, c.0]))
             .columns(lengths.iter().map(|n| 2 * n))?,
-    )?;
-    rec.log_static(
-        "world/contact/forces",
-        &rerun::Arrows3D::update_fields()
-            .with_colors([
-                rerun::Color::from_rgb(31, 119, 180),
-                rerun::Color::from_rgb(214, 39, 40),
-            ])
-            .with_labels(["measured", "desired"])
-            .with_show_labels(false),
     )?;
     Ok(())
 }
@@ -664,18 +760,28 @@ mod tests {
 
     /// Temporal rows of `entity` in the file, and whether its footer is there (closed properly).
     fn read_back(path: &Path, entity: &str) -> (usize, bool) {
+        let (rows, _, closed) = read_back_all(path, entity);
+        (rows, closed)
+    }
+
+    /// Temporal rows and static chunks of `entity` in the file, and whether its footer is there.
+    fn read_back_all(path: &Path, entity: &str) -> (usize, usize, bool) {
         let bytes = std::fs::read(path).unwrap();
         let mut decoder = re_log_encoding::Decoder::<rerun::log::LogMsg>::decode_eager(bytes.as_slice()).unwrap();
-        let mut rows = 0;
+        let (mut rows, mut statics) = (0, 0);
         for msg in decoder.by_ref() {
             if let rerun::log::LogMsg::ArrowMsg(_, arrow) = msg.unwrap() {
                 let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).unwrap();
-                if chunk.entity_path().to_string() == entity && !chunk.is_static() {
-                    rows += chunk.num_rows();
+                if chunk.entity_path().to_string() == entity {
+                    if chunk.is_static() {
+                        statics += 1;
+                    } else {
+                        rows += chunk.num_rows();
+                    }
                 }
             }
         }
-        (rows, !decoder.rrd_manifests().unwrap().is_empty())
+        (rows, statics, !decoder.rrd_manifests().unwrap().is_empty())
     }
 
     fn scratch(name: &str) -> std::path::PathBuf {
@@ -693,16 +799,61 @@ mod tests {
     }
 
     #[test]
+    fn blocks_are_at_most_the_maximum_and_leave_the_final_rows_for_the_end() {
+        // The 6-s paper runs: 6000 control steps, a trace row each.
+        assert_eq!(block_schedule(6000), Some((1834, 5500)));
+        for rows in [1001, 2500, 6001, 30_001, 123_457] {
+            let (block, last) = block_schedule(rows).unwrap();
+            assert!(block <= SERIES_BLOCK_ROWS_MAX && block <= last, "{rows}: {block}");
+            assert_eq!(rows - last, SERIES_FINAL_ROWS);
+            // As few blocks as the maximum allows, of equal size but for a shorter last one.
+            let blocks = last.div_ceil(block);
+            assert_eq!(blocks, last.div_ceil(SERIES_BLOCK_ROWS_MAX), "{rows}");
+            assert!(last - (blocks - 1) * block > block / 2, "{rows}: a tiny last block");
+        }
+        assert_eq!(block_schedule(1000), None, "short runs: everything at the end");
+    }
+
+    #[test]
     fn a_dropped_recorder_still_closes_its_file_with_the_blocks_sent() {
         let path = scratch("dropped.rrd");
         let mut sim = crate::cli::run_cmd::build(Path::new("builtin:paper-crack-integral")).unwrap();
+        let (block, _) = block_schedule(sim.trace.rows.len() + sim.control_steps_total() as usize).unwrap();
         let mut rec = Recorder::create(&path, RrdCompression::Off, &sim, 60.0, false).unwrap();
-        run_for(&mut sim, &mut rec, 2 * SERIES_BLOCK_ROWS + 10);
+        run_for(&mut sim, &mut rec, 2 * block + 10);
         // As when a panic unwinds: no `finish`.
         drop(rec);
         let (rows, closed) = read_back(&path, "/plots/force");
         assert!(closed, "no footer");
-        assert_eq!(rows, 2 * SERIES_BLOCK_ROWS, "the two whole blocks handed over");
+        assert_eq!(rows, 2 * block, "the two whole blocks handed over");
+        let (frames, meshes, _) = read_back_all(&path, "/world/arm/link1");
+        assert_eq!(
+            (frames, meshes),
+            (0, 1),
+            "frames go with the last block only; the mesh is static"
+        );
+    }
+
+    #[test]
+    fn the_frames_so_far_go_with_the_last_block() {
+        let path = scratch("last-block.rrd");
+        let mut sim = crate::cli::run_cmd::build(Path::new("builtin:paper-crack-integral")).unwrap();
+        let (_, last) = block_schedule(sim.trace.rows.len() + sim.control_steps_total() as usize).unwrap();
+        let mut rec = Recorder::create(&path, RrdCompression::Off, &sim, 60.0, false).unwrap();
+        run_for(&mut sim, &mut rec, last + 40);
+        let frames_kept = rec.frames.times.len();
+        drop(rec);
+        let (rows, closed) = read_back(&path, "/plots/force");
+        assert!(closed);
+        assert_eq!(rows, last);
+        let (frames, _) = read_back(&path, "/world/arm/link1");
+        // Frames at t = k/60 s, kept before the rows are looked at each step: the last block goes
+        // when the 5500th row is there (t = 5.5 s), with the frames k = 0 ... 330.
+        assert_eq!(frames, 331);
+        // k = 331 and 332 (t = 5.517 and 5.533 s) kept since, not sent: no `finish`.
+        assert_eq!(frames_kept, 2);
+        let (_, tip_path, _) = read_back_all(&path, "/world/tip_path");
+        assert_eq!(tip_path, 1, "the tip's path up to there, logged as the thread ends");
     }
 
     #[test]
@@ -710,7 +861,7 @@ mod tests {
         let path = scratch("finished.rrd");
         let mut sim = crate::cli::run_cmd::build(Path::new("builtin:paper-crack-integral")).unwrap();
         let mut rec = Recorder::create(&path, RrdCompression::Lz4, &sim, 60.0, false).unwrap();
-        run_for(&mut sim, &mut rec, SERIES_BLOCK_ROWS + 500);
+        run_for(&mut sim, &mut rec, 1500);
         rec.finish(&sim).unwrap();
         let (rows, closed) = read_back(&path, "/plots/force");
         assert!(closed);
