@@ -7,8 +7,11 @@ flips every pair) and reports medians: the whole process's wall time, the simula
 the paired differences in process wall time. Pairs, medians and alternation because this shared
 2-core machine's timings drift by tens of percent from minute to minute.
 
-Usage: scripts/bench-recording.py FORCELAB_BINARY SCENARIO [PAIRS] [-- EXTRA RUN OPTIONS]
+Usage: scripts/bench-recording.py FORCELAB_BINARY SCENARIO [PAIRS] [--outputs] [-- EXTRA RUN OPTIONS]
 e.g.   scripts/bench-recording.py target/release/forcelab builtin:paper-crack-integral 60
+
+--outputs: both variants also write the CSV and the plot (a run as a user makes it; the recording
+is completed while those are written). EXTRA RUN OPTIONS go to the variant with --rrd only.
 """
 import json
 import statistics as st
@@ -27,10 +30,14 @@ def main() -> None:
         args = args[: args.index("--")]
     if len(args) < 2:
         sys.exit(__doc__)
+    outputs = "--outputs" in args
+    args = [a for a in args if a != "--outputs"]
     binary, scenario = args[0], args[1]
     pairs = int(args[2]) if len(args) > 2 else 40
-    rrd = Path(tempfile.mkdtemp()) / "bench.rrd"
-    variants = {"without": [], "with": ["--rrd", str(rrd), *extra]}
+    scratch = Path(tempfile.mkdtemp())
+    rrd = scratch / "bench.rrd"
+    common = ["--csv", str(scratch / "trace.csv"), "--plot", str(scratch / "plot.png")] if outputs else []
+    variants = {"without": common, "with": [*common, "--rrd", str(rrd), *extra]}
     samples = {k: {"process": [], "loop": [], "finish": []} for k in variants}
     diffs = []
     warmup = 3
