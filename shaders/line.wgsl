@@ -1,13 +1,5 @@
 // Unlit lines with a colour per vertex: the floor grid and the tip's recent path.
-
-struct Frame {
-    clip_from_world: mat4x4<f32>,
-    eye_world: vec4<f32>,
-    light_dir_world: vec4<f32>,
-    light_levels: vec4<f32>,
-};
-
-@group(0) @binding(0) var<uniform> frame: Frame;
+// `frame` comes from frame.wgsl, which the pipeline puts in front of this file.
 
 struct VertexIn {
     @location(0) position: vec3<f32>,

@@ -3,17 +3,7 @@
 // transform, possibly uniformly scaled) and a linear RGBA colour. Lighting: one directional
 // key light, a weaker fill from the opposite side, ambient, and a Blinn-Phong highlight;
 // two-sided, so thin sheets and the translucent ghost arm read from both sides.
-
-struct Frame {
-    clip_from_world: mat4x4<f32>,
-    eye_world: vec4<f32>,
-    // Direction towards the key light, world frame (w unused).
-    light_dir_world: vec4<f32>,
-    // x: ambient, y: key, z: fill, w: specular strength.
-    light_levels: vec4<f32>,
-};
-
-@group(0) @binding(0) var<uniform> frame: Frame;
+// `frame` comes from frame.wgsl, which the pipeline puts in front of this file.
 
 struct VertexIn {
     @location(0) position: vec3<f32>,

@@ -7,10 +7,13 @@
 use bytemuck::{Pod, Zeroable};
 
 use super::geometry::MeshVertex;
-use super::{COLOUR_FORMAT, DEPTH_FORMAT};
+use super::scene_pipeline::{Program, Spec};
 
-/// The shader source.
-pub const SHADER: &str = include_str!("../../../shaders/mesh.wgsl");
+/// The shader source: the frame uniform, then shaders/mesh.wgsl.
+pub const SHADER: &str = concat!(
+    include_str!("../../../shaders/frame.wgsl"),
+    include_str!("../../../shaders/mesh.wgsl")
+);
 
 /// Per-draw data: where the mesh is and its colour.
 #[repr(C)]
@@ -22,7 +25,7 @@ pub struct MeshInstance {
     pub colour: [f32; 4],
 }
 
-/// The two variants of the pipeline.
+/// The three variants of the pipeline.
 pub struct MeshPipeline {
     /// Opaque surfaces.
     pub opaque: wgpu::RenderPipeline,
@@ -33,75 +36,44 @@ pub struct MeshPipeline {
 }
 
 impl MeshPipeline {
-    /// Builds both variants for the frame bind group layout and sample count.
+    /// Builds the three variants for the frame bind group layout and sample count.
     pub fn new(device: &wgpu::Device, frame_layout: &wgpu::BindGroupLayout, sample_count: u32) -> Self {
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("mesh.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(SHADER.into()),
-        });
-        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("mesh"),
-            bind_group_layouts: &[Some(frame_layout)],
-            immediate_size: 0,
-        });
+        let program = Program::new(device, "mesh.wgsl", SHADER, frame_layout, sample_count);
+        let buffers = [
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<MeshVertex>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
+            }),
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<MeshInstance>() as u64,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &wgpu::vertex_attr_array![
+                    2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4, 6 => Float32x4
+                ],
+            }),
+        ];
         let build = |label: &str,
                      blend: Option<wgpu::BlendState>,
                      depth_write: bool,
                      depth_compare: wgpu::CompareFunction,
-                     cull: Option<wgpu::Face>| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_main"),
-                    buffers: &[
-                        Some(wgpu::VertexBufferLayout {
-                            array_stride: std::mem::size_of::<MeshVertex>() as u64,
-                            step_mode: wgpu::VertexStepMode::Vertex,
-                            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3],
-                        }),
-                        Some(wgpu::VertexBufferLayout {
-                            array_stride: std::mem::size_of::<MeshInstance>() as u64,
-                            step_mode: wgpu::VertexStepMode::Instance,
-                            attributes: &wgpu::vertex_attr_array![
-                                2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4, 6 => Float32x4
-                            ],
-                        }),
-                    ],
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
+                     cull_mode: Option<wgpu::Face>| {
+            program.pipeline(
+                device,
+                &Spec {
+                    label,
+                    buffers: &buffers,
+                    primitive: wgpu::PrimitiveState {
+                        topology: wgpu::PrimitiveTopology::TriangleList,
+                        front_face: wgpu::FrontFace::Ccw,
+                        cull_mode,
+                        ..Default::default()
+                    },
+                    depth_write,
+                    depth_compare,
+                    blend,
                 },
-                primitive: wgpu::PrimitiveState {
-                    topology: wgpu::PrimitiveTopology::TriangleList,
-                    front_face: wgpu::FrontFace::Ccw,
-                    cull_mode: cull,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(depth_write),
-                    depth_compare: Some(depth_compare),
-                    stencil: wgpu::StencilState::default(),
-                    bias: wgpu::DepthBiasState::default(),
-                }),
-                multisample: wgpu::MultisampleState {
-                    count: sample_count,
-                    mask: !0,
-                    alpha_to_coverage_enabled: false,
-                },
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs_main"),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: COLOUR_FORMAT,
-                        blend,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                    compilation_options: wgpu::PipelineCompilationOptions::default(),
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
+            )
         };
         Self {
             // No culling: URDF shapes are closed, but the surface slab is seen from inside when the

@@ -16,6 +16,7 @@ pub mod geometry;
 pub mod line_pipeline;
 pub mod mesh_pipeline;
 pub mod offscreen;
+pub mod scene_pipeline;
 
 use glam::{DVec3, Mat4, Vec3};
 use sim_core::description::Shape;
@@ -99,7 +100,7 @@ pub struct SceneView<'a> {
     pub ghost_world_from_body: Option<&'a [Iso]>,
 }
 
-/// Per-frame uniform block (matches `Frame` in the shaders).
+/// Per-frame uniform block (matches `Frame` in shaders/frame.wgsl).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 struct FrameUniform {
@@ -661,36 +662,49 @@ impl Renderer {
 
 #[cfg(test)]
 mod tests {
-    /// Every WGSL file in `shaders/` parses and validates with naga (the same front end wgpu
-    /// uses), and the pipelines' embedded sources are those files.
+    fn validate(name: &str, source: &str) {
+        let module =
+            naga::front::wgsl::parse_str(source).unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+        naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::default(),
+        )
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{name}: {e:?}"));
+    }
+
+    /// Every WGSL file in `shaders/` is part of a pipeline's source, and every pipeline's source
+    /// (as wgpu gets it: the scene shaders with frame.wgsl in front) parses and validates with
+    /// naga, the same front end wgpu uses.
     #[test]
     fn every_shader_validates_with_naga() {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shaders");
-        let mut checked = Vec::new();
-        for entry in std::fs::read_dir(&dir).unwrap() {
-            let path = entry.unwrap().path();
-            if path.extension().and_then(|e| e.to_str()) != Some("wgsl") {
-                continue;
-            }
-            let source = std::fs::read_to_string(&path).unwrap();
-            let module = naga::front::wgsl::parse_str(&source)
-                .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&source)));
-            naga::valid::Validator::new(
-                naga::valid::ValidationFlags::all(),
-                naga::valid::Capabilities::default(),
-            )
-            .validate(&module)
-            .unwrap_or_else(|e| panic!("{}: {e:?}", path.display()));
-            checked.push(path.file_name().unwrap().to_string_lossy().to_string());
-        }
-        checked.sort();
-        assert_eq!(checked, ["blit.wgsl", "line.wgsl", "mesh.wgsl"]);
-        for (embedded, file) in [
-            (super::mesh_pipeline::SHADER, "mesh.wgsl"),
-            (super::line_pipeline::SHADER, "line.wgsl"),
-            (super::blit_pipeline::SHADER, "blit.wgsl"),
+        let mut files: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().and_then(|e| e.to_str()) == Some("wgsl"))
+            .map(|p| p.file_name().unwrap().to_string_lossy().to_string())
+            .collect();
+        files.sort();
+        assert_eq!(files, ["blit.wgsl", "frame.wgsl", "line.wgsl", "mesh.wgsl"]);
+        let read = |file: &str| std::fs::read_to_string(dir.join(file)).unwrap();
+        // The frame uniform alone is a valid module too (declarations only).
+        validate("frame.wgsl", &read("frame.wgsl"));
+        for (embedded, parts) in [
+            (super::mesh_pipeline::SHADER, &["frame.wgsl", "mesh.wgsl"][..]),
+            (super::line_pipeline::SHADER, &["frame.wgsl", "line.wgsl"][..]),
+            (super::blit_pipeline::SHADER, &["blit.wgsl"][..]),
         ] {
-            assert_eq!(embedded, std::fs::read_to_string(dir.join(file)).unwrap());
+            assert_eq!(embedded, parts.iter().map(|f| read(f)).collect::<String>(), "{parts:?}");
+            validate(&parts.join(" + "), embedded);
         }
+    }
+
+    /// A scene shader without the frame uniform in front does not compile: the test above
+    /// would catch a pipeline that forgot it.
+    #[test]
+    fn a_scene_shader_alone_lacks_the_frame_uniform() {
+        let source = include_str!("../../../shaders/line.wgsl");
+        assert!(naga::front::wgsl::parse_str(source).is_err());
     }
 }
