@@ -254,7 +254,10 @@ fn print_report(r: &RunReport<'_>, out: &mut impl Write) -> anyhow::Result<()> {
         r.wall_s, r.real_time_factor, r.ns_per_physics_step
     )?;
     if let Some(f) = r.recording_finish_s {
-        writeln!(out, "recording: written to its end and closed {f:.4} s after the run")?;
+        writeln!(
+            out,
+            "recording: written to its end and closed; waited {f:.4} s for it after the run and its other outputs"
+        )?;
     }
     if let (Some(n), Some(s)) = (r.frames_logged, r.frames_s) {
         writeln!(out, "frames: {n} rendered offscreen and logged in {s:.3} s")?;
