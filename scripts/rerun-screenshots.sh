@@ -44,7 +44,9 @@ export XDG_CACHE_HOME="$HOME/.cache"
 "$rerun" analytics disable >/dev/null 2>&1 || true
 
 display=":$((90 + RANDOM % 9))"
-Xvfb "$display" -screen 0 1280x800x24 -nolisten tcp >/dev/null 2>&1 &
+# The screen is larger than the viewer's window (at its top left): the pointer starts at the
+# screen's centre, outside the window, so no hover tooltip covers the 3-D view.
+Xvfb "$display" -screen 0 2800x1800x24 -nolisten tcp >/dev/null 2>&1 &
 xvfb_pid=$!
 trap 'kill $xvfb_pid 2>/dev/null || true' EXIT
 export DISPLAY="$display"
