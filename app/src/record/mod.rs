@@ -144,6 +144,12 @@ pub fn block_schedule(expected_rows: usize) -> Option<(usize, usize)> {
     Some((last.div_ceil(blocks), last))
 }
 
+/// The trace rows `sim` will have when it finishes: those there now and one per step left.
+fn expected_rows(sim: &Simulation) -> usize {
+    let steps_left = sim.control_steps_total().saturating_sub(sim.control_steps_done());
+    sim.trace.rows.len() + usize::try_from(steps_left).unwrap_or(usize::MAX)
+}
+
 /// One plot's time series: its entity, the names of its scalars (given the arm's DOF), and how a
 /// trace row fills them.
 struct Series {
@@ -199,7 +205,7 @@ const SERIES: [Series; 6] = [
     },
 ];
 
-/// The per-frame data kept during a run, sent at the end.
+/// The per-frame data kept during a run, sent with the last block and at the end.
 #[derive(Default)]
 struct FrameLog {
     times: Vec<f64>,
@@ -208,6 +214,16 @@ struct FrameLog {
     tip_path: Vec<[f32; 3]>,
     /// Per frame: the contact, when touching.
     contacts: Vec<Option<ContactFrame>>,
+}
+
+impl FrameLog {
+    /// An empty log for an arm of `bodies` moving bodies.
+    fn for_bodies(bodies: usize) -> Self {
+        Self {
+            body_poses: vec![Vec::new(); bodies],
+            ..Self::default()
+        }
+    }
 }
 
 /// The end of a run: the frames not sent yet, the gains and the trace's first and last times.
@@ -237,8 +253,9 @@ pub struct Recorder {
     schedule: Option<(usize, usize)>,
     /// Hand the rows over once there are this many (`usize::MAX`: at the end).
     next_block_at: usize,
-    /// `None` once finished.
-    worker: Option<Worker>,
+    /// The recording thread; dropping the recorder (a panic unwinding, an early return) waits
+    /// for it to close the file with what was sent.
+    thread: Closing,
 }
 
 struct Worker {
@@ -265,16 +282,6 @@ impl Worker {
     }
 }
 
-impl Drop for Recorder {
-    fn drop(&mut self) {
-        // Dropped without `finish` (a panic unwinding, an early return): the thread sends what
-        // it has, flushes and closes the file. Its errors cannot be reported any more.
-        if let Some(worker) = self.worker.take() {
-            let _ = worker.finish();
-        }
-    }
-}
-
 impl Recorder {
     /// Creates `path` (an error now if it cannot be written) and starts the recording thread,
     /// which logs the layout, the scenario, the arm's visuals and the surface while the run
@@ -297,9 +304,7 @@ impl Recorder {
             .open(path)
             .with_context(|| format!("cannot create the recording {}", path.display()))?;
         let setup = Setup::of(sim, frames);
-        let dof = sim.plant.model.dof();
-        let steps_left = sim.control_steps_total().saturating_sub(sim.control_steps_done());
-        let schedule = block_schedule(sim.trace.rows.len() + usize::try_from(steps_left).unwrap_or(usize::MAX));
+        let schedule = block_schedule(expected_rows(sim));
         let (jobs, received) = std::sync::mpsc::channel::<Job>();
         let (report, done) = std::sync::mpsc::channel();
         let path = path.to_path_buf();
@@ -318,14 +323,13 @@ impl Recorder {
         Ok(Self {
             visual_period_s: 1.0 / visual_rate_hz,
             next_visual_s: 0.0,
-            frames: FrameLog {
-                body_poses: vec![Vec::new(); dof],
-                ..FrameLog::default()
-            },
+            frames: FrameLog::for_bodies(sim.plant.model.dof()),
             rows_sent: 0,
             schedule,
             next_block_at: schedule.map_or(usize::MAX, |(block, last)| block.min(last)),
-            worker: Some(Worker { jobs, done, handle }),
+            thread: Closing {
+                worker: Some(Worker { jobs, done, handle }),
+            },
         })
     }
 
@@ -333,13 +337,13 @@ impl Recorder {
     /// later calls (e.g. `finish` after the run loop stopped on that error) do nothing, so the
     /// error is reported by whoever got it first.
     fn send(&mut self, job: Job) -> anyhow::Result<()> {
-        let Some(worker) = self.worker.as_ref() else {
+        let Some(worker) = self.thread.worker.as_ref() else {
             return Ok(());
         };
         if worker.jobs.send(job).is_ok() {
             return Ok(());
         }
-        match self.worker.take().map(Worker::finish) {
+        match self.thread.worker.take().map(Worker::finish) {
             Some(Err(e)) => Err(e),
             _ => Err(anyhow::anyhow!("the recording thread stopped")),
         }
@@ -384,11 +388,8 @@ impl Recorder {
         self.next_block_at = match self.schedule {
             Some((block, last)) if rows.len() < last => (rows.len() + block).min(last),
             _ => {
-                let frames = FrameLog {
-                    body_poses: vec![Vec::new(); self.frames.body_poses.len()],
-                    ..FrameLog::default()
-                };
-                let frames = std::mem::replace(&mut self.frames, frames);
+                let empty = FrameLog::for_bodies(self.frames.body_poses.len());
+                let frames = std::mem::replace(&mut self.frames, empty);
                 self.send(Job::Frames(frames))?;
                 usize::MAX
             }
@@ -434,14 +435,16 @@ impl Recorder {
         let frames = std::mem::take(&mut self.frames);
         self.send(Job::Finish(Box::new(Final { frames, gains, ends_s })))?;
         Ok(Closing {
-            worker: self.worker.take(),
+            worker: self.thread.worker.take(),
         })
     }
 }
 
-/// A recording being completed by its thread (see [`Recorder::close`]). Dropping it waits too.
+/// The recording thread, being given the rest of the recording (see [`Recorder::close`]).
+/// Dropping it waits for the file to be closed, as [`Self::wait`] does.
 pub struct Closing {
-    /// `None` once waited for, or if the thread had stopped (its error already reported).
+    /// `None` once waited for, handed on, or if the thread had stopped (its error already
+    /// reported).
     worker: Option<Worker>,
 }
 
@@ -454,8 +457,9 @@ impl Closing {
 
 impl Drop for Closing {
     fn drop(&mut self) {
-        // Not waited for (an error on the way, e.g. writing the CSV): the file is still completed
-        // before this returns. Its errors cannot be reported any more.
+        // Not waited for (a panic unwinding, an early return on an error, e.g. writing the CSV):
+        // the thread writes what it was sent and closes the file before this returns. Its errors
+        // cannot be reported any more.
         if let Some(worker) = self.worker.take() {
             let _ = worker.finish();
         }
@@ -818,7 +822,7 @@ mod tests {
     fn a_dropped_recorder_still_closes_its_file_with_the_blocks_sent() {
         let path = scratch("dropped.rrd");
         let mut sim = crate::cli::run_cmd::build(Path::new("builtin:paper-crack-integral")).unwrap();
-        let (block, _) = block_schedule(sim.trace.rows.len() + sim.control_steps_total() as usize).unwrap();
+        let (block, _) = block_schedule(expected_rows(&sim)).unwrap();
         let mut rec = Recorder::create(&path, RrdCompression::Off, &sim, 60.0, false).unwrap();
         run_for(&mut sim, &mut rec, 2 * block + 10);
         // As when a panic unwinds: no `finish`.
@@ -838,7 +842,7 @@ mod tests {
     fn the_frames_so_far_go_with_the_last_block() {
         let path = scratch("last-block.rrd");
         let mut sim = crate::cli::run_cmd::build(Path::new("builtin:paper-crack-integral")).unwrap();
-        let (_, last) = block_schedule(sim.trace.rows.len() + sim.control_steps_total() as usize).unwrap();
+        let (_, last) = block_schedule(expected_rows(&sim)).unwrap();
         let mut rec = Recorder::create(&path, RrdCompression::Off, &sim, 60.0, false).unwrap();
         run_for(&mut sim, &mut rec, last + 40);
         let frames_kept = rec.frames.times.len();
