@@ -1,6 +1,6 @@
 //! PUMA 560 facts used by tests, the CLI and the scenarios: the standard-DH table the URDF was
 //! generated from (scripts/gen_puma560_urdf.py), named poses, and the published toolbox
-//! reference values (../shared/paper/NOTES.md section 4). The URDF itself is embedded too, so
+//! reference values (docs/paper-notes.md section 4). The URDF itself is embedded too, so
 //! the binary needs no asset directory for the default robot.
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};

@@ -61,7 +61,7 @@ pub(crate) fn require(ok: bool, field: &str, value: f64, expected: &str) -> Resu
     }
 }
 
-/// The paper's wall placement (NOTES.md section 3 item 4): the plane x = 0.60 m of the base
+/// The paper's wall placement (docs/paper-notes.md section 3 item 4): the plane x = 0.60 m of the base
 /// frame, material beyond it (outward normal -x), the tool travelling down along -z.
 pub fn paper_wall_placement() -> SurfacePlacement {
     SurfacePlacement {
