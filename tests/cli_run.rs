@@ -169,3 +169,61 @@ fn scenario_errors_give_file_line_column_and_field() {
         "{e}"
     );
 }
+
+/// `run --set` gives the trace of a scenario file edited to the same values, byte for byte;
+/// aliases and dotted paths are the names `sweep --grid` takes; bad input names the parameter.
+#[test]
+fn run_set_equals_an_edited_scenario_file() {
+    let dir = scratch_dir("run-set");
+    let text = std::fs::read_to_string(repo_root().join("assets/scenarios/paper-crack-integral.toml")).unwrap();
+    let edited = text
+        .replace(
+            "law = { kind = \"proposed\", gamma = 0.3 }",
+            "law = { kind = \"proposed\", gamma = 0.2 }",
+        )
+        .replace(
+            "force = { m = 1.0, b = 440.0, k = 300.0 }",
+            "force = { m = 1.0, b = 350.0, k = 300.0 }",
+        )
+        .replace("start_time_s = 0.0,", "start_time_s = 0.5,");
+    for edit in ["gamma = 0.2 }", "b = 350.0", "start_time_s = 0.5"] {
+        assert!(edited.contains(edit), "the edit {edit} applied");
+    }
+    let file = dir.join("edited.toml");
+    std::fs::write(&file, edited).unwrap();
+    let (a, b) = (dir.join("set.csv"), dir.join("file.csv"));
+    let set = forcelab(&[
+        "run",
+        "builtin:paper-crack-integral",
+        "--set",
+        "controller.gamma=0.2",
+        "--set",
+        "controller.gains.force.b=350",
+        "--set",
+        "task.path.start_time_s=0.5",
+        "--csv",
+        a.to_str().unwrap(),
+    ]);
+    assert!(set.success, "{}", set.stderr);
+    let from_file = forcelab(&["run", file.to_str().unwrap(), "--csv", b.to_str().unwrap()]);
+    assert!(from_file.success, "{}", from_file.stderr);
+    let (ta, tb) = (std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    assert!(ta == tb, "run --set and the edited file differ");
+    let plain = forcelab(&["run", "builtin:paper-crack-integral", "--csv", b.to_str().unwrap()]);
+    assert!(
+        plain.success && std::fs::read(&b).unwrap() != ta,
+        "the overrides changed the run"
+    );
+    for (arg, want) in [
+        (
+            "controller.gamma=-1",
+            "parameter controller.gamma: -1 is not a per-sample integral gain >= 0",
+        ),
+        ("controller.gamma", "expected NAME=VALUE"),
+        ("controller.gamma=abc", "expected a number after '='"),
+        ("controller.gains.force.c=1", "unknown field `c`"),
+    ] {
+        let bad = forcelab(&["run", "builtin:paper-crack-integral", "--set", arg]);
+        assert!(!bad.success && bad.stderr.contains(want), "--set {arg}: {}", bad.stderr);
+    }
+}

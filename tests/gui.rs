@@ -36,7 +36,7 @@ fn a_slider_moved_through_accesskit_reaches_the_controller_at_the_next_step() {
         .set_value_accesskit(0.15);
     h.run_steps(2);
     let sim = &h.state().session.main.sim;
-    assert_eq!(sim.controller.config().gains.force.b, 250.0);
+    assert_eq!(sim.params.control.gains.force.b, 250.0);
     assert_eq!(Tunable::Gamma.value(sim), Some(0.15));
     assert_eq!(
         h.state().session.overrides.get(&Tunable::Gain(Axis::Force, Gain::B)),
@@ -53,7 +53,7 @@ fn the_scenario_picker_switches_scenarios() {
     h.get_by_label("paper-sinusoid").click();
     h.run_steps(3);
     assert_eq!(h.state().session.base.scenario.name, "paper-sinusoid");
-    assert_eq!(h.state().session.main.sim.state.time_s, 0.0);
+    assert_eq!(h.state().session.main.sim.data.state.time_s, 0.0);
 }
 
 #[test]
@@ -62,11 +62,11 @@ fn play_step_reset_buttons_and_keys() {
     h.run_steps(1);
     h.get_by_label("step").click();
     h.run_steps(2);
-    let t1 = h.state().session.main.sim.state.time_s;
+    let t1 = h.state().session.main.sim.data.state.time_s;
     assert!((t1 - 0.001).abs() < 1e-9, "one control step: {t1}");
     h.key_press(egui::Key::ArrowRight);
     h.run_steps(2);
-    assert!((h.state().session.main.sim.state.time_s - 0.002).abs() < 1e-9);
+    assert!((h.state().session.main.sim.data.state.time_s - 0.002).abs() < 1e-9);
     h.key_press(egui::Key::Space);
     h.run_steps(1);
     assert!(h.state().session.playing);
@@ -75,7 +75,7 @@ fn play_step_reset_buttons_and_keys() {
     assert!(!h.state().session.playing);
     h.key_press(egui::Key::R);
     h.run_steps(2);
-    assert_eq!(h.state().session.main.sim.state.time_s, 0.0);
+    assert_eq!(h.state().session.main.sim.data.state.time_s, 0.0);
 }
 
 #[test]
@@ -101,7 +101,7 @@ fn the_window_with_its_3d_viewport_matches_its_snapshot() {
             let mut s = session("paper-crack-integral");
             s.playing = true;
             // Two seconds in: in contact, with a path and arrows to see.
-            while s.main.sim.state.time_s < 2.0 {
+            while s.main.sim.data.state.time_s < 2.0 {
                 s.advance(0.1, std::time::Duration::from_secs(60));
             }
             s.playing = false;
@@ -143,7 +143,7 @@ fn export_buttons_write_the_recording_and_the_csv() {
     h.get_by_label("save .rrd").click();
     h.get_by_label("save CSV").click();
     h.run_steps(2);
-    let rows = h.state().session.main.sim.trace.rows.len();
+    let rows = h.state().session.main.sim.data.trace.rows.len();
     assert!(rows >= 999, "{rows}");
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), rows + 1, "header + one line per control step");
@@ -166,9 +166,9 @@ fn the_controller_selector_switches_the_force_law() {
     h.run_steps(3);
     let sim = &h.state().session.main.sim;
     assert!(matches!(
-        sim.controller.config().law,
+        sim.params.control.law,
         sim_core::control::ForceLaw::Conventional
     ));
-    assert_eq!(sim.state.time_s, 0.0);
+    assert_eq!(sim.data.state.time_s, 0.0);
     assert_eq!(h.state().session.base.scenario.name, "paper-crack-integral");
 }

@@ -37,7 +37,7 @@ fn fig2_flat_parts_track_and_slopes_err_by_b_times_normal_speed() {
     let sim = run(load("paper-crack-no-integral"));
     let f_d = 20.0;
     let t_contact = sim.metrics().first_contact_time_s.unwrap();
-    let rows = &sim.trace.rows;
+    let rows = &sim.data.trace.rows;
     let flat: Vec<f64> = rows
         .iter()
         .filter(|r| r.time_s > t_contact + 0.3 && (wall_x(r) < -0.06 || wall_x(r) > 0.07))
@@ -75,6 +75,7 @@ fn fig3_integral_removes_most_of_the_crack_error() {
         // Along the slopes, leaving out the 0.3 s after the stiffness doubles at 3 s (which hits
         // both runs alike; the sinusoid test covers how fast it is absorbed).
         let e: Vec<f64> = sim
+            .data
             .trace
             .rows
             .iter()
@@ -101,6 +102,7 @@ fn sinusoid_tracks_and_absorbs_the_stiffness_jump() {
     let f_d = m.force_desired_n;
     assert!(m.rms_error_moving_n.unwrap() < 0.05 * f_d, "{m:?}");
     let after: Vec<f64> = sim
+        .data
         .trace
         .rows
         .iter()
@@ -153,6 +155,7 @@ fn tde_beats_nominal_computed_torque_with_the_unknown_tool() {
     let ct = run(ct_scenario);
     let path_rms = |sim: &Simulation| {
         rms(&sim
+            .data
             .trace
             .rows
             .iter()
@@ -171,7 +174,8 @@ fn tde_beats_nominal_computed_torque_with_the_unknown_tool() {
 #[test]
 fn reruns_are_bit_identical_and_noise_follows_the_seed() {
     let bits = |sim: &Simulation| {
-        sim.trace
+        sim.data
+            .trace
             .rows
             .iter()
             .flat_map(|r| [r.force_n.to_bits(), r.tip_m[0].to_bits(), r.tau_n_m[1].to_bits()])
@@ -194,10 +198,11 @@ fn halving_the_physics_step_barely_changes_the_force() {
     fine.scenario.simulation.physics_rate_hz = 20_000.0;
     let fine = run(fine);
     let diff: Vec<f64> = base
+        .data
         .trace
         .rows
         .iter()
-        .zip(&fine.trace.rows)
+        .zip(&fine.data.trace.rows)
         .map(|(a, b)| a.force_n - b.force_n)
         .collect();
     let d = rms(&diff);
@@ -219,7 +224,7 @@ fn a_gamma_above_its_bound_stops_with_the_likely_cause() {
         err.contains("gamma = 20 is above the force loop's stability bound"),
         "{err}"
     );
-    assert!(!sim.trace.rows.is_empty(), "the trace up to the failure is kept");
+    assert!(!sim.data.trace.rows.is_empty(), "the trace up to the failure is kept");
 }
 
 /// The simulated stability boundary of gamma lies within 10 % of the analytic discrete bound.
@@ -241,18 +246,17 @@ fn simulated_gamma_boundary_matches_the_analytic_bound() {
         .unwrap();
     let unstable = |gamma: f64| {
         let mut sim = Simulation::new(base.clone()).unwrap();
-        while sim.state.time_s < 2.0 {
+        while sim.data.state.time_s < 2.0 {
             sim.step().unwrap();
         }
-        let mut config = sim.controller.config().clone();
-        config.law = ForceLaw::Proposed { gamma };
-        sim.controller.set_config(config);
-        sim.state.qd[1] += 2e-3;
+        sim.params.control.law = ForceLaw::Proposed { gamma };
+        sim.data.state.qd[1] += 2e-3;
         if sim.run().is_err() {
             return true;
         }
         let swing = |lo: f64, hi: f64| {
-            sim.trace
+            sim.data
+                .trace
                 .rows
                 .iter()
                 .filter(|r| r.time_s >= lo && r.time_s < hi)

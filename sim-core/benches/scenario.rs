@@ -23,7 +23,7 @@ fn bench(c: &mut Criterion) {
             || Simulation::new(loaded.clone()).expect("scenario builds"),
             |mut sim| {
                 sim.run().expect("the run succeeds");
-                sim.trace.rows.len()
+                sim.data.trace.rows.len()
             },
             BatchSize::LargeInput,
         )

@@ -38,15 +38,6 @@ impl JointMatrix {
         }
     }
 
-    /// The `n x n` identity.
-    pub fn identity(n: usize) -> Self {
-        let mut m = Self::zeros(n);
-        for i in 0..m.n {
-            m.data[i][i] = 1.0;
-        }
-        m
-    }
-
     /// Dimension.
     pub fn dim(&self) -> usize {
         self.n

@@ -1,9 +1,10 @@
 //! Metrics of a run, computed from its trace.
 //!
-//! Definitions (f_d the desired force, e = f_d - f the measured error):
+//! Definitions (f_d the desired force of each row, which may change during a run, e = f_d - f
+//! the measured error):
 //! - first contact: the first step whose true contact force is positive;
 //! - impact peak: the largest measured force within 1 s after first contact; overshoot is
-//!   `(peak - f_d) / f_d` in %;
+//!   `(peak - f_d) / f_d` in %, with the f_d of the peak's row;
 //! - settling time: from first contact until the force enters the band `|e| <= band f_d` and
 //!   then stays in it for `settle_hold_s` (None if it never does);
 //! - steady-state error: mean e over the last `steady_window_s` of the run;
@@ -19,7 +20,7 @@ use crate::trace::Trace;
 /// The numbers that summarise a run.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Metrics {
-    /// Desired force, N.
+    /// Desired force at the start of the run, N.
     pub force_desired_n: f64,
     /// First true contact, s.
     pub first_contact_time_s: Option<f64>,
@@ -49,9 +50,8 @@ pub fn compute(trace: &Trace, spec: &MetricsSpec, moving: impl Fn(f64) -> bool) 
     let Some(first) = rows.first() else {
         return Metrics::default();
     };
-    let f_d = first.force_desired_n;
     let mut m = Metrics {
-        force_desired_n: f_d,
+        force_desired_n: first.force_desired_n,
         ..Metrics::default()
     };
     let dt = if rows.len() > 1 {
@@ -63,18 +63,17 @@ pub fn compute(trace: &Trace, spec: &MetricsSpec, moving: impl Fn(f64) -> bool) 
     if let Some(ci) = contact_idx {
         let t_c = rows[ci].time_s;
         m.first_contact_time_s = Some(t_c);
-        let peak = rows[ci..]
+        let peak_row = rows[ci..]
             .iter()
             .take_while(|r| r.time_s <= t_c + 1.0)
-            .map(|r| r.force_n)
-            .fold(f64::MIN, f64::max);
+            .fold(&rows[ci], |best, r| if r.force_n > best.force_n { r } else { best });
+        let (peak, f_d_peak) = (peak_row.force_n, peak_row.force_desired_n);
         m.impact_peak_n = Some(peak);
-        m.overshoot_percent = Some(100.0 * (peak - f_d) / f_d);
-        let band = spec.settle_band * f_d;
+        m.overshoot_percent = Some(100.0 * (peak - f_d_peak) / f_d_peak);
         let hold = (spec.settle_hold_s / dt.max(1e-12)).round() as usize;
         let mut run = 0usize;
         for (k, r) in rows[ci..].iter().enumerate() {
-            if (f_d - r.force_n).abs() <= band {
+            if (r.force_desired_n - r.force_n).abs() <= spec.settle_band * r.force_desired_n {
                 run += 1;
                 if run >= hold.max(1) {
                     let entered = rows[ci + k + 1 - run].time_s;
@@ -86,17 +85,22 @@ pub fn compute(trace: &Trace, spec: &MetricsSpec, moving: impl Fn(f64) -> bool) 
             }
         }
         let from = t_c + m.settling_time_s.unwrap_or(0.5);
-        let errs: Vec<f64> = rows[ci..]
+        // (error, f_d) of each moving row.
+        let errs: Vec<(f64, f64)> = rows[ci..]
             .iter()
             .filter(|r| r.time_s >= from && r.in_contact && moving(r.time_s))
-            .map(|r| f_d - r.force_n)
+            .map(|r| (r.force_desired_n - r.force_n, r.force_desired_n))
             .collect();
         if !errs.is_empty() {
-            let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
-            let max = errs.iter().fold(0.0_f64, |a, e| a.max(e.abs()));
+            let rms = (errs.iter().map(|(e, _)| e * e).sum::<f64>() / errs.len() as f64).sqrt();
+            let (max, f_d_max) =
+                errs.iter().fold(
+                    (0.0_f64, errs[0].1),
+                    |a, (e, f_d)| if e.abs() > a.0 { (e.abs(), *f_d) } else { a },
+                );
             m.rms_error_moving_n = Some(rms);
             m.max_abs_error_moving_n = Some(max);
-            m.max_abs_error_moving_percent = Some(100.0 * max / f_d);
+            m.max_abs_error_moving_percent = Some(100.0 * max / f_d_max);
         }
         m.moving_samples = errs.len();
         m.contact_losses = rows[ci..]
@@ -108,7 +112,7 @@ pub fn compute(trace: &Trace, spec: &MetricsSpec, moving: impl Fn(f64) -> bool) 
     let tail: Vec<f64> = rows
         .iter()
         .filter(|r| r.time_s > t_end - spec.steady_window_s)
-        .map(|r| f_d - r.force_n)
+        .map(|r| r.force_desired_n - r.force_n)
         .collect();
     m.steady_state_error_n = if tail.is_empty() {
         0.0
@@ -116,4 +120,91 @@ pub fn compute(trace: &Trace, spec: &MetricsSpec, moving: impl Fn(f64) -> bool) 
         tail.iter().sum::<f64>() / tail.len() as f64
     };
     m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trace::TraceRow;
+
+    /// A 1-kHz trace from `force(t)` and `f_d(t)`, in contact from first touch on.
+    fn trace(seconds: f64, f_d: impl Fn(f64) -> f64, force: impl Fn(f64) -> f64) -> Trace {
+        let rows = (0..(seconds * 1000.0).round() as usize)
+            .map(|k| {
+                let t = k as f64 / 1000.0;
+                let f = force(t);
+                TraceRow {
+                    time_s: t,
+                    force_desired_n: f_d(t),
+                    force_n: f,
+                    force_true_n: f,
+                    in_contact: f > 0.0,
+                    touching: f > 0.0,
+                    ..TraceRow::default()
+                }
+            })
+            .collect();
+        Trace { rows, dof: 3 }
+    }
+
+    /// Contact at 0.1 s, a linear rise to a 30-N peak at 0.2 s, a linear fall to 20 N at 0.3 s,
+    /// then 20 N with a 0.5-N, 4-Hz sine while the path moves (1-3 s).
+    #[test]
+    fn metrics_of_a_synthetic_impact_and_tracking_run() {
+        let force = |t: f64| {
+            if t < 0.1 {
+                0.0
+            } else if t < 0.2 {
+                300.0 * (t - 0.1)
+            } else if t < 0.3 {
+                30.0 - 100.0 * (t - 0.2)
+            } else {
+                20.0 + 0.5 * (std::f64::consts::TAU * 4.0 * t).sin()
+            }
+        };
+        let tr = trace(4.0, |_| 20.0, force);
+        let m = compute(&tr, &MetricsSpec::default(), |t| (1.0..3.0).contains(&t));
+        assert!((m.first_contact_time_s.unwrap() - 0.101).abs() < 1e-12, "{m:?}");
+        assert!((m.impact_peak_n.unwrap() - 30.0).abs() < 0.31);
+        assert!((m.overshoot_percent.unwrap() - 50.0).abs() < 1.6);
+        // The band is 5 % of 20 N = 1 N: entered at 0.29 s (force 21 N), 0.189 s after contact.
+        assert!(
+            (m.settling_time_s.unwrap() - 0.189).abs() < 1.5e-3,
+            "{:?}",
+            m.settling_time_s
+        );
+        // RMS of a 0.5-N sine over whole periods: 0.5 / sqrt 2.
+        assert!((m.rms_error_moving_n.unwrap() - 0.5 / 2f64.sqrt()).abs() < 1e-3);
+        assert!((m.max_abs_error_moving_n.unwrap() - 0.5).abs() < 1e-3);
+        assert!((m.max_abs_error_moving_percent.unwrap() - 2.5).abs() < 5e-3);
+        assert_eq!(m.moving_samples, 2000);
+        assert_eq!(m.contact_losses, 0);
+        assert!(m.steady_state_error_n.abs() < 1e-3);
+    }
+
+    /// f_d steps from 20 to 30 N at 2 s and the force follows it exactly: every error is zero
+    /// when each row's own f_d is used (the first row's would give 10 N errors).
+    #[test]
+    fn errors_use_each_rows_desired_force() {
+        let f_d = |t: f64| if t < 2.0 { 20.0 } else { 30.0 };
+        let tr = trace(4.0, f_d, |t| if t < 0.1 { 0.0 } else { f_d(t) });
+        let m = compute(&tr, &MetricsSpec::default(), |t| t >= 1.0);
+        assert_eq!(m.force_desired_n, 20.0);
+        assert_eq!(m.rms_error_moving_n, Some(0.0));
+        assert_eq!(m.max_abs_error_moving_percent, Some(0.0));
+        assert_eq!(m.steady_state_error_n, 0.0);
+        assert_eq!(m.overshoot_percent, Some(0.0));
+    }
+
+    #[test]
+    fn a_lost_contact_is_counted_and_an_empty_trace_gives_defaults() {
+        let force = |t: f64| if t < 0.1 || (1.0..1.01).contains(&t) { 0.0 } else { 20.0 };
+        let m = compute(&trace(2.0, |_| 20.0, force), &MetricsSpec::default(), |_| false);
+        assert_eq!(m.contact_losses, 1);
+        assert_eq!(m.rms_error_moving_n, None);
+        assert_eq!(
+            compute(&Trace::default(), &MetricsSpec::default(), |_| true),
+            Metrics::default()
+        );
+    }
 }

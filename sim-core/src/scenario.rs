@@ -487,17 +487,10 @@ pub fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
     Some((line, column))
 }
 
-/// Short names for parameters a sweep often varies, mapped to their paths.
-pub const PARAMETER_ALIASES: &[(&str, &str)] = &[
-    ("controller.gamma", "controller.law.gamma"),
-    ("controller.alpha", "controller.inner_loop.alpha"),
-    ("environment.stiffness", "environment.contact.stiffness"),
-    ("task.force_desired", "task.force_desired_n"),
-];
-
-/// A copy of `loaded` with numeric parameters replaced, given as dotted TOML paths (or an
-/// alias from [`PARAMETER_ALIASES`]; `environment.stiffness` makes the stiffness constant).
-/// Unknown paths and values out of range are errors naming the parameter.
+/// A copy of `loaded` with numeric fields replaced, given as dotted TOML paths. Unknown paths
+/// and values out of range are errors naming the parameter. This is for the model's fields; a
+/// run's tunable parameters (gains, gamma, k_e, ...) are set on its `Params` instead
+/// (`Simulation::with_overrides` sends each name the right way, by `tuning::resolve`).
 pub fn with_overrides(loaded: &LoadedScenario, overrides: &[(String, f64)]) -> Result<LoadedScenario, ScenarioError> {
     let invalid = |field: &str, message: String| ScenarioError::Parameter {
         file: loaded.source_name.clone(),
@@ -509,10 +502,7 @@ pub fn with_overrides(loaded: &LoadedScenario, overrides: &[(String, f64)]) -> R
         message: e.to_string(),
     })?;
     for (name, value) in overrides {
-        let path = PARAMETER_ALIASES
-            .iter()
-            .find(|(a, _)| a == name)
-            .map_or(name.as_str(), |(_, p)| p);
+        let path = name.as_str();
         let parts: Vec<&str> = path.split('.').collect();
         let Some((last, parents)) = parts.split_last() else {
             return Err(invalid(name, "empty parameter name".into()));
@@ -529,13 +519,6 @@ pub fn with_overrides(loaded: &LoadedScenario, overrides: &[(String, f64)]) -> R
                     ));
                 }
             };
-        }
-        if path == "environment.contact.stiffness" {
-            let mut constant = toml::Table::new();
-            constant.insert("kind".into(), toml::Value::String("constant".into()));
-            constant.insert("stiffness_n_per_m".into(), toml::Value::Float(*value));
-            t.insert((*last).to_string(), toml::Value::Table(constant));
-            continue;
         }
         match t.get(*last) {
             Some(toml::Value::Float(_)) => {
@@ -630,22 +613,19 @@ gains = { force = { m = 1.0, b = 440.0, k = 300.0 }, lateral = { m = 1.0, b = 40
     }
 
     #[test]
-    fn overrides_set_values_aliases_and_reject_unknown_names() {
+    fn overrides_set_values_and_reject_unknown_names() {
         let base = load_str(TEXT, "t.toml", Path::new(".")).unwrap();
         let l = with_overrides(
             &base,
             &[
-                ("controller.gamma".into(), 0.1),
-                ("environment.stiffness".into(), 5e4),
+                ("controller.law.gamma".into(), 0.1),
+                ("task.path.start_time_s".into(), 0.25),
                 ("seed".into(), 7.0),
             ],
         )
         .unwrap();
         assert_eq!(l.scenario.controller.law, ForceLaw::Proposed { gamma: 0.1 });
-        assert_eq!(
-            l.scenario.environment.contact.stiffness,
-            crate::contact::StiffnessSchedule::Constant { stiffness_n_per_m: 5e4 }
-        );
+        assert_eq!(l.scenario.task.path.start_time_s, 0.25);
         assert_eq!(l.scenario.seed, 7);
         let e = with_overrides(&base, &[("controller.gains.force.c".into(), 1.0)])
             .unwrap_err()

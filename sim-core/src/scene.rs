@@ -61,6 +61,15 @@ pub struct SceneFrame {
     pub contact: Option<SceneContact>,
 }
 
+/// Radius of the dot drawn at the contact point, m (the renderer's and the recording's).
+pub const CONTACT_DOT_RADIUS_M: f64 = 0.006;
+
+/// Poses per simulated second that the GUI's history, the tip path and the recording keep.
+pub const VISUAL_RATE_HZ: f64 = 60.0;
+
+/// Seconds of tip path drawn behind the tool in renders and the GUI.
+pub const TIP_PATH_SECONDS: f64 = 2.0;
+
 /// Surface mesh resolution used for drawing, samples per metre.
 pub const SURFACE_SAMPLES_PER_M: f64 = 2000.0;
 
@@ -69,6 +78,7 @@ impl Simulation {
     pub fn scene_static(&self) -> SceneStatic {
         SceneStatic {
             visuals: self
+                .model
                 .plant
                 .model
                 .visuals
@@ -80,28 +90,29 @@ impl Simulation {
                     rgba: v.visual.rgba,
                 })
                 .collect(),
-            bodies: self.plant.model.dof(),
-            surface: self.environment.surface.mesh(SURFACE_SAMPLES_PER_M),
-            tool_radius_m: self.environment.tool_radius_m,
+            bodies: self.model.dof(),
+            surface: self.model.environment.surface.mesh(SURFACE_SAMPLES_PER_M),
+            tool_radius_m: self.model.environment.tool_radius_m,
         }
     }
 
     /// The current frame: forward kinematics of the true state, the tip, and the contact with
     /// the measured and desired forces.
     pub fn scene_frame(&self) -> SceneFrame {
-        let model = &self.plant.model;
+        let model = &self.model.plant.model;
+        let tool = self.model.tool();
         let mut ws = Workspace::new(model);
-        forward_kinematics(model, &mut ws, &self.state.q[..model.dof()]);
-        let tip = ws.world_from_body[self.tool.body].transform_point(self.tool.ball_centre_in_body);
-        let reaction = self.last_reaction();
-        let reference = self.controller.reference();
+        forward_kinematics(model, &mut ws, &self.data.state.q[..model.dof()]);
+        let tip = ws.world_from_body[tool.body].transform_point(tool.ball_centre_in_body);
+        let reaction = &self.data.last_reaction;
+        let force_axis = self.model.controller.frame.world_from_task.x_axis;
         let contact = reaction.contacts.iter().next().map(|c| SceneContact {
             point_world_m: c.point_world,
             force_measured_world_n: reaction.force_on_robot_world,
-            force_desired_world_n: -reference.world_from_task.x_axis * reference.force_desired_n,
+            force_desired_world_n: -force_axis * self.params.control.force_desired_n,
         });
         SceneFrame {
-            time_s: self.state.time_s,
+            time_s: self.data.state.time_s,
             world_from_body: ws.world_from_body[..model.dof()].to_vec(),
             tip_world_m: tip,
             contact,
@@ -129,7 +140,7 @@ mod tests {
         let f0 = sim.scene_frame();
         assert_eq!(f0.world_from_body.len(), 3);
         assert!(f0.contact.is_none(), "starts in free space");
-        while sim.state.time_s < 1.0 {
+        while sim.time_s() < 1.0 {
             sim.step().unwrap();
         }
         let f1 = sim.scene_frame();

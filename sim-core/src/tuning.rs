@@ -1,12 +1,15 @@
-//! Parameters a user tunes while a simulation runs (the GUI's sliders): each has a scenario
-//! parameter path (the same names `forcelab sweep --grid` takes), a unit, a sensible range, its
-//! current value, and a way to apply a new value at a control-step boundary. Most apply live;
-//! the control rate changes the controller's sample time and the TDE's delay, so it needs a
-//! restart from t = 0 (the caller rebuilds the scenario with the override).
+//! Parameters a user tunes while a simulation runs, and the ONE table of their names: each
+//! [`Tunable`] is a field of [`Params`] with its name (the scenario's dotted TOML path, as
+//! `forcelab sweep --grid`, `forcelab run --set`, `forcelab gui --set` and the GUI's sliders
+//! use it), its aliases, a unit, a slider range and a validity rule. Setting one writes the
+//! `Params` field directly; no scenario is re-serialised. The control rate is the one tunable
+//! that is part of the model ([`Applied::NeedsRestart`]): a caller rebuilds the model with it.
+//! Any other scenario field can still be overridden before a run is built
+//! ([`crate::scenario::with_overrides`]); [`resolve`] says which way a name goes.
 
 use crate::contact::StiffnessSchedule;
 use crate::control::{ForceLaw, InnerLoop};
-use crate::sim::Simulation;
+use crate::sim::{Params, Simulation};
 
 /// A task axis of the impedance gains.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -63,29 +66,42 @@ pub enum Applied {
 /// Why a value was not applied.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum TuningError {
-    /// The value is outside the parameter's range.
-    #[error("{name} = {value}: expected {min}..{max} {unit}")]
-    OutOfRange {
-        /// The parameter path.
+    /// The value is not valid for the parameter.
+    #[error("{name}: {message}")]
+    Invalid {
+        /// The parameter's name.
         name: &'static str,
-        /// The rejected value.
-        value: f64,
-        /// Lowest accepted.
-        min: f64,
-        /// Highest accepted.
-        max: f64,
-        /// Unit.
-        unit: &'static str,
+        /// What is wrong and what was expected.
+        message: String,
     },
     /// The parameter does not exist for this controller (gamma with the conventional law, alpha
     /// with computed torque).
     #[error("{name} does not apply to this controller ({why})")]
     NotApplicable {
-        /// The parameter path.
+        /// The parameter's name.
         name: &'static str,
         /// Why.
         why: &'static str,
     },
+}
+
+/// How a parameter name given by a user is applied.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Resolved {
+    /// A [`Params`] field, set on a built run.
+    Param(Tunable),
+    /// A field of the model (the control rate, or any other scenario path): the scenario is
+    /// rebuilt with it.
+    Model,
+}
+
+/// Which way `name` goes: a tunable's name or alias is a [`Params`] field (except the control
+/// rate, part of the model); anything else is a scenario path for the model.
+pub fn resolve(name: &str) -> Resolved {
+    match Tunable::from_name(name) {
+        Some(t) if t != Tunable::ControlRate => Resolved::Param(t),
+        _ => Resolved::Model,
+    }
 }
 
 impl Tunable {
@@ -109,28 +125,39 @@ impl Tunable {
         Tunable::ControlRate,
     ];
 
-    /// The scenario parameter path (as `with_overrides` and `forcelab sweep --grid` take it).
+    /// Its name: the scenario's dotted TOML path (for the stiffness, the short name that
+    /// makes it constant).
     pub fn path(self) -> &'static str {
+        self.names()[0]
+    }
+
+    /// Every name it answers to: [`Self::path`] first, then the aliases.
+    pub fn names(self) -> &'static [&'static str] {
         match self {
             Tunable::Gain(axis, gain) => match (axis, gain) {
-                (Axis::Force, Gain::M) => "controller.gains.force.m",
-                (Axis::Force, Gain::B) => "controller.gains.force.b",
-                (Axis::Force, Gain::K) => "controller.gains.force.k",
-                (Axis::Lateral, Gain::M) => "controller.gains.lateral.m",
-                (Axis::Lateral, Gain::B) => "controller.gains.lateral.b",
-                (Axis::Lateral, Gain::K) => "controller.gains.lateral.k",
-                (Axis::Path, Gain::M) => "controller.gains.path.m",
-                (Axis::Path, Gain::B) => "controller.gains.path.b",
-                (Axis::Path, Gain::K) => "controller.gains.path.k",
+                (Axis::Force, Gain::M) => &["controller.gains.force.m"],
+                (Axis::Force, Gain::B) => &["controller.gains.force.b"],
+                (Axis::Force, Gain::K) => &["controller.gains.force.k"],
+                (Axis::Lateral, Gain::M) => &["controller.gains.lateral.m"],
+                (Axis::Lateral, Gain::B) => &["controller.gains.lateral.b"],
+                (Axis::Lateral, Gain::K) => &["controller.gains.lateral.k"],
+                (Axis::Path, Gain::M) => &["controller.gains.path.m"],
+                (Axis::Path, Gain::B) => &["controller.gains.path.b"],
+                (Axis::Path, Gain::K) => &["controller.gains.path.k"],
             },
-            Tunable::Gamma => "controller.law.gamma",
-            Tunable::Alpha => "controller.inner_loop.alpha",
-            Tunable::ForceDesired => "task.force_desired_n",
-            Tunable::Stiffness => "environment.stiffness",
-            Tunable::SensorNoise => "sensor.noise_std_n",
-            Tunable::PathSpeed => "task.path.speed_m_per_s",
-            Tunable::ControlRate => "controller.control_rate_hz",
+            Tunable::Gamma => &["controller.law.gamma", "controller.gamma"],
+            Tunable::Alpha => &["controller.inner_loop.alpha", "controller.alpha"],
+            Tunable::ForceDesired => &["task.force_desired_n", "task.force_desired"],
+            Tunable::Stiffness => &["environment.stiffness", "environment.contact.stiffness"],
+            Tunable::SensorNoise => &["sensor.noise_std_n"],
+            Tunable::PathSpeed => &["task.path.speed_m_per_s"],
+            Tunable::ControlRate => &["controller.control_rate_hz"],
         }
+    }
+
+    /// The tunable called `name` (its path or an alias).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|t| t.names().contains(&name))
     }
 
     /// A short label with the symbol the paper uses.
@@ -165,7 +192,8 @@ impl Tunable {
         }
     }
 
-    /// The accepted range (the slider's range; the stability bounds are separate).
+    /// The slider's range (a value outside it can still be valid, see [`Self::validate`];
+    /// the stability bounds are separate).
     pub fn range(self) -> (f64, f64) {
         match self {
             Tunable::Gain(_, Gain::M) => (0.05, 20.0),
@@ -181,22 +209,51 @@ impl Tunable {
         }
     }
 
-    /// Whether it exists for the simulation's controller (gamma needs the proposed law, alpha
+    /// Checks a value with the scenario's rule for the field (the same words as a scenario
+    /// file's error).
+    pub fn validate(self, value: f64) -> Result<(), TuningError> {
+        let (positive, what) = match self {
+            Tunable::Gain(_, Gain::M) => (true, "positive target inertia"),
+            Tunable::Gain(_, Gain::B) => (false, "damping"),
+            Tunable::Gain(_, Gain::K) => (false, "stiffness"),
+            Tunable::Gamma => (false, "per-sample integral gain"),
+            Tunable::Alpha => (true, "positive inertia in kg m^2"),
+            Tunable::ForceDesired => (true, "positive force in N"),
+            Tunable::Stiffness => (true, "positive stiffness in N/m"),
+            Tunable::SensorNoise => (false, "standard deviation"),
+            Tunable::PathSpeed => (false, "speed in m/s"),
+            Tunable::ControlRate => (true, "positive rate in Hz"),
+        };
+        let ok = value.is_finite() && if positive { value > 0.0 } else { value >= 0.0 };
+        if ok {
+            return Ok(());
+        }
+        let message = if positive {
+            format!("{value} is not a {what}")
+        } else {
+            format!("{value} is not a {what} >= 0")
+        };
+        Err(TuningError::Invalid {
+            name: self.path(),
+            message,
+        })
+    }
+
+    /// Whether it exists for these parameters' controller (gamma needs the proposed law, alpha
     /// the TDE inner loop).
-    pub fn applies_to(self, sim: &Simulation) -> bool {
-        let c = sim.controller.config();
+    pub fn applies_to(self, params: &Params) -> bool {
         match self {
-            Tunable::Gamma => matches!(c.law, ForceLaw::Proposed { .. }),
-            Tunable::Alpha => matches!(c.inner_loop, InnerLoop::Tde { .. }),
+            Tunable::Gamma => matches!(params.control.law, ForceLaw::Proposed { .. }),
+            Tunable::Alpha => matches!(params.control.inner_loop, InnerLoop::Tde { .. }),
             _ => true,
         }
     }
 
-    /// The value in effect now (None where it does not apply). For a stiffness that varies
-    /// in time or along the surface: the value at the current time at the surface's origin.
-    pub fn value(self, sim: &Simulation) -> Option<f64> {
-        let c = sim.controller.config();
-        let r = sim.controller.reference();
+    /// The value in `params` (None where it does not apply, and for the control rate, which
+    /// is the model's). For a stiffness that varies in time or along the surface: the value at
+    /// `time_s` at the surface's origin.
+    pub fn get(self, params: &Params, time_s: f64) -> Option<f64> {
+        let c = &params.control;
         Some(match self {
             Tunable::Gain(axis, gain) => {
                 let g = match axis {
@@ -214,37 +271,34 @@ impl Tunable {
                 ForceLaw::Proposed { gamma } => gamma,
                 ForceLaw::Conventional => return None,
             },
-            Tunable::Alpha => match c.inner_loop {
-                InnerLoop::Tde { alpha } => alpha,
-                InnerLoop::ComputedTorque => return None,
-            },
-            Tunable::ForceDesired => r.force_desired_n,
-            Tunable::Stiffness => sim.environment.params.stiffness.stiffness_at(sim.state.time_s, 0.0),
-            Tunable::SensorNoise => sim.sensor_params().noise_std_n,
-            Tunable::PathSpeed => r.path_speed_m_per_s,
-            Tunable::ControlRate => c.control_rate_hz,
+            Tunable::Alpha => c.alpha()?,
+            Tunable::ForceDesired => c.force_desired_n,
+            Tunable::Stiffness => params.stiffness.stiffness_at(time_s, 0.0),
+            Tunable::SensorNoise => params.sensor_noise_std_n,
+            Tunable::PathSpeed => c.path_speed_m_per_s,
+            Tunable::ControlRate => return None,
         })
     }
 
-    /// Applies `value` (call between control steps).
-    pub fn apply(self, sim: &mut Simulation, value: f64) -> Result<Applied, TuningError> {
-        let (min, max) = self.range();
-        if !(value.is_finite() && (min..=max).contains(&value)) {
-            return Err(TuningError::OutOfRange {
-                name: self.path(),
-                value,
-                min,
-                max,
-                unit: self.unit(),
-            });
+    /// The value in effect in a run (the control rate: the model's).
+    pub fn value(self, sim: &Simulation) -> Option<f64> {
+        match self {
+            Tunable::ControlRate => Some(sim.model.control_rate_hz()),
+            _ => self.get(&sim.params, sim.time_s()),
         }
-        let mut config = sim.controller.config().clone();
+    }
+
+    /// Writes `value` into `params` (between control steps). The control rate is not a
+    /// parameter: it is validated and answered with [`Applied::NeedsRestart`].
+    pub fn set(self, params: &mut Params, value: f64) -> Result<Applied, TuningError> {
+        self.validate(value)?;
+        let c = &mut params.control;
         match self {
             Tunable::Gain(axis, gain) => {
                 let g = match axis {
-                    Axis::Force => &mut config.gains.force,
-                    Axis::Lateral => &mut config.gains.lateral,
-                    Axis::Path => &mut config.gains.path,
+                    Axis::Force => &mut c.gains.force,
+                    Axis::Lateral => &mut c.gains.lateral,
+                    Axis::Path => &mut c.gains.path,
                 };
                 *match gain {
                     Gain::M => &mut g.m,
@@ -252,7 +306,7 @@ impl Tunable {
                     Gain::K => &mut g.k,
                 } = value;
             }
-            Tunable::Gamma => match &mut config.law {
+            Tunable::Gamma => match &mut c.law {
                 ForceLaw::Proposed { gamma } => *gamma = value,
                 ForceLaw::Conventional => {
                     return Err(TuningError::NotApplicable {
@@ -261,7 +315,7 @@ impl Tunable {
                     });
                 }
             },
-            Tunable::Alpha => match &mut config.inner_loop {
+            Tunable::Alpha => match &mut c.inner_loop {
                 InnerLoop::Tde { alpha } => *alpha = value,
                 InnerLoop::ComputedTorque => {
                     return Err(TuningError::NotApplicable {
@@ -270,36 +324,16 @@ impl Tunable {
                     });
                 }
             },
-            Tunable::ForceDesired => {
-                sim.controller.reference_mut().force_desired_n = value;
-                return Ok(Applied::Live);
-            }
+            Tunable::ForceDesired => c.force_desired_n = value,
             Tunable::Stiffness => {
-                sim.environment.params.stiffness = StiffnessSchedule::Constant {
+                params.stiffness = StiffnessSchedule::Constant {
                     stiffness_n_per_m: value,
                 };
-                return Ok(Applied::Live);
             }
-            Tunable::SensorNoise => {
-                sim.set_sensor_noise(value);
-                return Ok(Applied::Live);
-            }
-            Tunable::PathSpeed => {
-                // Re-anchor the path where the reference is now, so that it does not jump.
-                let t = sim.state.time_s;
-                let r = sim.controller.reference_mut();
-                let (s_now, _, _) = r.path_at(t);
-                let travelled = s_now - r.path_start_m;
-                let start_time = r.path_start_time_s.max(t);
-                r.path_length_m = (r.path_length_m - travelled).max(0.0);
-                r.path_start_m = s_now;
-                r.path_start_time_s = start_time;
-                r.path_speed_m_per_s = value;
-                return Ok(Applied::Live);
-            }
+            Tunable::SensorNoise => params.sensor_noise_std_n = value,
+            Tunable::PathSpeed => c.path_speed_m_per_s = value,
             Tunable::ControlRate => return Ok(Applied::NeedsRestart),
         }
-        sim.controller.set_config(config);
         Ok(Applied::Live)
     }
 }
@@ -315,6 +349,8 @@ mod tests {
 
     const CRACK: &str = include_str!("../../assets/scenarios/paper-crack-integral.toml");
 
+    /// Each tunable's path is a scenario field: a model rebuilt from the edited TOML text (the
+    /// route that existed before Params) has the value that setting the field gives.
     #[test]
     fn every_path_is_a_scenario_parameter_and_values_round_trip() {
         let base = sim(CRACK);
@@ -327,73 +363,149 @@ mod tests {
             } else {
                 (0.5 * (v + hi)).clamp(lo, hi)
             };
-            // The same path rebuilds the scenario with the new value...
-            let loaded = with_overrides(&base.loaded, &[(t.path().to_string(), new)])
-                .unwrap_or_else(|e| panic!("{}: {e}", t.path()));
+            let toml_path = match t {
+                Tunable::Stiffness => "environment.contact.stiffness.stiffness_n_per_m".to_string(),
+                _ => t
+                    .names()
+                    .iter()
+                    .find(|n| crate::scenario::locate(CRACK, n).is_some())
+                    .unwrap_or(&t.path())
+                    .to_string(),
+            };
+            let mut text_loaded = base.loaded().clone();
+            if t == Tunable::Stiffness {
+                // The crack's stiffness is a schedule; the tunable makes it constant.
+                text_loaded.text = text_loaded.text.replace(
+                    "kind = \"piecewise_time\"\nsegments = [[0.0, 40000.0], [3.0, 80000.0]]",
+                    "kind = \"constant\"\nstiffness_n_per_m = 1.0\n#",
+                );
+                assert_ne!(text_loaded.text, base.loaded().text);
+            }
+            let loaded = with_overrides(&text_loaded, &[(toml_path.clone(), new)])
+                .unwrap_or_else(|e| panic!("{toml_path}: {e}"));
             let rebuilt = Simulation::new(loaded).unwrap();
             assert!((t.value(&rebuilt).unwrap() - new).abs() < 1e-9, "{}", t.path());
-            // ...and applying it live gives the same value.
+            // Setting the field gives the same value, live.
             let mut live = sim(CRACK);
-            let applied = t.apply(&mut live, new).unwrap();
+            let applied = live.set(t, new).unwrap();
             assert_eq!(applied == Applied::NeedsRestart, t == Tunable::ControlRate);
             if applied == Applied::Live {
                 assert!((t.value(&live).unwrap() - new).abs() < 1e-9, "{}", t.path());
+                assert_eq!(live.params, rebuilt.params, "{}", t.path());
             }
         }
     }
 
     #[test]
-    fn live_gain_change_equals_a_rebuilt_run_from_that_step() {
-        // Changing b at t = 1 s live must give the same trace as a run that had the new b in
-        // its controller from the same state: compare with a clone changed at the same step.
+    fn every_name_and_alias_resolves_to_one_tunable() {
+        let mut seen = std::collections::BTreeSet::new();
+        for t in Tunable::ALL {
+            for name in t.names() {
+                assert!(seen.insert(*name), "{name} named twice");
+                assert_eq!(Tunable::from_name(name), Some(t));
+            }
+        }
+        assert_eq!(resolve("controller.gamma"), Resolved::Param(Tunable::Gamma));
+        assert_eq!(
+            resolve("environment.contact.stiffness"),
+            Resolved::Param(Tunable::Stiffness)
+        );
+        assert_eq!(resolve("controller.control_rate_hz"), Resolved::Model);
+        assert_eq!(resolve("plant.payload.mass_kg"), Resolved::Model);
+    }
+
+    /// Setting a parameter by name on a built run gives a bit-identical trace to a run
+    /// built from the scenario text with that value (the model-rebuild route).
+    #[test]
+    fn overrides_on_params_equal_a_rebuilt_scenario_bit_for_bit() {
+        let base = sim(CRACK);
+        let names = [
+            ("controller.gamma", 0.2),
+            ("controller.gains.force.b", 300.0),
+            ("task.force_desired", 25.0),
+        ];
+        let overrides: Vec<(String, f64)> = names.iter().map(|(n, v)| ((*n).to_string(), *v)).collect();
+        let mut fast = Simulation::with_overrides(base.loaded(), &overrides).unwrap();
+        let toml: Vec<(String, f64)> = [
+            ("controller.law.gamma", 0.2),
+            ("controller.gains.force.b", 300.0),
+            ("task.force_desired_n", 25.0),
+        ]
+        .iter()
+        .map(|(n, v)| ((*n).to_string(), *v))
+        .collect();
+        let mut slow = Simulation::new(with_overrides(base.loaded(), &toml).unwrap()).unwrap();
+        for _ in 0..1500 {
+            fast.step().unwrap();
+            slow.step().unwrap();
+        }
+        assert_eq!(fast.data.trace, slow.data.trace);
+        // A model-level name goes through a rebuilt model.
+        let rate = Simulation::with_overrides(base.loaded(), &[("controller.control_rate_hz".into(), 2000.0)]).unwrap();
+        assert_eq!(rate.model.controller.dt_secs, 1.0 / 2000.0);
+        let e = Simulation::with_overrides(base.loaded(), &[("controller.gamma".into(), -0.5)]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "t.toml: parameter controller.gamma: -0.5 is not a per-sample integral gain >= 0"
+        );
+    }
+
+    #[test]
+    fn live_gain_change_equals_a_run_that_had_the_gain_from_that_step() {
+        // Changing b at t = 1 s by name must give the same trace as a clone whose params were
+        // edited directly at the same step.
         let mut a = sim(CRACK);
-        while a.state.time_s < 1.0 {
+        while a.time_s() < 1.0 {
             a.step().unwrap();
         }
         let mut b = a.clone();
-        Tunable::Gain(Axis::Force, Gain::B).apply(&mut a, 300.0).unwrap();
-        let mut config = b.controller.config().clone();
-        config.gains.force.b = 300.0;
-        b.controller.set_config(config);
+        assert!(std::sync::Arc::ptr_eq(&a.model, &b.model), "a clone shares the model");
+        a.set(Tunable::Gain(Axis::Force, Gain::B), 300.0).unwrap();
+        b.params.control.gains.force.b = 300.0;
         for _ in 0..500 {
             a.step().unwrap();
             b.step().unwrap();
         }
-        assert_eq!(a.state.q, b.state.q);
+        assert_eq!(a.data.state.q, b.data.state.q);
         // And it changed the run compared with not tuning.
         let mut c = sim(CRACK);
-        while c.state.time_s < a.state.time_s - 1e-9 {
+        while c.time_s() < a.time_s() - 1e-9 {
             c.step().unwrap();
         }
-        assert_ne!(a.state.q, c.state.q);
+        assert_ne!(a.data.state.q, c.data.state.q);
     }
 
     #[test]
     fn bad_values_and_inapplicable_parameters_are_errors() {
         let mut s = sim(CRACK);
-        let e = Tunable::Gamma.apply(&mut s, -1.0).unwrap_err();
-        assert!(e.to_string().contains("controller.law.gamma = -1"), "{e}");
-        assert!(Tunable::Stiffness.apply(&mut s, f64::NAN).is_err());
+        let e = s.set(Tunable::Gamma, -1.0).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "controller.law.gamma: -1 is not a per-sample integral gain >= 0"
+        );
+        assert!(s.set(Tunable::Stiffness, f64::NAN).is_err());
+        assert!(s.set(Tunable::Gain(Axis::Force, Gain::M), 0.0).is_err());
         let conventional = include_str!("../../assets/scenarios/conventional-impedance-crack.toml");
         let mut c = sim(conventional);
-        assert!(!Tunable::Gamma.applies_to(&c));
+        assert!(!Tunable::Gamma.applies_to(&c.params));
         assert_eq!(Tunable::Gamma.value(&c), None);
-        let e = Tunable::Gamma.apply(&mut c, 0.3).unwrap_err();
+        let e = c.set(Tunable::Gamma, 0.3).unwrap_err();
         assert!(matches!(e, TuningError::NotApplicable { .. }), "{e}");
     }
 
     #[test]
     fn path_speed_change_does_not_jump_the_reference() {
         let mut s = sim(CRACK);
-        while s.state.time_s < 2.0 {
+        while s.time_s() < 2.0 {
             s.step().unwrap();
         }
-        let t = s.state.time_s;
-        let before = s.controller.reference().path_at(t).0;
-        Tunable::PathSpeed.apply(&mut s, 0.01).unwrap();
-        let after = s.controller.reference().path_at(t).0;
+        let t = s.time_s();
+        let speed = |s: &Simulation| s.params.control.path_speed_m_per_s;
+        let before = s.data.controller.path.at(speed(&s), t).0;
+        s.set(Tunable::PathSpeed, 0.01).unwrap();
+        let after = s.data.controller.path.at(speed(&s), t).0;
         assert!((before - after).abs() < 1e-12);
-        let later = s.controller.reference().path_at(t + 1.0).0;
+        let later = s.data.controller.path.at(speed(&s), t + 1.0).0;
         assert!((later - after - 0.01).abs() < 1e-9);
     }
 }

@@ -71,7 +71,7 @@ pub fn run(dir: &Path, out: &mut impl Write) -> anyhow::Result<()> {
     let runs: Vec<anyhow::Result<Done>> = names
         .par_iter()
         .map(|&name| {
-            let mut sim = super::run_cmd::build(Path::new(&format!("builtin:{name}")))?;
+            let mut sim = super::run_cmd::build(Path::new(&format!("builtin:{name}")), &[])?;
             let t = Instant::now();
             let error = sim.run().err().map(|e| e.to_string());
             let metrics = sim.metrics();
@@ -103,9 +103,9 @@ pub fn run(dir: &Path, out: &mut impl Write) -> anyhow::Result<()> {
         );
         let path = dir.join(format!("{fig}.png"));
         if *kind == "force" {
-            crate::plot::force_figure(&d.sim.trace.rows, &title, &path)?;
+            crate::plot::force_figure(&d.sim.data.trace.rows, &title, &path)?;
         } else {
-            crate::plot::position_figure(&d.sim.trace.rows, &title, &path)?;
+            crate::plot::position_figure(&d.sim.data.trace.rows, &title, &path)?;
         }
         let m = &d.metrics;
         report.push_str(&format!(
@@ -125,7 +125,7 @@ pub fn run(dir: &Path, out: &mut impl Write) -> anyhow::Result<()> {
         report.push_str(&format!(
             "| `{}` | {:.1} s | {:.3} s | {} |\n",
             d.name,
-            d.sim.state.time_s,
+            d.sim.data.state.time_s,
             d.wall_s,
             d.error.as_deref().unwrap_or("none")
         ));

@@ -11,6 +11,21 @@ use std::io::Write;
 
 use clap::{Parser, Subcommand};
 
+/// clap's parser for `--set NAME=VALUE` (the names `sweep --grid` and the GUI's sliders use).
+pub fn parse_name_value(text: &str) -> Result<(String, f64), String> {
+    let (name, value) = text
+        .split_once('=')
+        .ok_or_else(|| format!("{text:?}: expected NAME=VALUE"))?;
+    let value: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("{text:?}: expected a number after '='"))?;
+    if name.trim().is_empty() {
+        return Err(format!("{text:?}: expected a parameter name before '='"));
+    }
+    Ok((name.trim().to_string(), value))
+}
+
 /// ForceLab: simulate, tune and understand force-tracking impedance control on a robot arm.
 #[derive(Debug, Parser)]
 #[command(name = "forcelab", version, about)]
@@ -51,6 +66,10 @@ enum Command {
         /// Size of the --frames images, WIDTHxHEIGHT.
         #[arg(long, default_value = "640x360", value_parser = render_cmd::parse_size)]
         frame_size: (u32, u32),
+        /// Set a parameter for this run, NAME=VALUE (the names of `sweep --grid` and the GUI's
+        /// `--set`: dotted scenario paths or their aliases); repeatable.
+        #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_name_value)]
+        set: Vec<(String, f64)>,
     },
     /// Open the desktop tuning GUI (the default without a command).
     Gui(crate::gui::GuiCommand),
@@ -71,6 +90,9 @@ enum Command {
         /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
+        /// Set a parameter first, NAME=VALUE (as `run --set`); repeatable.
+        #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_name_value)]
+        set: Vec<(String, f64)>,
     },
 }
 
@@ -97,8 +119,10 @@ pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
             rrd_compression,
             frames,
             frame_size,
+            set,
         } => run_cmd::run(
             &scenario,
+            &set,
             json,
             run_cmd::Outputs {
                 csv: csv.as_ref(),
@@ -112,6 +136,6 @@ pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
         Command::Render(cmd) => render_cmd::run(cmd, out),
         Command::Sweep(cmd) => sweep_cmd::run(cmd, out),
         Command::Figures { out: dir } => figures_cmd::run(&dir, out),
-        Command::Stability { scenario, json } => run_cmd::stability(&scenario, json, out),
+        Command::Stability { scenario, json, set } => run_cmd::stability(&scenario, &set, json, out),
     }
 }

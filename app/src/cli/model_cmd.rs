@@ -66,9 +66,18 @@ pub enum ModelCommand {
         #[arg(long, default_value_t = 1e-4)]
         dt: f64,
         /// semi-implicit-euler or rk4.
-        #[arg(long, default_value = "semi-implicit-euler")]
-        integrator: String,
+        #[arg(long, default_value = "semi-implicit-euler", value_parser = parse_integrator)]
+        integrator: Integrator,
     },
+}
+
+/// clap's parser for `--integrator`.
+fn parse_integrator(text: &str) -> Result<Integrator, String> {
+    match text {
+        "semi-implicit-euler" => Ok(Integrator::SemiImplicitEuler),
+        "rk4" => Ok(Integrator::Rk4),
+        other => Err(format!("{other:?}: expected semi-implicit-euler or rk4")),
+    }
 }
 
 #[derive(Debug, Args)]
@@ -148,11 +157,6 @@ pub fn run(cmd: ModelCommand, out: &mut impl Write) -> anyhow::Result<()> {
             dt,
             integrator,
         } => {
-            let integrator = match integrator.as_str() {
-                "semi-implicit-euler" => Integrator::SemiImplicitEuler,
-                "rk4" => Integrator::Rk4,
-                other => bail!("--integrator {other:?}: expected semi-implicit-euler or rk4"),
-            };
             if !(dt > 0.0 && seconds > 0.0 && seconds / dt <= 1e8) {
                 bail!("--dt {dt} and --seconds {seconds}: both must be positive with at most 1e8 steps");
             }

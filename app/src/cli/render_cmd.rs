@@ -36,7 +36,7 @@ pub struct RenderCommand {
     #[arg(long)]
     ghost: Option<PathBuf>,
     /// Seconds of tip path to draw.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = sim_core::scene::TIP_PATH_SECONDS)]
     path_seconds: f64,
     /// Leave the legend out.
     #[arg(long)]
@@ -107,10 +107,10 @@ impl TipPath {
 /// says when.
 pub fn advance(sim: &mut Simulation, time_s: f64, path: &mut TipPath) -> anyhow::Result<()> {
     path.push(&sim.scene_frame());
-    while sim.state.time_s + 0.5 * sim.controller.dt_secs() < time_s && !sim.finished() {
+    while sim.data.state.time_s + 0.5 * sim.model.controller.dt_secs < time_s && !sim.finished() {
         sim.step()
-            .with_context(|| format!("scenario {}", sim.loaded.source_name))?;
-        if path.due(sim.state.time_s) {
+            .with_context(|| format!("scenario {}", sim.model.loaded.source_name))?;
+        if path.due(sim.data.state.time_s) {
             path.push(&sim.scene_frame());
         }
     }
@@ -118,11 +118,11 @@ pub fn advance(sim: &mut Simulation, time_s: f64, path: &mut TipPath) -> anyhow:
 }
 
 fn check_time(sim: &Simulation, time_s: f64) -> anyhow::Result<()> {
-    let duration = sim.loaded.scenario.duration_s;
+    let duration = sim.model.loaded.scenario.duration_s;
     if !(time_s.is_finite() && (0.0..=duration + 1e-9).contains(&time_s)) {
         bail!(
             "--time {time_s}: expected 0..{duration} s (the duration of {})",
-            sim.loaded.source_name
+            sim.model.loaded.source_name
         );
     }
     Ok(())
@@ -130,18 +130,22 @@ fn check_time(sim: &Simulation, time_s: f64) -> anyhow::Result<()> {
 
 /// Runs the command.
 pub fn run(cmd: RenderCommand, out: &mut impl Write) -> anyhow::Result<()> {
-    let mut sim = super::run_cmd::build(&cmd.scenario)?;
+    let mut sim = super::run_cmd::build(&cmd.scenario, &[])?;
     check_time(&sim, cmd.time)?;
-    let mut ghost = cmd.ghost.as_deref().map(super::run_cmd::build).transpose()?;
+    let mut ghost = cmd
+        .ghost
+        .as_deref()
+        .map(|g| super::run_cmd::build(g, &[]))
+        .transpose()?;
     if cmd.out.is_none() && cmd.bench_frames.is_none() {
         bail!("nothing to do: give --out FILE.png, --bench-frames N, or both");
     }
     if let Some(p) = &cmd.out {
         std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
     }
-    let mut path = TipPath::new(cmd.path_seconds, 60.0);
+    let mut path = TipPath::new(cmd.path_seconds, sim_core::scene::VISUAL_RATE_HZ);
     advance(&mut sim, cmd.time, &mut path)?;
-    let mut ghost_path = TipPath::new(0.0, 60.0);
+    let mut ghost_path = TipPath::new(0.0, sim_core::scene::VISUAL_RATE_HZ);
     let ghost_frame = match ghost.as_mut() {
         Some(g) => {
             advance(g, cmd.time, &mut ghost_path)?;
@@ -169,7 +173,7 @@ pub fn run(cmd: RenderCommand, out: &mut impl Write) -> anyhow::Result<()> {
         if !cmd.no_legend {
             draw_legend(
                 &mut image,
-                &sim.loaded.scenario.name,
+                &sim.model.loaded.scenario.name,
                 frame.time_s,
                 offscreen.renderer.options.arrow_m_per_n,
             )?;

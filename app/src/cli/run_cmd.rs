@@ -9,12 +9,14 @@ use std::time::Instant;
 use anyhow::Context;
 use serde::Serialize;
 use sim_core::metrics::Metrics;
+use sim_core::scene::{TIP_PATH_SECONDS, VISUAL_RATE_HZ};
 use sim_core::sim::{Simulation, StabilitySummary};
 
-/// Loads and builds a scenario (file path, or `builtin:NAME` for a shipped one).
-pub fn build(path: &Path) -> anyhow::Result<Simulation> {
+/// Loads and builds a scenario (file path, or `builtin:NAME` for a shipped one) with
+/// parameters set by name (`--set`).
+pub fn build(path: &Path, set: &[(String, f64)]) -> anyhow::Result<Simulation> {
     let loaded = crate::scenarios::load(path)?;
-    Ok(Simulation::new(loaded)?)
+    Ok(Simulation::with_overrides(&loaded, set)?)
 }
 
 #[derive(Serialize)]
@@ -73,7 +75,7 @@ impl FrameLogger {
         let frame = sim.scene_frame();
         let scene = sim.scene_static();
         offscreen.renderer.set_scene(&scene, &frame);
-        let duration = sim.loaded.scenario.duration_s;
+        let duration = sim.model.loaded.scenario.duration_s;
         Ok(Self {
             offscreen,
             camera: crate::render::default_camera(&scene, &frame),
@@ -82,7 +84,7 @@ impl FrameLogger {
                 .map(|k| duration * f64::from(k) / f64::from(count))
                 .collect(),
             next: 0,
-            path: super::render_cmd::TipPath::new(2.0, 60.0),
+            path: super::render_cmd::TipPath::new(TIP_PATH_SECONDS, VISUAL_RATE_HZ),
             spent_s: 0.0,
         })
     }
@@ -90,8 +92,8 @@ impl FrameLogger {
     /// Samples the tip path, and renders and logs a frame if one is due (or if the run ends).
     fn frame(&mut self, sim: &Simulation, recorder: &mut crate::record::Recorder, last: bool) -> anyhow::Result<()> {
         // Called every control step: the scene (forward kinematics) only when something is due.
-        let t = sim.state.time_s;
-        let half_step = 0.5 * sim.controller.dt_secs();
+        let t = sim.data.state.time_s;
+        let half_step = 0.5 * sim.model.controller.dt_secs;
         let due = self.times_s.get(self.next).is_some_and(|at| t + half_step >= *at);
         let render = due || last && self.next < self.times_s.len();
         if !render && !self.path.due(t) {
@@ -113,7 +115,7 @@ impl FrameLogger {
         let mut image = self.offscreen.capture(&view, &self.camera, w, h)?;
         crate::render::offscreen::draw_legend(
             &mut image,
-            &sim.loaded.scenario.name,
+            &sim.model.loaded.scenario.name,
             frame.time_s,
             self.offscreen.renderer.options.arrow_m_per_n,
         )?;
@@ -146,15 +148,29 @@ fn interrupt_flag() -> Arc<AtomicBool> {
 
 /// Runs a scenario; writes the CSV, plot and recording (also when the run stops early) and
 /// prints the report.
-pub fn run(path: &Path, json: bool, outputs: Outputs<'_>, out: &mut impl Write) -> anyhow::Result<()> {
-    let mut sim = build(path)?;
+pub fn run(
+    path: &Path,
+    set: &[(String, f64)],
+    json: bool,
+    outputs: Outputs<'_>,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
+    let mut sim = build(path, set)?;
     // Outputs that cannot be created fail before the run, not after it.
     for p in [outputs.csv, outputs.plot].into_iter().flatten() {
         std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
     }
     let mut recorder = outputs
         .rrd
-        .map(|p| crate::record::Recorder::create(p, outputs.rrd_compression, &sim, 60.0, outputs.frames.is_some()))
+        .map(|p| {
+            crate::record::Recorder::create(
+                p,
+                outputs.rrd_compression,
+                &sim,
+                VISUAL_RATE_HZ,
+                outputs.frames.is_some(),
+            )
+        })
         .transpose()?;
     let mut frames = match (outputs.frames, recorder.as_ref()) {
         (Some((n, size)), Some(_)) => Some(FrameLogger::new(&sim, n, size)?),
@@ -180,7 +196,7 @@ pub fn run(path: &Path, json: bool, outputs: Outputs<'_>, out: &mut impl Write) 
         if interrupted.load(Ordering::SeqCst) {
             break Err(anyhow::anyhow!(
                 "interrupted (Ctrl-C) at t = {:.4} s; the outputs hold the run up to there",
-                sim.state.time_s
+                sim.data.state.time_s
             ));
         }
         if let Err(e) = sim.step() {
@@ -197,7 +213,7 @@ pub fn run(path: &Path, json: bool, outputs: Outputs<'_>, out: &mut impl Write) 
         write_csv(&sim, csv_path)?;
     }
     if let Some(png) = outputs.plot {
-        crate::plot::run_plot(&sim.trace.rows, &sim.loaded.scenario.name, png)?;
+        crate::plot::run_plot(&sim.data.trace.rows, &sim.model.loaded.scenario.name, png)?;
     }
     let recording_finish_s = match closing {
         Some(c) => {
@@ -209,11 +225,11 @@ pub fn run(path: &Path, json: bool, outputs: Outputs<'_>, out: &mut impl Write) 
     };
     let metrics = sim.metrics();
     let control_steps = sim.control_steps_done();
-    let physics_steps = control_steps * u64::from(sim.substeps());
-    let simulated_s = sim.state.time_s;
+    let physics_steps = control_steps * u64::from(sim.model.substeps);
+    let simulated_s = sim.data.state.time_s;
     let report = RunReport {
-        scenario: &sim.loaded.scenario.name,
-        seed: sim.loaded.scenario.seed,
+        scenario: &sim.model.loaded.scenario.name,
+        seed: sim.model.loaded.scenario.seed,
         simulated_s,
         control_steps,
         physics_steps,
@@ -283,7 +299,7 @@ fn print_report(r: &RunReport<'_>, out: &mut impl Write) -> anyhow::Result<()> {
 pub fn write_csv(sim: &Simulation, path: &Path) -> anyhow::Result<()> {
     let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
     let mut w = std::io::BufWriter::new(file);
-    let trace = &sim.trace;
+    let trace = &sim.data.trace;
     writeln!(w, "{}", trace.csv_header()).with_context(|| format!("writing {}", path.display()))?;
     for row in &trace.rows {
         writeln!(w, "{}", trace.csv_row(row)).with_context(|| format!("writing {}", path.display()))?;
@@ -299,11 +315,11 @@ struct StabilityReport<'a> {
 }
 
 /// Prints the stability analysis of a scenario.
-pub fn stability(path: &Path, json: bool, out: &mut impl Write) -> anyhow::Result<()> {
-    let sim = build(path)?;
+pub fn stability(path: &Path, set: &[(String, f64)], json: bool, out: &mut impl Write) -> anyhow::Result<()> {
+    let sim = build(path, set)?;
     let summary = sim.stability();
     let report = StabilityReport {
-        scenario: &sim.loaded.scenario.name,
+        scenario: &sim.model.loaded.scenario.name,
         summary: &summary,
     };
     if json {

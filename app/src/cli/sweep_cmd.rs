@@ -4,13 +4,15 @@
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use rayon::prelude::*;
-use sim_core::scenario::{self, LoadedScenario};
-use sim_core::sim::Simulation;
+use sim_core::scenario::LoadedScenario;
+use sim_core::sim::{PathAnalysis, SimModel, Simulation, apply_overrides};
+use sim_core::tuning::{Resolved, Tunable, resolve};
 
 #[derive(Debug, Args)]
 #[command(args_conflicts_with_subcommands = true)]
@@ -127,7 +129,37 @@ struct Row {
     message: String,
 }
 
-fn run_point(base: &LoadedScenario, axes: &[Axis], index: usize) -> Row {
+/// How the grid's runs are built: on one shared model when every axis is a run parameter (a
+/// [`Params`] field), else each from its own rebuilt scenario.
+enum Plan {
+    /// The model, built once (each point starts from its scenario parameters).
+    Shared(Arc<SimModel>),
+    /// A model per point (an axis is a model field: the control rate, a payload, ...).
+    Rebuild(Box<LoadedScenario>),
+}
+
+impl Plan {
+    fn new(base: &LoadedScenario, axes: &[Axis]) -> anyhow::Result<Self> {
+        if axes.iter().all(|a| matches!(resolve(&a.name), Resolved::Param(_))) {
+            Ok(Self::Shared(Arc::new(SimModel::new(base.clone())?)))
+        } else {
+            Ok(Self::Rebuild(Box::new(base.clone())))
+        }
+    }
+
+    fn build(&self, overrides: &[(String, f64)]) -> Result<Simulation, String> {
+        match self {
+            Self::Shared(model) => {
+                let mut params = model.scenario_params();
+                apply_overrides(&mut params, overrides, &model.loaded.source_name).map_err(|e| e.to_string())?;
+                Ok(Simulation::with_params(model.clone(), params))
+            }
+            Self::Rebuild(base) => Simulation::with_overrides(base, overrides).map_err(|e| e.to_string()),
+        }
+    }
+}
+
+fn run_point(plan: &Plan, axes: &[Axis], index: usize) -> Row {
     let params = point(axes, index);
     let overrides: Vec<(String, f64)> = axes.iter().zip(&params).map(|(a, v)| (a.name.clone(), *v)).collect();
     let mut row = Row {
@@ -138,10 +170,7 @@ fn run_point(base: &LoadedScenario, axes: &[Axis], index: usize) -> Row {
         message: String::new(),
     };
     let t0 = Instant::now();
-    let built = scenario::with_overrides(base, &overrides)
-        .map_err(|e| e.to_string())
-        .and_then(|l| Simulation::new(l).map_err(|e| e.to_string()));
-    let mut sim = match built {
+    let mut sim = match plan.build(&overrides) {
         Ok(sim) => sim,
         Err(e) => {
             row.status = "invalid";
@@ -232,7 +261,8 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
     let base = crate::scenarios::load(&scenario_path)?;
     // Every parameter name must exist before any work starts: try the grid's first point.
     let first: Vec<(String, f64)> = axes.iter().map(|a| (a.name.clone(), a.values[0])).collect();
-    scenario::with_overrides(&base, &first).with_context(|| format!("sweeping {}", scenario_path.display()))?;
+    Simulation::with_overrides(&base, &first).with_context(|| format!("sweeping {}", scenario_path.display()))?;
+    let plan = Plan::new(&base, &axes)?;
     if cmd.plot.is_some() && !METRICS.contains(&cmd.metric.as_str()) {
         bail!("--metric {:?}: expected one of {}", cmd.metric, METRICS.join(", "));
     }
@@ -268,7 +298,7 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
         indices
             .par_iter()
             .map(|&k| {
-                let r = run_point(&base, &axes, k);
+                let r = run_point(&plan, &axes, k);
                 bar.inc(1);
                 r
             })
@@ -332,15 +362,19 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
 }
 
 /// The discrete gamma bound against the other axis, when one axis is gamma and the other the
-/// environment stiffness: (x, y) points of the boundary in the map's axes.
+/// environment stiffness: (x, y) points of the boundary in the map's axes. The arm is
+/// linearised along the path once; only the force-loop model is evaluated per stiffness.
 fn analytic_boundary(base: &LoadedScenario, axes: &[Axis]) -> Vec<(f64, f64)> {
-    let is_gamma = |n: &str| n == "controller.gamma" || n == "controller.law.gamma";
-    let is_stiffness = |n: &str| n == "environment.stiffness";
-    let (gamma_axis, k_axis) = match (&axes[0].name, &axes[1].name) {
-        (a, b) if is_gamma(a) && is_stiffness(b) => (0, 1),
-        (a, b) if is_stiffness(a) && is_gamma(b) => (1, 0),
+    let is = |name: &str, t: Tunable| resolve(name) == Resolved::Param(t);
+    let (gamma_axis, k_axis) = match (axes[0].name.as_str(), axes[1].name.as_str()) {
+        (a, b) if is(a, Tunable::Gamma) && is(b, Tunable::Stiffness) => (0, 1),
+        (a, b) if is(a, Tunable::Stiffness) && is(b, Tunable::Gamma) => (1, 0),
         _ => return Vec::new(),
     };
+    let Ok(sim) = Simulation::new(base.clone()) else {
+        return Vec::new();
+    };
+    let path = PathAnalysis::new(&sim.model, &sim.params);
     let ks = &axes[k_axis].values;
     let samples: Vec<f64> = (0..=20)
         .map(|i| ks[0] + (ks[ks.len() - 1] - ks[0]) * f64::from(i) / 20.0)
@@ -348,17 +382,7 @@ fn analytic_boundary(base: &LoadedScenario, axes: &[Axis]) -> Vec<(f64, f64)> {
     samples
         .par_iter()
         .filter_map(|&k| {
-            let l = scenario::with_overrides(
-                base,
-                &[("environment.stiffness".into(), k), ("controller.gamma".into(), 0.0)],
-            )
-            .ok()?;
-            let bound = Simulation::new(l)
-                .ok()?
-                .stability()
-                .per_stiffness
-                .first()?
-                .gamma_bound_discrete?;
+            let bound = path.gamma_bound(&sim.model, &sim.params, &[k])?.gamma_max()?;
             Some(if gamma_axis == 0 { (bound, k) } else { (k, bound) })
         })
         .collect()

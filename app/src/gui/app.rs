@@ -160,21 +160,18 @@ impl ForceLabApp {
                 self.load(&path);
             }
             ui.separator();
-            let law = Law::of(&self.session.main.sim);
+            let law = self.session.law;
             egui::ComboBox::from_label("controller")
                 .selected_text(law.label())
                 .show_ui(ui, |ui| {
                     for choice in Law::CHOICES {
                         if ui.selectable_label(choice == law, choice.label()).clicked() && choice != law {
-                            match super::session::with_law(&self.session.base, choice) {
-                                Ok(loaded) => self.session.queue(Action::Load(Box::new(loaded))),
-                                Err(e) => self.session.messages.push(format!("{e:#}")),
-                            }
+                            self.session.queue(Action::SetLaw(choice));
                         }
                     }
                 })
                 .response
-                .on_hover_text("the force law; switching starts the run again from t = 0");
+                .on_hover_text("the force law; switching starts the run again from t = 0 and keeps the tuned values");
             ui.separator();
             let play_label = if self.session.playing { "pause" } else { "play" };
             if ui.button(play_label).clicked() {
@@ -203,7 +200,7 @@ impl ForceLabApp {
             }
         });
         ui.horizontal(|ui| {
-            let now = self.session.main.sim.state.time_s;
+            let now = self.session.main.sim.data.state.time_s;
             let mut t = self.cursor_s.unwrap_or(now);
             let width = (ui.available_width() - 260.0).max(100.0);
             ui.spacing_mut().slider_width = width;
@@ -219,7 +216,10 @@ impl ForceLabApp {
             if self.cursor_s.is_some() && ui.button("live").clicked() {
                 self.cursor_s = None;
             }
-            ui.label(format!("of {:.1} s", self.session.main.sim.loaded.scenario.duration_s));
+            ui.label(format!(
+                "of {:.1} s",
+                self.session.main.sim.model.loaded.scenario.duration_s
+            ));
         });
         if let Some(e) = &self.session.main.error {
             ui.colored_label(Color32::RED, format!("simulation stopped: {e}"));
@@ -263,10 +263,10 @@ impl ForceLabApp {
     fn tooltip(&self, t: Tunable) -> String {
         let (lo, hi) = t.range();
         let mut s = format!("{}: {lo}..{hi} {}", t.path(), t.unit());
-        let summary = self.stability.latest.as_ref().and_then(|a| a.summary.as_ref().ok());
+        let summary = self.stability.latest.as_ref().map(|a| &a.summary);
         match (t, summary) {
             (Tunable::Gamma, Some(st)) => {
-                let discrete = super::stability_panel::discrete_gamma_bound(st);
+                let discrete = st.gamma_bound.map_or(f64::NAN, |b| b.limit());
                 s += &format!(
                     "\nstable for gamma < {discrete:.4} (discrete, TDE + friction)\ncontinuous bound lambda b/m = {:.4}",
                     st.gamma_bound_continuous
@@ -310,7 +310,7 @@ impl ForceLabApp {
         self.slider(ui, Tunable::SensorNoise, "sensor noise", false);
         self.slider(ui, Tunable::PathSpeed, "path speed", false);
         // The control rate must divide the physics rate: offer the divisors.
-        let physics_hz = self.session.main.sim.loaded.scenario.simulation.physics_rate_hz;
+        let physics_hz = self.session.main.sim.model.loaded.scenario.simulation.physics_rate_hz;
         let current = Tunable::ControlRate.value(&self.session.main.sim).unwrap_or(1000.0);
         egui::ComboBox::from_label("control rate (Hz)")
             .selected_text(format!("{current:.0}"))
@@ -528,10 +528,10 @@ impl ForceLabApp {
             if self.frame_times_ms.len() >= n as usize {
                 let (mean, median, p95, max) =
                     crate::cli::render_cmd::stats_ms(std::mem::take(&mut self.frame_times_ms));
-                let rows = self.session.main.sim.trace.rows.len();
+                let rows = self.session.main.sim.data.trace.rows.len();
                 let text = format!(
                     "gui bench: {n} frames, {:.1} s of history ({rows} rows) plotted: mean {mean:.2} ms ({:.0} fps), median {median:.2} ms, p95 {p95:.2} ms, max {max:.2} ms per frame",
-                    self.session.main.sim.state.time_s,
+                    self.session.main.sim.data.state.time_s,
                     1000.0 / mean.max(1e-9)
                 );
                 if let Ok(mut slot) = self.bench_result.lock() {
@@ -585,7 +585,8 @@ impl ForceLabApp {
         self.keyboard(ctx);
         self.session.advance(dt, SIM_BUDGET);
         self.refresh_scene();
-        self.stability.update(&self.session.base, &self.session.overrides);
+        self.stability
+            .update(ctx, &self.session.model, &self.session.main.sim.params);
         self.automate(ctx, dt * 1e3);
         if self.session.playing || self.automation.exit_after.is_some() || self.automation.bench_frames.is_some() {
             ctx.request_repaint();
@@ -635,14 +636,14 @@ impl ForceLabApp {
             .default_size(230.0)
             .show(ui, |ui| {
                 let mut runs = vec![Series {
-                    rows: &self.session.main.sim.trace.rows,
+                    rows: &self.session.main.sim.data.trace.rows,
                     suffix: "",
                     style: LineStyle::Solid,
                     dim: false,
                 }];
                 if let Some((kind, run)) = &self.session.compare {
                     runs.push(Series {
-                        rows: &run.sim.trace.rows,
+                        rows: &run.sim.data.trace.rows,
                         suffix: match kind {
                             Law::Conventional => " (conventional)",
                             Law::NoIntegral => " (no integral)",
@@ -654,7 +655,7 @@ impl ForceLabApp {
                 }
                 if let Some(run) = &self.session.branch {
                     runs.push(Series {
-                        rows: &run.sim.trace.rows,
+                        rows: &run.sim.data.trace.rows,
                         suffix: " (branch)",
                         style: LineStyle::dotted_dense(),
                         dim: true,

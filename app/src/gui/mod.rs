@@ -24,8 +24,8 @@ pub struct GuiCommand {
     /// Scenario TOML file, or builtin:NAME (default: the crack with integral control).
     pub scenario: Option<PathBuf>,
     /// Set a scenario parameter before starting, NAME=VALUE (as `sweep --grid` names them).
-    #[arg(long = "set", value_name = "NAME=VALUE")]
-    pub set: Vec<String>,
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = crate::cli::parse_name_value)]
+    pub set: Vec<(String, f64)>,
     /// Start playing at once.
     #[arg(long)]
     pub play: bool,
@@ -70,32 +70,18 @@ pub fn initial_session(cmd: &GuiCommand) -> anyhow::Result<session::Session> {
         .scenario
         .clone()
         .unwrap_or_else(|| PathBuf::from("builtin:paper-crack-integral"));
-    let mut loaded = crate::scenarios::load(&path)?;
-    if !cmd.set.is_empty() {
-        let overrides = cmd
-            .set
-            .iter()
-            .map(|kv| {
-                let (k, v) = kv
-                    .split_once('=')
-                    .with_context(|| format!("--set {kv}: expected NAME=VALUE"))?;
-                let v: f64 = v
-                    .trim()
-                    .parse()
-                    .with_context(|| format!("--set {kv}: expected a number after '='"))?;
-                Ok((k.trim().to_string(), v))
-            })
-            .collect::<anyhow::Result<Vec<_>>>()?;
-        loaded = sim_core::scenario::with_overrides(&loaded, &overrides)?;
-    }
+    let loaded = crate::scenarios::load(&path)?;
     let mut session = session::Session::new(loaded)?;
+    // The same names as `run --set` and `sweep --grid`: run parameters become tuned values
+    // (the sliders show them), model fields rebuild the scenario.
+    session.set_overrides(&cmd.set)?;
     if let Some(secs) = cmd.prefill {
         if !(secs.is_finite() && secs >= 0.0) {
             bail!("--prefill {secs}: expected seconds >= 0");
         }
         session.playing = true;
         session.speed = 10.0;
-        while session.main.sim.state.time_s + 1e-9 < secs && !session.main.done() {
+        while session.main.sim.data.state.time_s + 1e-9 < secs && !session.main.done() {
             session.advance(0.1, Duration::from_secs(3600));
         }
         session.playing = false;

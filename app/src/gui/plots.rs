@@ -1,5 +1,6 @@
-//! Live plots (egui_plot) with a shared time cursor: desired vs measured force, force error,
-//! tip position against the real and estimated wall. Long histories are decimated to a min/max
+//! Live plots (egui_plot) with a shared time cursor: desired vs measured force, the force error
+//! with the integral term gamma S that counters it, tip position against the real and
+//! estimated wall. Long histories are decimated to a min/max
 //! pair per horizontal pixel bucket, so a minute at 1 kHz stays cheap and keeps its peaks.
 
 use egui::Color32;
@@ -55,6 +56,16 @@ const RED: Color32 = Color32::from_rgb(214, 39, 40);
 const GREEN: Color32 = Color32::from_rgb(44, 160, 44);
 const GREY: Color32 = Color32::from_rgb(110, 110, 110);
 const ORANGE: Color32 = Color32::from_rgb(255, 127, 14);
+const PURPLE: Color32 = Color32::from_rgb(148, 103, 189);
+
+/// A plotted line: its name, colour and the value it takes from a row.
+pub type PlotSeries = (&'static str, Color32, fn(&TraceRow) -> f64);
+
+/// The lines of the error plot, both in N.
+pub const ERROR_PLOT_SERIES: [PlotSeries; 2] = [
+    ("error", GREEN, |r| r.force_desired_n - r.force_n),
+    ("integral gamma S", PURPLE, |r| r.integral_n),
+];
 
 /// Draws the three plots side by side; `cursor_s` is the shared time cursor.
 pub fn plots_ui(ui: &mut egui::Ui, runs: &[Series<'_>], cursor_s: Option<f64>) {
@@ -100,16 +111,18 @@ pub fn plots_ui(ui: &mut egui::Ui, runs: &[Series<'_>], cursor_s: Option<f64>) {
             }
             cursor(p);
         });
-        plot("force error", "f_d - f (N)").show(ui, |p| {
+        plot("force error", "f_d - f, gamma S (N)").show(ui, |p| {
             for s in runs {
-                p.line(
-                    Line::new(
-                        format!("error{}", s.suffix),
-                        PlotPoints::new(decimate(s.rows, buckets, |r| r.force_desired_n - r.force_n)),
-                    )
-                    .color(colour(GREEN, s.dim))
-                    .style(s.style),
-                );
+                for (name, base, value) in ERROR_PLOT_SERIES {
+                    p.line(
+                        Line::new(
+                            format!("{name}{}", s.suffix),
+                            PlotPoints::new(decimate(s.rows, buckets, value)),
+                        )
+                        .color(colour(base, s.dim))
+                        .style(s.style),
+                    );
+                }
             }
             cursor(p);
         });
@@ -170,5 +183,17 @@ mod tests {
         assert!(d.windows(2).all(|w| w[0][0] <= w[1][0]), "time order");
         let small = rows(10);
         assert_eq!(decimate(&small, 500, |r| r.force_n).len(), 10);
+    }
+
+    #[test]
+    fn the_error_plot_shows_the_integral_term() {
+        let row = TraceRow {
+            force_desired_n: 20.0,
+            force_n: 18.5,
+            integral_n: 3.25,
+            ..TraceRow::default()
+        };
+        let values: Vec<(&str, f64)> = ERROR_PLOT_SERIES.iter().map(|(n, _, v)| (*n, v(&row))).collect();
+        assert_eq!(values, [("error", 1.5), ("integral gamma S", 3.25)]);
     }
 }

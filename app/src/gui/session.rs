@@ -8,14 +8,17 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
+use std::sync::Arc;
+
 use anyhow::Context;
+use sim_core::control::{ForceLaw, PAPER_GAMMA_PER_SAMPLE};
 use sim_core::scenario::{LoadedScenario, with_overrides};
 use sim_core::scene::SceneFrame;
-use sim_core::sim::Simulation;
+use sim_core::sim::{Params, SimModel, Simulation};
 use sim_core::tuning::{Applied, Tunable};
 
 /// Visual history rate (poses kept for the scrubber and the tip path), Hz.
-pub const HISTORY_RATE_HZ: f64 = 60.0;
+pub const HISTORY_RATE_HZ: f64 = sim_core::scene::VISUAL_RATE_HZ;
 
 /// One simulation with what the GUI keeps of it.
 pub struct Run {
@@ -42,7 +45,7 @@ impl Run {
     }
 
     fn record(&mut self) {
-        if self.sim.state.time_s + 1e-9 >= self.next_history_s {
+        if self.sim.data.state.time_s + 1e-9 >= self.next_history_s {
             self.history.push(self.sim.scene_frame());
             self.next_history_s += 1.0 / HISTORY_RATE_HZ;
         }
@@ -77,9 +80,10 @@ impl Run {
 /// A force law to run: the controller selector's choices, and the comparison run's.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Law {
-    /// The proposed law with the per-sample integral (the scenario's gamma, else the paper's 0.3).
+    /// The proposed law with the per-sample integral (the tuned gamma, else the scenario's,
+    /// else the paper's [`PAPER_GAMMA_PER_SAMPLE`]).
     Integral,
-    /// The conventional impedance controller (fixed K, no integral): the paper's baseline.
+    /// The conventional impedance controller (fixed K, no integral): the project's baseline.
     Conventional,
     /// The proposed law without the integral (gamma = 0), as in Fig. 2.
     NoIntegral,
@@ -91,12 +95,12 @@ impl Law {
     /// The controller selector's choices.
     pub const CHOICES: [Law; 3] = [Law::Integral, Law::NoIntegral, Law::Conventional];
 
-    /// The law a simulation runs.
-    pub fn of(sim: &Simulation) -> Self {
-        match sim.controller.config().law {
-            sim_core::control::ForceLaw::Conventional => Law::Conventional,
-            sim_core::control::ForceLaw::Proposed { gamma } if gamma > 0.0 => Law::Integral,
-            sim_core::control::ForceLaw::Proposed { .. } => Law::NoIntegral,
+    /// The law of a parameter set.
+    pub fn of(params: &Params) -> Self {
+        match params.control.law {
+            ForceLaw::Conventional => Law::Conventional,
+            ForceLaw::Proposed { gamma } if gamma > 0.0 => Law::Integral,
+            ForceLaw::Proposed { .. } => Law::NoIntegral,
         }
     }
 
@@ -108,6 +112,15 @@ impl Law {
             Law::NoIntegral => "proposed, no integral",
         }
     }
+
+    /// The force law, with `gamma` for the integral.
+    fn force_law(self, gamma: f64) -> ForceLaw {
+        match self {
+            Law::Integral => ForceLaw::Proposed { gamma },
+            Law::Conventional => ForceLaw::Conventional,
+            Law::NoIntegral => ForceLaw::Proposed { gamma: 0.0 },
+        }
+    }
 }
 
 /// An action queued by the UI; applied at the next step boundary.
@@ -115,6 +128,8 @@ impl Law {
 pub enum Action {
     /// Set a parameter.
     Set(Tunable, f64),
+    /// Switch the main run's force law (from t = 0, keeping every tuned value).
+    SetLaw(Law),
     /// Start again from t = 0 with the current parameters.
     Reset,
     /// One control step (while paused).
@@ -133,8 +148,12 @@ pub enum Action {
 pub struct Session {
     /// The scenario as loaded.
     pub base: LoadedScenario,
-    /// The tuned parameters (applied on top of `base` at a reset).
+    /// The model built from it (rebuilt only for a new scenario or control rate).
+    pub model: Arc<SimModel>,
+    /// The tuned parameters (kept across resets, law switches and comparisons).
     pub overrides: BTreeMap<Tunable, f64>,
+    /// The main run's force law.
+    pub law: Law,
     /// The main run.
     pub main: Run,
     /// The comparison run, in lockstep with the main one.
@@ -153,57 +172,52 @@ pub struct Session {
     pub messages: Vec<String>,
     /// Counts rebuilds of the main run (resets, loads): the scene is re-read when it changes.
     pub generation: u64,
+    /// Counts [`SimModel`] builds (a scenario load or a new control rate; never a slider move).
+    pub model_builds: u64,
     pending: Vec<Action>,
 }
 
-fn build(loaded: &LoadedScenario, overrides: &BTreeMap<Tunable, f64>) -> anyhow::Result<Simulation> {
-    let list: Vec<(String, f64)> = overrides.iter().map(|(t, v)| (t.path().to_string(), *v)).collect();
-    let tuned = with_overrides(loaded, &list)?;
-    Simulation::new(tuned).with_context(|| format!("building {}", loaded.source_name))
+/// The model of `base` at the tuned control rate.
+fn build_model(base: &LoadedScenario, overrides: &BTreeMap<Tunable, f64>) -> anyhow::Result<SimModel> {
+    let loaded = match overrides.get(&Tunable::ControlRate) {
+        Some(rate) => with_overrides(base, &[(Tunable::ControlRate.path().to_string(), *rate)])?,
+        None => base.clone(),
+    };
+    SimModel::new(loaded).with_context(|| format!("building {}", base.source_name))
 }
 
-/// The scenario text with the controller's force law replaced (the controller selector and the
-/// comparison run).
-pub fn with_law(loaded: &LoadedScenario, compare: Law) -> anyhow::Result<LoadedScenario> {
-    let mut table: toml::Table = loaded
-        .text
-        .parse()
-        .with_context(|| format!("parsing {}", loaded.source_name))?;
-    let controller = table
-        .get_mut("controller")
-        .and_then(toml::Value::as_table_mut)
-        .with_context(|| format!("{}: no [controller] table", loaded.source_name))?;
-    let scenario_gamma = match &loaded.scenario.controller.law {
-        sim_core::control::ForceLaw::Proposed { gamma } if *gamma > 0.0 => *gamma,
-        _ => 0.3,
-    };
-    let mut law = toml::Table::new();
-    match compare {
-        Law::Integral => {
-            law.insert("kind".into(), "proposed".into());
-            law.insert("gamma".into(), scenario_gamma.into());
-        }
-        Law::Conventional => {
-            law.insert("kind".into(), "conventional".into());
-        }
-        Law::NoIntegral => {
-            law.insert("kind".into(), "proposed".into());
-            law.insert("gamma".into(), 0.0.into());
+/// The parameters of a run with `law`: the scenario's, the law, then every tuned value that
+/// applies to it.
+fn params_for(model: &SimModel, overrides: &BTreeMap<Tunable, f64>, law: Law) -> anyhow::Result<Params> {
+    let mut params = model.scenario_params();
+    let gamma = overrides
+        .get(&Tunable::Gamma)
+        .copied()
+        .unwrap_or(match params.control.law {
+            ForceLaw::Proposed { gamma } if gamma > 0.0 => gamma,
+            _ => PAPER_GAMMA_PER_SAMPLE,
+        });
+    params.control.law = law.force_law(gamma);
+    for (t, v) in overrides {
+        if *t != Tunable::Gamma && t.applies_to(&params) {
+            t.set(&mut params, *v)?;
         }
     }
-    controller.insert("law".into(), toml::Value::Table(law));
-    let text = toml::to_string(&table).context("writing the comparison scenario")?;
-    let name = format!("{} ({})", loaded.source_name, compare.label());
-    Ok(sim_core::scenario::load_str(&text, &name, std::path::Path::new("."))?)
+    Ok(params)
 }
 
 impl Session {
     /// A paused session at t = 0.
     pub fn new(base: LoadedScenario) -> anyhow::Result<Self> {
-        let main = Run::new(build(&base, &BTreeMap::new())?);
+        let model = Arc::new(build_model(&base, &BTreeMap::new())?);
+        let params = model.scenario_params();
+        let law = Law::of(&params);
+        let main = Run::new(Simulation::with_params(model.clone(), params));
         Ok(Self {
             base,
+            model,
             overrides: BTreeMap::new(),
+            law,
             main,
             compare: None,
             branch: None,
@@ -213,8 +227,30 @@ impl Session {
             achieved_speed: 0.0,
             messages: Vec::new(),
             generation: 0,
+            model_builds: 1,
             pending: Vec::new(),
         })
+    }
+
+    /// Applies parameters given by name at t = 0 (`forcelab gui --set`): a run parameter
+    /// becomes a tuned value (as a slider move would make it), anything else (the control
+    /// rate, a scenario field) is written into the scenario, which is loaded anew.
+    pub fn set_overrides(&mut self, overrides: &[(String, f64)]) -> anyhow::Result<()> {
+        let (live, model_level): (Vec<_>, Vec<_>) = overrides
+            .iter()
+            .cloned()
+            .partition(|(name, _)| matches!(sim_core::tuning::resolve(name), sim_core::tuning::Resolved::Param(_)));
+        if !model_level.is_empty() {
+            let loaded = with_overrides(&self.base, &model_level)?;
+            self.load(loaded)?;
+        }
+        for (name, value) in live {
+            if let Some(t) = Tunable::from_name(&name) {
+                self.apply(Action::Set(t, value))
+                    .with_context(|| format!("--set {name}={value}"))?;
+            }
+        }
+        Ok(())
     }
 
     /// Queues an action for the next step boundary.
@@ -246,26 +282,34 @@ impl Session {
         }
     }
 
-    /// Rebuilds every run at t = 0: the main one from `base` with `overrides`, and the
-    /// comparison (with `compare`) with the same overrides except the law's own. The branch is
-    /// dropped. Nothing changes when a build fails.
-    fn rebuild(
-        &mut self,
-        base: LoadedScenario,
-        overrides: BTreeMap<Tunable, f64>,
-        compare: Option<Law>,
-    ) -> anyhow::Result<()> {
-        let main = Run::new(build(&base, &overrides)?);
+    /// Starts every run again at t = 0: the main one with `law` and the tuned values, the
+    /// comparison (with its own law) with the same tuned values. The branch is dropped. The
+    /// model is rebuilt only when the control rate differs from the model's. Nothing changes
+    /// when a build fails.
+    fn restart(&mut self, law: Law, compare: Option<Law>) -> anyhow::Result<()> {
+        let rate = self.overrides.get(&Tunable::ControlRate).copied();
+        let model = if rate.is_some_and(|r| r != self.model.control_rate_hz()) {
+            self.model_builds += 1;
+            Arc::new(build_model(&self.base, &self.overrides)?)
+        } else {
+            self.model.clone()
+        };
+        let main = Run::new(Simulation::with_params(
+            model.clone(),
+            params_for(&model, &self.overrides, law)?,
+        ));
         let compare = match compare {
-            Some(kind) => {
-                let mut shared = overrides.clone();
-                shared.remove(&Tunable::Gamma);
-                Some((kind, Run::new(build(&with_law(&base, kind)?, &shared)?)))
-            }
+            Some(kind) => Some((
+                kind,
+                Run::new(Simulation::with_params(
+                    model.clone(),
+                    params_for(&model, &self.overrides, kind)?,
+                )),
+            )),
             None => None,
         };
-        self.base = base;
-        self.overrides = overrides;
+        self.model = model;
+        self.law = law;
         self.main = main;
         self.compare = compare;
         self.branch = None;
@@ -276,7 +320,25 @@ impl Session {
     /// Starts again from t = 0 with the current scenario, parameters and comparison.
     fn reset(&mut self) -> anyhow::Result<()> {
         let compare = self.compare.as_ref().map(|(k, _)| *k);
-        self.rebuild(self.base.clone(), self.overrides.clone(), compare)
+        self.restart(self.law, compare)
+    }
+
+    /// Replaces the scenario: a new model, no tuned values.
+    fn load(&mut self, loaded: LoadedScenario) -> anyhow::Result<()> {
+        let model = Arc::new(build_model(&loaded, &BTreeMap::new())?);
+        self.model_builds += 1;
+        let compare = self.compare.as_ref().map(|(k, _)| *k);
+        let previous = (
+            std::mem::replace(&mut self.base, loaded),
+            std::mem::replace(&mut self.model, model),
+            std::mem::take(&mut self.overrides),
+        );
+        let law = Law::of(&self.model.scenario_params());
+        if let Err(e) = self.restart(law, compare) {
+            (self.base, self.model, self.overrides) = previous;
+            return Err(e);
+        }
+        Ok(())
     }
 
     /// Applies the queued actions (this is a step boundary).
@@ -292,30 +354,31 @@ impl Session {
     fn apply(&mut self, action: Action) -> anyhow::Result<()> {
         match action {
             Action::Set(t, v) => {
-                let applied = t.apply(&mut self.main.sim, v)?;
+                let applied = self.main.sim.set(t, v)?;
                 self.overrides.insert(t, v);
                 if let Some((_, run)) = self.compare.as_mut()
-                    && t.applies_to(&run.sim)
+                    && t.applies_to(&run.sim.params)
                     && t != Tunable::Gamma
                 {
-                    t.apply(&mut run.sim, v)?;
+                    run.sim.set(t, v)?;
                 }
                 if applied == Applied::NeedsRestart {
                     self.note(format!("{} changed: restarted from t = 0", t.path()));
                     self.reset()?;
                 }
             }
+            Action::SetLaw(law) => {
+                let compare = self.compare.as_ref().map(|(k, _)| *k);
+                self.restart(law, compare)?;
+            }
             Action::Reset => self.reset()?,
             Action::Step => {
                 self.step_all();
             }
-            Action::Load(loaded) => {
-                let compare = self.compare.as_ref().map(|(k, _)| *k);
-                self.rebuild(*loaded, BTreeMap::new(), compare)?;
-            }
-            Action::Compare(kind) => self.rebuild(self.base.clone(), self.overrides.clone(), kind)?,
+            Action::Load(loaded) => self.load(*loaded)?,
+            Action::Compare(kind) => self.restart(self.law, kind)?,
             Action::Branch => {
-                self.branch_time_s = self.main.sim.state.time_s;
+                self.branch_time_s = self.main.sim.data.state.time_s;
                 let mut copy = Run::new(self.main.sim.clone());
                 copy.history = self.main.history.clone();
                 copy.next_history_s = self.main.next_history_s;
@@ -346,17 +409,17 @@ impl Session {
             return;
         }
         let start = Instant::now();
-        let t0 = self.main.sim.state.time_s;
+        let t0 = self.main.sim.data.state.time_s;
         let target = t0 + wall_dt_s.clamp(0.0, 0.1) * self.speed.clamp(0.1, 10.0);
-        let half_step = 0.5 * self.main.sim.controller.dt_secs();
-        while self.main.sim.state.time_s + half_step < target && !self.main.done() {
+        let half_step = 0.5 * self.main.sim.model.controller.dt_secs;
+        while self.main.sim.data.state.time_s + half_step < target && !self.main.done() {
             self.step_all();
             // Check the clock every few steps: a step takes microseconds.
             if self.main.sim.control_steps_done().is_multiple_of(16) && start.elapsed() >= budget {
                 break;
             }
         }
-        self.achieved_speed = (self.main.sim.state.time_s - t0) / wall_dt_s.max(1e-6);
+        self.achieved_speed = (self.main.sim.data.state.time_s - t0) / wall_dt_s.max(1e-6);
         if self.main.done() {
             self.playing = false;
         }
@@ -392,15 +455,15 @@ mod tests {
         s.speed = 2.0;
         s.advance(0.05, Duration::from_secs(5));
         assert!(
-            (s.main.sim.state.time_s - 0.1).abs() < 1.5e-3,
+            (s.main.sim.data.state.time_s - 0.1).abs() < 1.5e-3,
             "{}",
-            s.main.sim.state.time_s
+            s.main.sim.data.state.time_s
         );
         assert!(s.main.history.len() >= 6);
         s.queue(Action::Set(Tunable::Gamma, 0.1));
         s.queue(Action::Reset);
         s.advance(0.0, Duration::from_millis(1));
-        assert_eq!(s.main.sim.state.time_s, 0.0);
+        assert_eq!(s.main.sim.data.state.time_s, 0.0);
         assert_eq!(
             Tunable::Gamma.value(&s.main.sim),
             Some(0.1),
@@ -408,7 +471,7 @@ mod tests {
         );
         // A tiny budget still makes progress but stops early.
         s.advance(0.1, Duration::ZERO);
-        assert!(s.main.sim.state.time_s > 0.0 && s.main.sim.state.time_s < 0.1);
+        assert!(s.main.sim.data.state.time_s > 0.0 && s.main.sim.data.state.time_s < 0.1);
     }
 
     #[test]
@@ -418,9 +481,9 @@ mod tests {
         s.playing = true;
         s.advance(0.1, Duration::from_secs(5));
         let (_, cmp) = s.compare.as_ref().unwrap();
-        assert_eq!(cmp.sim.state.time_s, s.main.sim.state.time_s);
+        assert_eq!(cmp.sim.data.state.time_s, s.main.sim.data.state.time_s);
         assert!(matches!(
-            cmp.sim.controller.config().law,
+            cmp.sim.params.control.law,
             sim_core::control::ForceLaw::Conventional
         ));
         s.queue(Action::Branch);
@@ -429,7 +492,83 @@ mod tests {
         let branch = s.branch.as_ref().unwrap();
         assert_eq!(Tunable::Gamma.value(&branch.sim), Some(0.3));
         assert_eq!(Tunable::Gamma.value(&s.main.sim), Some(0.0));
-        assert_eq!(branch.sim.state.time_s, s.main.sim.state.time_s);
+        assert_eq!(branch.sim.data.state.time_s, s.main.sim.data.state.time_s);
+    }
+
+    /// Before Params, switching the force law loaded a re-serialised scenario and dropped
+    /// every tuned value; a slider move rebuilt nothing only by luck of the code path.
+    #[test]
+    fn switching_the_law_keeps_every_tuned_value_and_sliders_never_rebuild_the_model() {
+        let mut s = session();
+        let b = Tunable::Gain(Axis::Force, Gain::B);
+        let model = Arc::clone(&s.model);
+        for (t, v) in [
+            (b, 300.0),
+            (Tunable::Gamma, 0.25),
+            (Tunable::Stiffness, 6e4),
+            (Tunable::Alpha, 1.5),
+        ] {
+            s.queue(Action::Set(t, v));
+        }
+        s.playing = true;
+        s.advance(0.05, Duration::from_secs(5));
+        assert_eq!(s.model_builds, 1, "slider moves build no model");
+        assert!(
+            Arc::ptr_eq(&model, &s.main.sim.model),
+            "the run still uses the first model"
+        );
+        s.queue(Action::SetLaw(Law::Conventional));
+        s.advance(0.0, Duration::ZERO);
+        assert_eq!(s.law, Law::Conventional);
+        assert_eq!(s.main.sim.params.control.law, sim_core::control::ForceLaw::Conventional);
+        assert_eq!(b.value(&s.main.sim), Some(300.0));
+        assert_eq!(Tunable::Stiffness.value(&s.main.sim), Some(6e4));
+        assert_eq!(Tunable::Alpha.value(&s.main.sim), Some(1.5));
+        assert_eq!(s.main.sim.time_s(), 0.0, "a law switch starts again");
+        // Back to the integral: the tuned gamma returns, not the scenario's 0.3.
+        s.queue(Action::SetLaw(Law::Integral));
+        s.queue(Action::SetLaw(Law::NoIntegral));
+        s.queue(Action::SetLaw(Law::Integral));
+        s.advance(0.0, Duration::ZERO);
+        assert_eq!(Tunable::Gamma.value(&s.main.sim), Some(0.25));
+        assert_eq!(b.value(&s.main.sim), Some(300.0));
+        assert_eq!(s.model_builds, 1, "law switches build no model");
+        assert!(Arc::ptr_eq(&model, &s.main.sim.model));
+        // The control rate is the model's: changing it builds one, and keeps the tuned values.
+        s.queue(Action::Set(Tunable::ControlRate, 2000.0));
+        s.advance(0.0, Duration::ZERO);
+        assert_eq!(s.model_builds, 2);
+        assert_eq!(s.main.sim.model.controller.dt_secs, 1.0 / 2000.0);
+        assert_eq!(b.value(&s.main.sim), Some(300.0));
+    }
+
+    /// `gui --set` takes the names of `run --set`: a run parameter becomes a tuned value, a
+    /// model field rebuilds the scenario; the trace equals `Simulation::with_overrides`'.
+    #[test]
+    fn set_overrides_give_the_trace_of_run_set() {
+        let mut s = session();
+        let set = vec![
+            ("controller.gamma".to_string(), 0.2),
+            ("controller.gains.force.b".to_string(), 350.0),
+            ("task.path.start_time_s".to_string(), 0.5),
+        ];
+        s.set_overrides(&set).unwrap();
+        assert_eq!(s.overrides.get(&Tunable::Gamma), Some(&0.2));
+        assert_eq!(s.base.scenario.task.path.start_time_s, 0.5);
+        let mut run = Simulation::with_overrides(
+            &crate::scenarios::load(std::path::Path::new("builtin:paper-crack-integral")).unwrap(),
+            &set,
+        )
+        .unwrap();
+        s.playing = true;
+        while s.main.sim.time_s() < 0.8 {
+            s.advance(0.1, Duration::from_secs(5));
+        }
+        while run.time_s() < s.main.sim.time_s() {
+            run.step().unwrap();
+        }
+        assert_eq!(run.data.trace, s.main.sim.data.trace);
+        assert!(s.set_overrides(&[("controller.gamma".into(), -1.0)]).is_err());
     }
 
     #[test]

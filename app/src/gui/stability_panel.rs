@@ -3,32 +3,23 @@
 //! along the path, and the TDE's alpha bound) and a small gamma-vs-k_e map marking the current
 //! point. Computed off the UI thread whenever the tuned parameters change.
 
-use std::collections::BTreeMap;
-use std::sync::mpsc;
+use std::sync::{Arc, mpsc};
 
 use egui::Color32;
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points, Polygon};
-use sim_core::scenario::{LoadedScenario, with_overrides};
-use sim_core::sim::{Simulation, StabilitySummary};
-use sim_core::tuning::Tunable;
+use sim_core::sim::{Params, PathAnalysis, SimModel, StabilitySummary};
+use sim_core::stability::GammaBound;
 
 /// The analysis of one parameter set.
 pub struct Analysis {
-    /// The tuned parameters it was computed for.
-    pub key: BTreeMap<Tunable, f64>,
+    /// The model it was computed for.
+    pub model: Arc<SimModel>,
+    /// The parameters it was computed for.
+    pub params: Params,
     /// The scenario's summary.
-    pub summary: Result<StabilitySummary, String>,
+    pub summary: StabilitySummary,
     /// (k_e N/m, discrete gamma bound; 0 where no gamma is stable) over a range of stiffnesses.
     pub map: Vec<(f64, f64)>,
-}
-
-/// The smallest discrete gamma bound over the scenario's stiffnesses that have one (infinite
-/// when none has).
-pub fn discrete_gamma_bound(s: &StabilitySummary) -> f64 {
-    s.per_stiffness
-        .iter()
-        .filter_map(|c| c.gamma_bound_discrete)
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// Stiffnesses of the map, N/m (log-spaced, 5e3..3e5).
@@ -36,27 +27,21 @@ pub fn map_stiffnesses() -> Vec<f64> {
     (0..9).map(|i| 5e3 * (60.0f64).powf(f64::from(i) / 8.0)).collect()
 }
 
-fn analyse(base: &LoadedScenario, key: BTreeMap<Tunable, f64>) -> Analysis {
-    let build = |extra: Option<f64>| -> Result<Simulation, String> {
-        let mut list: Vec<(String, f64)> = key.iter().map(|(t, v)| (t.path().to_string(), *v)).collect();
-        if let Some(k) = extra {
-            list.retain(|(p, _)| p != Tunable::Stiffness.path());
-            list.push((Tunable::Stiffness.path().to_string(), k));
-        }
-        let loaded = with_overrides(base, &list).map_err(|e| e.to_string())?;
-        Simulation::new(loaded).map_err(|e| e.to_string())
-    };
-    let summary = build(None).map(|s| s.stability());
+/// The summary and the map: the arm is linearised along the path once, then only the force-loop
+/// model is evaluated per stiffness (no run is built).
+fn analyse(model: Arc<SimModel>, params: Params) -> Analysis {
+    let path = PathAnalysis::new(&model, &params);
+    let summary = path.summary(&model, &params);
     let map = map_stiffnesses()
         .into_iter()
-        .filter_map(|k| {
-            let st = build(Some(k)).ok()?.stability();
-            // No bound: unstable for every gamma at this stiffness.
-            let bound = st.per_stiffness.first()?.gamma_bound_discrete.unwrap_or(0.0);
-            Some((k, bound))
-        })
+        .map(|k| (k, path.gamma_bound(&model, &params, &[k]).map_or(0.0, |b| b.limit())))
         .collect();
-    Analysis { key, summary, map }
+    Analysis {
+        model,
+        params,
+        summary,
+        map,
+    }
 }
 
 /// The panel's state: the latest analysis and the one being computed.
@@ -64,46 +49,45 @@ fn analyse(base: &LoadedScenario, key: BTreeMap<Tunable, f64>) -> Analysis {
 pub struct StabilityPanel {
     /// The latest finished analysis.
     pub latest: Option<Analysis>,
-    pending: Option<(BTreeMap<Tunable, f64>, mpsc::Receiver<Analysis>)>,
-    source: String,
+    pending: Option<(Arc<SimModel>, Params, mpsc::Receiver<Analysis>)>,
 }
 
 impl StabilityPanel {
-    /// Starts an analysis when the parameters differ from the latest one (or the scenario
-    /// changed), and picks up a finished one.
-    pub fn update(&mut self, base: &LoadedScenario, key: &BTreeMap<Tunable, f64>) {
-        if let Some((_, rx)) = &self.pending
+    /// Starts an analysis when the model or the parameters differ from the latest one, and
+    /// picks up a finished one. The thread asks `ctx` for a repaint when it is done, so that the
+    /// result shows without user input.
+    pub fn update(&mut self, ctx: &egui::Context, model: &Arc<SimModel>, params: &Params) {
+        if let Some((_, _, rx)) = &self.pending
             && let Ok(done) = rx.try_recv()
         {
             self.latest = Some(done);
             self.pending = None;
         }
-        let wanted_source = &base.source_name;
         let current = self
             .pending
             .as_ref()
-            .map(|(k, _)| k)
-            .or(self.latest.as_ref().map(|a| &a.key));
-        if current == Some(key) && &self.source == wanted_source {
+            .map(|(m, p, _)| (m, p))
+            .or(self.latest.as_ref().map(|a| (&a.model, &a.params)));
+        if current.is_some_and(|(m, p)| Arc::ptr_eq(m, model) && p == params) {
             return;
         }
         if self.pending.is_some() {
             return; // one at a time; the next update starts the newest parameters
         }
-        self.source = wanted_source.clone();
         let (tx, rx) = mpsc::channel();
-        let base = base.clone();
-        let k = key.clone();
+        let (m, p) = (model.clone(), params.clone());
+        let ctx = ctx.clone();
         std::thread::spawn(move || {
             // The receiver may be gone (the panel moved on); nothing to do then.
-            let _ = tx.send(analyse(&base, k));
+            let _ = tx.send(analyse(m, p));
+            ctx.request_repaint();
         });
-        self.pending = Some((key.clone(), rx));
+        self.pending = Some((model.clone(), params.clone(), rx));
     }
 
     /// Waits for the analysis in progress (tests and screenshots).
     pub fn wait(&mut self) {
-        if let Some((_, rx)) = self.pending.take()
+        if let Some((_, _, rx)) = self.pending.take()
             && let Ok(done) = rx.recv()
         {
             self.latest = Some(done);
@@ -120,44 +104,49 @@ impl StabilityPanel {
         if self.pending.is_some() {
             ui.weak("updating...");
         }
-        match &a.summary {
-            Err(e) => {
-                ui.colored_label(Color32::RED, e);
+        let s = &a.summary;
+        ui.label(format!(
+            "continuous: gamma < lambda b / m = {:.4}",
+            s.gamma_bound_continuous
+        ));
+        match s.gamma_bound {
+            Some(GammaBound::Bounded { gamma_max, .. }) => {
+                ui.label(format!("discrete (TDE, friction, worst pose): gamma < {gamma_max:.4}"));
             }
-            Ok(s) => {
-                ui.label(format!(
-                    "continuous: gamma < lambda b / m = {:.4}",
-                    s.gamma_bound_continuous
-                ));
-                let discrete = discrete_gamma_bound(s);
-                if discrete.is_finite() {
-                    ui.label(format!("discrete (TDE, friction, worst pose): gamma < {discrete:.4}"));
-                } else {
-                    ui.label("discrete: unstable for every gamma at some stiffness");
-                }
-                if let Some(alpha) = s.alpha {
-                    ui.label(format!(
-                        "alpha = {alpha:.3}, bound {:.3} at the start",
-                        s.alpha_bound_at_start
-                    ));
-                    if alpha >= s.alpha_bound_at_start {
-                        ui.colored_label(Color32::RED, "WARNING: alpha is beyond the TDE's stability bound");
-                    }
-                }
-                if let Some(g) = gamma {
-                    // A NaN bound counts as outside.
-                    if g.partial_cmp(&discrete) != Some(std::cmp::Ordering::Less) {
-                        ui.colored_label(
-                            Color32::RED,
-                            format!("WARNING: gamma = {g:.3} is outside the stable region (< {discrete:.3})"),
-                        );
-                    } else {
-                        ui.colored_label(
-                            Color32::DARK_GREEN,
-                            format!("gamma = {g:.3}: stable, margin {:.0} %", 100.0 * (1.0 - g / discrete)),
-                        );
-                    }
-                }
+            Some(GammaBound::UnstableWithoutIntegral { stiffness_n_per_m }) => {
+                ui.colored_label(
+                    Color32::RED,
+                    format!("discrete: unstable for every gamma at k_e = {stiffness_n_per_m:.0} N/m"),
+                );
+            }
+            None => {}
+        }
+        if let Some(alpha) = s.alpha {
+            ui.label(format!(
+                "alpha = {alpha:.3}, bound {:.3} at the start",
+                s.alpha_bound_at_start
+            ));
+            if alpha >= s.alpha_bound_at_start {
+                ui.colored_label(Color32::RED, "WARNING: alpha is beyond the TDE's stability bound");
+            }
+        }
+        if let (Some(g), Some(bound)) = (gamma, s.gamma_bound) {
+            if bound.allows(g) {
+                ui.colored_label(
+                    Color32::DARK_GREEN,
+                    format!(
+                        "gamma = {g:.3}: stable, margin {:.0} %",
+                        100.0 * (1.0 - g / bound.limit())
+                    ),
+                );
+            } else {
+                ui.colored_label(
+                    Color32::RED,
+                    format!(
+                        "WARNING: gamma = {g:.3} is outside the stable region (< {:.3})",
+                        bound.limit()
+                    ),
+                );
             }
         }
         if a.map.is_empty() {
@@ -201,19 +190,28 @@ impl StabilityPanel {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sim_core::sim::Simulation;
+    use sim_core::tuning::Tunable;
 
+    /// The map varies k_e inside the force-loop model; at a stiffness of the map, a run
+    /// built with that constant stiffness (the route the panel used to take, ten times per
+    /// slider move) has the same bound.
     #[test]
-    fn the_map_agrees_with_the_scenario_analysis_at_its_own_stiffness() {
+    fn the_map_agrees_with_a_rebuilt_scenario_at_its_own_stiffness() {
         let base = crate::scenarios::load(std::path::Path::new("builtin:paper-crack-integral")).unwrap();
-        // A constant stiffness inside the map's range: the map's point there is the summary's.
-        let key = BTreeMap::from([(Tunable::Stiffness, map_stiffnesses()[3])]);
-        let a = analyse(&base, key);
-        let s = a.summary.unwrap();
-        assert_eq!(s.per_stiffness.len(), 1);
-        let bound = s.per_stiffness[0].gamma_bound_discrete.unwrap();
-        let (k, on_map) = a.map[3];
-        assert_eq!(k, map_stiffnesses()[3]);
-        assert!((on_map - bound).abs() < 1e-9, "{on_map} vs {bound}");
+        let sim = Simulation::new(base.clone()).unwrap();
+        let a = analyse(sim.model.clone(), sim.params.clone());
         assert_eq!(a.map.len(), map_stiffnesses().len());
+        let k3 = map_stiffnesses()[3];
+        let rebuilt = Simulation::with_overrides(&base, &[(Tunable::Stiffness.path().into(), k3)]).unwrap();
+        assert!(!Arc::ptr_eq(&rebuilt.model, &sim.model));
+        let s = rebuilt.stability();
+        assert_eq!(s.per_stiffness.len(), 1);
+        let bound = s.gamma_bound.unwrap().limit();
+        let (k, on_map) = a.map[3];
+        assert_eq!(k, k3);
+        assert!((on_map - bound).abs() < 1e-12, "{on_map} vs {bound}");
+        // The summary covers the scenario's own schedule (40 and 80 kN/m).
+        assert_eq!(a.summary.per_stiffness.len(), 2);
     }
 }

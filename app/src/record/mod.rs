@@ -40,7 +40,7 @@ pub const ARROW_M_PER_N: f64 = crate::render::ARROW_M_PER_N as f64;
 /// Entity path of a body.
 fn body_path(sim: &Simulation, body: Option<usize>) -> String {
     match body {
-        Some(b) => format!("world/arm/{}", sim.plant.model.body_names[b]),
+        Some(b) => format!("world/arm/{}", sim.model.plant.model.body_names[b]),
         None => "world/arm/base".to_string(),
     }
 }
@@ -66,17 +66,18 @@ struct Setup {
 
 impl Setup {
     fn of(sim: &Simulation, frames: bool) -> Self {
-        let s = &sim.loaded.scenario;
+        let s = &sim.model.loaded.scenario;
         Self {
-            scenario_text: sim.loaded.text.clone(),
+            scenario_text: sim.model.loaded.text.clone(),
             run_info: format!(
                 "scenario: {}\nfile: {}\nseed: {}\ncontroller: {}\n",
                 s.name,
-                sim.loaded.source_name,
+                sim.model.loaded.source_name,
                 s.seed,
                 serde_json::to_string(&s.controller).unwrap_or_default()
             ),
             visuals: sim
+                .model
                 .plant
                 .model
                 .visuals
@@ -84,15 +85,14 @@ impl Setup {
                 .map(|v| (v.body, v.body_from_visual, v.visual.shape.clone(), v.visual.rgba))
                 .collect(),
             base_path: body_path(sim, None),
-            surface: sim.environment.surface.clone(),
-            body_paths: (0..sim.plant.model.dof()).map(|b| body_path(sim, Some(b))).collect(),
-            dof: sim.trace.dof,
-            tde: matches!(
-                sim.controller.config().inner_loop,
-                sim_core::control::InnerLoop::Tde { .. }
-            ),
+            surface: sim.model.environment.surface.clone(),
+            body_paths: (0..sim.model.plant.model.dof())
+                .map(|b| body_path(sim, Some(b)))
+                .collect(),
+            dof: sim.data.trace.dof,
+            tde: matches!(sim.params.control.inner_loop, sim_core::control::InnerLoop::Tde { .. }),
             frames,
-            tool_radius_m: sim.environment.tool_radius_m,
+            tool_radius_m: sim.model.environment.tool_radius_m,
             gain_names: gains(sim).into_iter().map(|(name, _)| name).collect(),
         }
     }
@@ -100,7 +100,7 @@ impl Setup {
 
 /// The controller's gains as they are now, named.
 fn gains(sim: &Simulation) -> Vec<(String, f64)> {
-    let g = &sim.controller.config().gains;
+    let g = &sim.params.control.gains;
     let mut gains = Vec::new();
     for (axis, gains_of_axis) in [("force", &g.force), ("lateral", &g.lateral), ("path", &g.path)] {
         for (name, v) in [("m", gains_of_axis.m), ("b", gains_of_axis.b), ("k", gains_of_axis.k)] {
@@ -147,7 +147,7 @@ pub fn block_schedule(expected_rows: usize) -> Option<(usize, usize)> {
 /// The trace rows `sim` will have when it finishes: those there now and one per step left.
 fn expected_rows(sim: &Simulation) -> usize {
     let steps_left = sim.control_steps_total().saturating_sub(sim.control_steps_done());
-    sim.trace.rows.len() + usize::try_from(steps_left).unwrap_or(usize::MAX)
+    sim.data.trace.rows.len() + usize::try_from(steps_left).unwrap_or(usize::MAX)
 }
 
 /// One plot's time series: its entity, the names of its scalars (given the arm's DOF), and how a
@@ -323,7 +323,7 @@ impl Recorder {
         Ok(Self {
             visual_period_s: 1.0 / visual_rate_hz,
             next_visual_s: 0.0,
-            frames: FrameLog::for_bodies(sim.plant.model.dof()),
+            frames: FrameLog::for_bodies(sim.model.plant.model.dof()),
             rows_sent: 0,
             schedule,
             next_block_at: schedule.map_or(usize::MAX, |(block, last)| block.min(last)),
@@ -352,7 +352,7 @@ impl Recorder {
     /// Keeps the arm's pose, the tip and the contact if a visual frame is due at the current
     /// time (cheap: no logging happens here).
     pub fn frame(&mut self, sim: &Simulation) {
-        let t = sim.state.time_s;
+        let t = sim.data.state.time_s;
         if t + 1e-12 < self.next_visual_s {
             return;
         }
@@ -380,7 +380,7 @@ impl Recorder {
     /// Hands the trace rows over if a block is due (cheap otherwise); the frames so far go with
     /// the last block before the end (see [`block_schedule`]).
     pub fn stream_series(&mut self, sim: &Simulation) -> anyhow::Result<()> {
-        let rows = &sim.trace.rows;
+        let rows = &sim.data.trace.rows;
         if rows.len() < self.next_block_at {
             return Ok(());
         }
@@ -423,7 +423,7 @@ impl Recorder {
     /// close the file while the caller does something else (the CSV, the plot); the returned
     /// [`Closing`] waits for it.
     pub fn close(mut self, sim: &Simulation) -> anyhow::Result<Closing> {
-        let rows = &sim.trace.rows;
+        let rows = &sim.data.trace.rows;
         self.queue_rows(rows)?;
         // The gains as they are now (a headless run keeps them constant; the GUI's export
         // writes the values at export time).
@@ -630,8 +630,13 @@ fn log_static_scene(rec: &rerun::RecordingStream, setup: &Setup) -> anyhow::Resu
     rec.log_static(
         "world/contact/point",
         &rerun::Points3D::update_fields()
-            .with_radii([0.004])
-            .with_colors([rerun::Color::from_rgb(255, 200, 0)]),
+            .with_radii([sim_core::scene::CONTACT_DOT_RADIUS_M as f32])
+            .with_colors([rerun::Color::from_unmultiplied_rgba(
+                (crate::render::CONTACT_RGBA[0] * 255.0).round() as u8,
+                (crate::render::CONTACT_RGBA[1] * 255.0).round() as u8,
+                (crate::render::CONTACT_RGBA[2] * 255.0).round() as u8,
+                255,
+            )]),
     )?;
     // Both force arrows in one entity (one chunk a frame block): measured first, desired second.
     rec.log_static(
@@ -761,6 +766,7 @@ mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
 
     use super::*;
+    use sim_core::scene::VISUAL_RATE_HZ;
 
     /// Temporal rows of `entity` in the file, and whether its footer is there (closed properly).
     fn read_back(path: &Path, entity: &str) -> (usize, bool) {
@@ -821,9 +827,9 @@ mod tests {
     #[test]
     fn a_dropped_recorder_still_closes_its_file_with_the_blocks_sent() {
         let path = scratch("dropped.rrd");
-        let mut sim = crate::cli::run_cmd::build(Path::new("builtin:paper-crack-integral")).unwrap();
+        let mut sim = crate::cli::run_cmd::build(Path::new("builtin:paper-crack-integral"), &[]).unwrap();
         let (block, _) = block_schedule(expected_rows(&sim)).unwrap();
-        let mut rec = Recorder::create(&path, RrdCompression::Off, &sim, 60.0, false).unwrap();
+        let mut rec = Recorder::create(&path, RrdCompression::Off, &sim, VISUAL_RATE_HZ, false).unwrap();
         run_for(&mut sim, &mut rec, 2 * block + 10);
         // As when a panic unwinds: no `finish`.
         drop(rec);
@@ -841,9 +847,9 @@ mod tests {
     #[test]
     fn the_frames_so_far_go_with_the_last_block() {
         let path = scratch("last-block.rrd");
-        let mut sim = crate::cli::run_cmd::build(Path::new("builtin:paper-crack-integral")).unwrap();
+        let mut sim = crate::cli::run_cmd::build(Path::new("builtin:paper-crack-integral"), &[]).unwrap();
         let (_, last) = block_schedule(expected_rows(&sim)).unwrap();
-        let mut rec = Recorder::create(&path, RrdCompression::Off, &sim, 60.0, false).unwrap();
+        let mut rec = Recorder::create(&path, RrdCompression::Off, &sim, VISUAL_RATE_HZ, false).unwrap();
         run_for(&mut sim, &mut rec, last + 40);
         let frames_kept = rec.frames.times.len();
         drop(rec);
@@ -863,13 +869,13 @@ mod tests {
     #[test]
     fn finish_writes_every_row_and_frame() {
         let path = scratch("finished.rrd");
-        let mut sim = crate::cli::run_cmd::build(Path::new("builtin:paper-crack-integral")).unwrap();
-        let mut rec = Recorder::create(&path, RrdCompression::Lz4, &sim, 60.0, false).unwrap();
+        let mut sim = crate::cli::run_cmd::build(Path::new("builtin:paper-crack-integral"), &[]).unwrap();
+        let mut rec = Recorder::create(&path, RrdCompression::Lz4, &sim, VISUAL_RATE_HZ, false).unwrap();
         run_for(&mut sim, &mut rec, 1500);
         rec.finish(&sim).unwrap();
         let (rows, closed) = read_back(&path, "/plots/force");
         assert!(closed);
-        assert_eq!(rows, sim.trace.rows.len());
+        assert_eq!(rows, sim.data.trace.rows.len());
         let (frames, _) = read_back(&path, "/world/arm/link1");
         // Frames at t = k/60 s before each of the 1500 steps (t = 0 ... 1.499 s): k = 0 ... 89.
         assert_eq!(frames, 90);
@@ -877,12 +883,12 @@ mod tests {
 
     #[test]
     fn an_unwritable_recording_fails_before_the_run() {
-        let sim = crate::cli::run_cmd::build(Path::new("builtin:paper-crack-integral")).unwrap();
+        let sim = crate::cli::run_cmd::build(Path::new("builtin:paper-crack-integral"), &[]).unwrap();
         let e = Recorder::create(
             Path::new("/nonexistent-dir/r.rrd"),
             RrdCompression::Off,
             &sim,
-            60.0,
+            VISUAL_RATE_HZ,
             false,
         )
         .err()

@@ -596,7 +596,8 @@ impl Renderer {
         );
         if let Some(c) = &view.frame.contact {
             let p = c.point_world_m.as_vec3();
-            let dot = Mat4::from_translation(p) * Mat4::from_scale(Vec3::splat(0.006));
+            let dot =
+                Mat4::from_translation(p) * Mat4::from_scale(Vec3::splat(sim_core::scene::CONTACT_DOT_RADIUS_M as f32));
             add(
                 &mut self.draws,
                 Source::Static,

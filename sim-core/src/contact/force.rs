@@ -192,7 +192,8 @@ impl ContactResult {
 pub struct Environment {
     /// The geometry.
     pub surface: Surface,
-    /// The contact law.
+    /// The contact law as the scenario gives it (a run's stiffness is its parameter, see
+    /// [`Environment::reaction`]).
     pub params: ContactParams,
     /// Radius of the tool's ball tip, m.
     pub tool_radius_m: f64,
@@ -215,13 +216,20 @@ impl Environment {
     }
 
     /// The reaction at time `t_s` on a tool ball centred at `center_world` moving at
-    /// `velocity_world`.
-    pub fn reaction(&self, t_s: f64, center_world: DVec3, velocity_world: DVec3) -> ContactResult {
+    /// `velocity_world`, for the stiffness `stiffness` (a run's parameter: the scenario's
+    /// `params.stiffness` unless the user changed it).
+    pub fn reaction(
+        &self,
+        stiffness: &StiffnessSchedule,
+        t_s: f64,
+        center_world: DVec3,
+        velocity_world: DVec3,
+    ) -> ContactResult {
         let mut out = ContactResult::default();
         self.surface
             .contacts(center_world, self.tool_radius_m, &mut out.contacts);
         for c in out.contacts.iter() {
-            let k = self.params.stiffness.stiffness_at(t_s, c.local_x_m);
+            let k = stiffness.stiffness_at(t_s, c.local_x_m);
             // Penetration rate: the ball moving against the normal deepens the contact.
             let depth_rate = -velocity_world.dot(c.normal_world);
             let normal_force = (k * c.depth_m + self.params.damping_n_s_per_m * depth_rate).max(0.0);

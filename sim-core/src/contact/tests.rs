@@ -270,7 +270,12 @@ fn point_mass_settles_at_f_over_k_and_the_switch_doubles_the_force() {
     let mut t = 0.0;
     let mut depth_before = 0.0;
     while t < 6.0 {
-        let r = env.reaction(t, DVec3::new(0.0, 0.0, z), DVec3::new(0.0, 0.0, v));
+        let r = env.reaction(
+            &env.params.stiffness,
+            t,
+            DVec3::new(0.0, 0.0, z),
+            DVec3::new(0.0, 0.0, v),
+        );
         let a = (r.force_on_robot_world.z - push) / m;
         v += dt * a;
         z += dt * v;
@@ -283,8 +288,12 @@ fn point_mass_settles_at_f_over_k_and_the_switch_doubles_the_force() {
     assert!((depth_before - push / 40_000.0).abs() < 1e-9, "{depth_before}");
     assert!((depth_after - push / 80_000.0).abs() < 1e-9, "{depth_after}");
     let fixed = DVec3::new(0.0, 0.0, R - 5e-4);
-    let f1 = env.reaction(2.999, fixed, DVec3::ZERO).normal_force_n;
-    let f2 = env.reaction(3.0, fixed, DVec3::ZERO).normal_force_n;
+    let f1 = env
+        .reaction(&env.params.stiffness, 2.999, fixed, DVec3::ZERO)
+        .normal_force_n;
+    let f2 = env
+        .reaction(&env.params.stiffness, 3.0, fixed, DVec3::ZERO)
+        .normal_force_n;
     assert!((f1 - 20.0).abs() < 1e-9 && (f2 - 40.0).abs() < 1e-9, "{f1} {f2}");
 }
 
@@ -297,12 +306,22 @@ fn contact_never_pulls_and_friction_opposes_sliding() {
         500.0,
     );
     // Leaving fast: the damper would pull; the law clamps at zero.
-    let r = env.reaction(0.0, DVec3::new(0.0, 0.0, R - 1e-4), DVec3::new(0.0, 0.0, 1.0));
+    let r = env.reaction(
+        &env.params.stiffness,
+        0.0,
+        DVec3::new(0.0, 0.0, R - 1e-4),
+        DVec3::new(0.0, 0.0, 1.0),
+    );
     assert_eq!(r.normal_force_n, 0.0);
     assert!(r.in_contact());
     env.params.friction_coefficient = 0.3;
     env.params.damping_n_s_per_m = 0.0;
-    let r = env.reaction(0.0, DVec3::new(0.0, 0.0, R - 1e-3), DVec3::new(0.2, 0.0, 0.0));
+    let r = env.reaction(
+        &env.params.stiffness,
+        0.0,
+        DVec3::new(0.0, 0.0, R - 1e-3),
+        DVec3::new(0.2, 0.0, 0.0),
+    );
     assert!((r.force_on_robot_world - DVec3::new(-3.0, 0.0, 10.0)).length() < 1e-12);
 }
 
@@ -317,7 +336,7 @@ fn region_stiffness_applies_by_local_x() {
     };
     let env = flat_env(schedule, 0.0);
     let f = |x: f64| {
-        env.reaction(0.0, DVec3::new(x, 0.0, R - 1e-3), DVec3::ZERO)
+        env.reaction(&env.params.stiffness, 0.0, DVec3::new(x, 0.0, R - 1e-3), DVec3::ZERO)
             .normal_force_n
     };
     assert!((f(0.0) - 1.0).abs() < 1e-12 && (f(0.15) - 5.0).abs() < 1e-12);
@@ -327,9 +346,11 @@ fn region_stiffness_applies_by_local_x() {
 fn sensor_is_deterministic_noisy_and_filtered() {
     let rot = glam::DMat3::from_rotation_z(0.5);
     let truth = DVec3::new(0.0, 0.0, 20.0);
-    let mut clean = ForceSensor::new(SensorParams::default(), 1, "sensor").unwrap();
+    let mut clean = ForceSensor::new(1);
     assert!(
-        (clean.sample(DVec3::new(3.0, 0.0, 0.0), &rot, 1e-3) - rot.transpose() * DVec3::new(3.0, 0.0, 0.0)).length()
+        (clean.sample(&SensorParams::default(), DVec3::new(3.0, 0.0, 0.0), &rot, 1e-3)
+            - rot.transpose() * DVec3::new(3.0, 0.0, 0.0))
+        .length()
             < 1e-15
     );
     let params = SensorParams {
@@ -337,9 +358,9 @@ fn sensor_is_deterministic_noisy_and_filtered() {
         cutoff_hz: None,
     };
     let run = |seed| {
-        let mut s = ForceSensor::new(params.clone(), seed, "sensor").unwrap();
+        let mut s = ForceSensor::new(seed);
         (0..20_000)
-            .map(|_| s.sample(truth, &glam::DMat3::IDENTITY, 1e-3).z)
+            .map(|_| s.sample(&params, truth, &glam::DMat3::IDENTITY, 1e-3).z)
             .collect::<Vec<_>>()
     };
     let a = run(9);
@@ -350,21 +371,17 @@ fn sensor_is_deterministic_noisy_and_filtered() {
     assert!((mean - 20.0).abs() < 0.02 && (std - 0.5).abs() < 0.02, "{mean} {std}");
     // First-order low-pass: 63.2 % of a step after one time constant.
     let fc = 10.0;
-    let mut lp = ForceSensor::new(
-        SensorParams {
-            noise_std_n: 0.0,
-            cutoff_hz: Some(fc),
-        },
-        1,
-        "sensor",
-    )
-    .unwrap();
-    lp.sample(DVec3::ZERO, &glam::DMat3::IDENTITY, 1e-3);
+    let lp_params = SensorParams {
+        noise_std_n: 0.0,
+        cutoff_hz: Some(fc),
+    };
+    let mut lp = ForceSensor::new(1);
+    lp.sample(&lp_params, DVec3::ZERO, &glam::DMat3::IDENTITY, 1e-3);
     let tau = 1.0 / (std::f64::consts::TAU * fc);
     let steps = (tau / 1e-3).round() as usize;
     let mut y = DVec3::ZERO;
     for _ in 0..steps {
-        y = lp.sample(truth, &glam::DMat3::IDENTITY, 1e-3);
+        y = lp.sample(&lp_params, truth, &glam::DMat3::IDENTITY, 1e-3);
     }
     let expect = 20.0 * (1.0 - (-(steps as f64) * 1e-3 / tau).exp());
     assert!((y.z - expect).abs() < 1e-9, "{} vs {expect}", y.z);

@@ -1,5 +1,5 @@
-//! The force/position controllers of the paper (NOTES.md sections 1-3), stepped at the control
-//! rate with a zero-order hold on the torque:
+//! The force/position controllers of the paper (docs/paper-notes.md, sections 1-3), stepped at
+//! the control rate with a zero-order hold on the torque:
 //!
 //! - outer loop ([`outer`]): the impedance laws in task space — the conventional impedance
 //!   (eq. 2, fixed K) and the proposed one (force-direction stiffness set to zero at contact,
@@ -8,22 +8,30 @@
 //! - inner loop ([`inner`]): joint torques from V, either by time-delay estimation (eqs. 20-25,
 //!   no robot model) or by computed torque with the nominal model.
 //!
+//! Model vs data: a [`Controller`] is constant during a run (the nominal model it believes, the
+//! tool, the task frame, the sample time, the task space); what a user tunes is
+//! [`ControlParams`], handed in at every step; what the controller remembers between steps
+//! (differences of joint angles, the previous torque, the integral, the contact detector, where
+//! the path was anchored) is [`ControllerState`].
+//!
 //! Task frame: axis 0 is the force direction (pointing INTO the surface, so the contact force
 //! `f_e = k_e (x - x_e)` is positive when pushing), axis 1 the lateral direction, axis 2 the path
 //! direction. Positions are those of the tool ball's centre.
 
 pub mod inner;
 pub mod outer;
+pub mod task_space;
 
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::{Workspace, forward_kinematics, frame_jacobian, frame_jdot_qdot, gravity_torque};
-use crate::linalg::{JointArray, JointMatrix, MAX_DOF};
+use crate::linalg::{JointArray, MAX_DOF};
 use crate::model::Model;
 
 pub use inner::InnerLoop;
 pub use outer::{AxisGains, ContactDetector, ContactDetectorParams, ForceLaw};
+pub use task_space::{TaskSpace, UnsupportedTaskSpace, orientation_error};
 
 /// Where the tool is on the arm: the ball centre and the wrist sensor's axes.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -36,53 +44,71 @@ pub struct ToolMount {
     pub body_from_sensor: DMat3,
 }
 
-/// What the controller is asked to do.
+/// The paper's integral gain, gamma = 0.3, read per sample (docs/integral-gain.md says why);
+/// what the GUI's "proposed + integral" uses when neither the user nor the scenario gives one.
+pub const PAPER_GAMMA_PER_SAMPLE: f64 = 0.3;
+
+/// The task's constant geometry: the frame, the wall estimate, the lateral line and the
+/// orientation to hold.
 #[derive(Clone, Debug, PartialEq)]
-pub struct TaskReference {
+pub struct TaskFrame {
     /// Columns: force axis (into the surface), lateral axis, path axis; world frame.
     pub world_from_task: DMat3,
     /// The controller's estimate of where the ball centre meets the wall, along the force axis, m.
     pub wall_estimate_m: f64,
-    /// Desired force, N (> 0: pushing).
-    pub force_desired_n: f64,
     /// Lateral coordinate held throughout, m.
     pub lateral_m: f64,
-    /// Path coordinate at the start, m.
-    pub path_start_m: f64,
-    /// When the motion along the path starts, s.
-    pub path_start_time_s: f64,
-    /// Speed along the path, m/s.
-    pub path_speed_m_per_s: f64,
-    /// Length of the motion, m.
-    pub path_length_m: f64,
-    /// Orientation to hold (6-DOF arms), world_from_tool.
+    /// Orientation to hold (six-joint arms), world_from_sensor.
     pub orientation_world: DMat3,
 }
 
-impl TaskReference {
-    /// Desired path coordinate, velocity and acceleration at `t_s` (constant speed).
-    pub fn path_at(&self, t_s: f64) -> (f64, f64, f64) {
-        let duration = if self.path_speed_m_per_s > 0.0 {
-            self.path_length_m / self.path_speed_m_per_s
+/// Where the motion along the path starts and how far it goes. Its speed is a parameter
+/// ([`ControlParams::path_speed_m_per_s`]); when the speed changes during a run the plan is
+/// re-anchored where the reference is ([`PathPlan::reanchor`]), so that it does not jump.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PathPlan {
+    /// Path coordinate at the start, m.
+    pub start_m: f64,
+    /// When the motion starts, s.
+    pub start_time_s: f64,
+    /// Length of the motion, m.
+    pub length_m: f64,
+}
+
+impl PathPlan {
+    /// Desired path coordinate, velocity and acceleration at `t_s` for `speed_m_per_s`.
+    pub fn at(&self, speed_m_per_s: f64, t_s: f64) -> (f64, f64, f64) {
+        let duration = if speed_m_per_s > 0.0 {
+            self.length_m / speed_m_per_s
         } else {
             0.0
         };
-        let s = (t_s - self.path_start_time_s).clamp(0.0, duration);
-        let moving = t_s >= self.path_start_time_s && t_s < self.path_start_time_s + duration;
+        let s = (t_s - self.start_time_s).clamp(0.0, duration);
+        let moving = t_s >= self.start_time_s && t_s < self.start_time_s + duration;
         (
-            self.path_start_m + self.path_speed_m_per_s * s,
-            if moving { self.path_speed_m_per_s } else { 0.0 },
+            self.start_m + speed_m_per_s * s,
+            if moving { speed_m_per_s } else { 0.0 },
             0.0,
         )
     }
 
     /// True while the reference moves along the path.
-    pub fn moving_at(&self, t_s: f64) -> bool {
-        self.path_at(t_s).1 != 0.0
+    pub fn moving_at(&self, speed_m_per_s: f64, t_s: f64) -> bool {
+        self.at(speed_m_per_s, t_s).1 != 0.0
+    }
+
+    /// Starts the rest of the path where the reference is at `t_s` (it moved at
+    /// `old_speed_m_per_s` until then), so that a new speed does not make it jump.
+    pub fn reanchor(&mut self, old_speed_m_per_s: f64, t_s: f64) {
+        let (s_now, _, _) = self.at(old_speed_m_per_s, t_s);
+        let travelled = s_now - self.start_m;
+        self.length_m = (self.length_m - travelled).max(0.0);
+        self.start_m = s_now;
+        self.start_time_s = self.start_time_s.max(t_s);
     }
 }
 
-/// Everything that defines a controller.
+/// Everything that defines a controller, as a scenario gives it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerConfig {
@@ -97,6 +123,54 @@ pub struct ControllerConfig {
     /// Contact detection.
     #[serde(default)]
     pub contact: ContactDetectorParams,
+}
+
+/// What a user may change while the controller runs (the control rate is not here: it is the
+/// controller's sample time, part of the model).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ControlParams {
+    /// The force law (and its gamma).
+    pub law: ForceLaw,
+    /// The inner loop (and its alpha).
+    pub inner_loop: InnerLoop,
+    /// Impedance gains per task axis.
+    pub gains: TaskGains,
+    /// Contact detection thresholds.
+    pub contact: ContactDetectorParams,
+    /// Desired force, N (> 0: pushing).
+    pub force_desired_n: f64,
+    /// Speed along the path, m/s.
+    pub path_speed_m_per_s: f64,
+}
+
+impl ControlParams {
+    /// The scenario's controller settings with its desired force and path speed.
+    pub fn new(config: &ControllerConfig, force_desired_n: f64, path_speed_m_per_s: f64) -> Self {
+        Self {
+            law: config.law,
+            inner_loop: config.inner_loop,
+            gains: config.gains.clone(),
+            contact: config.contact.clone(),
+            force_desired_n,
+            path_speed_m_per_s,
+        }
+    }
+
+    /// gamma of the proposed law (0 for the conventional one).
+    pub fn gamma(&self) -> f64 {
+        match self.law {
+            ForceLaw::Proposed { gamma } => gamma,
+            ForceLaw::Conventional => 0.0,
+        }
+    }
+
+    /// TDE's alpha (None with computed torque).
+    pub fn alpha(&self) -> Option<f64> {
+        match self.inner_loop {
+            InnerLoop::Tde { alpha } => Some(alpha),
+            InnerLoop::ComputedTorque => None,
+        }
+    }
 }
 
 /// Impedance gains per task axis.
@@ -134,110 +208,75 @@ pub struct ControlStep {
     pub force_n: f64,
     /// In contact according to the detector.
     pub in_contact: bool,
-    /// Ball centre, world frame, m (nominal kinematics).
-    pub tip_world: DVec3,
-    /// Ball centre in task coordinates (force, lateral, path), m.
-    pub tip_task: DVec3,
     /// Desired task position (wall estimate, lateral, path), m.
     pub desired_task: DVec3,
     /// The integral state gamma * S (N) entering the force law.
     pub integral_term_n: f64,
     /// The inner loop's estimate of the unknown dynamics w (TDE), or the nominal model's h.
     pub w_hat: JointArray,
-    /// Commanded joint acceleration, rad/s^2.
-    pub qdd_command: JointArray,
 }
 
-/// A running controller: configuration, nominal model and the history it needs.
+/// The constant part of a controller: the model it believes, where the tool is, the task and
+/// the sample time.
 #[derive(Clone, Debug)]
 pub struct Controller {
-    config: ControllerConfig,
-    nominal: Model,
+    /// The nominal model.
+    pub nominal: Model,
+    /// The tool on the arm.
+    pub tool: ToolMount,
+    /// The task's geometry.
+    pub frame: TaskFrame,
+    /// The task space (from the joint count).
+    pub task_space: TaskSpace,
+    /// Control period lambda, s.
+    pub dt_secs: f64,
+}
+
+/// What a controller remembers between steps.
+#[derive(Clone, Debug)]
+pub struct ControllerState {
     ws: Workspace,
-    tool: ToolMount,
-    reference: TaskReference,
     detector: ContactDetector,
     integral_sum_n: f64,
-    dt_secs: f64,
     q_prev: JointArray,
     q_prev2: JointArray,
     tau_prev: JointArray,
     steps: u64,
+    /// Where the path motion is anchored (moves when the path speed changes).
+    pub path: PathPlan,
 }
 
 impl Controller {
-    /// A controller for `nominal` (the model it believes), starting at rest at `q0`.
-    pub fn new(
-        config: ControllerConfig,
-        nominal: Model,
-        tool: ToolMount,
-        reference: TaskReference,
-        q0: &[f64],
-    ) -> Self {
-        let mut ws = Workspace::new(&nominal);
-        // Bumpless start: the first "previous torque" holds the nominal arm against gravity.
-        let tau_prev = gravity_torque(&nominal, &mut ws, q0);
+    /// The controller's memory at rest at `q0`, before its first step.
+    pub fn initial_state(&self, q0: &[f64], path: PathPlan) -> ControllerState {
+        let mut ws = Workspace::new(&self.nominal);
+        // Bumpless start: the first "previous torque" holds the nominal arm against gravity
+        // (docs/paper-notes.md: the paper does not say what TDE starts from).
+        let tau_prev = gravity_torque(&self.nominal, &mut ws, q0);
         let mut q = [0.0; MAX_DOF];
         q[..q0.len()].copy_from_slice(q0);
-        let detector = ContactDetector::new(config.contact.clone());
-        let dt_secs = 1.0 / config.control_rate_hz;
-        Self {
-            config,
-            nominal,
+        ControllerState {
             ws,
-            tool,
-            reference,
-            detector,
+            detector: ContactDetector::default(),
             integral_sum_n: 0.0,
-            dt_secs,
             q_prev: q,
             q_prev2: q,
             tau_prev,
             steps: 0,
+            path,
         }
-    }
-
-    /// The configuration.
-    pub fn config(&self) -> &ControllerConfig {
-        &self.config
-    }
-
-    /// The task.
-    pub fn reference(&self) -> &TaskReference {
-        &self.reference
-    }
-
-    /// The reference, to change it between steps (the GUI's f_d and path speed).
-    pub(crate) fn reference_mut(&mut self) -> &mut TaskReference {
-        &mut self.reference
-    }
-
-    /// Control period, s.
-    pub fn dt_secs(&self) -> f64 {
-        self.dt_secs
-    }
-
-    /// Replaces the gains and law parameters (applied from the next step; the state is kept).
-    pub fn set_config(&mut self, config: ControllerConfig) {
-        self.detector.set_params(config.contact.clone());
-        self.config = config;
-    }
-
-    /// World position and velocity of the ball centre and the sensor axes, from measured q
-    /// and an estimated qd (nominal kinematics equal the true ones: payload and friction do
-    /// not move frames).
-    fn kinematics(&mut self, q: &[f64], qd: &[f64]) -> (DVec3, DVec3, DMat3, crate::dynamics::FrameJacobian) {
-        forward_kinematics(&self.nominal, &mut self.ws, q);
-        let x = self.ws.world_from_body[self.tool.body];
-        let tip = x.transform_point(self.tool.ball_centre_in_body);
-        let jac = frame_jacobian(&self.nominal, &self.ws, self.tool.body, self.tool.ball_centre_in_body);
-        let (v, _) = jac.velocity(qd, self.nominal.dof());
-        (tip, v, x.rotation * self.tool.body_from_sensor, jac)
     }
 
     /// One control step at `time_s` from measured joint angles and the sensor's force reading
     /// (force on the tool, sensor axes).
-    pub fn step(&mut self, time_s: f64, q: &[f64], force_sensor: DVec3) -> Result<ControlStep, ControlError> {
+    pub fn step(
+        &self,
+        params: &ControlParams,
+        st: &mut ControllerState,
+        time_s: f64,
+        q: &[f64],
+        force_sensor: DVec3,
+    ) -> Result<ControlStep, ControlError> {
         let n = self.nominal.dof();
         let dt = self.dt_secs;
         // Joint rates and the previous sample's acceleration by differences, as a real
@@ -245,104 +284,200 @@ impl Controller {
         let mut qd = [0.0; MAX_DOF];
         let mut qdd_prev = [0.0; MAX_DOF];
         for i in 0..n {
-            if self.steps >= 1 {
-                qd[i] = (q[i] - self.q_prev[i]) / dt;
+            if st.steps >= 1 {
+                qd[i] = (q[i] - st.q_prev[i]) / dt;
             }
-            if self.steps >= 2 {
-                qdd_prev[i] = (q[i] - 2.0 * self.q_prev[i] + self.q_prev2[i]) / (dt * dt);
+            if st.steps >= 2 {
+                qdd_prev[i] = (q[i] - 2.0 * st.q_prev[i] + st.q_prev2[i]) / (dt * dt);
             }
         }
-        let (tip, tip_vel, world_from_sensor, jac) = self.kinematics(q, &qd);
-        let t = self.reference.world_from_task;
+        // Kinematics from measured q and the estimated qd (nominal kinematics equal the true
+        // ones: payload and friction do not move frames).
+        forward_kinematics(&self.nominal, &mut st.ws, q);
+        let body_pose = st.ws.world_from_body[self.tool.body];
+        let tip = body_pose.transform_point(self.tool.ball_centre_in_body);
+        let world_from_sensor = body_pose.rotation * self.tool.body_from_sensor;
+        let jac = frame_jacobian(&self.nominal, &st.ws, self.tool.body, self.tool.ball_centre_in_body);
+        let (tip_vel, omega) = jac.velocity(&qd, n);
+        let frame = &self.frame;
+        let t = frame.world_from_task;
         let x = t.mul_transpose_vec3(tip);
         let xd = t.mul_transpose_vec3(tip_vel);
         let force_world = world_from_sensor * force_sensor;
         // The force the environment exerts on the tool points out of the surface, against the
         // force axis: pushing gives a positive f_e.
         let f_e = -t.x_axis.dot(force_world);
-        let in_contact = self.detector.update(f_e, dt);
+        let in_contact = st.detector.update(&params.contact, f_e, dt);
 
         // Outer loop: desired task acceleration.
-        let g = &self.config.gains;
-        let r = &self.reference;
-        let (path_d, path_v, path_a) = r.path_at(time_s);
-        let v_force = self.config.law.force_acceleration(
+        let g = &params.gains;
+        let (path_d, path_v, path_a) = st.path.at(params.path_speed_m_per_s, time_s);
+        let v_force = params.law.force_acceleration(
             &g.force,
             in_contact,
-            r.force_desired_n,
+            params.force_desired_n,
             f_e,
-            r.wall_estimate_m - x.x,
+            frame.wall_estimate_m - x.x,
             -xd.x,
-            &mut self.integral_sum_n,
+            &mut st.integral_sum_n,
         );
-        let v_lateral = outer::position_acceleration(&g.lateral, r.lateral_m, 0.0, 0.0, x.y, xd.y);
+        let v_lateral = outer::position_acceleration(&g.lateral, frame.lateral_m, 0.0, 0.0, x.y, xd.y);
         let v_path = outer::position_acceleration(&g.path, path_d, path_v, path_a, x.z, xd.z);
         let v_world = t * DVec3::new(v_force, v_lateral, v_path);
 
         // Joint acceleration command qdd = J^-1 (V - Jdot qdot).
         let (jdot_lin, jdot_ang) = frame_jdot_qdot(
             &self.nominal,
-            &mut self.ws,
+            &mut st.ws,
             q,
             &qd,
             self.tool.body,
             self.tool.ball_centre_in_body,
         );
         let mut rhs = [0.0; MAX_DOF];
-        let mut jm = JointMatrix::zeros(n);
-        let a_lin = v_world - jdot_lin;
-        if n == 3 {
-            for c in 0..3 {
-                for row in 0..3 {
-                    jm.set(row, c, jac.linear[c][row]);
-                }
-            }
-            rhs[..3].copy_from_slice(&a_lin.to_array());
-        } else {
-            // Six joints: hold the orientation with a rotational impedance.
+        rhs[..3].copy_from_slice(&(v_world - jdot_lin).to_array());
+        if self.task_space == TaskSpace::Pose6 {
+            // Hold the orientation with a rotational impedance.
             let rot_gains = g.rotation.unwrap_or(AxisGains { m: 1.0, b: 0.0, k: 0.0 });
-            let r_now = self.ws.world_from_body[self.tool.body].rotation * self.tool.body_from_sensor;
-            let err = DQuat::from_mat3(&(r.orientation_world * r_now.transpose())).normalize();
-            let err = if err.w < 0.0 { -err } else { err };
-            let e_rot = err.to_scaled_axis();
-            let (_, omega) = jac.velocity(&qd, n);
+            // The pose frame_jdot_qdot left in the workspace (its own product of the joint
+            // transforms; kept so that traces stay bit-identical to earlier versions).
+            let r_now = st.ws.world_from_body[self.tool.body].rotation * self.tool.body_from_sensor;
+            let e_rot = orientation_error(&frame.orientation_world, &r_now);
             let a_ang = (e_rot * rot_gains.k - omega * rot_gains.b) / rot_gains.m - jdot_ang;
-            for c in 0..n {
-                for row in 0..3 {
-                    jm.set(row, c, jac.linear[c][row]);
-                    jm.set(row + 3, c, jac.angular[c][row]);
-                }
-            }
-            rhs[..3].copy_from_slice(&a_lin.to_array());
             rhs[3..6].copy_from_slice(&a_ang.to_array());
         }
+        let jm = self.task_space.task_jacobian(&jac);
         if jm.solve_in_place(&mut rhs[..n]).is_none() {
             return Err(ControlError::SingularJacobian { time_s });
         }
         let qdd_cmd = rhs;
 
         // Inner loop: torques.
-        let (tau, w_hat) = match self.config.inner_loop {
-            InnerLoop::Tde { alpha } => inner::tde(alpha, &qdd_cmd, &self.tau_prev, &qdd_prev, n),
+        let (tau, w_hat) = match params.inner_loop {
+            InnerLoop::Tde { alpha } => inner::tde(alpha, &qdd_cmd, &st.tau_prev, &qdd_prev, n),
             InnerLoop::ComputedTorque => {
-                let f_on_tool = force_world;
-                inner::computed_torque(&self.nominal, &mut self.ws, q, &qd, &qdd_cmd, &jac, f_on_tool)
+                inner::computed_torque(&self.nominal, &mut st.ws, q, &qd, &qdd_cmd, &jac, force_world)
             }
         };
-        self.q_prev2 = self.q_prev;
-        self.q_prev[..n].copy_from_slice(&q[..n]);
-        self.tau_prev = tau;
-        self.steps += 1;
+        st.q_prev2 = st.q_prev;
+        st.q_prev[..n].copy_from_slice(&q[..n]);
+        st.tau_prev = tau;
+        st.steps += 1;
         Ok(ControlStep {
             tau,
             force_n: f_e,
             in_contact,
-            tip_world: tip,
-            tip_task: x,
-            desired_task: DVec3::new(r.wall_estimate_m, r.lateral_m, path_d),
-            integral_term_n: self.config.law.integral_term(self.integral_sum_n),
+            desired_task: DVec3::new(frame.wall_estimate_m, frame.lateral_m, path_d),
+            integral_term_n: params.law.integral_term(st.integral_sum_n),
             w_hat,
-            qdd_command: qdd_cmd,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::load_str;
+    use crate::sim::SimModel;
+
+    /// The crack scenario's controller driving a fake plant: joint-space `alpha qdd = tau - w`
+    /// with a constant unknown `w`, integrated exactly over each period with the torque held.
+    /// TDE must learn w, and the outer loop must settle the tip where eqs. 7 and 22 put it.
+    #[test]
+    fn controller_on_a_fake_plant_learns_w_and_settles_where_the_impedance_says() {
+        let text = include_str!("../../../assets/scenarios/paper-crack-integral.toml");
+        let model = SimModel::new(load_str(text, "crack.toml", std::path::Path::new(".")).unwrap()).unwrap();
+        let c = &model.controller;
+        let mut params = model.scenario_params();
+        params.control.path_speed_m_per_s = 0.0; // hold the start point
+        // Critically damped axes (the paper's b = 440, k = 300 leave a slow pole at -0.7 1/s).
+        for g in [
+            &mut params.control.gains.force,
+            &mut params.control.gains.lateral,
+            &mut params.control.gains.path,
+        ] {
+            *g = AxisGains {
+                m: 1.0,
+                b: 40.0,
+                k: 400.0,
+            };
+        }
+        let alpha = params.control.alpha().unwrap();
+        let n = c.nominal.dof();
+        let w = [3.0, -20.0, 7.0];
+        let mut q = model.q0;
+        let mut qd = [0.0; MAX_DOF];
+        let mut st = c.initial_state(&q[..n], model.path);
+        let dt = c.dt_secs;
+        let mut last = ControlStep::default();
+        for k in 0..4000 {
+            last = c
+                .step(&params.control, &mut st, k as f64 * dt, &q[..n], DVec3::ZERO)
+                .unwrap();
+            for i in 0..n {
+                let a = (last.tau[i] - w[i]) / alpha;
+                q[i] += qd[i] * dt + 0.5 * a * dt * dt;
+                qd[i] += a * dt;
+            }
+        }
+        for i in 0..n {
+            assert!(
+                (last.w_hat[i] - w[i]).abs() < 1e-6 * w[i].abs().max(1.0),
+                "joint {i}: w_hat {} vs {}",
+                last.w_hat[i],
+                w[i]
+            );
+        }
+        assert!(!last.in_contact && last.integral_term_n == 0.0);
+        let mut ws = Workspace::new(&c.nominal);
+        forward_kinematics(&c.nominal, &mut ws, &q[..n]);
+        let tip = ws.world_from_body[c.tool.body].transform_point(c.tool.ball_centre_in_body);
+        let x = c.frame.world_from_task.mul_transpose_vec3(tip);
+        // Free space, eq. 7: m e2'' + b e2' + k e2 = -f_d settles at e2 = -f_d / k.
+        let g = &params.control.gains;
+        let e2 = c.frame.wall_estimate_m - x.x;
+        assert!(
+            (e2 + params.control.force_desired_n / g.force.k).abs() < 1e-7,
+            "e2 {e2}"
+        );
+        assert!((x.y - c.frame.lateral_m).abs() < 1e-9, "lateral {}", x.y);
+        assert!((x.z - model.path.start_m).abs() < 1e-9, "path {}", x.z);
+    }
+
+    /// In contact the proposed law drops k and integrates eps once per step; the detector
+    /// needs the on-threshold.
+    #[test]
+    fn contact_switches_the_law_and_the_integral_grows_by_eps_per_step() {
+        let text = include_str!("../../../assets/scenarios/paper-crack-integral.toml");
+        let model = SimModel::new(load_str(text, "crack.toml", std::path::Path::new(".")).unwrap()).unwrap();
+        let c = &model.controller;
+        let params = model.scenario_params();
+        let n = c.nominal.dof();
+        let mut st = c.initial_state(&model.q0[..n], model.path);
+        // The sensor reads the force ON the tool: pushing into the wall (+u) gives -u.
+        let world_from_sensor = {
+            let mut ws = Workspace::new(&c.nominal);
+            forward_kinematics(&c.nominal, &mut ws, &model.q0[..n]);
+            ws.world_from_body[c.tool.body].rotation * c.tool.body_from_sensor
+        };
+        let reading = |f: f64| world_from_sensor.transpose() * (-c.frame.world_from_task.x_axis * f);
+        let q = &model.q0[..n];
+        let s0 = c.step(&params.control, &mut st, 0.0, q, reading(0.5)).unwrap();
+        assert!(!s0.in_contact && (s0.force_n - 0.5).abs() < 1e-12);
+        let s1 = c.step(&params.control, &mut st, 0.001, q, reading(15.0)).unwrap();
+        assert!(s1.in_contact);
+        let s2 = c.step(&params.control, &mut st, 0.002, q, reading(15.0)).unwrap();
+        let gamma = params.control.gamma();
+        let eps = params.control.force_desired_n - 15.0;
+        assert!(
+            (s1.integral_term_n - gamma * eps).abs() < 1e-9,
+            "{}",
+            s1.integral_term_n
+        );
+        assert!(
+            (s2.integral_term_n - 2.0 * gamma * eps).abs() < 1e-9,
+            "{}",
+            s2.integral_term_n
+        );
     }
 }

@@ -109,41 +109,28 @@ impl Default for ContactDetectorParams {
 
 /// The detector's state: in contact once the force reaches `on_threshold_n`; out of contact
 /// again once it has stayed below `off_threshold_n` for `off_time_s` (a bounce shorter than
-/// that keeps the contact law, so the integral and k = 0 do not chatter).
-#[derive(Clone, Debug, PartialEq)]
+/// that keeps the contact law, so the integral and k = 0 do not chatter). The thresholds are
+/// parameters ([`ContactDetectorParams`]), handed in at every update, so that a change of them
+/// takes effect at the next step without touching this state.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct ContactDetector {
-    params: ContactDetectorParams,
     in_contact: bool,
     below_for_s: f64,
 }
 
 impl ContactDetector {
-    /// Starts out of contact.
-    pub fn new(params: ContactDetectorParams) -> Self {
-        Self {
-            params,
-            in_contact: false,
-            below_for_s: 0.0,
-        }
-    }
-
-    /// New thresholds; the state is kept.
-    pub fn set_params(&mut self, params: ContactDetectorParams) {
-        self.params = params;
-    }
-
     /// Feeds one sample; returns the contact state.
-    pub fn update(&mut self, force_n: f64, dt_secs: f64) -> bool {
+    pub fn update(&mut self, params: &ContactDetectorParams, force_n: f64, dt_secs: f64) -> bool {
         if self.in_contact {
-            if force_n < self.params.off_threshold_n {
+            if force_n < params.off_threshold_n {
                 self.below_for_s += dt_secs;
-                if self.below_for_s >= self.params.off_time_s - 1e-12 {
+                if self.below_for_s >= params.off_time_s - 1e-12 {
                     self.in_contact = false;
                 }
             } else {
                 self.below_for_s = 0.0;
             }
-        } else if force_n >= self.params.on_threshold_n {
+        } else if force_n >= params.on_threshold_n {
             self.in_contact = true;
             self.below_for_s = 0.0;
         }
@@ -157,20 +144,21 @@ mod tests {
 
     #[test]
     fn detector_has_hysteresis_and_a_release_time() {
-        let mut d = ContactDetector::new(ContactDetectorParams {
+        let p = ContactDetectorParams {
             on_threshold_n: 1.0,
             off_threshold_n: 0.2,
             off_time_s: 0.003,
-        });
-        assert!(!d.update(0.9, 0.001));
-        assert!(d.update(1.0, 0.001));
-        assert!(d.update(0.5, 0.001)); // between thresholds: stays
-        assert!(d.update(0.1, 0.001));
-        assert!(d.update(0.1, 0.001));
-        assert!(d.update(0.3, 0.001)); // back above off: the timer resets
-        assert!(d.update(0.1, 0.001));
-        assert!(d.update(0.1, 0.001));
-        assert!(!d.update(0.1, 0.001)); // 3 ms below: lost
+        };
+        let mut d = ContactDetector::default();
+        assert!(!d.update(&p, 0.9, 0.001));
+        assert!(d.update(&p, 1.0, 0.001));
+        assert!(d.update(&p, 0.5, 0.001)); // between thresholds: stays
+        assert!(d.update(&p, 0.1, 0.001));
+        assert!(d.update(&p, 0.1, 0.001));
+        assert!(d.update(&p, 0.3, 0.001)); // back above off: the timer resets
+        assert!(d.update(&p, 0.1, 0.001));
+        assert!(d.update(&p, 0.1, 0.001));
+        assert!(!d.update(&p, 0.1, 0.001)); // 3 ms below: lost
     }
 
     #[test]

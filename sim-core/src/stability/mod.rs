@@ -14,6 +14,12 @@
 //!    a_{k-2})`; stable iff every eigenvalue of the 6x6 transition matrix lies inside the unit
 //!    circle. The gamma bound is found by bisection on the spectral radius.
 
+pub mod gamma_bound;
+pub mod linearise;
+
+pub use gamma_bound::GammaBound;
+pub use linearise::{ForceAxisLinearisation, linearise};
+
 use crate::linalg::JointMatrix;
 
 /// A complex number (for polynomial roots).

@@ -1,0 +1,275 @@
+//! The stability analysis of a scenario with its parameters, `(&SimModel, &Params)`: the arm
+//! linearised at poses along the path (by IK from the start pose, once), then the force-loop
+//! model at each pose and stiffness. Changing k_e, gamma or the gains re-runs only the force-loop
+//! model ([`PathAnalysis::gamma_bound`]); no run is rebuilt.
+
+use glam::DVec3;
+use serde::Serialize;
+
+use super::{Params, SimModel};
+use crate::control::{ForceLaw, PathPlan};
+use crate::linalg::JointArray;
+use crate::stability::{ForceAxisLinearisation, ForceLoop, GammaBound, InnerModel, linearise};
+
+/// Poses along the path that the analysis linearises at.
+pub const ANALYSIS_POSES: usize = 11;
+
+/// Stability facts of a scenario with its parameters.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StabilitySummary {
+    /// Control period lambda, s.
+    pub dt_secs: f64,
+    /// Force-axis target inertia and damping.
+    pub m: f64,
+    /// Force-axis damping.
+    pub b: f64,
+    /// The per-sample integral gain (0 when none).
+    pub gamma: f64,
+    /// Continuous-time bound on gamma, `lambda b / m`.
+    pub gamma_bound_continuous: f64,
+    /// The discrete bound over the stiffness schedule at the worst pose (the one rule,
+    /// [`GammaBound`]).
+    pub gamma_bound: Option<GammaBound>,
+    /// Per environment stiffness of the schedule at the worst pose: (k_e, discrete bound on
+    /// gamma, discrete spectral radius at the scenario's gamma).
+    pub per_stiffness: Vec<StiffnessCase>,
+    /// TDE alpha (None with computed torque).
+    pub alpha: Option<f64>,
+    /// The smallest 2 lambda_min of the true inertia along the path (TDE's bound on alpha).
+    pub alpha_bound_at_start: f64,
+    /// Effective inertia along the force axis at the worst pose, `1 / (u^T J D^-1 J^T u)`, kg.
+    pub effective_inertia_kg: f64,
+    /// TDE's alpha seen along the force axis, `alpha |J^-1 u|^2`, kg (None with computed torque).
+    pub alpha_task_kg: Option<f64>,
+    /// The inner-loop model used for the discrete bounds.
+    pub inner_model: InnerModel,
+    /// Joint speeds of the path motion at the analysed pose, rad/s (for the friction
+    /// linearisation).
+    pub joint_path_speed_rad_per_s: Vec<f64>,
+    /// Where along the path this (worst) pose lies, m from the start.
+    pub path_position_m: f64,
+    /// The analysis at every sampled pose along the path.
+    pub along_path: Vec<PathSample>,
+}
+
+/// The force loop at one pose along the path.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PathSample {
+    /// Distance along the path, m.
+    pub path_position_m: f64,
+    /// Smallest discrete gamma bound over the stiffness schedule (None: unstable without it).
+    pub gamma_bound_discrete: Option<f64>,
+    /// 2 lambda_min of the true inertia, kg m^2.
+    pub alpha_bound: f64,
+    /// Linearised joint friction along the force axis, N s/m.
+    pub friction_damping_n_s_per_m: f64,
+}
+
+/// The discrete force loop at one environment stiffness.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StiffnessCase {
+    /// k_e, N/m.
+    pub stiffness_n_per_m: f64,
+    /// Discrete bound on gamma (None: unstable even without the integral).
+    pub gamma_bound_discrete: Option<f64>,
+    /// Spectral radius of the discrete loop at the scenario's gamma.
+    pub spectral_radius: f64,
+    /// Continuous characteristic polynomial m s^3 + b s^2 + k_e s + k_e gamma / lambda.
+    pub continuous_polynomial: [f64; 4],
+    /// Its roots, 1/s.
+    pub continuous_poles: Vec<crate::stability::Complex>,
+}
+
+/// Poses along the desired path with the ball centre touching the true surface, by IK from
+/// `seed`: (distance along the path m, joint angles). Stops early if IK fails.
+pub fn path_poses(model: &SimModel, path: &PathPlan, seed: &JointArray, samples: usize) -> Vec<(f64, JointArray)> {
+    let frame = &model.controller.frame;
+    let tool = model.tool();
+    let plant_model = &model.plant.model;
+    let n = plant_model.dof();
+    let mut ws = crate::dynamics::Workspace::new(plant_model);
+    let mut q = *seed;
+    let mut out = Vec::new();
+    crate::dynamics::forward_kinematics(plant_model, &mut ws, &q);
+    let orientation = ws.world_from_body[tool.body].rotation;
+    let count = samples.max(2);
+    for k in 0..count {
+        let s = path.length_m * k as f64 / (count - 1) as f64;
+        let nominal = frame.world_from_task * DVec3::new(0.0, frame.lateral_m, path.start_m + s);
+        // A point well outside the surface along the force axis, projected onto it.
+        let on_surface = model
+            .environment
+            .surface
+            .surface_point_under(nominal + frame.world_from_task.x_axis * 10.0);
+        let target = on_surface - frame.world_from_task.x_axis * model.environment.tool_radius_m;
+        match crate::ik::solve(
+            plant_model,
+            tool.body,
+            tool.ball_centre_in_body,
+            target,
+            Some(orientation),
+            &q[..n],
+        ) {
+            Ok(sol) => {
+                q = sol;
+                out.push((s, q));
+            }
+            Err(_) => break,
+        }
+    }
+    out
+}
+
+/// The arm linearised at poses along the scenario's path (from its start pose).
+#[derive(Clone, Debug)]
+pub struct PathAnalysis {
+    /// (distance along the path m, the linearisation there).
+    pub poses: Vec<(f64, ForceAxisLinearisation)>,
+}
+
+impl PathAnalysis {
+    /// Linearises at [`ANALYSIS_POSES`] poses along the path (at the start pose alone when IK
+    /// finds none). The friction linearisation depends on the path speed in `params`.
+    pub fn new(model: &SimModel, params: &Params) -> Self {
+        let mut poses = path_poses(model, &model.path, &model.q0, ANALYSIS_POSES);
+        if poses.is_empty() {
+            poses.push((0.0, model.q0));
+        }
+        let u = model.controller.frame.world_from_task.x_axis;
+        let path_velocity = path_direction(model, u) * params.control.path_speed_m_per_s;
+        let task_space = model.controller.task_space;
+        let poses = poses
+            .into_iter()
+            .map(|(s, q)| {
+                (
+                    s,
+                    linearise(&model.plant, task_space, model.tool(), &q, u, path_velocity),
+                )
+            })
+            .collect();
+        Self { poses }
+    }
+
+    fn force_loop(model: &SimModel, params: &Params, inner: InnerModel, k_e: f64) -> ForceLoop {
+        let g = &params.control.gains.force;
+        ForceLoop {
+            m: g.m,
+            b: g.b,
+            stiffness_n_per_m: k_e,
+            gamma: params.control.gamma(),
+            dt_secs: model.controller.dt_secs,
+            inner,
+        }
+    }
+
+    /// The discrete gamma bound over `stiffnesses` at the worst pose (None: no stiffness).
+    pub fn gamma_bound(&self, model: &SimModel, params: &Params, stiffnesses: &[f64]) -> Option<GammaBound> {
+        let alpha = params.control.alpha();
+        GammaBound::over(self.poses.iter().flat_map(|(_, lin)| {
+            let inner = lin.inner_model(alpha);
+            stiffnesses
+                .iter()
+                .map(move |&k| (k, Self::force_loop(model, params, inner, k).discrete_gamma_bound()))
+        }))
+    }
+
+    /// The summary over the parameters' stiffness schedule.
+    pub fn summary(&self, model: &SimModel, params: &Params) -> StabilitySummary {
+        let stiffnesses = params.stiffness_values();
+        let alpha = params.control.alpha();
+        let g = &params.control.gains.force;
+        let dt = model.controller.dt_secs;
+        let mut along = Vec::new();
+        // (limit, pose index, cases, bound) of the worst pose so far.
+        let mut worst: Option<(f64, usize, Vec<StiffnessCase>, Option<GammaBound>)> = None;
+        for (i, (s, lin)) in self.poses.iter().enumerate() {
+            let inner = lin.inner_model(alpha);
+            let cases: Vec<StiffnessCase> = stiffnesses
+                .iter()
+                .map(|&k_e| {
+                    let fl = Self::force_loop(model, params, inner, k_e);
+                    StiffnessCase {
+                        stiffness_n_per_m: k_e,
+                        gamma_bound_discrete: fl.discrete_gamma_bound(),
+                        spectral_radius: fl.spectral_radius(),
+                        continuous_polynomial: fl.continuous_polynomial(),
+                        continuous_poles: crate::stability::polynomial_roots(&fl.continuous_polynomial()),
+                    }
+                })
+                .collect();
+            let bound = GammaBound::over(cases.iter().map(|c| (c.stiffness_n_per_m, c.gamma_bound_discrete)));
+            along.push(PathSample {
+                path_position_m: *s,
+                gamma_bound_discrete: bound.and_then(|b| b.gamma_max()),
+                alpha_bound: lin.alpha_bound,
+                friction_damping_n_s_per_m: lin.friction_damping_n_s_per_m,
+            });
+            let limit = bound.map_or(f64::INFINITY, |b| b.limit());
+            if worst.as_ref().is_none_or(|w| limit < w.0) {
+                worst = Some((limit, i, cases, bound));
+            }
+        }
+        let (_, wi, per_stiffness, gamma_bound) = worst.unwrap_or((f64::INFINITY, 0, Vec::new(), None));
+        let (path_position_m, lin) = match self.poses.get(wi) {
+            Some((s, lin)) => (*s, Some(lin)),
+            None => (0.0, None),
+        };
+        let inner = lin.map_or(InnerModel::Ideal, |l| l.inner_model(alpha));
+        StabilitySummary {
+            dt_secs: dt,
+            m: g.m,
+            b: g.b,
+            gamma: params.control.gamma(),
+            gamma_bound_continuous: dt * g.b / g.m,
+            gamma_bound,
+            per_stiffness,
+            alpha,
+            alpha_bound_at_start: along.iter().map(|p| p.alpha_bound).fold(f64::INFINITY, f64::min),
+            effective_inertia_kg: lin.map_or(f64::NAN, |l| l.effective_inertia_kg),
+            alpha_task_kg: alpha.zip(lin).map(|(a, l)| a * l.task_inverse_norm2),
+            inner_model: inner,
+            joint_path_speed_rad_per_s: lin.map_or_else(Vec::new, |l| l.joint_path_speed_rad_per_s.clone()),
+            path_position_m,
+            along_path: along,
+        }
+    }
+}
+
+/// The path direction in the world: the placement's, made normal to the force axis `u`.
+fn path_direction(model: &SimModel, u: DVec3) -> DVec3 {
+    let d = DVec3::from_array(model.loaded.scenario.environment.placement.path_direction);
+    (d - u * d.dot(u)).normalize_or_zero()
+}
+
+/// The most likely reason for a divergence, from the stability analysis.
+pub fn likely_cause(model: &SimModel, params: &Params) -> String {
+    let st = PathAnalysis::new(model, params).summary(model, params);
+    if let ForceLaw::Proposed { gamma } = params.control.law {
+        match st.gamma_bound {
+            Some(GammaBound::UnstableWithoutIntegral { stiffness_n_per_m }) => {
+                return format!(
+                    "the force loop with this inner loop is unstable at k_e = {stiffness_n_per_m} N/m even without the integral (docs/integral-gain.md)"
+                );
+            }
+            Some(GammaBound::Bounded {
+                gamma_max,
+                stiffness_n_per_m,
+            }) if gamma > 0.0 && gamma >= gamma_max => {
+                return format!(
+                    "gamma = {gamma} is above the force loop's stability bound {gamma_max:.4} at k_e = {stiffness_n_per_m} N/m (docs/integral-gain.md)"
+                );
+            }
+            _ => {}
+        }
+    }
+    if let Some(alpha) = st.alpha
+        && alpha >= st.alpha_bound_at_start
+    {
+        return format!(
+            "the TDE constant alpha = {alpha} is above 2 lambda_min(D) = {:.4} kg m^2 of the true arm",
+            st.alpha_bound_at_start
+        );
+    }
+    "none of the analysed bounds is violated; check the gains against the environment stiffness and the physics rate"
+        .into()
+}

@@ -1,0 +1,54 @@
+//! [`SimData`]: what a run mutates: the true plant state, the controller's memory, the force
+//! sensor's noise stream and filter, the scratch workspaces and the trace. A branch or a
+//! lockstep comparison clones this (and its [`super::Params`]), never the model.
+
+use super::model::SimModel;
+use crate::contact::{ContactResult, ForceSensor};
+use crate::control::{ControlStep, ControllerState};
+use crate::dynamics::Workspace;
+use crate::plant::PlantState;
+use crate::trace::Trace;
+
+/// The mutable state of one run.
+#[derive(Clone, Debug)]
+pub struct SimData {
+    /// The true state.
+    pub state: PlantState,
+    /// The controller's memory (and where its path is anchored).
+    pub controller: ControllerState,
+    /// The force sensor's noise stream and filter.
+    pub(super) sensor: ForceSensor,
+    /// Scratch for the plant's dynamics.
+    pub(super) ws: Workspace,
+    /// Scratch for the tool's kinematics before each control step.
+    pub(super) ws_tool: Workspace,
+    /// Control steps done.
+    pub control_steps_done: u64,
+    /// Everything recorded so far (kept when a run stops early).
+    pub trace: Trace,
+    /// The latest contact reaction.
+    pub last_reaction: ContactResult,
+    /// The latest controller output.
+    pub last_control: ControlStep,
+}
+
+impl SimData {
+    /// A run at rest at the model's start pose, t = 0.
+    pub fn new(model: &SimModel) -> Self {
+        let n = model.dof();
+        Self {
+            state: PlantState::at_rest(&model.q0[..n]),
+            controller: model.controller.initial_state(&model.q0[..n], model.path),
+            sensor: ForceSensor::new(model.loaded.scenario.seed),
+            ws: Workspace::new(&model.plant.model),
+            ws_tool: Workspace::new(&model.plant.model),
+            control_steps_done: 0,
+            trace: Trace {
+                rows: Vec::with_capacity(model.control_steps_total as usize + 1),
+                dof: n,
+            },
+            last_reaction: ContactResult::default(),
+            last_control: ControlStep::default(),
+        }
+    }
+}

@@ -1,0 +1,302 @@
+//! [`SimModel`]: everything about a run that never changes while it runs, built once from a
+//! scenario: the controller's nominal model and the true plant, the surface and its placement,
+//! the tool, the task geometry, the rates. Runs share it behind an `Arc`; cloning a run never
+//! copies it.
+
+use glam::{DMat3, DVec3};
+
+use super::params::Params;
+use crate::contact::{Environment, EnvironmentError, SensorParams, Surface, check_reachable};
+use crate::control::{ControlParams, Controller, PathPlan, TaskFrame, TaskSpace, ToolMount};
+use crate::dynamics::{Workspace, forward_kinematics};
+use crate::linalg::{JointArray, MAX_DOF};
+use crate::model::{Model, ModelOptions};
+use crate::plant::{Integrator, JointFriction, Plant};
+use crate::scenario::{LoadedScenario, ScenarioError};
+use crate::spatial::RigidInertia;
+
+/// Without `simulation.runaway_force_n`: a force this many times f_d (and at least
+/// [`RUNAWAY_FORCE_FLOOR_N`]) stops a run as runaway.
+pub const RUNAWAY_FORCE_FACTOR: f64 = 100.0;
+/// The smallest default runaway force, N.
+pub const RUNAWAY_FORCE_FLOOR_N: f64 = 2000.0;
+
+/// The constant part of a simulation.
+#[derive(Debug)]
+pub struct SimModel {
+    /// The scenario it was built from.
+    pub loaded: LoadedScenario,
+    /// The true plant (model with payload, friction, rotor inertia).
+    pub plant: Plant,
+    /// The controller: the nominal model it believes, the tool, the task frame, its rate.
+    pub controller: Controller,
+    /// Surface and contact law.
+    pub environment: Environment,
+    /// The force sensor's constant settings (its cut-off; the noise level is a parameter).
+    pub sensor: SensorParams,
+    /// Where the path motion starts, as the scenario gives it.
+    pub path: PathPlan,
+    /// Initial joint angles (after IK to the scenario's start point), rad.
+    pub q0: JointArray,
+    /// Physics steps per control step.
+    pub substeps: u32,
+    /// Physics step, s.
+    pub physics_dt_secs: f64,
+    /// The plant's integrator.
+    pub integrator: Integrator,
+    /// A normal force above this stops the run, N.
+    pub runaway_force_n: f64,
+    /// Control steps in the whole run.
+    pub control_steps_total: u64,
+}
+
+fn model_error(loaded: &LoadedScenario, field: &str, e: impl std::fmt::Display) -> ScenarioError {
+    loaded.invalid(field, e.to_string())
+}
+
+impl SimModel {
+    /// Builds everything the scenario describes; every error names the scenario field.
+    pub fn new(loaded: LoadedScenario) -> Result<Self, ScenarioError> {
+        let s = &loaded.scenario;
+        let (nominal, plant) = build_robot(&loaded)?;
+        let n = nominal.dof();
+        let task_space = TaskSpace::for_arm(n).map_err(|e| model_error(&loaded, "robot.urdf", e))?;
+        let tool = build_tool(&loaded, &nominal)?;
+        let q0 = initial_pose(&loaded, &nominal, &tool)?;
+
+        let env_err = |e: EnvironmentError| {
+            loaded.invalid(&e.field, format!("{} is not valid: expected {}", e.value, e.expected))
+        };
+        let environment = build_environment(&loaded, &nominal, &tool).map_err(env_err)?;
+        s.sensor.validate("sensor").map_err(env_err)?;
+
+        // The task frame from the surface the controller is told about (its nominal plane).
+        let u = -environment.surface.nominal_normal_world();
+        let path_dir = environment.surface.path_direction_world();
+        let lateral = path_dir.cross(u);
+        let world_from_task = DMat3::from_cols(u, lateral, path_dir);
+        let mut ws = Workspace::new(&nominal);
+        forward_kinematics(&nominal, &mut ws, &q0);
+        let tip0 = ws.world_from_body[tool.body].transform_point(tool.ball_centre_in_body);
+        let surface_origin = DVec3::from_array(s.environment.placement.origin_m);
+        let frame = TaskFrame {
+            world_from_task,
+            wall_estimate_m: u.dot(surface_origin) - s.robot.tool_radius_m + s.task.wall_estimate_offset_m,
+            lateral_m: lateral.dot(tip0),
+            orientation_world: ws.world_from_body[tool.body].rotation * tool.body_from_sensor,
+        };
+        let path = PathPlan {
+            start_m: path_dir.dot(tip0),
+            start_time_s: s.task.path.start_time_s,
+            length_m: s.task.path.length_m,
+        };
+        let dt_secs = 1.0 / s.controller.control_rate_hz;
+        let substeps = (s.simulation.physics_rate_hz / s.controller.control_rate_hz).round() as u32;
+        let physics_dt_secs = dt_secs / f64::from(substeps);
+        plant
+            .check_step(&mut Workspace::new(&plant.model), &q0, physics_dt_secs)
+            .map_err(|e| loaded.invalid("simulation.physics_rate_hz", e))?;
+        let control_steps_total = (s.duration_s * s.controller.control_rate_hz).round() as u64;
+        let runaway_force_n = s
+            .simulation
+            .runaway_force_n
+            .unwrap_or((RUNAWAY_FORCE_FACTOR * s.task.force_desired_n).max(RUNAWAY_FORCE_FLOOR_N));
+        Ok(Self {
+            plant,
+            controller: Controller {
+                nominal,
+                tool,
+                frame,
+                task_space,
+                dt_secs,
+            },
+            environment,
+            sensor: s.sensor.clone(),
+            path,
+            q0,
+            substeps,
+            physics_dt_secs,
+            integrator: s.simulation.integrator,
+            runaway_force_n,
+            control_steps_total,
+            loaded,
+        })
+    }
+
+    /// Moving joints.
+    pub fn dof(&self) -> usize {
+        self.plant.model.dof()
+    }
+
+    /// The tool on the arm.
+    pub fn tool(&self) -> &ToolMount {
+        &self.controller.tool
+    }
+
+    /// Control rate, Hz.
+    pub fn control_rate_hz(&self) -> f64 {
+        self.loaded.scenario.controller.control_rate_hz
+    }
+
+    /// The parameters as the scenario gives them.
+    pub fn scenario_params(&self) -> Params {
+        let s = &self.loaded.scenario;
+        Params {
+            control: ControlParams::new(&s.controller, s.task.force_desired_n, s.task.path.speed_m_per_s),
+            stiffness: s.environment.contact.stiffness.clone(),
+            sensor_noise_std_n: s.sensor.noise_std_n,
+        }
+    }
+}
+
+/// The nominal model (what the controller believes) and the true plant.
+fn build_robot(loaded: &LoadedScenario) -> Result<(Model, Plant), ScenarioError> {
+    let s = &loaded.scenario;
+    let desc = if s.robot.urdf == "builtin:puma560" {
+        crate::urdf::load_urdf_str(crate::puma560::URDF_TEXT, "builtin:puma560")
+    } else {
+        crate::urdf::load_urdf_file(&loaded.base_dir.join(&s.robot.urdf))
+    }
+    .map_err(|e| model_error(loaded, "robot.urdf", e))?;
+    let options = ModelOptions {
+        locked_joints: s.robot.locked_joints.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+        rotor_inertia: s.robot.rotor_inertia,
+        ..ModelOptions::default()
+    };
+    let nominal =
+        Model::from_description(&desc, &options).map_err(|e| model_error(loaded, "robot.locked_joints", e))?;
+    let mut true_model = nominal.clone();
+    if let Some(p) = &s.plant.payload {
+        let inertia = RigidInertia {
+            mass_kg: p.mass_kg,
+            com: DVec3::from_array(p.com_m),
+            inertia_about_com: DMat3::from_diagonal(DVec3::from_array(p.inertia_kg_m2)),
+        };
+        true_model = true_model
+            .with_payload(&p.link, &inertia)
+            .map_err(|e| model_error(loaded, "plant.payload.link", e))?;
+    }
+    let mut plant = Plant::frictionless(true_model);
+    if let Some(f) = &s.plant.friction {
+        plant = plant.with_uniform_friction(JointFriction::symmetric(f.coulomb_n_m, f.viscous_n_m_s_per_rad));
+    }
+    if s.plant.drive_friction {
+        plant = plant.with_drive_friction();
+    }
+    if let Some(w) = s.plant.friction_smoothing_rad_per_s {
+        plant.friction_smoothing_rad_per_s = w;
+    }
+    Ok((nominal, plant))
+}
+
+/// The tool ball on its link.
+fn build_tool(loaded: &LoadedScenario, nominal: &Model) -> Result<ToolMount, ScenarioError> {
+    let s = &loaded.scenario;
+    let Some(link) = nominal.link(&s.robot.tool_link) else {
+        return Err(loaded.invalid(
+            "robot.tool_link",
+            format!("no link '{}' in the robot", s.robot.tool_link),
+        ));
+    };
+    let Some(body) = link.body else {
+        return Err(loaded.invalid(
+            "robot.tool_link",
+            format!("link '{}' is fixed to the base", s.robot.tool_link),
+        ));
+    };
+    Ok(ToolMount {
+        body,
+        ball_centre_in_body: link
+            .body_from_link
+            .transform_point(DVec3::from_array(s.robot.tool_offset_m)),
+        body_from_sensor: link.body_from_link.rotation,
+    })
+}
+
+/// The initial joint angles: the scenario's, or IK to its start point; within the limits.
+fn initial_pose(loaded: &LoadedScenario, nominal: &Model, tool: &ToolMount) -> Result<JointArray, ScenarioError> {
+    let s = &loaded.scenario;
+    let n = nominal.dof();
+    if s.robot.initial_q_rad.len() != n {
+        return Err(loaded.invalid(
+            "robot.initial_q_rad",
+            format!(
+                "{} angles given, the model has {n} moving joints ({})",
+                s.robot.initial_q_rad.len(),
+                nominal
+                    .joints
+                    .iter()
+                    .map(|j| j.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ));
+    }
+    let q0 = match s.robot.initial_tip_m {
+        Some(tip) => {
+            let mut ws = Workspace::new(nominal);
+            forward_kinematics(nominal, &mut ws, &s.robot.initial_q_rad);
+            let orientation = ws.world_from_body[tool.body].rotation;
+            crate::ik::solve(
+                nominal,
+                tool.body,
+                tool.ball_centre_in_body,
+                DVec3::from_array(tip),
+                Some(orientation),
+                &s.robot.initial_q_rad,
+            )
+            .map_err(|e| loaded.invalid("robot.initial_tip_m", e))?
+        }
+        None => {
+            let mut q = [0.0; MAX_DOF];
+            q[..n].copy_from_slice(&s.robot.initial_q_rad);
+            q
+        }
+    };
+    for (i, j) in nominal.joints.iter().enumerate() {
+        if q0[i] < j.lower_rad || q0[i] > j.upper_rad {
+            return Err(loaded.invalid(
+                "robot.initial_q_rad",
+                format!(
+                    "joint '{}' starts at {:.4} rad, outside its limits [{:.4}, {:.4}]",
+                    j.name, q0[i], j.lower_rad, j.upper_rad
+                ),
+            ));
+        }
+    }
+    Ok(q0)
+}
+
+/// The surface where the arm can reach it, with its contact law.
+fn build_environment(
+    loaded: &LoadedScenario,
+    nominal: &Model,
+    tool: &ToolMount,
+) -> Result<Environment, EnvironmentError> {
+    let s = &loaded.scenario;
+    let surface = Surface::new(
+        s.environment.surface.clone(),
+        s.environment.placement.clone(),
+        s.robot.tool_radius_m,
+        "environment",
+    )?;
+    let reach = nominal
+        .joints
+        .iter()
+        .skip(1)
+        .map(|j| j.parent_from_joint.translation.length())
+        .sum::<f64>()
+        + tool.ball_centre_in_body.length();
+    check_reachable(
+        &surface,
+        nominal.joints[0].parent_from_joint.translation,
+        reach,
+        "environment.placement",
+    )?;
+    Environment::new(
+        surface,
+        s.environment.contact.clone(),
+        s.robot.tool_radius_m,
+        "environment.contact",
+    )
+}

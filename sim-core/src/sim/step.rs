@@ -1,0 +1,166 @@
+//! One control period: sense, control, then the physics substeps with the torque held (a
+//! zero-order hold), one trace row, and the divergence checks. `step(&SimModel, &Params, &mut
+//! SimData)`: only the data changes.
+
+use glam::{DMat3, DVec3};
+
+use super::{Params, SimData, SimError, SimModel};
+use crate::contact::SensorParams;
+use crate::control::ControlError;
+use crate::dynamics::{ExternalForce, Workspace, forward_kinematics, point_velocity};
+use crate::linalg::MAX_DOF;
+use crate::trace::TraceRow;
+
+/// Advances `data` by one control period.
+pub fn step(model: &SimModel, params: &Params, data: &mut SimData) -> Result<(), SimError> {
+    let n = model.dof();
+    // Times come from step counts, never from sums of dt, so that events such as a stiffness
+    // switch at 3 s fall on the same step whatever the physics rate.
+    let rate = model.control_rate_hz();
+    let t = data.control_steps_done as f64 / rate;
+    data.state.time_s = t;
+    let control_dt = model.controller.dt_secs;
+    let tool = model.tool();
+    let plant_model = &model.plant.model;
+    let environment = &model.environment;
+    let (centre, vel, world_from_sensor) =
+        tool_state(plant_model, &mut data.ws_tool, tool, &data.state.q, &data.state.qd);
+    let reaction = environment.reaction(&params.stiffness, t, centre, vel);
+    let sensor = SensorParams {
+        noise_std_n: params.sensor_noise_std_n,
+        cutoff_hz: model.sensor.cutoff_hz,
+    };
+    let measured = data
+        .sensor
+        .sample(&sensor, reaction.force_on_robot_world, &world_from_sensor, control_dt);
+    let control = model
+        .controller
+        .step(&params.control, &mut data.controller, t, &data.state.q[..n], measured)
+        .map_err(|e| match e {
+            ControlError::SingularJacobian { time_s } => SimError {
+                time_s,
+                what: e.to_string(),
+                likely_cause: "the path or the initial pose takes the arm through a singularity".into(),
+            },
+        })?;
+    let qd_before = data.state.qd;
+    for k in 0..model.substeps {
+        let t_sub = t + f64::from(k) / (rate * f64::from(model.substeps));
+        let mut ext = |ws: &Workspace, _q: &[f64], qd: &[f64]| -> Option<ExternalForce> {
+            let x = ws.world_from_body[tool.body];
+            let c = x.transform_point(tool.ball_centre_in_body);
+            let v = point_velocity(plant_model, ws, tool.body, c, qd);
+            let r = environment.reaction(&params.stiffness, t_sub, c, v);
+            r.in_contact().then_some(ExternalForce {
+                body: tool.body,
+                point_in_body: tool.ball_centre_in_body,
+                force_world: r.force_on_robot_world,
+                moment_world: r.moment_about_centre_world,
+            })
+        };
+        model
+            .plant
+            .step(
+                &mut data.ws,
+                &mut data.state,
+                &control.tau,
+                &mut ext,
+                model.physics_dt_secs,
+                model.integrator,
+            )
+            .map_err(|e| SimError {
+                time_s: data.state.time_s,
+                what: format!("the plant's dynamics failed: {e}"),
+                likely_cause: "the state became non-finite; see the trace before this time".into(),
+            })?;
+    }
+    // The true w = tau - Dbar qdd over the period: what TDE estimates one step late.
+    let alpha = params.control.alpha().unwrap_or(0.0);
+    let mut w_true = [0.0; MAX_DOF];
+    for i in 0..n {
+        w_true[i] = control.tau[i] - alpha * (data.state.qd[i] - qd_before[i]) / control_dt;
+    }
+    let frame = &model.controller.frame;
+    let u = frame.world_from_task.x_axis;
+    let surface_point = environment.surface.surface_point_under(centre);
+    let local_x = environment.surface.world_to_local(centre).x;
+    let mut row = TraceRow {
+        time_s: t,
+        force_desired_n: params.control.force_desired_n,
+        force_n: control.force_n,
+        force_true_n: reaction.normal_force_n,
+        in_contact: control.in_contact,
+        touching: reaction.in_contact(),
+        tip_m: centre.to_array(),
+        tip_force_axis_m: u.dot(centre),
+        wall_depth_m: u.dot(surface_point) - environment.tool_radius_m,
+        wall_estimate_m: frame.wall_estimate_m,
+        path_desired_m: control.desired_task.z,
+        path_m: frame.world_from_task.z_axis.dot(centre),
+        lateral_error_m: control.desired_task.y - frame.world_from_task.y_axis.dot(centre),
+        integral_n: control.integral_term_n,
+        stiffness_n_per_m: params.stiffness.stiffness_at(t, local_x),
+        ..TraceRow::default()
+    };
+    row.tau_n_m[..n].copy_from_slice(&control.tau[..n]);
+    row.w_hat_n_m[..n].copy_from_slice(&control.w_hat[..n]);
+    row.w_true_n_m[..n].copy_from_slice(&w_true[..n]);
+    row.q_rad[..n].copy_from_slice(&data.state.q[..n]);
+    data.trace.rows.push(row);
+    data.last_control = control;
+    data.last_reaction = reaction;
+    data.control_steps_done += 1;
+    data.state.time_s = data.control_steps_done as f64 / rate;
+    check_divergence(model, params, data)
+}
+
+/// Ball centre, its velocity and the sensor's axes for the true state.
+fn tool_state(
+    model: &crate::model::Model,
+    ws: &mut Workspace,
+    tool: &crate::control::ToolMount,
+    q: &[f64],
+    qd: &[f64],
+) -> (DVec3, DVec3, DMat3) {
+    forward_kinematics(model, ws, q);
+    let x = ws.world_from_body[tool.body];
+    let centre = x.transform_point(tool.ball_centre_in_body);
+    (
+        centre,
+        point_velocity(model, ws, tool.body, centre, qd),
+        x.rotation * tool.body_from_sensor,
+    )
+}
+
+/// A non-finite state, a runaway force or a joint beyond its limits stops the run.
+fn check_divergence(model: &SimModel, params: &Params, data: &SimData) -> Result<(), SimError> {
+    let n = model.dof();
+    let t = data.state.time_s;
+    let joints = &model.plant.model.joints;
+    let stop = |what: String| SimError {
+        time_s: t,
+        what,
+        likely_cause: super::likely_cause(model, params),
+    };
+    if let Some(i) = (0..n).find(|&i| !data.state.q[i].is_finite() || !data.state.qd[i].is_finite()) {
+        return Err(stop(format!("joint '{}' state became non-finite", joints[i].name)));
+    }
+    let f = data.last_reaction.normal_force_n;
+    if f > model.runaway_force_n {
+        return Err(stop(format!(
+            "runaway contact force {f:.1} N (limit {:.0} N) at the tip {:?}",
+            model.runaway_force_n,
+            data.trace.rows.last().map(|r| r.tip_m)
+        )));
+    }
+    for (i, j) in joints.iter().enumerate() {
+        let q = data.state.q[i];
+        if q < j.lower_rad || q > j.upper_rad {
+            return Err(stop(format!(
+                "joint '{}' reached {q:.4} rad, beyond its limits [{:.4}, {:.4}]",
+                j.name, j.lower_rad, j.upper_rad
+            )));
+        }
+    }
+    Ok(())
+}
