@@ -1,10 +1,12 @@
-//! Inverse kinematics for initial poses: damped Newton iterations on the position of a point
-//! (three joints), or on position and orientation (six joints).
+//! Inverse kinematics for initial poses: damped Newton iterations in the arm's task space
+//! ([`TaskSpace`]): on the position of a point (three joints), or on position and orientation
+//! (six joints), with the controller's task Jacobian and orientation error.
 
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DMat3, DVec3};
 
+use crate::control::{TaskSpace, orientation_error};
 use crate::dynamics::{Workspace, forward_kinematics, frame_jacobian};
-use crate::linalg::{JointArray, JointMatrix, MAX_DOF};
+use crate::linalg::{JointArray, MAX_DOF};
 use crate::model::Model;
 
 /// Joint angles that put `point_in_body` of `body` at `target_world` (and, for six joints,
@@ -18,6 +20,7 @@ pub fn solve(
     seed: &[f64],
 ) -> Result<JointArray, String> {
     let n = model.dof();
+    let task_space = TaskSpace::for_arm(n).map_err(|e| format!("inverse kinematics: {e}"))?;
     let mut ws = Workspace::new(model);
     let mut q = [0.0; MAX_DOF];
     q[..n].copy_from_slice(&seed[..n]);
@@ -28,34 +31,16 @@ pub fn solve(
         let mut rhs = [0.0; MAX_DOF];
         rhs[..3].copy_from_slice(&err_p.to_array());
         let mut residual = err_p.length();
-        if n >= 6 {
-            let r_d = orientation_world.unwrap_or(x.rotation);
-            let e = DQuat::from_mat3(&(r_d * x.rotation.transpose())).normalize();
-            let e = if e.w < 0.0 { -e } else { e };
-            let e_rot = e.to_scaled_axis();
+        if task_space == TaskSpace::Pose6 {
+            let e_rot = orientation_error(&orientation_world.unwrap_or(x.rotation), &x.rotation);
             rhs[3..6].copy_from_slice(&e_rot.to_array());
             residual = residual.max(e_rot.length());
         }
         if residual < 1e-12 {
             return check_limits(model, q);
         }
-        let jac = frame_jacobian(model, &ws, body, point_in_body);
-        let rows = n.min(6);
-        let mut jm = JointMatrix::zeros(rows);
-        for c in 0..n {
-            for r in 0..3 {
-                jm.set(r, c, jac.linear[c][r]);
-                if rows == 6 {
-                    jm.set(r + 3, c, jac.angular[c][r]);
-                }
-            }
-        }
-        if n != 3 && n != 6 {
-            return Err(format!(
-                "inverse kinematics needs 3 or 6 moving joints, the model has {n}"
-            ));
-        }
-        if jm.solve_in_place(&mut rhs[..rows]).is_none() {
+        let jm = task_space.task_jacobian(&frame_jacobian(model, &ws, body, point_in_body));
+        if jm.solve_in_place(&mut rhs[..n]).is_none() {
             return Err("the arm is at a singular pose; change initial_q_rad (the IK seed)".to_string());
         }
         // Damp long steps: at most 0.2 rad per joint per iteration.

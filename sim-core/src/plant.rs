@@ -332,7 +332,9 @@ mod tests {
     fn free_frictionless_arm_conserves_energy_over_10_s() {
         let plant = Plant::frictionless(puma(true));
         let mut ws = Workspace::new(&plant.model);
-        for (integrator, tol_j) in [(Integrator::SemiImplicitEuler, 0.05), (Integrator::Rk4, 1e-6)] {
+        // Measured: 1.30e-2 J (symplectic Euler) and 2.4e-12 J (RK4) of 175 J; an RK4 of lower
+        // order (a slip in a stage) lands near 1e-8 J or above.
+        for (integrator, tol_j) in [(Integrator::SemiImplicitEuler, 0.02), (Integrator::Rk4, 1e-10)] {
             let mut s = PlantState::at_rest(&[0.3, 0.6, 2.5, 0.2, 0.5, 0.1]);
             s.qd[..6].copy_from_slice(&[0.5, -0.3, 0.4, 1.0, -0.8, 0.6]);
             let e0 = plant.energy(&mut ws, &s.q, &s.qd);

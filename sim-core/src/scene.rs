@@ -42,7 +42,8 @@ pub struct SceneStatic {
 pub struct SceneContact {
     /// A contact point on the surface, m.
     pub point_world_m: DVec3,
-    /// Measured (true) force on the robot, N.
+    /// The true contact force on the robot, N (what the wrist sensor reads before its noise
+    /// and filter; the controller's reading is in the trace).
     pub force_measured_world_n: DVec3,
     /// Desired force on the robot, N (along the task's force axis).
     pub force_desired_world_n: DVec3,

@@ -54,7 +54,7 @@ pub struct Trace {
 }
 
 impl Trace {
-    /// CSV header (the columns [`Self::write_csv_row`] writes).
+    /// CSV header (the columns [`Self::csv_row`] writes).
     pub fn csv_header(&self) -> String {
         let mut h = String::from(
             "time_s,force_desired_n,force_n,force_true_n,in_contact,touching,tip_x_m,tip_y_m,tip_z_m,tip_force_axis_m,wall_depth_m,wall_estimate_m,path_desired_m,path_m,lateral_error_m,integral_n,stiffness_n_per_m",

@@ -210,38 +210,23 @@ fn point(axes: &[Axis], mut index: usize) -> Vec<f64> {
     out
 }
 
-fn header(axes: &[Axis]) -> String {
-    let mut h = String::from("index");
-    for a in axes {
-        h.push(',');
-        h.push_str(&a.name);
-    }
-    h.push_str(",status");
-    for m in METRICS {
-        h.push(',');
-        h.push_str(m);
-    }
-    h.push_str(",message");
-    h
+fn header(axes: &[Axis]) -> Vec<String> {
+    std::iter::once("index".to_string())
+        .chain(axes.iter().map(|a| a.name.clone()))
+        .chain(std::iter::once("status".to_string()))
+        .chain(METRICS.iter().map(|m| (*m).to_string()))
+        .chain(std::iter::once("message".to_string()))
+        .collect()
 }
 
-fn csv_line(r: &Row) -> String {
-    let mut s = r.index.to_string();
-    for p in &r.params {
-        s.push(',');
-        s.push_str(&p.to_string());
-    }
-    s.push(',');
-    s.push_str(r.status);
-    for m in &r.metrics {
-        s.push(',');
-        if let Some(v) = m {
-            s.push_str(&v.to_string());
-        }
-    }
-    // Messages are free text: quote them for CSV.
-    s.push_str(&format!(",\"{}\"", r.message.replace('"', "'")));
-    s
+/// One row's fields (the csv writer quotes the free-text message where it needs to).
+fn csv_record(r: &Row) -> Vec<String> {
+    std::iter::once(r.index.to_string())
+        .chain(r.params.iter().map(f64::to_string))
+        .chain(std::iter::once(r.status.to_string()))
+        .chain(r.metrics.iter().map(|m| m.map(|v| v.to_string()).unwrap_or_default()))
+        .chain(std::iter::once(r.message.clone()))
+        .collect()
 }
 
 pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
@@ -273,7 +258,7 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
     let (shard_i, shard_n) = cmd.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((1, 1));
     let indices: Vec<usize> = (0..total).filter(|k| k % shard_n == shard_i - 1).collect();
     // Fail on an unwritable output before running anything.
-    let mut file = std::io::BufWriter::new(
+    let mut file = csv::Writer::from_writer(
         std::fs::File::create(&out_path).with_context(|| format!("cannot create {}", out_path.display()))?,
     );
     if let Some(p) = &cmd.plot {
@@ -306,12 +291,12 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
     });
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
-    writeln!(file, "{}", header(&axes)).with_context(|| format!("writing {}", out_path.display()))?;
+    let writing = || format!("writing {}", out_path.display());
+    file.write_record(header(&axes)).with_context(writing)?;
     for r in &rows {
-        writeln!(file, "{}", csv_line(r)).with_context(|| format!("writing {}", out_path.display()))?;
+        file.write_record(csv_record(r)).with_context(writing)?;
     }
-    file.flush()
-        .with_context(|| format!("writing {}", out_path.display()))?;
+    file.flush().with_context(writing)?;
     let busy: f64 = rows.iter().filter_map(|r| r.metrics[8]).sum();
     let count = |s: &str| rows.iter().filter(|r| r.status == s).count();
     writeln!(
@@ -389,29 +374,32 @@ fn analytic_boundary(base: &LoadedScenario, axes: &[Axis]) -> Vec<(f64, f64)> {
 }
 
 fn merge(out_path: &Path, shards: &[PathBuf], out: &mut impl Write) -> anyhow::Result<()> {
-    let mut header: Option<String> = None;
-    let mut rows: Vec<(usize, String)> = Vec::new();
+    let mut header: Option<csv::StringRecord> = None;
+    let mut rows: Vec<(usize, csv::StringRecord)> = Vec::new();
     for s in shards {
-        let text = std::fs::read_to_string(s).with_context(|| format!("cannot read shard {}", s.display()))?;
-        let mut lines = text.lines();
-        let Some(h) = lines.next() else {
-            bail!("{}: empty file, expected a sweep CSV", s.display());
+        let file = std::fs::File::open(s).with_context(|| format!("cannot read shard {}", s.display()))?;
+        let mut reader = csv::ReaderBuilder::new().has_headers(false).from_reader(file);
+        let mut records = reader.records();
+        let h = match records.next() {
+            None => bail!("{}: empty file, expected a sweep CSV", s.display()),
+            Some(h) => h.with_context(|| format!("{}: line 1", s.display()))?,
         };
         match &header {
-            None => header = Some(h.to_string()),
-            Some(prev) if prev != h => bail!(
+            None => header = Some(h),
+            Some(prev) if *prev != h => bail!(
                 "{}: its columns differ from the first shard's (different grids?)",
                 s.display()
             ),
             _ => {}
         }
-        for (n, line) in lines.enumerate() {
-            let index: usize = line
-                .split(',')
-                .next()
+        for record in records {
+            let record = record.with_context(|| format!("{}: not a sweep CSV", s.display()))?;
+            let line = record.position().map_or(0, csv::Position::line);
+            let index: usize = record
+                .get(0)
                 .and_then(|i| i.parse().ok())
-                .with_context(|| format!("{}:{}: no grid index in the first column", s.display(), n + 2))?;
-            rows.push((index, line.to_string()));
+                .with_context(|| format!("{}:{line}: no grid index in the first column", s.display()))?;
+            rows.push((index, record));
         }
     }
     rows.sort_by_key(|r| r.0);
@@ -421,14 +409,17 @@ fn merge(out_path: &Path, shards: &[PathBuf], out: &mut impl Write) -> anyhow::R
     if let Some((k, _)) = rows.iter().enumerate().find(|(k, r)| *k != r.0) {
         bail!("grid point {k} is missing from the shards (is a shard absent?)");
     }
-    let mut f = std::io::BufWriter::new(
+    let mut f = csv::Writer::from_writer(
         std::fs::File::create(out_path).with_context(|| format!("cannot create {}", out_path.display()))?,
     );
-    writeln!(f, "{}", header.unwrap_or_default())?;
-    for (_, line) in &rows {
-        writeln!(f, "{line}")?;
+    let writing = || format!("writing {}", out_path.display());
+    if let Some(h) = &header {
+        f.write_record(h).with_context(writing)?;
     }
-    f.flush().with_context(|| format!("writing {}", out_path.display()))?;
+    for (_, record) in &rows {
+        f.write_record(record).with_context(writing)?;
+    }
+    f.flush().with_context(writing)?;
     writeln!(
         out,
         "merged {} rows from {} shards into {}",
@@ -437,4 +428,61 @@ fn merge(out_path: &Path, shards: &[PathBuf], out: &mut impl Write) -> anyhow::R
         out_path.display()
     )?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A message with a comma, a quote and a newline survives writing, merging and reading:
+    /// the CSV is written and read by the csv crate, not by splitting lines.
+    #[test]
+    fn free_text_messages_round_trip_through_shards_and_merge() {
+        let dir = std::env::temp_dir().join(format!("forcelab-sweep-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let axes = vec![Axis {
+            name: "controller.gamma".into(),
+            values: vec![0.1, 0.2],
+        }];
+        let row = |index: usize, message: &str| Row {
+            index,
+            params: vec![axes[0].values[index]],
+            status: "diverged",
+            metrics: [
+                Some(1.5),
+                None,
+                Some(-2.0),
+                None,
+                Some(0.0),
+                None,
+                None,
+                Some(3.0),
+                Some(0.01),
+            ],
+            message: message.into(),
+        };
+        let tricky = "the run stopped at t = 0.5 s: \"runaway\", at [0.6, 0.1]\nsecond line";
+        let mut shards = Vec::new();
+        for (i, r) in [row(1, tricky), row(0, "")].into_iter().enumerate() {
+            let path = dir.join(format!("s{i}.csv"));
+            let mut w = csv::Writer::from_path(&path).unwrap();
+            w.write_record(header(&axes)).unwrap();
+            w.write_record(csv_record(&r)).unwrap();
+            w.flush().unwrap();
+            shards.push(path);
+        }
+        let merged = dir.join("merged.csv");
+        let mut out = Vec::new();
+        merge(&merged, &shards, &mut out).unwrap();
+        let mut reader = csv::Reader::from_path(&merged).unwrap();
+        assert_eq!(reader.headers().unwrap().len(), 3 + METRICS.len() + 1);
+        let records: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+        assert_eq!(records.len(), 2);
+        assert_eq!(&records[0][0], "0");
+        assert_eq!(&records[1][0], "1");
+        assert_eq!(records[1].iter().last(), Some(tricky));
+        assert_eq!(&records[1][1], "0.2");
+        assert_eq!(&records[1][4], "", "a missing metric is an empty field");
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

@@ -131,9 +131,10 @@ fn parry_depth(trimesh: &TriMesh, c: DVec3) -> Option<f64> {
         .map(|k| -k.dist)
 }
 
-/// Independent reference: parry's own ball-vs-TriMesh on a fine mesh of the same surface.
+/// Independent reference: parry's own ball-vs-TriMesh on a fine mesh of the same surface (the
+/// sinusoid and the curved sheet are analytic in our code, the crack is parry's cuboids).
 #[test]
-fn sinusoid_and_crack_agree_with_parry_trimesh() {
+fn sinusoid_crack_and_curved_sheet_agree_with_parry_trimesh() {
     let sine = Surface::new(
         SurfaceKind::Sinusoid {
             amplitude_m: 0.01,
@@ -145,8 +146,23 @@ fn sinusoid_and_crack_agree_with_parry_trimesh() {
         "s",
     )
     .unwrap();
-    // 20000 samples per metre: chord sag A k^2 dx^2 / 8 = 1.2e-8 m.
-    for (surface, samples, tol) in [(&sine, 20_000.0, 5e-8), (&crack(), 1.0, 1e-12)] {
+    let curved = Surface::new(
+        SurfaceKind::CurvedSheet {
+            radius_m: 0.8,
+            center_x_m: 0.05,
+        },
+        local_placement([-0.2, 0.2]),
+        R,
+        "s",
+    )
+    .unwrap();
+    // 20000 samples per metre: chord sag A k^2 dx^2 / 8 = 1.2e-8 m on the sine, dx^2 / (8 r) =
+    // 3.9e-10 m on the sheet.
+    for (surface, samples, tol) in [
+        (&sine, 20_000.0, 5e-8),
+        (&crack(), 1.0, 1e-12),
+        (&curved, 20_000.0, 5e-9),
+    ] {
         let mesh = surface.mesh(samples);
         let trimesh = TriMesh::new(mesh.positions.clone(), mesh.triangles.clone()).unwrap();
         let mut rng = SplitMix64::new(3);

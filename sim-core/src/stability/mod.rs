@@ -7,11 +7,13 @@
 //!    i.e. `gamma < lambda b / m` (independent of k_e).
 //! 2. Discrete time, exactly the implemented law: force measured at each sample, velocity by a
 //!    backward difference, the sum `S_k = S_{k-1} + eps_k`, the command held for one period, and
-//!    the TDE inner loop realising the commanded acceleration along the force axis through
-//!    `a_k = g v_k + (1 - g/2) a_{k-1} - (g/2) a_{k-2}`, where `g = alpha / d_eff` and d_eff is
-//!    the arm's effective inertia along the force axis (the second-difference acceleration
-//!    estimate averages the last two periods). State `(x_k, x'_k, x_{k-1}, S_{k-1}, a_{k-1},
-//!    a_{k-2})`; stable iff every eigenvalue of the 6x6 transition matrix lies inside the unit
+//!    the TDE inner loop as implemented: the task force `F_k = alpha_task (v_k - a_hat_{k-1}) +
+//!    F_{k-1}` with `a_hat` the second difference of the measured position, acting on the arm's
+//!    effective inertia d_eff along the force axis (with the linearised joint friction as a
+//!    damper) pressed against the wall spring, integrated exactly over each period with F held
+//!    (ZOH). State `(x_k, x'_k, x_{k-1}, x_{k-2}, S_{k-1}, F_{k-1})`, x the penetration (the
+//!    ideal inner loop: `(x_k, x'_k, x_{k-1}, S_{k-1})`); stable iff every eigenvalue of the
+//!    transition matrix lies inside the unit
 //!    circle. The gamma bound is found by bisection on the spectral radius.
 
 pub mod gamma_bound;
