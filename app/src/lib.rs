@@ -5,9 +5,12 @@
 //! (`gui`). The `forcelab` binary is a thin `main` over [`cli::run`]; the integration tests in
 //! `tests/` use the renderer directly for golden images.
 
+pub mod args;
 pub mod cli;
+pub mod export;
 pub mod gui;
 pub mod plot;
 pub mod record;
 pub mod render;
 pub mod scenarios;
+pub mod tip_path;

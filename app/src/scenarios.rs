@@ -3,6 +3,7 @@
 use std::path::Path;
 
 use sim_core::scenario::{self, LoadedScenario};
+use sim_core::sim::Simulation;
 
 /// (name, TOML text) of every shipped scenario.
 pub const BUILTIN: &[(&str, &str)] = &[
@@ -49,4 +50,11 @@ pub fn load(path: &Path) -> anyhow::Result<LoadedScenario> {
         return Ok(scenario::load_str(toml, &format!("builtin:{name}"), Path::new("."))?);
     }
     Ok(scenario::load_file(path)?)
+}
+
+/// Loads and builds a scenario (file path, or `builtin:NAME` for a shipped one) with
+/// parameters set by name (`--set`).
+pub fn build(path: &Path, set: &[(String, f64)]) -> anyhow::Result<Simulation> {
+    let loaded = load(path)?;
+    Ok(Simulation::with_overrides(&loaded, set)?)
 }

@@ -8,7 +8,7 @@ use glam::DVec3;
 use crate::contact::SurfaceMesh;
 use crate::description::Shape;
 use crate::dynamics::{Workspace, forward_kinematics};
-use crate::sim::Simulation;
+use crate::sim::{SimModel, Simulation};
 use crate::spatial::Iso;
 
 /// One visual primitive of the arm.
@@ -74,12 +74,11 @@ pub const TIP_PATH_SECONDS: f64 = 2.0;
 /// Surface mesh resolution used for drawing, samples per metre.
 pub const SURFACE_SAMPLES_PER_M: f64 = 2000.0;
 
-impl Simulation {
-    /// The constant part of the scene.
+impl SimModel {
+    /// The constant part of the scene (tessellates the surface: call it once per scene).
     pub fn scene_static(&self) -> SceneStatic {
         SceneStatic {
             visuals: self
-                .model
                 .plant
                 .model
                 .visuals
@@ -91,10 +90,17 @@ impl Simulation {
                     rgba: v.visual.rgba,
                 })
                 .collect(),
-            bodies: self.model.dof(),
-            surface: self.model.environment.surface.mesh(SURFACE_SAMPLES_PER_M),
-            tool_radius_m: self.model.environment.tool_radius_m,
+            bodies: self.dof(),
+            surface: self.environment.surface.mesh(SURFACE_SAMPLES_PER_M),
+            tool_radius_m: self.environment.tool_radius_m,
         }
+    }
+}
+
+impl Simulation {
+    /// The constant part of the scene, from the model.
+    pub fn scene_static(&self) -> SceneStatic {
+        self.model.scene_static()
     }
 
     /// The current frame: forward kinematics of the true state, the tip, and the contact with

@@ -71,7 +71,7 @@ pub fn run(dir: &Path, out: &mut impl Write) -> anyhow::Result<()> {
     let runs: Vec<anyhow::Result<Done>> = names
         .par_iter()
         .map(|&name| {
-            let mut sim = super::run_cmd::build(Path::new(&format!("builtin:{name}")), &[])?;
+            let mut sim = crate::scenarios::build(Path::new(&format!("builtin:{name}")), &[])?;
             let t = Instant::now();
             let error = sim.run().err().map(|e| e.to_string());
             let metrics = sim.metrics();

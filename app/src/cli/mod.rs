@@ -11,21 +11,6 @@ use std::io::Write;
 
 use clap::{Parser, Subcommand};
 
-/// clap's parser for `--set NAME=VALUE` (the names `sweep --grid` and the GUI's sliders use).
-pub fn parse_name_value(text: &str) -> Result<(String, f64), String> {
-    let (name, value) = text
-        .split_once('=')
-        .ok_or_else(|| format!("{text:?}: expected NAME=VALUE"))?;
-    let value: f64 = value
-        .trim()
-        .parse()
-        .map_err(|_| format!("{text:?}: expected a number after '='"))?;
-    if name.trim().is_empty() {
-        return Err(format!("{text:?}: expected a parameter name before '='"));
-    }
-    Ok((name.trim().to_string(), value))
-}
-
 /// ForceLab: simulate, tune and understand force-tracking impedance control on a robot arm.
 #[derive(Debug, Parser)]
 #[command(name = "forcelab", version, about)]
@@ -64,11 +49,11 @@ enum Command {
         #[arg(long, value_name = "N", requires = "rrd")]
         frames: Option<u32>,
         /// Size of the --frames images, WIDTHxHEIGHT.
-        #[arg(long, default_value = "640x360", value_parser = render_cmd::parse_size)]
+        #[arg(long, default_value = "640x360", value_parser = crate::args::parse_size)]
         frame_size: (u32, u32),
         /// Set a parameter for this run, NAME=VALUE (the names of `sweep --grid` and the GUI's
         /// `--set`: dotted scenario paths or their aliases); repeatable.
-        #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_name_value)]
+        #[arg(long = "set", value_name = "NAME=VALUE", value_parser = crate::args::parse_name_value)]
         set: Vec<(String, f64)>,
     },
     /// Open the desktop tuning GUI (the default without a command).
@@ -91,7 +76,7 @@ enum Command {
         #[arg(long)]
         json: bool,
         /// Set a parameter first, NAME=VALUE (as `run --set`); repeatable.
-        #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_name_value)]
+        #[arg(long = "set", value_name = "NAME=VALUE", value_parser = crate::args::parse_name_value)]
         set: Vec<(String, f64)>,
     },
 }

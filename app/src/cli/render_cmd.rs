@@ -2,17 +2,19 @@
 //! offscreen renderer draws, with a legend; `--bench-frames N` times N frames instead.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use glam::DVec3;
-use sim_core::scene::SceneFrame;
 use sim_core::sim::Simulation;
 
+use crate::args::parse_size;
+use crate::export::{save_png, stats_ms};
 use crate::render::camera::OrbitCamera;
 use crate::render::offscreen::{Offscreen, draw_legend};
 use crate::render::{SceneView, default_camera};
+use crate::scenarios::build;
+use crate::tip_path::TipPath;
 
 /// Arguments of `forcelab render`.
 #[derive(Debug, clap::Args)]
@@ -46,63 +48,6 @@ pub struct RenderCommand {
     bench_frames: Option<u32>,
 }
 
-/// Parses `WIDTHxHEIGHT`.
-pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("expected WIDTHxHEIGHT such as 1280x720, got `{s}`"))?;
-    let dim = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .ok()
-            .filter(|d| (1..=8192).contains(d))
-            .ok_or_else(|| format!("expected a size of 1..8192 pixels, got `{v}` in `{s}`"))
-    };
-    Ok((dim(w)?, dim(h)?))
-}
-
-/// The tip's recent path, sampled at a fixed rate.
-pub struct TipPath {
-    points: std::collections::VecDeque<DVec3>,
-    period_s: f64,
-    next_s: f64,
-    keep: usize,
-}
-
-impl TipPath {
-    /// Keeps `seconds` of path sampled at `rate_hz`.
-    pub fn new(seconds: f64, rate_hz: f64) -> Self {
-        Self {
-            points: Default::default(),
-            period_s: 1.0 / rate_hz,
-            next_s: 0.0,
-            keep: (seconds.max(0.0) * rate_hz).ceil() as usize + 1,
-        }
-    }
-
-    /// Whether a sample is due at `time_s`.
-    pub fn due(&self, time_s: f64) -> bool {
-        time_s + 1e-12 >= self.next_s
-    }
-
-    /// Adds the frame's tip if a sample is due.
-    pub fn push(&mut self, frame: &SceneFrame) {
-        if !self.due(frame.time_s) {
-            return;
-        }
-        self.next_s = frame.time_s + self.period_s;
-        self.points.push_back(frame.tip_world_m);
-        while self.points.len() > self.keep {
-            self.points.pop_front();
-        }
-    }
-
-    /// The points, oldest first.
-    pub fn points(&mut self) -> &[DVec3] {
-        self.points.make_contiguous()
-    }
-}
-
 /// Steps `sim` until `time_s`, sampling the tip path; a diverging simulation is an error that
 /// says when.
 pub fn advance(sim: &mut Simulation, time_s: f64, path: &mut TipPath) -> anyhow::Result<()> {
@@ -130,13 +75,9 @@ fn check_time(sim: &Simulation, time_s: f64) -> anyhow::Result<()> {
 
 /// Runs the command.
 pub fn run(cmd: RenderCommand, out: &mut impl Write) -> anyhow::Result<()> {
-    let mut sim = super::run_cmd::build(&cmd.scenario, &[])?;
+    let mut sim = build(&cmd.scenario, &[])?;
     check_time(&sim, cmd.time)?;
-    let mut ghost = cmd
-        .ghost
-        .as_deref()
-        .map(|g| super::run_cmd::build(g, &[]))
-        .transpose()?;
+    let mut ghost = cmd.ghost.as_deref().map(|g| build(g, &[])).transpose()?;
     if cmd.out.is_none() && cmd.bench_frames.is_none() {
         bail!("nothing to do: give --out FILE.png, --bench-frames N, or both");
     }
@@ -191,25 +132,6 @@ pub fn run(cmd: RenderCommand, out: &mut impl Write) -> anyhow::Result<()> {
         bench(&mut offscreen, &view, camera, (w, h), n, out)?;
     }
     Ok(())
-}
-
-/// Writes an image as PNG, naming the file on error.
-pub fn save_png(image: &image::RgbaImage, path: &Path) -> anyhow::Result<()> {
-    image
-        .save_with_format(path, image::ImageFormat::Png)
-        .with_context(|| format!("cannot write {}", path.display()))
-}
-
-/// Frame-time statistics of `frames` timings, ms.
-pub fn stats_ms(mut frames_ms: Vec<f64>) -> (f64, f64, f64, f64) {
-    if frames_ms.is_empty() {
-        return (0.0, 0.0, 0.0, 0.0);
-    }
-    frames_ms.sort_by(f64::total_cmp);
-    let n = frames_ms.len();
-    let mean = frames_ms.iter().sum::<f64>() / n as f64;
-    let at = |q: f64| frames_ms[((q * (n - 1) as f64).round() as usize).min(n - 1)];
-    (mean, at(0.5), at(0.95), frames_ms[n - 1])
 }
 
 fn bench(

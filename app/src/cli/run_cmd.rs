@@ -12,12 +12,8 @@ use sim_core::metrics::Metrics;
 use sim_core::scene::{TIP_PATH_SECONDS, VISUAL_RATE_HZ};
 use sim_core::sim::{Simulation, StabilitySummary};
 
-/// Loads and builds a scenario (file path, or `builtin:NAME` for a shipped one) with
-/// parameters set by name (`--set`).
-pub fn build(path: &Path, set: &[(String, f64)]) -> anyhow::Result<Simulation> {
-    let loaded = crate::scenarios::load(path)?;
-    Ok(Simulation::with_overrides(&loaded, set)?)
-}
+use crate::export::write_csv;
+use crate::scenarios::build;
 
 #[derive(Serialize)]
 struct RunReport<'a> {
@@ -61,7 +57,7 @@ struct FrameLogger {
     size: (u32, u32),
     times_s: Vec<f64>,
     next: usize,
-    path: super::render_cmd::TipPath,
+    path: crate::tip_path::TipPath,
     spent_s: f64,
 }
 
@@ -84,7 +80,7 @@ impl FrameLogger {
                 .map(|k| duration * f64::from(k) / f64::from(count))
                 .collect(),
             next: 0,
-            path: super::render_cmd::TipPath::new(TIP_PATH_SECONDS, VISUAL_RATE_HZ),
+            path: crate::tip_path::TipPath::new(TIP_PATH_SECONDS, VISUAL_RATE_HZ),
             spent_s: 0.0,
         })
     }
@@ -292,19 +288,6 @@ fn print_report(r: &RunReport<'_>, out: &mut impl Write) -> anyhow::Result<()> {
         opt(m.max_abs_error_moving_percent, "%")
     )?;
     writeln!(out, "contact losses         {}", m.contact_losses)?;
-    Ok(())
-}
-
-/// Writes the trace as CSV.
-pub fn write_csv(sim: &Simulation, path: &Path) -> anyhow::Result<()> {
-    let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut w = std::io::BufWriter::new(file);
-    let trace = &sim.data.trace;
-    writeln!(w, "{}", trace.csv_header()).with_context(|| format!("writing {}", path.display()))?;
-    for row in &trace.rows {
-        writeln!(w, "{}", trace.csv_row(row)).with_context(|| format!("writing {}", path.display()))?;
-    }
-    w.flush().with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 

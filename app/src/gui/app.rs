@@ -417,7 +417,7 @@ impl ForceLabApp {
             if ui.button("save CSV").clicked() {
                 let path = PathBuf::from(&self.export.csv);
                 result = Some(
-                    crate::cli::run_cmd::write_csv(&self.session.main.sim, &path)
+                    crate::export::write_csv(&self.session.main.sim, &path)
                         .map(|()| format!("wrote {}", path.display())),
                 );
             }
@@ -526,8 +526,7 @@ impl ForceLabApp {
                 self.frame_times_ms.push(frame_ms);
             }
             if self.frame_times_ms.len() >= n as usize {
-                let (mean, median, p95, max) =
-                    crate::cli::render_cmd::stats_ms(std::mem::take(&mut self.frame_times_ms));
+                let (mean, median, p95, max) = crate::export::stats_ms(std::mem::take(&mut self.frame_times_ms));
                 let rows = self.session.main.sim.data.trace.rows.len();
                 let text = format!(
                     "gui bench: {n} frames, {:.1} s of history ({rows} rows) plotted: mean {mean:.2} ms ({:.0} fps), median {median:.2} ms, p95 {p95:.2} ms, max {max:.2} ms per frame",
@@ -684,7 +683,7 @@ fn request_screenshot(ctx: &egui::Context, path: PathBuf, done: Option<Arc<std::
             let bytes: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
             let saved = image::RgbaImage::from_raw(w as u32, h as u32, bytes)
                 .ok_or_else(|| anyhow::anyhow!("screenshot has the wrong size"))
-                .and_then(|img| crate::cli::render_cmd::save_png(&img, &path));
+                .and_then(|img| crate::export::save_png(&img, &path));
             match saved {
                 Ok(()) => eprintln!("screenshot: wrote {} ({w}x{h})", path.display()),
                 Err(e) => eprintln!("error: screenshot: {e:#}"),

@@ -24,7 +24,7 @@ pub struct GuiCommand {
     /// Scenario TOML file, or builtin:NAME (default: the crack with integral control).
     pub scenario: Option<PathBuf>,
     /// Set a scenario parameter before starting, NAME=VALUE (as `sweep --grid` names them).
-    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = crate::cli::parse_name_value)]
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = crate::args::parse_name_value)]
     pub set: Vec<(String, f64)>,
     /// Start playing at once.
     #[arg(long)]
@@ -45,7 +45,7 @@ pub struct GuiCommand {
     #[arg(long, requires = "exit_after")]
     pub stress_window: bool,
     /// Window size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "1280x720", value_parser = crate::cli::render_cmd::parse_size)]
+    #[arg(long, default_value = "1280x720", value_parser = crate::args::parse_size)]
     pub size: (u32, u32),
 }
 

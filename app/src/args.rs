@@ -1,0 +1,32 @@
+//! Value parsers for the command line that several commands share (clap `value_parser`s):
+//! `WIDTHxHEIGHT` and `NAME=VALUE`.
+
+/// Parses `WIDTHxHEIGHT`.
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT such as 1280x720, got `{s}`"))?;
+    let dim = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|d| (1..=8192).contains(d))
+            .ok_or_else(|| format!("expected a size of 1..8192 pixels, got `{v}` in `{s}`"))
+    };
+    Ok((dim(w)?, dim(h)?))
+}
+
+/// clap's parser for `--set NAME=VALUE` (the names `sweep --grid` and the GUI's sliders use).
+pub fn parse_name_value(text: &str) -> Result<(String, f64), String> {
+    let (name, value) = text
+        .split_once('=')
+        .ok_or_else(|| format!("{text:?}: expected NAME=VALUE"))?;
+    let value: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("{text:?}: expected a number after '='"))?;
+    if name.trim().is_empty() {
+        return Err(format!("{text:?}: expected a parameter name before '='"));
+    }
+    Ok((name.trim().to_string(), value))
+}
