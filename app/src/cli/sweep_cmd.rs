@@ -480,7 +480,7 @@ mod tests {
         assert_eq!(records.len(), 2);
         assert_eq!(&records[0][0], "0");
         assert_eq!(&records[1][0], "1");
-        assert_eq!(records[1].iter().last(), Some(tricky));
+        assert_eq!(records[1].iter().next_back(), Some(tricky));
         assert_eq!(&records[1][1], "0.2");
         assert_eq!(&records[1][4], "", "a missing metric is an empty field");
         std::fs::remove_dir_all(&dir).ok();
