@@ -4,7 +4,6 @@
 //! methods; every change goes through the session's queue and reaches the simulation at the
 //! next control step.
 
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -14,6 +13,8 @@ use sim_core::metrics::Metrics;
 use sim_core::scene::SceneStatic;
 use sim_core::tuning::{Axis, Gain, Tunable};
 
+pub use super::automation::Automation;
+pub use super::export_panel::ExportState;
 use super::plots::{Series, plots_ui};
 use super::session::{Action, Law, Session};
 use super::stability_panel::StabilityPanel;
@@ -22,33 +23,6 @@ use crate::render::camera::OrbitCamera;
 
 /// Wall time the simulation may take per frame.
 pub const SIM_BUDGET: Duration = Duration::from_millis(8);
-
-/// What to do without a user: exit after a while, take a screenshot, time frames.
-#[derive(Clone, Debug, Default)]
-pub struct Automation {
-    /// Start playing at once.
-    pub play: bool,
-    /// Close the window after this long (wall time).
-    pub exit_after: Option<Duration>,
-    /// Save a screenshot of the window to this file just before closing.
-    pub screenshot: Option<PathBuf>,
-    /// Time this many frames, print the statistics, close.
-    pub bench_frames: Option<u32>,
-    /// Resize the window to a few pixels and back, then minimise and restore it (window test).
-    pub stress_window: bool,
-    /// The window's size, pixels (what the stress test restores).
-    pub window_size: (u32, u32),
-}
-
-/// Export paths (edited in the export panel).
-pub struct ExportState {
-    /// Recording path.
-    pub rrd: String,
-    /// CSV path.
-    pub csv: String,
-    /// Screenshot path.
-    pub png: String,
-}
 
 /// The application.
 pub struct ForceLabApp {
@@ -73,13 +47,14 @@ pub struct ForceLabApp {
     scene_name: String,
     metrics: Option<(Metrics, Instant)>,
     last_frame: Instant,
-    started: Instant,
-    automation: Automation,
-    screenshot_requested: bool,
-    screenshot_done: Arc<std::sync::atomic::AtomicBool>,
-    frame_times_ms: Vec<f64>,
-    frames: u64,
-    stress_step: u64,
+    // Read by the automation (automation.rs).
+    pub(super) started: Instant,
+    pub(super) automation: Automation,
+    pub(super) screenshot_requested: bool,
+    pub(super) screenshot_done: Arc<std::sync::atomic::AtomicBool>,
+    pub(super) frame_times_ms: Vec<f64>,
+    pub(super) frames: u64,
+    pub(super) stress_step: u64,
     ticked: bool,
     has_gpu: bool,
     /// Frame-time statistics printed by `--bench-frames` (mean, median, p95, max ms).
@@ -398,68 +373,6 @@ impl ForceLabApp {
         });
     }
 
-    /// Export buttons.
-    pub fn export_ui(&mut self, ui: &mut egui::Ui) {
-        ui.heading("Export");
-        let mut result: Option<anyhow::Result<String>> = None;
-        ui.horizontal(|ui| {
-            let label = ui.label("recording");
-            ui.add(egui::TextEdit::singleline(&mut self.export.rrd).desired_width(150.0))
-                .labelled_by(label.id);
-            if ui.button("save .rrd").clicked() {
-                result = Some(self.save_rrd());
-            }
-        });
-        ui.horizontal(|ui| {
-            let label = ui.label("trace CSV");
-            ui.add(egui::TextEdit::singleline(&mut self.export.csv).desired_width(150.0))
-                .labelled_by(label.id);
-            if ui.button("save CSV").clicked() {
-                let path = PathBuf::from(&self.export.csv);
-                result = Some(
-                    crate::export::write_csv(&self.session.main.sim, &path)
-                        .map(|()| format!("wrote {}", path.display())),
-                );
-            }
-        });
-        ui.horizontal(|ui| {
-            let label = ui.label("screenshot");
-            ui.add(egui::TextEdit::singleline(&mut self.export.png).desired_width(150.0))
-                .labelled_by(label.id);
-            if ui.button("save PNG").clicked() {
-                let path = PathBuf::from(&self.export.png);
-                request_screenshot(ui.ctx(), path.clone(), None);
-                result = Some(Ok(format!("screenshot requested: {}", path.display())));
-            }
-        });
-        if let Some(r) = result {
-            self.session.messages.push(match r {
-                Ok(s) => s,
-                Err(e) => format!("{e:#}"),
-            });
-        }
-        for m in self.session.messages.iter().rev().take(4) {
-            ui.weak(m);
-        }
-    }
-
-    fn save_rrd(&self) -> anyhow::Result<String> {
-        let path = PathBuf::from(&self.export.rrd);
-        let run = &self.session.main;
-        let mut recorder = crate::record::Recorder::create(
-            &path,
-            crate::record::RrdCompression::Off,
-            &run.sim,
-            super::session::HISTORY_RATE_HZ,
-            false,
-        )?;
-        for f in &run.history {
-            recorder.push_frame(f);
-        }
-        recorder.finish(&run.sim)?;
-        Ok(format!("wrote {}", path.display()))
-    }
-
     fn keyboard(&mut self, ctx: &egui::Context) {
         if ctx.egui_wants_keyboard_input() {
             return;
@@ -518,60 +431,6 @@ impl ForceLabApp {
         }
     }
 
-    fn automate(&mut self, ctx: &egui::Context, frame_ms: f64) {
-        let a = self.automation.clone();
-        if let Some(n) = a.bench_frames {
-            // The first frames build pipelines and fonts: not counted.
-            if self.frames > 5 {
-                self.frame_times_ms.push(frame_ms);
-            }
-            if self.frame_times_ms.len() >= n as usize {
-                let (mean, median, p95, max) = crate::export::stats_ms(std::mem::take(&mut self.frame_times_ms));
-                let rows = self.session.main.sim.data.trace.rows.len();
-                let text = format!(
-                    "gui bench: {n} frames, {:.1} s of history ({rows} rows) plotted: mean {mean:.2} ms ({:.0} fps), median {median:.2} ms, p95 {p95:.2} ms, max {max:.2} ms per frame",
-                    self.session.main.sim.data.state.time_s,
-                    1000.0 / mean.max(1e-9)
-                );
-                if let Ok(mut slot) = self.bench_result.lock() {
-                    *slot = Some(text);
-                }
-                ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-            }
-        }
-        if a.stress_window {
-            let t = self.started.elapsed().as_secs_f64();
-            let size = |w, h| egui::ViewportCommand::InnerSize(egui::vec2(w, h));
-            let step = (t / 0.5) as u32;
-            if u64::from(step) != self.stress_step {
-                match step {
-                    2 => ctx.send_viewport_cmd(size(8.0, 8.0)),
-                    3 => {
-                        let (w, h) = a.window_size;
-                        ctx.send_viewport_cmd(size(w as f32, h as f32));
-                    }
-                    4 => ctx.send_viewport_cmd(egui::ViewportCommand::Minimized(true)),
-                    5 => ctx.send_viewport_cmd(egui::ViewportCommand::Minimized(false)),
-                    _ => {}
-                }
-                self.stress_step = u64::from(step);
-            }
-        }
-        if let Some(after) = a.exit_after
-            && self.started.elapsed() >= after
-        {
-            match &a.screenshot {
-                Some(path) if !self.screenshot_requested => {
-                    self.stability.wait();
-                    request_screenshot(ctx, path.clone(), Some(Arc::clone(&self.screenshot_done)));
-                    self.screenshot_requested = true;
-                }
-                Some(_) if !self.screenshot_done.load(std::sync::atomic::Ordering::SeqCst) => {}
-                _ => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
-            }
-        }
-    }
-
     /// One frame of work without drawing: input, the queued actions and the simulation (within
     /// its budget), the stability analysis, automation. eframe calls it through
     /// [`eframe::App::logic`], also while the window is minimised; [`Self::window_ui`] calls it
@@ -613,7 +472,7 @@ impl ForceLabApp {
                     ui.separator();
                     self.compare_ui(ui);
                     ui.separator();
-                    self.export_ui(ui);
+                    self.export.export_ui(ui, &mut self.session);
                 });
             });
         egui::Panel::right("analysis")
@@ -673,26 +532,6 @@ impl ForceLabApp {
             }
         });
     }
-}
-
-/// Asks for a screenshot of the window; the callback writes the PNG and sets `done`.
-fn request_screenshot(ctx: &egui::Context, path: PathBuf, done: Option<Arc<std::sync::atomic::AtomicBool>>) {
-    ctx.send_viewport_cmd(egui::ViewportCommand::Screenshot(egui::ScreenshotCallback::new(
-        move |image: Arc<egui::ColorImage>| {
-            let [w, h] = image.size;
-            let bytes: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
-            let saved = image::RgbaImage::from_raw(w as u32, h as u32, bytes)
-                .ok_or_else(|| anyhow::anyhow!("screenshot has the wrong size"))
-                .and_then(|img| crate::export::save_png(&img, &path));
-            match saved {
-                Ok(()) => eprintln!("screenshot: wrote {} ({w}x{h})", path.display()),
-                Err(e) => eprintln!("error: screenshot: {e:#}"),
-            }
-            if let Some(d) = done {
-                d.store(true, std::sync::atomic::Ordering::SeqCst);
-            }
-        },
-    )));
 }
 
 impl eframe::App for ForceLabApp {

@@ -3,10 +3,13 @@
 //! callback, the simulation advanced within a per-frame budget on the UI thread.
 //!
 //! - [`session`]: the runs and the queue of pending actions (no UI types);
-//! - [`app`]: the window's panels;
+//! - [`app`]: the window's panels (the export panel in `export_panel.rs`, running without a
+//!   user in `automation.rs`);
 //! - [`viewport`], [`plots`], [`stability_panel`]: the 3-D view, the plots, the bounds.
 
 pub mod app;
+mod automation;
+mod export_panel;
 pub mod plots;
 pub mod session;
 pub mod stability_panel;
