@@ -7,10 +7,11 @@
 
 use std::sync::Mutex;
 
-use forcelab::cli::render_cmd::{TipPath, advance};
+use forcelab::cli::render_cmd::advance;
 use forcelab::render::camera::OrbitCamera;
 use forcelab::render::offscreen::Offscreen;
 use forcelab::render::{SceneView, default_camera};
+use forcelab::tip_path::TipPath;
 use forcelab_tests::{SNAPSHOT_CHANNEL_THRESHOLD, assert_snapshot};
 use sim_core::scene::SceneFrame;
 use sim_core::sim::Simulation;

@@ -12,6 +12,7 @@
 pub mod blit_pipeline;
 pub mod buffer;
 pub mod camera;
+mod draw_list;
 pub mod geometry;
 pub mod line_pipeline;
 pub mod mesh_pipeline;
@@ -25,8 +26,9 @@ use sim_core::spatial::Iso;
 
 use buffer::GrowBuffer;
 use camera::OrbitCamera;
-use geometry::{LineVertex, MeshData};
-use mesh_pipeline::{MeshInstance, MeshPipeline};
+use draw_list::{DrawList, Layer, SceneLayout, Source};
+use geometry::MeshData;
+use mesh_pipeline::MeshPipeline;
 
 /// Colour format of the frame (stored sRGB, written linear).
 pub const COLOUR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -110,44 +112,11 @@ struct FrameUniform {
     light_levels: [f32; 4],
 }
 
-#[derive(Clone, Copy, Debug)]
-struct MeshRange {
-    first_index: u32,
-    index_count: u32,
-    base_vertex: i32,
-}
-
 /// The uploaded static meshes of one scene.
 struct StaticGeometry {
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
-    /// Per visual: its body, `body_from_visual`, colour and mesh.
-    visuals: Vec<(Option<usize>, Mat4, [f32; 4], MeshRange)>,
-    surface: MeshRange,
-    unit_sphere: MeshRange,
-    grid: Vec<LineVertex>,
-    tool_radius_m: f32,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Source {
-    Static,
-    Dynamic,
-}
-
-/// Which pass a draw belongs to, in drawing order.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Layer {
-    Opaque,
-    Translucent,
-    Overlay,
-}
-
-#[derive(Clone, Copy, Debug)]
-struct Draw {
-    source: Source,
-    range: MeshRange,
-    layer: Layer,
+    layout: SceneLayout,
 }
 
 /// The textures a frame is drawn into.
@@ -177,11 +146,8 @@ pub struct Renderer {
     targets: Option<Targets>,
     /// What to draw besides the scene.
     pub options: DrawOptions,
-    // Per-frame scratch, kept to reuse its allocations.
-    draws: Vec<Draw>,
-    instance_data: Vec<MeshInstance>,
-    dynamic_mesh: MeshData,
-    line_data: Vec<LineVertex>,
+    /// Per-frame draws, kept to reuse their allocations.
+    frame: DrawList,
 }
 
 /// `Iso` (f64) as a 4x4 matrix (f32, what the GPU and the Rerun viewer take).
@@ -298,10 +264,7 @@ impl Renderer {
             line_vertices: GrowBuffer::new(device, "lines", vertex, 256 * 1024),
             targets: None,
             options: DrawOptions::default(),
-            draws: Vec::new(),
-            instance_data: Vec::new(),
-            dynamic_mesh: MeshData::default(),
-            line_data: Vec::new(),
+            frame: DrawList::default(),
         }
     }
 
@@ -313,37 +276,7 @@ impl Renderer {
     /// Uploads the static part of a scene (replacing any previous one). `frame` places the floor
     /// grid under the lowest point of the arm and the surface.
     pub fn set_scene(&mut self, stat: &SceneStatic, frame: &SceneFrame) {
-        let mut all = MeshData::default();
-        let mut push = |m: &MeshData| {
-            let range = MeshRange {
-                first_index: all.indices.len() as u32,
-                index_count: m.indices.len() as u32,
-                base_vertex: all.vertices.len() as i32,
-            };
-            all.vertices.extend_from_slice(&m.vertices);
-            all.indices.extend_from_slice(&m.indices);
-            range
-        };
-        let visuals = stat
-            .visuals
-            .iter()
-            .map(|v| (v.body, mat4(&v.body_from_visual), v.rgba, push(&shape_mesh(&v.shape))))
-            .collect();
-        let surface_mesh = MeshData {
-            vertices: stat
-                .surface
-                .positions
-                .iter()
-                .zip(&stat.surface.normals)
-                .map(|(p, n)| geometry::MeshVertex {
-                    position: p.as_vec3().to_array(),
-                    normal: n.as_vec3().to_array(),
-                })
-                .collect(),
-            indices: stat.surface.triangles.iter().flatten().copied().collect(),
-        };
-        let surface = push(&surface_mesh);
-        let unit_sphere = push(&MeshData::sphere(1.0, 12, 24));
+        let (layout, all) = SceneLayout::new(stat, frame);
         use wgpu::util::DeviceExt;
         let vertices = self.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("static vertices"),
@@ -355,17 +288,10 @@ impl Renderer {
             contents: bytemuck::cast_slice(&all.indices),
             usage: wgpu::BufferUsages::INDEX,
         });
-        let (lo, hi) = scene_bounds(stat, frame);
-        let centre = 0.5 * (lo + hi);
-        let half = (0.5 * (hi - lo).truncate().max_element() + 0.5).ceil().max(1.0);
         self.scene = Some(StaticGeometry {
             vertices,
             indices,
-            visuals,
-            surface,
-            unit_sphere,
-            grid: geometry::floor_grid(centre.x.round(), centre.y.round(), lo.z - 1e-3, half, 0.1),
-            tool_radius_m: stat.tool_radius_m as f32,
+            layout,
         });
     }
 
@@ -451,7 +377,10 @@ impl Renderer {
     ) {
         let (width, height) = (width.max(1), height.max(1));
         self.ensure_targets(width, height);
-        self.build_frame(view);
+        match self.scene.as_ref() {
+            Some(scene) => self.frame.build(&scene.layout, view, &self.options),
+            None => self.frame = DrawList::default(),
+        }
         let eye = camera.eye_world_m();
         let to_eye = (eye - camera.target_world_m).normalize_or_zero();
         // The key light follows the camera: from above, 40° to the right of the eye.
@@ -465,20 +394,23 @@ impl Renderer {
         };
         self.queue
             .write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&uniform));
-        self.instances
-            .write(&self.device, &self.queue, bytemuck::cast_slice(&self.instance_data));
+        self.instances.write(
+            &self.device,
+            &self.queue,
+            bytemuck::cast_slice(&self.frame.instance_data),
+        );
         self.dynamic_vertices.write(
             &self.device,
             &self.queue,
-            bytemuck::cast_slice(&self.dynamic_mesh.vertices),
+            bytemuck::cast_slice(&self.frame.dynamic_mesh.vertices),
         );
         self.dynamic_indices.write(
             &self.device,
             &self.queue,
-            bytemuck::cast_slice(&self.dynamic_mesh.indices),
+            bytemuck::cast_slice(&self.frame.dynamic_mesh.indices),
         );
         self.line_vertices
-            .write(&self.device, &self.queue, bytemuck::cast_slice(&self.line_data));
+            .write(&self.device, &self.queue, bytemuck::cast_slice(&self.frame.line_data));
 
         // ensure_targets ran above; the early return only guards the invariant.
         let Some(targets) = self.targets.as_ref() else {
@@ -524,7 +456,7 @@ impl Renderer {
                 Layer::Overlay => &self.meshes.overlay,
             });
             let mut bound = None;
-            for (i, draw) in self.draws.iter().enumerate() {
+            for (i, draw) in self.frame.draws.iter().enumerate() {
                 if draw.layer != layer || draw.range.index_count == 0 {
                     continue;
                 }
@@ -545,117 +477,10 @@ impl Renderer {
                 let i = i as u32;
                 pass.draw_indexed(r.first_index..r.first_index + r.index_count, r.base_vertex, i..i + 1);
             }
-            if layer == Layer::Opaque && !self.line_data.is_empty() {
+            if layer == Layer::Opaque && !self.frame.line_data.is_empty() {
                 pass.set_pipeline(&self.lines);
                 pass.set_vertex_buffer(0, self.line_vertices.slice());
-                pass.draw(0..self.line_data.len() as u32, 0..1);
-            }
-        }
-    }
-
-    /// Builds the draw list, instances, arrow meshes and lines of a frame (CPU only).
-    fn build_frame(&mut self, view: &SceneView<'_>) {
-        self.draws.clear();
-        self.instance_data.clear();
-        self.dynamic_mesh.vertices.clear();
-        self.dynamic_mesh.indices.clear();
-        self.line_data.clear();
-        let Some(scene) = self.scene.as_ref() else {
-            return;
-        };
-        let mut add = |draws: &mut Vec<Draw>, source, range, world_from_mesh: Mat4, colour, layer| {
-            draws.push(Draw { source, range, layer });
-            self.instance_data.push(MeshInstance {
-                world_from_mesh: world_from_mesh.to_cols_array_2d(),
-                colour,
-            });
-        };
-        let body_pose =
-            |poses: &[Iso], body: Option<usize>| body.and_then(|b| poses.get(b)).map(mat4).unwrap_or(Mat4::IDENTITY);
-        for &(body, body_from_visual, rgba, range) in &scene.visuals {
-            let m = body_pose(&view.frame.world_from_body, body) * body_from_visual;
-            add(&mut self.draws, Source::Static, range, m, rgba, Layer::Opaque);
-        }
-        add(
-            &mut self.draws,
-            Source::Static,
-            scene.surface,
-            Mat4::IDENTITY,
-            SURFACE_RGBA,
-            Layer::Opaque,
-        );
-        let tip = view.frame.tip_world_m.as_vec3();
-        let ball = Mat4::from_translation(tip) * Mat4::from_scale(Vec3::splat(scene.tool_radius_m));
-        add(
-            &mut self.draws,
-            Source::Static,
-            scene.unit_sphere,
-            ball,
-            [0.12, 0.12, 0.14, 1.0],
-            Layer::Opaque,
-        );
-        if let Some(c) = &view.frame.contact {
-            let p = c.point_world_m.as_vec3();
-            let dot =
-                Mat4::from_translation(p) * Mat4::from_scale(Vec3::splat(sim_core::scene::CONTACT_DOT_RADIUS_M as f32));
-            add(
-                &mut self.draws,
-                Source::Static,
-                scene.unit_sphere,
-                dot,
-                CONTACT_RGBA,
-                Layer::Overlay,
-            );
-            let scale = self.options.arrow_m_per_n;
-            // The desired arrow is thinner, so that equal forces stay distinguishable.
-            for (force, colour, radius) in [
-                (c.force_measured_world_n, MEASURED_RGBA, 0.005),
-                (c.force_desired_world_n, DESIRED_RGBA, 0.0025),
-            ] {
-                let arrow = MeshData::arrow(p, force.as_vec3() * scale, radius);
-                let range = MeshRange {
-                    first_index: self.dynamic_mesh.indices.len() as u32,
-                    index_count: arrow.indices.len() as u32,
-                    base_vertex: 0,
-                };
-                self.dynamic_mesh.append(&arrow);
-                add(
-                    &mut self.draws,
-                    Source::Dynamic,
-                    range,
-                    Mat4::IDENTITY,
-                    colour,
-                    Layer::Overlay,
-                );
-            }
-        }
-        if let Some(ghost) = view.ghost_world_from_body {
-            for &(body, body_from_visual, rgba, range) in &scene.visuals {
-                let m = body_pose(ghost, body) * body_from_visual;
-                let colour = [
-                    0.5 * rgba[0] + 0.3,
-                    0.5 * rgba[1] + 0.3,
-                    0.5 * rgba[2] + 0.45,
-                    self.options.ghost_alpha,
-                ];
-                add(&mut self.draws, Source::Static, range, m, colour, Layer::Translucent);
-            }
-        }
-        if self.options.grid {
-            self.line_data.extend_from_slice(&scene.grid);
-        }
-        if self.options.path && view.tip_path_world_m.len() >= 2 {
-            let n = view.tip_path_world_m.len();
-            for (k, w) in view.tip_path_world_m.windows(2).enumerate() {
-                // Older segments fade out.
-                let alpha = 0.25 + 0.75 * (k + 1) as f32 / (n - 1) as f32;
-                let colour = [PATH_RGB[0], PATH_RGB[1], PATH_RGB[2], alpha];
-                for p in w {
-                    self.line_data.push(LineVertex {
-                        position: p.as_vec3().to_array(),
-                        colour,
-                    });
-                }
+                pass.draw(0..self.frame.line_data.len() as u32, 0..1);
             }
         }
     }

@@ -131,86 +131,13 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
             return Err(ctx.invalid(0, format!("link '{}' not found in the document", link.name)));
         };
         let line = ctx.line(node);
-        let has_inertial = node.children().any(|c| c.has_tag_name("inertial"));
-        let inertia = if has_inertial {
-            let i = &link.inertial;
-            let m = i.mass.value;
-            let tensor = DMat3::from_cols(
-                DVec3::new(i.inertia.ixx, i.inertia.ixy, i.inertia.ixz),
-                DVec3::new(i.inertia.ixy, i.inertia.iyy, i.inertia.iyz),
-                DVec3::new(i.inertia.ixz, i.inertia.iyz, i.inertia.izz),
-            );
-            if !m.is_finite() || m < 0.0 {
-                return Err(ctx.invalid(
-                    line,
-                    format!("link '{}': mass {m} kg, expected a finite value >= 0", link.name),
-                ));
-            }
-            if tensor.to_cols_array().iter().any(|v| !v.is_finite()) {
-                return Err(ctx.invalid(line, format!("link '{}': inertia has a non-finite entry", link.name)));
-            }
-            let origin = Iso::from_xyz_rpy(*i.origin.xyz, *i.origin.rpy);
-            // The URDF inertia is about the COM in the inertial frame; express it in the link frame.
-            Some(
-                RigidInertia {
-                    mass_kg: m,
-                    com: DVec3::ZERO,
-                    inertia_about_com: tensor,
-                }
-                .transformed(&origin),
-            )
-        } else {
-            None
-        };
-        let mut visuals = Vec::new();
-        for (k, v) in link.visual.iter().enumerate() {
-            let name = v.name.clone().unwrap_or_else(|| format!("{}/visual_{k}", link.name));
-            let shape = match &v.geometry {
-                urdf_rs::Geometry::Box { size } => Shape::Box { size_m: **size },
-                urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder {
-                    radius_m: *radius,
-                    length_m: *length,
-                },
-                urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius_m: *radius },
-                other => {
-                    return Err(ctx.invalid(
-                        line,
-                        format!(
-                            "link '{}', visual '{name}': geometry {} is not supported; use box, cylinder or sphere",
-                            link.name,
-                            geometry_kind(other)
-                        ),
-                    ));
-                }
-            };
-            let dims_ok = match &shape {
-                Shape::Box { size_m } => size_m.iter().all(|s| s.is_finite() && *s > 0.0),
-                Shape::Cylinder { radius_m, length_m } => *radius_m > 0.0 && *length_m > 0.0,
-                Shape::Sphere { radius_m } => *radius_m > 0.0,
-            };
-            if !dims_ok {
-                return Err(ctx.invalid(
-                    line,
-                    format!("link '{}', visual '{name}': dimensions must be positive", link.name),
-                ));
-            }
-            let rgba = v
-                .material
-                .as_ref()
-                .and_then(|m| {
-                    m.color
-                        .as_ref()
-                        .map(|c| rgba_f32(&c.rgba))
-                        .or_else(|| materials.get(m.name.as_str()).copied())
-                })
-                .unwrap_or([0.6, 0.6, 0.6, 1.0]);
-            visuals.push(Visual {
-                name,
-                link_from_visual: Iso::from_xyz_rpy(*v.origin.xyz, *v.origin.rpy),
-                shape,
-                rgba,
-            });
-        }
+        let inertia = read_inertial(&ctx, link, node, line)?;
+        let visuals = link
+            .visual
+            .iter()
+            .enumerate()
+            .map(|(k, v)| read_visual(&ctx, link, k, v, &materials, line))
+            .collect::<Result<Vec<_>, _>>()?;
         link_index.insert(link.name.as_str(), links.len());
         links.push(LinkDesc {
             name: link.name.clone(),
@@ -256,49 +183,7 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
             ));
         }
         parent_of[child] = Some(joints.len());
-        let kind = match joint.joint_type {
-            urdf_rs::JointType::Fixed => JointKind::Fixed,
-            urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
-                let axis = DVec3::from_array(*joint.axis.xyz);
-                if !axis.is_finite() || axis.length() < 1e-9 {
-                    return Err(ctx.invalid(
-                        line,
-                        format!("joint '{}': axis {axis} is not a non-zero finite vector", joint.name),
-                    ));
-                }
-                let (lower_rad, upper_rad) = if joint.joint_type == urdf_rs::JointType::Continuous {
-                    (f64::NEG_INFINITY, f64::INFINITY)
-                } else {
-                    let Some(limit) = node.children().find(|c| c.has_tag_name("limit")) else {
-                        return Err(ctx.invalid(
-                            line,
-                            format!("revolute joint '{}' has no <limit>; give lower and upper in radians (or use type=\"continuous\")", joint.name),
-                        ));
-                    };
-                    let what = format!("revolute joint '{}' <limit>", joint.name);
-                    let lower = ctx.attr_f64(limit, "lower", &what)?;
-                    let upper = ctx.attr_f64(limit, "upper", &what)?;
-                    if lower >= upper {
-                        return Err(ctx.invalid(line, format!("{what}: lower {lower} must be below upper {upper}")));
-                    }
-                    (lower, upper)
-                };
-                JointKind::Revolute {
-                    axis: axis.normalize(),
-                    lower_rad,
-                    upper_rad,
-                }
-            }
-            ref other => {
-                return Err(ctx.invalid(
-                    line,
-                    format!(
-                        "joint '{}' has type {other:?}; ForceLab supports revolute, continuous and fixed joints",
-                        joint.name
-                    ),
-                ));
-            }
-        };
+        let kind = read_joint_kind(&ctx, joint, node, line)?;
         joints.push(JointDesc {
             name: joint.name.clone(),
             kind,
@@ -309,7 +194,180 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
         });
     }
 
-    // Tree shape: one root, every link reachable from it (else there is a cycle).
+    let root_link = find_root(&ctx, root, &links, &joints, &parent_of)?;
+
+    let (drives, triangle_exemptions) = read_extensions(&ctx, root, &joints, &link_index)?;
+
+    check_inertials(&ctx, &links, &joints, &parent_of, &triangle_exemptions)?;
+
+    Ok(RobotDescription {
+        name: robot.name.clone(),
+        source_name: source_name.to_string(),
+        links,
+        joints,
+        root: root_link,
+        drives,
+        triangle_exemptions,
+    })
+}
+
+/// A link's `<inertial>` as a rigid inertia in the link frame (None: the link has none).
+fn read_inertial(
+    ctx: &Ctx<'_>,
+    link: &urdf_rs::Link,
+    node: roxmltree::Node<'_, '_>,
+    line: u32,
+) -> Result<Option<RigidInertia>, ModelError> {
+    if !node.children().any(|c| c.has_tag_name("inertial")) {
+        return Ok(None);
+    }
+    let i = &link.inertial;
+    let m = i.mass.value;
+    let tensor = DMat3::from_cols(
+        DVec3::new(i.inertia.ixx, i.inertia.ixy, i.inertia.ixz),
+        DVec3::new(i.inertia.ixy, i.inertia.iyy, i.inertia.iyz),
+        DVec3::new(i.inertia.ixz, i.inertia.iyz, i.inertia.izz),
+    );
+    if !m.is_finite() || m < 0.0 {
+        return Err(ctx.invalid(
+            line,
+            format!("link '{}': mass {m} kg, expected a finite value >= 0", link.name),
+        ));
+    }
+    if tensor.to_cols_array().iter().any(|v| !v.is_finite()) {
+        return Err(ctx.invalid(line, format!("link '{}': inertia has a non-finite entry", link.name)));
+    }
+    let origin = Iso::from_xyz_rpy(*i.origin.xyz, *i.origin.rpy);
+    // The URDF inertia is about the COM in the inertial frame; express it in the link frame.
+    Ok(Some(
+        RigidInertia {
+            mass_kg: m,
+            com: DVec3::ZERO,
+            inertia_about_com: tensor,
+        }
+        .transformed(&origin),
+    ))
+}
+
+/// Visual `k` of a link: a box, cylinder or sphere with positive dimensions, and its colour
+/// (the visual's own material, else the robot's material of that name, else grey).
+fn read_visual(
+    ctx: &Ctx<'_>,
+    link: &urdf_rs::Link,
+    k: usize,
+    v: &urdf_rs::Visual,
+    materials: &HashMap<&str, [f32; 4]>,
+    line: u32,
+) -> Result<Visual, ModelError> {
+    let name = v.name.clone().unwrap_or_else(|| format!("{}/visual_{k}", link.name));
+    let shape = match &v.geometry {
+        urdf_rs::Geometry::Box { size } => Shape::Box { size_m: **size },
+        urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder {
+            radius_m: *radius,
+            length_m: *length,
+        },
+        urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius_m: *radius },
+        other => {
+            return Err(ctx.invalid(
+                line,
+                format!(
+                    "link '{}', visual '{name}': geometry {} is not supported; use box, cylinder or sphere",
+                    link.name,
+                    geometry_kind(other)
+                ),
+            ));
+        }
+    };
+    let dims_ok = match &shape {
+        Shape::Box { size_m } => size_m.iter().all(|s| s.is_finite() && *s > 0.0),
+        Shape::Cylinder { radius_m, length_m } => *radius_m > 0.0 && *length_m > 0.0,
+        Shape::Sphere { radius_m } => *radius_m > 0.0,
+    };
+    if !dims_ok {
+        return Err(ctx.invalid(
+            line,
+            format!("link '{}', visual '{name}': dimensions must be positive", link.name),
+        ));
+    }
+    let rgba = v
+        .material
+        .as_ref()
+        .and_then(|m| {
+            m.color
+                .as_ref()
+                .map(|c| rgba_f32(&c.rgba))
+                .or_else(|| materials.get(m.name.as_str()).copied())
+        })
+        .unwrap_or([0.6, 0.6, 0.6, 1.0]);
+    Ok(Visual {
+        name,
+        link_from_visual: Iso::from_xyz_rpy(*v.origin.xyz, *v.origin.rpy),
+        shape,
+        rgba,
+    })
+}
+
+/// A joint's kind: fixed, or revolute (continuous: without limits) with a unit axis.
+fn read_joint_kind(
+    ctx: &Ctx<'_>,
+    joint: &urdf_rs::Joint,
+    node: roxmltree::Node<'_, '_>,
+    line: u32,
+) -> Result<JointKind, ModelError> {
+    Ok(match joint.joint_type {
+        urdf_rs::JointType::Fixed => JointKind::Fixed,
+        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
+            let axis = DVec3::from_array(*joint.axis.xyz);
+            if !axis.is_finite() || axis.length() < 1e-9 {
+                return Err(ctx.invalid(
+                    line,
+                    format!("joint '{}': axis {axis} is not a non-zero finite vector", joint.name),
+                ));
+            }
+            let (lower_rad, upper_rad) = if joint.joint_type == urdf_rs::JointType::Continuous {
+                (f64::NEG_INFINITY, f64::INFINITY)
+            } else {
+                let Some(limit) = node.children().find(|c| c.has_tag_name("limit")) else {
+                    return Err(ctx.invalid(
+                        line,
+                        format!("revolute joint '{}' has no <limit>; give lower and upper in radians (or use type=\"continuous\")", joint.name),
+                    ));
+                };
+                let what = format!("revolute joint '{}' <limit>", joint.name);
+                let lower = ctx.attr_f64(limit, "lower", &what)?;
+                let upper = ctx.attr_f64(limit, "upper", &what)?;
+                if lower >= upper {
+                    return Err(ctx.invalid(line, format!("{what}: lower {lower} must be below upper {upper}")));
+                }
+                (lower, upper)
+            };
+            JointKind::Revolute {
+                axis: axis.normalize(),
+                lower_rad,
+                upper_rad,
+            }
+        }
+        ref other => {
+            return Err(ctx.invalid(
+                line,
+                format!(
+                    "joint '{}' has type {other:?}; ForceLab supports revolute, continuous and fixed joints",
+                    joint.name
+                ),
+            ));
+        }
+    })
+}
+
+/// The tree's shape: exactly one root link, and every link reachable from it (else the joints
+/// form a cycle). Returns the root.
+fn find_root(
+    ctx: &Ctx<'_>,
+    root: roxmltree::Node<'_, '_>,
+    links: &[LinkDesc],
+    joints: &[JointDesc],
+    parent_of: &[Option<usize>],
+) -> Result<usize, ModelError> {
     let roots: Vec<usize> = (0..links.len()).filter(|&l| parent_of[l].is_none()).collect();
     let root_link = match roots.as_slice() {
         [one] => *one,
@@ -346,8 +404,20 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
             ),
         ));
     }
+    Ok(root_link)
+}
 
-    // Extension elements.
+/// Drive data per joint, and (link, reason) per triangle-inequality exemption.
+type Extensions = (Vec<Option<Drive>>, Vec<(String, String)>);
+
+/// The ForceLab extension elements: drive data per joint, and inertia exemptions (with their
+/// reasons).
+fn read_extensions(
+    ctx: &Ctx<'_>,
+    root: roxmltree::Node<'_, '_>,
+    joints: &[JointDesc],
+    link_index: &HashMap<&str, usize>,
+) -> Result<Extensions, ModelError> {
     let mut drives: Vec<Option<Drive>> = vec![None; joints.len()];
     let mut triangle_exemptions = Vec::new();
     for ext in root
@@ -425,8 +495,18 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
             }
         }
     }
+    Ok((drives, triangle_exemptions))
+}
 
-    // Inertial checks: moving links need one with positive mass; every given inertia must be physical.
+/// Inertial checks: moving links need one with positive mass; every given inertia must be
+/// physical (unless exempted from the triangle inequality).
+fn check_inertials(
+    ctx: &Ctx<'_>,
+    links: &[LinkDesc],
+    joints: &[JointDesc],
+    parent_of: &[Option<usize>],
+    triangle_exemptions: &[(String, String)],
+) -> Result<(), ModelError> {
     for (l, link) in links.iter().enumerate() {
         let moving = parent_of[l].is_some_and(|j| matches!(joints[j].kind, JointKind::Revolute { .. }));
         match link.inertia {
@@ -452,20 +532,11 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
                     ));
                 }
                 let exempt = triangle_exemptions.iter().any(|(n, _)| n == &link.name);
-                check_inertia(&ctx, link, &inertia.inertia_about_com, exempt)?;
+                check_inertia(ctx, link, &inertia.inertia_about_com, exempt)?;
             }
         }
     }
-
-    Ok(RobotDescription {
-        name: robot.name.clone(),
-        source_name: source_name.to_string(),
-        links,
-        joints,
-        root: root_link,
-        drives,
-        triangle_exemptions,
-    })
+    Ok(())
 }
 
 fn check_inertia(ctx: &Ctx<'_>, link: &LinkDesc, tensor: &DMat3, triangle_exempt: bool) -> Result<(), ModelError> {
@@ -515,219 +586,4 @@ fn geometry_kind(g: &urdf_rs::Geometry) -> &'static str {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A valid two-joint arm with a fixed tool frame; each bad-input test breaks one thing.
-    const GOOD: &str = r#"<?xml version="1.0"?>
-<robot name="two" xmlns:forcelab="urn:forcelab:urdf-extensions:1">
-  <link name="base"/>
-  <link name="upper">
-    <inertial><origin xyz="0.2 0 0" rpy="0 0 0"/><mass value="2"/>
-      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial>
-  </link>
-  <link name="lower">
-    <inertial><origin xyz="0.15 0 0" rpy="0 0 0"/><mass value="1"/>
-      <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-  </link>
-  <link name="tool"/>
-  <joint name="shoulder" type="revolute">
-    <parent link="base"/><child link="upper"/><origin xyz="0 0 0.5" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="0" velocity="0"/>
-  </joint>
-  <joint name="elbow" type="revolute">
-    <parent link="upper"/><child link="lower"/><origin xyz="0.4 0 0" rpy="0 0 0"/>
-    <axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="0" velocity="0"/>
-  </joint>
-  <joint name="tool_mount" type="fixed">
-    <parent link="lower"/><child link="tool"/><origin xyz="0.3 0 0" rpy="0 0 0"/>
-  </joint>
-  <forcelab:drive joint="elbow" motor_inertia="1e-4" gear_ratio="50" motor_viscous="1e-3" motor_coulomb_pos="0.1" motor_coulomb_neg="-0.1"/>
-</robot>
-"#;
-
-    fn err_of(text: &str) -> String {
-        match load_urdf_str(text, "bad.urdf") {
-            Ok(_) => panic!("accepted a bad URDF"),
-            Err(e) => e.to_string(),
-        }
-    }
-
-    fn assert_mentions(msg: &str, parts: &[&str]) {
-        for p in parts {
-            assert!(msg.contains(p), "message {msg:?} should mention {p:?}");
-        }
-    }
-
-    #[test]
-    fn good_file_loads_with_drive_and_tree() {
-        let d = load_urdf_str(GOOD, "good.urdf").unwrap();
-        assert_eq!(d.links.len(), 4);
-        assert_eq!(d.links[d.root].name, "base");
-        let elbow = d.joint_index("elbow").unwrap();
-        assert_eq!(d.drives[elbow].unwrap().gear_ratio, 50.0);
-        assert!(d.drives[d.joint_index("shoulder").unwrap()].is_none());
-    }
-
-    #[test]
-    fn rejects_missing_parent_link() {
-        let msg = err_of(&GOOD.replace(r#"<parent link="upper"/>"#, r#"<parent link="uper"/>"#));
-        assert_mentions(
-            &msg,
-            &["bad.urdf:17", "joint 'elbow'", "parent link 'uper' does not exist"],
-        );
-    }
-
-    #[test]
-    fn rejects_revolute_without_limits() {
-        let msg = err_of(&GOOD.replace(
-            r#"<axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="0" velocity="0"/>
-  </joint>
-  <joint name="elbow""#,
-            r#"<axis xyz="0 1 0"/>
-  </joint>
-  <joint name="elbow""#,
-        ));
-        assert_mentions(&msg, &["bad.urdf:13", "revolute joint 'shoulder' has no <limit>"]);
-    }
-
-    #[test]
-    fn rejects_limit_without_bounds_or_inverted() {
-        let msg = err_of(&GOOD.replacen(r#"<limit lower="-2" upper="2""#, r#"<limit upper="2""#, 1));
-        assert_mentions(&msg, &["joint 'shoulder'", "missing attribute 'lower'"]);
-        let msg = err_of(&GOOD.replacen(r#"<limit lower="-2" upper="2""#, r#"<limit lower="2" upper="-2""#, 1));
-        assert_mentions(&msg, &["lower 2 must be below upper -2"]);
-    }
-
-    #[test]
-    fn rejects_moving_link_without_inertial() {
-        let text = GOOD.replace(
-            r#"<inertial><origin xyz="0.15 0 0" rpy="0 0 0"/><mass value="1"/>
-      <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#,
-            "",
-        );
-        let msg = err_of(&text);
-        assert_mentions(
-            &msg,
-            &[
-                "bad.urdf:8",
-                "link 'lower' moves with joint 'elbow' but has no <inertial>",
-            ],
-        );
-    }
-
-    #[test]
-    fn rejects_non_positive_mass_on_moving_link() {
-        let msg = err_of(&GOOD.replace(r#"<mass value="1"/>"#, r#"<mass value="0"/>"#));
-        assert_mentions(&msg, &["link 'lower' moves but its mass is 0 kg"]);
-        let msg = err_of(&GOOD.replace(r#"<mass value="1"/>"#, r#"<mass value="-3"/>"#));
-        assert_mentions(&msg, &["link 'lower'", "mass -3 kg"]);
-    }
-
-    #[test]
-    fn rejects_indefinite_inertia() {
-        let msg = err_of(&GOOD.replace(r#"ixx="0.005" ixy="0""#, r#"ixx="0.005" ixy="0.05""#));
-        assert_mentions(&msg, &["link 'lower'", "not positive semi-definite"]);
-    }
-
-    #[test]
-    fn rejects_triangle_inequality_unless_exempted() {
-        let broken = GOOD.replace(
-            r#"ixx="0.005" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01""#,
-            r#"ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.01""#,
-        );
-        let msg = err_of(&broken);
-        assert_mentions(&msg, &["link 'lower'", "triangle inequality"]);
-        let exempt = broken.replace(
-            "</robot>",
-            r#"<forcelab:inertia_exemption link="lower" check="triangle_inequality" reason="test data"/></robot>"#,
-        );
-        assert!(load_urdf_str(&exempt, "ok.urdf").is_ok());
-    }
-
-    #[test]
-    fn rejects_cycles_and_several_roots() {
-        // base -> upper -> lower -> tool, plus tool -> base closes a loop: no root remains.
-        let cyc = GOOD.replace(
-            "<forcelab:drive",
-            r#"<joint name="loop" type="fixed"><parent link="tool"/><child link="base"/></joint>
-  <forcelab:drive"#,
-        );
-        assert_mentions(&err_of(&cyc), &["no root link", "cycle"]);
-        // A loop that leaves the root alone: upper <- lower via a second joint is a double parent.
-        let two_parents = GOOD.replace(
-            "<forcelab:drive",
-            r#"<joint name="again" type="fixed"><parent link="base"/><child link="lower"/></joint>
-  <forcelab:drive"#,
-        );
-        assert_mentions(
-            &err_of(&two_parents),
-            &["joint 'again'", "already has parent joint 'elbow'"],
-        );
-        let roots = GOOD.replace(r#"<link name="tool"/>"#, r#"<link name="tool"/><link name="stray"/>"#);
-        assert_mentions(&err_of(&roots), &["2 root links", "base", "stray"]);
-    }
-
-    #[test]
-    fn rejects_unsupported_joint_types() {
-        let msg = err_of(&GOOD.replace(r#"name="elbow" type="revolute""#, r#"name="elbow" type="prismatic""#));
-        assert_mentions(
-            &msg,
-            &["joint 'elbow' has type Prismatic", "revolute, continuous and fixed"],
-        );
-    }
-
-    #[test]
-    fn rejects_branching_moving_chains_when_building_a_model() {
-        let branched = GOOD.replace(
-            "<forcelab:drive",
-            r#"<link name="side"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <joint name="side_joint" type="revolute"><parent link="upper"/><child link="side"/><limit lower="-1" upper="1" effort="0" velocity="0"/></joint>
-  <forcelab:drive"#,
-        );
-        let desc = load_urdf_str(&branched, "branch.urdf").unwrap();
-        let msg = crate::Model::from_description(&desc, &crate::ModelOptions::default())
-            .unwrap_err()
-            .to_string();
-        assert_mentions(
-            &msg,
-            &[
-                "branch.urdf:4",
-                "link 'upper' starts 2 moving branches",
-                "elbow",
-                "side_joint",
-                "serial chain",
-            ],
-        );
-        // Locking one branch makes it serial again.
-        let opts = crate::ModelOptions {
-            locked_joints: vec![("side_joint".into(), 0.0)],
-            ..Default::default()
-        };
-        assert_eq!(crate::Model::from_description(&desc, &opts).unwrap().dof(), 2);
-    }
-
-    #[test]
-    fn rejects_malformed_xml_and_bad_extensions() {
-        let msg = err_of(&GOOD.replace("</robot>", ""));
-        assert_mentions(&msg, &["bad.urdf", "not well-formed XML"]);
-        let msg = err_of(&GOOD.replace(r#"gear_ratio="50""#, r#"gear_ratio="fifty""#));
-        assert_mentions(
-            &msg,
-            &["forcelab:drive for joint 'elbow'", "gear_ratio", "not a finite number"],
-        );
-        let msg = err_of(&GOOD.replace(r#"joint="elbow" motor"#, r#"joint="knee" motor"#));
-        assert_mentions(&msg, &["forcelab:drive names joint 'knee'"]);
-        let msg = err_of(&GOOD.replace("<forcelab:drive", "<forcelab:motor"));
-        assert_mentions(&msg, &["unknown ForceLab extension element <forcelab:motor>"]);
-    }
-
-    #[test]
-    fn rejects_mesh_visuals() {
-        let text = GOOD.replace(
-            r#"<link name="tool"/>"#,
-            r#"<link name="tool"><visual><geometry><mesh filename="tool.stl"/></geometry></visual></link>"#,
-        );
-        assert_mentions(&err_of(&text), &["link 'tool'", "geometry mesh is not supported"]);
-    }
-}
+mod tests;

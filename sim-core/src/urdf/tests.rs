@@ -1,0 +1,217 @@
+//! URDF loading: a valid file, and one test per kind of bad input (each names the file, the
+//! line and what was expected).
+
+use super::*;
+
+/// A valid two-joint arm with a fixed tool frame; each bad-input test breaks one thing.
+const GOOD: &str = r#"<?xml version="1.0"?>
+<robot name="two" xmlns:forcelab="urn:forcelab:urdf-extensions:1">
+  <link name="base"/>
+  <link name="upper">
+<inertial><origin xyz="0.2 0 0" rpy="0 0 0"/><mass value="2"/>
+  <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial>
+  </link>
+  <link name="lower">
+<inertial><origin xyz="0.15 0 0" rpy="0 0 0"/><mass value="1"/>
+  <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+  </link>
+  <link name="tool"/>
+  <joint name="shoulder" type="revolute">
+<parent link="base"/><child link="upper"/><origin xyz="0 0 0.5" rpy="0 0 0"/>
+<axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="0" velocity="0"/>
+  </joint>
+  <joint name="elbow" type="revolute">
+<parent link="upper"/><child link="lower"/><origin xyz="0.4 0 0" rpy="0 0 0"/>
+<axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="0" velocity="0"/>
+  </joint>
+  <joint name="tool_mount" type="fixed">
+<parent link="lower"/><child link="tool"/><origin xyz="0.3 0 0" rpy="0 0 0"/>
+  </joint>
+  <forcelab:drive joint="elbow" motor_inertia="1e-4" gear_ratio="50" motor_viscous="1e-3" motor_coulomb_pos="0.1" motor_coulomb_neg="-0.1"/>
+</robot>
+"#;
+
+fn err_of(text: &str) -> String {
+    match load_urdf_str(text, "bad.urdf") {
+        Ok(_) => panic!("accepted a bad URDF"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn assert_mentions(msg: &str, parts: &[&str]) {
+    for p in parts {
+        assert!(msg.contains(p), "message {msg:?} should mention {p:?}");
+    }
+}
+
+#[test]
+fn good_file_loads_with_drive_and_tree() {
+    let d = load_urdf_str(GOOD, "good.urdf").unwrap();
+    assert_eq!(d.links.len(), 4);
+    assert_eq!(d.links[d.root].name, "base");
+    let elbow = d.joint_index("elbow").unwrap();
+    assert_eq!(d.drives[elbow].unwrap().gear_ratio, 50.0);
+    assert!(d.drives[d.joint_index("shoulder").unwrap()].is_none());
+}
+
+#[test]
+fn rejects_missing_parent_link() {
+    let msg = err_of(&GOOD.replace(r#"<parent link="upper"/>"#, r#"<parent link="uper"/>"#));
+    assert_mentions(
+        &msg,
+        &["bad.urdf:17", "joint 'elbow'", "parent link 'uper' does not exist"],
+    );
+}
+
+#[test]
+fn rejects_revolute_without_limits() {
+    let msg = err_of(&GOOD.replace(
+        r#"<axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="0" velocity="0"/>
+  </joint>
+  <joint name="elbow""#,
+        r#"<axis xyz="0 1 0"/>
+  </joint>
+  <joint name="elbow""#,
+    ));
+    assert_mentions(&msg, &["bad.urdf:13", "revolute joint 'shoulder' has no <limit>"]);
+}
+
+#[test]
+fn rejects_limit_without_bounds_or_inverted() {
+    let msg = err_of(&GOOD.replacen(r#"<limit lower="-2" upper="2""#, r#"<limit upper="2""#, 1));
+    assert_mentions(&msg, &["joint 'shoulder'", "missing attribute 'lower'"]);
+    let msg = err_of(&GOOD.replacen(r#"<limit lower="-2" upper="2""#, r#"<limit lower="2" upper="-2""#, 1));
+    assert_mentions(&msg, &["lower 2 must be below upper -2"]);
+}
+
+#[test]
+fn rejects_moving_link_without_inertial() {
+    let text = GOOD.replace(
+        r#"<inertial><origin xyz="0.15 0 0" rpy="0 0 0"/><mass value="1"/>
+  <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#,
+        "",
+    );
+    let msg = err_of(&text);
+    assert_mentions(
+        &msg,
+        &[
+            "bad.urdf:8",
+            "link 'lower' moves with joint 'elbow' but has no <inertial>",
+        ],
+    );
+}
+
+#[test]
+fn rejects_non_positive_mass_on_moving_link() {
+    let msg = err_of(&GOOD.replace(r#"<mass value="1"/>"#, r#"<mass value="0"/>"#));
+    assert_mentions(&msg, &["link 'lower' moves but its mass is 0 kg"]);
+    let msg = err_of(&GOOD.replace(r#"<mass value="1"/>"#, r#"<mass value="-3"/>"#));
+    assert_mentions(&msg, &["link 'lower'", "mass -3 kg"]);
+}
+
+#[test]
+fn rejects_indefinite_inertia() {
+    let msg = err_of(&GOOD.replace(r#"ixx="0.005" ixy="0""#, r#"ixx="0.005" ixy="0.05""#));
+    assert_mentions(&msg, &["link 'lower'", "not positive semi-definite"]);
+}
+
+#[test]
+fn rejects_triangle_inequality_unless_exempted() {
+    let broken = GOOD.replace(
+        r#"ixx="0.005" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01""#,
+        r#"ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.01""#,
+    );
+    let msg = err_of(&broken);
+    assert_mentions(&msg, &["link 'lower'", "triangle inequality"]);
+    let exempt = broken.replace(
+        "</robot>",
+        r#"<forcelab:inertia_exemption link="lower" check="triangle_inequality" reason="test data"/></robot>"#,
+    );
+    assert!(load_urdf_str(&exempt, "ok.urdf").is_ok());
+}
+
+#[test]
+fn rejects_cycles_and_several_roots() {
+    // base -> upper -> lower -> tool, plus tool -> base closes a loop: no root remains.
+    let cyc = GOOD.replace(
+        "<forcelab:drive",
+        r#"<joint name="loop" type="fixed"><parent link="tool"/><child link="base"/></joint>
+  <forcelab:drive"#,
+    );
+    assert_mentions(&err_of(&cyc), &["no root link", "cycle"]);
+    // A loop that leaves the root alone: upper <- lower via a second joint is a double parent.
+    let two_parents = GOOD.replace(
+        "<forcelab:drive",
+        r#"<joint name="again" type="fixed"><parent link="base"/><child link="lower"/></joint>
+  <forcelab:drive"#,
+    );
+    assert_mentions(
+        &err_of(&two_parents),
+        &["joint 'again'", "already has parent joint 'elbow'"],
+    );
+    let roots = GOOD.replace(r#"<link name="tool"/>"#, r#"<link name="tool"/><link name="stray"/>"#);
+    assert_mentions(&err_of(&roots), &["2 root links", "base", "stray"]);
+}
+
+#[test]
+fn rejects_unsupported_joint_types() {
+    let msg = err_of(&GOOD.replace(r#"name="elbow" type="revolute""#, r#"name="elbow" type="prismatic""#));
+    assert_mentions(
+        &msg,
+        &["joint 'elbow' has type Prismatic", "revolute, continuous and fixed"],
+    );
+}
+
+#[test]
+fn rejects_branching_moving_chains_when_building_a_model() {
+    let branched = GOOD.replace(
+        "<forcelab:drive",
+        r#"<link name="side"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="side_joint" type="revolute"><parent link="upper"/><child link="side"/><limit lower="-1" upper="1" effort="0" velocity="0"/></joint>
+  <forcelab:drive"#,
+    );
+    let desc = load_urdf_str(&branched, "branch.urdf").unwrap();
+    let msg = crate::Model::from_description(&desc, &crate::ModelOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert_mentions(
+        &msg,
+        &[
+            "branch.urdf:4",
+            "link 'upper' starts 2 moving branches",
+            "elbow",
+            "side_joint",
+            "serial chain",
+        ],
+    );
+    // Locking one branch makes it serial again.
+    let opts = crate::ModelOptions {
+        locked_joints: vec![("side_joint".into(), 0.0)],
+        ..Default::default()
+    };
+    assert_eq!(crate::Model::from_description(&desc, &opts).unwrap().dof(), 2);
+}
+
+#[test]
+fn rejects_malformed_xml_and_bad_extensions() {
+    let msg = err_of(&GOOD.replace("</robot>", ""));
+    assert_mentions(&msg, &["bad.urdf", "not well-formed XML"]);
+    let msg = err_of(&GOOD.replace(r#"gear_ratio="50""#, r#"gear_ratio="fifty""#));
+    assert_mentions(
+        &msg,
+        &["forcelab:drive for joint 'elbow'", "gear_ratio", "not a finite number"],
+    );
+    let msg = err_of(&GOOD.replace(r#"joint="elbow" motor"#, r#"joint="knee" motor"#));
+    assert_mentions(&msg, &["forcelab:drive names joint 'knee'"]);
+    let msg = err_of(&GOOD.replace("<forcelab:drive", "<forcelab:motor"));
+    assert_mentions(&msg, &["unknown ForceLab extension element <forcelab:motor>"]);
+}
+
+#[test]
+fn rejects_mesh_visuals() {
+    let text = GOOD.replace(
+        r#"<link name="tool"/>"#,
+        r#"<link name="tool"><visual><geometry><mesh filename="tool.stl"/></geometry></visual></link>"#,
+    );
+    assert_mentions(&err_of(&text), &["link 'tool'", "geometry mesh is not supported"]);
+}
