@@ -77,6 +77,7 @@ pub struct StiffnessCase {
     /// Continuous characteristic polynomial m s^3 + b s^2 + k_e s + k_e gamma / lambda.
     pub continuous_polynomial: [f64; 4],
     /// Its roots, 1/s.
+    #[serde(serialize_with = "crate::stability::serialize_complex_list")]
     pub continuous_poles: Vec<crate::stability::Complex>,
 }
 

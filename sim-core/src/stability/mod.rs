@@ -24,39 +24,26 @@ pub use linearise::{ForceAxisLinearisation, linearise};
 
 use crate::linalg::JointMatrix;
 
-/// A complex number (for polynomial roots).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
-pub struct Complex {
-    /// Real part.
-    pub re: f64,
-    /// Imaginary part.
-    pub im: f64,
-}
+/// A complex number (num-complex's).
+pub use num_complex::Complex64 as Complex;
 
-impl Complex {
-    fn new(re: f64, im: f64) -> Self {
-        Self { re, im }
+/// Serialises complex numbers as `{"re": .., "im": ..}` objects (the stability JSON's format).
+pub fn serialize_complex_list<S: serde::Serializer>(list: &[Complex], s: S) -> Result<S::Ok, S::Error> {
+    use serde::ser::{SerializeMap, SerializeSeq};
+    struct Entry(Complex);
+    impl serde::Serialize for Entry {
+        fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            let mut m = s.serialize_map(Some(2))?;
+            m.serialize_entry("re", &self.0.re)?;
+            m.serialize_entry("im", &self.0.im)?;
+            m.end()
+        }
     }
-    fn add(self, o: Self) -> Self {
-        Self::new(self.re + o.re, self.im + o.im)
+    let mut seq = s.serialize_seq(Some(list.len()))?;
+    for z in list {
+        seq.serialize_element(&Entry(*z))?;
     }
-    fn sub(self, o: Self) -> Self {
-        Self::new(self.re - o.re, self.im - o.im)
-    }
-    fn mul(self, o: Self) -> Self {
-        Self::new(self.re * o.re - self.im * o.im, self.re * o.im + self.im * o.re)
-    }
-    fn div(self, o: Self) -> Self {
-        let d = o.re * o.re + o.im * o.im;
-        Self::new(
-            (self.re * o.re + self.im * o.im) / d,
-            (self.im * o.re - self.re * o.im) / d,
-        )
-    }
-    /// Modulus.
-    pub fn abs(self) -> f64 {
-        self.re.hypot(self.im)
-    }
+    seq.end()
 }
 
 /// Roots of `c[0] x^n + c[1] x^(n-1) + ... + c[n]` (c[0] != 0) by the Durand-Kerner iteration,
@@ -75,26 +62,22 @@ pub fn polynomial_roots(coeffs: &[f64]) -> Vec<Complex> {
             Complex::new(radius * angle.cos(), radius * angle.sin())
         })
         .collect();
-    let eval = |z: Complex| {
-        monic
-            .iter()
-            .fold(Complex::new(0.0, 0.0), |acc, &c| acc.mul(z).add(Complex::new(c, 0.0)))
-    };
+    let eval = |z: Complex| monic.iter().fold(Complex::new(0.0, 0.0), |acc, &c| acc * z + c);
     for _ in 0..2000 {
         let mut worst: f64 = 0.0;
         for i in 0..n {
             let mut denom = Complex::new(1.0, 0.0);
             for j in 0..n {
                 if i != j {
-                    denom = denom.mul(roots[i].sub(roots[j]));
+                    denom *= roots[i] - roots[j];
                 }
             }
-            if denom.abs() == 0.0 {
+            if denom.norm() == 0.0 {
                 denom = Complex::new(1e-300, 0.0);
             }
-            let delta = eval(roots[i]).div(denom);
-            roots[i] = roots[i].sub(delta);
-            worst = worst.max(delta.abs() / roots[i].abs().max(1e-300));
+            let delta = eval(roots[i]) / denom;
+            roots[i] -= delta;
+            worst = worst.max(delta.norm() / roots[i].norm().max(1e-300));
         }
         if worst < 1e-15 {
             break;
@@ -251,7 +234,7 @@ impl ForceLoop {
 
     /// Largest eigenvalue modulus of the discrete loop (< 1: stable).
     pub fn spectral_radius(&self) -> f64 {
-        self.discrete_poles().iter().fold(0.0, |m, z| m.max(z.abs()))
+        self.discrete_poles().iter().fold(0.0, |m, z| m.max(z.norm()))
     }
 
     /// The largest gamma for which the discrete loop is stable, by bisection (None when even
@@ -467,5 +450,86 @@ mod recurrence_tests {
                 );
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod decision_tests {
+    use super::*;
+
+    /// The spectral radius by Gelfand's formula, `rho = lim ||A^k||^(1/k)`, with k = 2^48 by
+    /// repeated squaring (each square rescaled by its largest entry, the logs of the scales
+    /// summed with weights 2^-j): no characteristic polynomial and no roots.
+    fn spectral_radius_by_powers(a: &[Vec<f64>]) -> f64 {
+        let n = a.len();
+        let mut m = a.to_vec();
+        let mut log_rho = 0.0;
+        let mut weight = 1.0;
+        for _ in 0..48 {
+            let scale = m.iter().flatten().fold(0.0_f64, |s, v| s.max(v.abs()));
+            if scale == 0.0 {
+                return 0.0;
+            }
+            log_rho += weight * scale.ln();
+            for v in m.iter_mut().flatten() {
+                *v /= scale;
+            }
+            let sq: Vec<Vec<f64>> = (0..n)
+                .map(|i| (0..n).map(|j| (0..n).map(|l| m[i][l] * m[l][j]).sum()).collect())
+                .collect();
+            m = sq;
+            weight *= 0.5;
+        }
+        log_rho.exp()
+    }
+
+    fn loops() -> Vec<ForceLoop> {
+        let mut out = Vec::new();
+        for &k_e in &[1e4, 4e4, 8e4, 2e5] {
+            for &(d, at, c) in &[(2.4, 1.7, 300.0), (1.2, 2.0, 0.0), (6.0, 0.9, 1500.0)] {
+                for inner in [
+                    InnerModel::Ideal,
+                    InnerModel::Tde {
+                        effective_inertia_kg: d,
+                        alpha_task_kg: at,
+                        damping_n_s_per_m: c,
+                    },
+                ] {
+                    out.push(ForceLoop {
+                        m: 1.0,
+                        b: 440.0,
+                        stiffness_n_per_m: k_e,
+                        gamma: 0.3,
+                        dt_secs: 1e-3,
+                        inner,
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The root-based spectral radius agrees with the power route, and the gamma bound found
+    /// by bisection on it separates stable from unstable by the power route as well.
+    #[test]
+    fn stability_decisions_agree_with_a_route_without_polynomial_roots() {
+        let mut bounded = 0;
+        for l in loops() {
+            for gamma in [0.0, 0.1, 0.3, 0.6, 1.2] {
+                let g = ForceLoop { gamma, ..l };
+                let (roots, powers) = (g.spectral_radius(), spectral_radius_by_powers(&g.discrete_matrix()));
+                assert!(
+                    (roots - powers).abs() < 1e-6 * powers.max(1.0),
+                    "{g:?}: roots {roots} powers {powers}"
+                );
+            }
+            if let Some(bound) = l.discrete_gamma_bound().filter(|b| b.is_finite()) {
+                let at = |gamma: f64| spectral_radius_by_powers(&ForceLoop { gamma, ..l }.discrete_matrix());
+                assert!(at(bound * (1.0 - 1e-4)) < 1.0, "{l:?}: below the bound {bound}");
+                assert!(at(bound * (1.0 + 1e-4)) > 1.0, "{l:?}: above the bound {bound}");
+                bounded += 1;
+            }
+        }
+        assert!(bounded >= 12, "{bounded} loops had a finite bound");
     }
 }
