@@ -142,6 +142,63 @@ fn sweep_rows_mark_divergence_and_the_map_is_drawn() {
     assert!(png.starts_with(b"\x89PNG") && png.len() > 10_000);
 }
 
+/// The same parameter change by `sweep --grid` and by `run --set` gives the same run: every
+/// metric of the sweep's row equals the run's, printed the same way.
+#[test]
+fn a_sweep_point_equals_run_set_with_the_same_values() {
+    let dir = scratch_dir("sweep-vs-run");
+    let out = dir.join("r.csv");
+    let sweep = forcelab(&[
+        "sweep",
+        SCENARIO,
+        "--grid",
+        "controller.gamma=0.25:0.25:1",
+        "--grid",
+        "environment.stiffness=55000:55000:1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(sweep.success, "{}", sweep.stderr);
+    let text = std::fs::read_to_string(&out).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+    let run = forcelab(&[
+        "run",
+        SCENARIO,
+        "--json",
+        "--set",
+        "controller.gamma=0.25",
+        "--set",
+        "environment.stiffness=55000",
+    ]);
+    assert!(run.success, "{}", run.stderr);
+    let v: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
+    let m = &v["metrics"];
+    let mut compared = 0;
+    for (column, field) in [
+        ("first_contact_time_s", "first_contact_time_s"),
+        ("impact_peak_n", "impact_peak_n"),
+        ("overshoot_percent", "overshoot_percent"),
+        ("settling_time_s", "settling_time_s"),
+        ("steady_state_error_n", "steady_state_error_n"),
+        ("rms_error_moving_n", "rms_error_moving_n"),
+        ("max_abs_error_moving_n", "max_abs_error_moving_n"),
+    ] {
+        let cell = row[header.iter().position(|h| *h == column).unwrap()];
+        match m[field].as_f64() {
+            Some(x) => {
+                // serde_json's default float parser may land one ulp away from the printed
+                // shortest decimal; Rust's parse of the CSV cell is exact.
+                let y = cell.parse::<f64>().unwrap();
+                assert!((x - y).abs() <= f64::EPSILON * x.abs(), "{column}: run {x}, sweep {y}");
+                compared += 1;
+            }
+            None => assert_eq!(cell, "", "{column}"),
+        }
+    }
+    assert!(compared >= 5, "{compared} metrics compared");
+}
+
 #[test]
 fn sweep_input_errors_come_before_any_work() {
     let dir = scratch_dir("sweep-errors");

@@ -42,6 +42,9 @@ fn a_slider_moved_through_accesskit_reaches_the_controller_at_the_next_step() {
         h.state().session.overrides.get(&Tunable::Gain(Axis::Force, Gain::B)),
         Some(&250.0)
     );
+    // Slider moves set Params fields: the one model built at start is still the run's.
+    assert_eq!(h.state().session.model_builds, 1);
+    assert!(std::sync::Arc::ptr_eq(&h.state().session.model, &sim.model));
 }
 
 #[test]

@@ -3,13 +3,15 @@
 //! callback, the simulation advanced within a per-frame budget on the UI thread.
 //!
 //! - [`session`]: the runs and the queue of pending actions (no UI types);
-//! - [`app`]: the window's panels (the export panel in `export_panel.rs`, running without a
-//!   user in `automation.rs`);
+//! - [`app`]: the window, its layout and frame loop; [`panels`]: the side panels, each a
+//!   struct with `*_ui(&mut self, ui, session)` (the export panel in `export_panel.rs`);
+//!   running without a user in `automation.rs`;
 //! - [`viewport`], [`plots`], [`stability_panel`]: the 3-D view, the plots, the bounds.
 
 pub mod app;
 mod automation;
 mod export_panel;
+pub mod panels;
 pub mod plots;
 pub mod session;
 pub mod stability_panel;

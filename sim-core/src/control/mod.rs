@@ -267,6 +267,60 @@ impl Controller {
         }
     }
 
+    /// Joint rates and the previous sample's acceleration from measured angles by differences,
+    /// as a real controller has them (backward differences; zero until there is history).
+    fn joint_rates(&self, st: &ControllerState, q: &[f64]) -> (JointArray, JointArray) {
+        let dt = self.dt_secs;
+        let mut qd = [0.0; MAX_DOF];
+        let mut qdd_prev = [0.0; MAX_DOF];
+        for i in 0..self.nominal.dof() {
+            if st.steps >= 1 {
+                qd[i] = (q[i] - st.q_prev[i]) / dt;
+            }
+            if st.steps >= 2 {
+                qdd_prev[i] = (q[i] - 2.0 * st.q_prev[i] + st.q_prev2[i]) / (dt * dt);
+            }
+        }
+        (qd, qdd_prev)
+    }
+
+    /// The joint acceleration command `qdd = J^-1 (V - Jdot qdot)` for the desired linear task
+    /// acceleration `v_world`; with [`TaskSpace::Pose6`] the orientation is held by a
+    /// rotational impedance. None at a singular pose.
+    fn joint_acceleration(
+        &self,
+        params: &ControlParams,
+        st: &mut ControllerState,
+        q: &[f64],
+        qd: &JointArray,
+        v_world: DVec3,
+        omega: DVec3,
+        jac: &crate::dynamics::FrameJacobian,
+    ) -> Option<JointArray> {
+        let (jdot_lin, jdot_ang) = frame_jdot_qdot(
+            &self.nominal,
+            &mut st.ws,
+            q,
+            qd,
+            self.tool.body,
+            self.tool.ball_centre_in_body,
+        );
+        let mut rhs = [0.0; MAX_DOF];
+        rhs[..3].copy_from_slice(&(v_world - jdot_lin).to_array());
+        if self.task_space == TaskSpace::Pose6 {
+            let rot_gains = params.gains.rotation.unwrap_or(AxisGains { m: 1.0, b: 0.0, k: 0.0 });
+            // The pose frame_jdot_qdot left in the workspace (its own product of the joint
+            // transforms; kept so that traces stay bit-identical to earlier versions).
+            let r_now = st.ws.world_from_body[self.tool.body].rotation * self.tool.body_from_sensor;
+            let e_rot = orientation_error(&self.frame.orientation_world, &r_now);
+            let a_ang = (e_rot * rot_gains.k - omega * rot_gains.b) / rot_gains.m - jdot_ang;
+            rhs[3..6].copy_from_slice(&a_ang.to_array());
+        }
+        let n = self.nominal.dof();
+        self.task_space.task_jacobian(jac).solve_in_place(&mut rhs[..n])?;
+        Some(rhs)
+    }
+
     /// One control step at `time_s` from measured joint angles and the sensor's force reading
     /// (force on the tool, sensor axes).
     pub fn step(
@@ -279,18 +333,7 @@ impl Controller {
     ) -> Result<ControlStep, ControlError> {
         let n = self.nominal.dof();
         let dt = self.dt_secs;
-        // Joint rates and the previous sample's acceleration by differences, as a real
-        // controller would have them (backward differences; zero until there is history).
-        let mut qd = [0.0; MAX_DOF];
-        let mut qdd_prev = [0.0; MAX_DOF];
-        for i in 0..n {
-            if st.steps >= 1 {
-                qd[i] = (q[i] - st.q_prev[i]) / dt;
-            }
-            if st.steps >= 2 {
-                qdd_prev[i] = (q[i] - 2.0 * st.q_prev[i] + st.q_prev2[i]) / (dt * dt);
-            }
-        }
+        let (qd, qdd_prev) = self.joint_rates(st, q);
         // Kinematics from measured q and the estimated qd (nominal kinematics equal the true
         // ones: payload and friction do not move frames).
         forward_kinematics(&self.nominal, &mut st.ws, q);
@@ -325,32 +368,9 @@ impl Controller {
         let v_path = outer::position_acceleration(&g.path, path_d, path_v, path_a, x.z, xd.z);
         let v_world = t * DVec3::new(v_force, v_lateral, v_path);
 
-        // Joint acceleration command qdd = J^-1 (V - Jdot qdot).
-        let (jdot_lin, jdot_ang) = frame_jdot_qdot(
-            &self.nominal,
-            &mut st.ws,
-            q,
-            &qd,
-            self.tool.body,
-            self.tool.ball_centre_in_body,
-        );
-        let mut rhs = [0.0; MAX_DOF];
-        rhs[..3].copy_from_slice(&(v_world - jdot_lin).to_array());
-        if self.task_space == TaskSpace::Pose6 {
-            // Hold the orientation with a rotational impedance.
-            let rot_gains = g.rotation.unwrap_or(AxisGains { m: 1.0, b: 0.0, k: 0.0 });
-            // The pose frame_jdot_qdot left in the workspace (its own product of the joint
-            // transforms; kept so that traces stay bit-identical to earlier versions).
-            let r_now = st.ws.world_from_body[self.tool.body].rotation * self.tool.body_from_sensor;
-            let e_rot = orientation_error(&frame.orientation_world, &r_now);
-            let a_ang = (e_rot * rot_gains.k - omega * rot_gains.b) / rot_gains.m - jdot_ang;
-            rhs[3..6].copy_from_slice(&a_ang.to_array());
-        }
-        let jm = self.task_space.task_jacobian(&jac);
-        if jm.solve_in_place(&mut rhs[..n]).is_none() {
-            return Err(ControlError::SingularJacobian { time_s });
-        }
-        let qdd_cmd = rhs;
+        let qdd_cmd = self
+            .joint_acceleration(params, st, q, &qd, v_world, omega, &jac)
+            .ok_or(ControlError::SingularJacobian { time_s })?;
 
         // Inner loop: torques.
         let (tau, w_hat) = match params.inner_loop {

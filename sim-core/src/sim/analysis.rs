@@ -11,6 +11,10 @@ use crate::control::{ForceLaw, PathPlan};
 use crate::linalg::JointArray;
 use crate::stability::{ForceAxisLinearisation, ForceLoop, GammaBound, InnerModel, linearise};
 
+/// The path's points are projected onto the surface from this far outside it along the force
+/// axis, m (farther than any surface's relief).
+pub const PROJECT_FROM_M: f64 = 10.0;
+
 /// Poses along the path that the analysis linearises at.
 pub const ANALYSIS_POSES: usize = 11;
 
@@ -101,7 +105,7 @@ pub fn path_poses(model: &SimModel, path: &PathPlan, seed: &JointArray, samples:
         let on_surface = model
             .environment
             .surface
-            .surface_point_under(nominal + frame.world_from_task.x_axis * 10.0);
+            .surface_point_under(nominal + frame.world_from_task.x_axis * PROJECT_FROM_M);
         let target = on_surface - frame.world_from_task.x_axis * model.environment.tool_radius_m;
         match crate::ik::solve(
             plant_model,

@@ -1,0 +1,340 @@
+//! The window's side panels, each a plain struct with its UI state and a
+//! `*_ui(&mut self, ui, session)` method: every change goes through the session's queue and
+//! reaches the simulation at the next control step.
+
+use std::time::{Duration, Instant};
+
+use egui::Color32;
+use sim_core::metrics::Metrics;
+use sim_core::sim::StabilitySummary;
+use sim_core::tuning::{Axis, Gain, Tunable};
+
+use super::session::{Action, Law, Session};
+
+/// The playback bar: scenario picker and file, controller, play/pause/step/reset, speed, the
+/// time scrubber.
+#[derive(Default)]
+pub struct PlaybackPanel {
+    /// Path typed into "open scenario".
+    pub open_path: String,
+    /// Time cursor while scrubbing (None: live).
+    pub cursor_s: Option<f64>,
+}
+
+impl PlaybackPanel {
+    /// The playback bar: scenario picker, controller, play/pause/step/reset, speed, scrubber.
+    pub fn playback_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
+        ui.horizontal_wrapped(|ui| {
+            let current = session.base.scenario.name.clone();
+            egui::ComboBox::from_label("scenario")
+                .selected_text(&current)
+                .show_ui(ui, |ui| {
+                    for (name, _) in crate::scenarios::BUILTIN {
+                        if ui.selectable_label(*name == current, *name).clicked() {
+                            Self::load(session, &format!("builtin:{name}"));
+                        }
+                    }
+                });
+            let label = ui.label("file");
+            ui.add(
+                egui::TextEdit::singleline(&mut self.open_path)
+                    .hint_text("scenario.toml")
+                    .desired_width(140.0),
+            )
+            .labelled_by(label.id);
+            if ui.button("open").clicked() && !self.open_path.trim().is_empty() {
+                let path = self.open_path.trim().to_string();
+                Self::load(session, &path);
+            }
+            ui.separator();
+            let law = session.law;
+            egui::ComboBox::from_label("controller")
+                .selected_text(law.label())
+                .show_ui(ui, |ui| {
+                    for choice in Law::CHOICES {
+                        if ui.selectable_label(choice == law, choice.label()).clicked() && choice != law {
+                            session.queue(Action::SetLaw(choice));
+                        }
+                    }
+                })
+                .response
+                .on_hover_text("the force law; switching starts the run again from t = 0 and keeps the tuned values");
+            ui.separator();
+            let play_label = if session.playing { "pause" } else { "play" };
+            if ui.button(play_label).clicked() {
+                self.toggle_play(session);
+            }
+            if ui.button("step").clicked() {
+                session.playing = false;
+                session.queue(Action::Step);
+            }
+            if ui.button("reset").clicked() {
+                session.queue(Action::Reset);
+            }
+            ui.add(
+                egui::Slider::new(&mut session.speed, 0.1..=10.0)
+                    .logarithmic(true)
+                    .text("speed (x real time)"),
+            );
+            if session.playing && session.achieved_speed + 1e-3 < 0.9 * session.speed {
+                ui.colored_label(
+                    Color32::from_rgb(200, 120, 0),
+                    format!("running at {:.2}x (the physics cannot keep up)", session.achieved_speed),
+                );
+            }
+        });
+        ui.horizontal(|ui| {
+            let now = session.main.sim.data.state.time_s;
+            let mut t = self.cursor_s.unwrap_or(now);
+            let width = (ui.available_width() - 260.0).max(100.0);
+            ui.spacing_mut().slider_width = width;
+            let r = ui.add(
+                egui::Slider::new(&mut t, 0.0..=now.max(1e-3))
+                    .text("time (s)")
+                    .fixed_decimals(3),
+            );
+            if r.changed() {
+                session.playing = false;
+                self.cursor_s = Some(t.min(now));
+            }
+            if self.cursor_s.is_some() && ui.button("live").clicked() {
+                self.cursor_s = None;
+            }
+            ui.label(format!("of {:.1} s", session.main.sim.model.loaded.scenario.duration_s));
+        });
+        if let Some(e) = &session.main.error {
+            ui.colored_label(Color32::RED, format!("simulation stopped: {e}"));
+        }
+    }
+
+    /// Play or pause (a finished run starts again); back to live.
+    pub fn toggle_play(&mut self, session: &mut Session) {
+        if session.main.done() {
+            session.queue(Action::Reset);
+            session.playing = true;
+        } else {
+            session.playing = !session.playing;
+        }
+        self.cursor_s = None;
+    }
+
+    fn load(session: &mut Session, source: &str) {
+        match crate::scenarios::load(std::path::Path::new(source)) {
+            Ok(loaded) => session.queue(Action::Load(Box::new(loaded))),
+            Err(e) => session.messages.push(format!("{e:#}")),
+        }
+    }
+}
+
+/// The gain and parameter sliders (with the stability bounds in their tooltips).
+pub struct GainsPanel {
+    /// Force arrow scale, m per N.
+    pub arrow_m_per_n: f32,
+}
+
+impl Default for GainsPanel {
+    fn default() -> Self {
+        Self {
+            arrow_m_per_n: crate::render::ARROW_M_PER_N,
+        }
+    }
+}
+
+impl GainsPanel {
+    fn slider(
+        &self,
+        ui: &mut egui::Ui,
+        session: &mut Session,
+        st: Option<&StabilitySummary>,
+        t: Tunable,
+        text: &str,
+        logarithmic: bool,
+    ) {
+        let Some(mut v) = session.shown_value(t) else {
+            return;
+        };
+        let (lo, hi) = t.range();
+        let response = ui.add(
+            egui::Slider::new(&mut v, lo..=hi)
+                .logarithmic(logarithmic)
+                .text(format!("{text} ({})", t.unit())),
+        );
+        let tip = Self::tooltip(t, st);
+        let response = response.on_hover_text(tip);
+        if response.changed() {
+            session.queue(Action::Set(t, v));
+        }
+    }
+
+    fn tooltip(t: Tunable, summary: Option<&StabilitySummary>) -> String {
+        let (lo, hi) = t.range();
+        let mut s = format!("{}: {lo}..{hi} {}", t.path(), t.unit());
+        match (t, summary) {
+            (Tunable::Gamma, Some(st)) => {
+                let discrete = st.gamma_bound.map_or(f64::NAN, |b| b.limit());
+                s += &format!(
+                    "\nstable for gamma < {discrete:.4} (discrete, TDE + friction)\ncontinuous bound lambda b/m = {:.4}",
+                    st.gamma_bound_continuous
+                );
+            }
+            (Tunable::Alpha, Some(st)) => {
+                s += &format!(
+                    "\nTDE stable for alpha < {:.3} at the start pose",
+                    st.alpha_bound_at_start
+                );
+            }
+            (Tunable::Gain(Axis::Force, Gain::B | Gain::M), Some(st)) => {
+                s += &format!(
+                    "\nsets the gamma bound lambda b/m = {:.4} (now)",
+                    st.gamma_bound_continuous
+                );
+            }
+            (Tunable::ControlRate, _) => s += "\nchanging it restarts the run from t = 0",
+            _ => {}
+        }
+        s
+    }
+
+    /// Gain and parameter sliders.
+    pub fn gains_ui(&mut self, ui: &mut egui::Ui, session: &mut Session, st: Option<&StabilitySummary>) {
+        ui.heading("Gains");
+        for (axis, name) in [(Axis::Force, "force"), (Axis::Lateral, "lateral"), (Axis::Path, "path")] {
+            egui::CollapsingHeader::new(format!("{name} axis"))
+                .default_open(axis == Axis::Force)
+                .show(ui, |ui| {
+                    self.slider(
+                        ui,
+                        session,
+                        st,
+                        Tunable::Gain(axis, Gain::M),
+                        &format!("{name} m"),
+                        true,
+                    );
+                    self.slider(
+                        ui,
+                        session,
+                        st,
+                        Tunable::Gain(axis, Gain::B),
+                        &format!("{name} b"),
+                        false,
+                    );
+                    self.slider(
+                        ui,
+                        session,
+                        st,
+                        Tunable::Gain(axis, Gain::K),
+                        &format!("{name} k"),
+                        false,
+                    );
+                });
+        }
+        ui.separator();
+        self.slider(ui, session, st, Tunable::Gamma, "gamma", false);
+        self.slider(ui, session, st, Tunable::Alpha, "alpha", true);
+        self.slider(ui, session, st, Tunable::ForceDesired, "f_d", false);
+        self.slider(ui, session, st, Tunable::Stiffness, "k_e", true);
+        self.slider(ui, session, st, Tunable::SensorNoise, "sensor noise", false);
+        self.slider(ui, session, st, Tunable::PathSpeed, "path speed", false);
+        // The control rate must divide the physics rate: offer the divisors.
+        let physics_hz = session.main.sim.model.loaded.scenario.simulation.physics_rate_hz;
+        let current = Tunable::ControlRate.value(&session.main.sim).unwrap_or(1000.0);
+        egui::ComboBox::from_label("control rate (Hz)")
+            .selected_text(format!("{current:.0}"))
+            .show_ui(ui, |ui| {
+                for hz in [250.0, 500.0, 1000.0, 2000.0, 2500.0, 5000.0] {
+                    let ratio = physics_hz / hz;
+                    if (ratio - ratio.round()).abs() < 1e-9
+                        && ratio >= 1.0
+                        && ui.selectable_label(hz == current, format!("{hz:.0}")).clicked()
+                    {
+                        session.queue(Action::Set(Tunable::ControlRate, hz));
+                    }
+                }
+            })
+            .response
+            .on_hover_text(Self::tooltip(Tunable::ControlRate, st));
+        ui.add(
+            egui::Slider::new(&mut self.arrow_m_per_n, 0.0005..=0.05)
+                .logarithmic(true)
+                .text("arrow scale (m/N)"),
+        );
+    }
+}
+
+/// The comparison run and the branch.
+#[derive(Default)]
+pub struct ComparePanel;
+
+impl ComparePanel {
+    /// Compare and branch.
+    pub fn compare_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
+        ui.heading("Compare");
+        let current = session.compare.as_ref().map(|(k, _)| *k);
+        egui::ComboBox::from_label("second controller")
+            .selected_text(current.map_or("none", Law::label))
+            .show_ui(ui, |ui| {
+                if ui.selectable_label(current.is_none(), "none").clicked() {
+                    session.queue(Action::Compare(None));
+                }
+                for k in Law::ALL {
+                    if ui.selectable_label(current == Some(k), k.label()).clicked() {
+                        session.queue(Action::Compare(Some(k)));
+                    }
+                }
+            });
+        ui.horizontal(|ui| {
+            if ui
+                .button("branch here")
+                .on_hover_text("copy the run now; it carries on with the current gains while you change them")
+                .clicked()
+            {
+                session.queue(Action::Branch);
+            }
+            if session.branch.is_some() {
+                ui.label(format!("branched at {:.3} s", session.branch_time_s));
+                if ui.button("clear").clicked() {
+                    session.queue(Action::ClearBranch);
+                }
+            }
+        });
+    }
+}
+
+/// The main run's metrics, recomputed four times a second.
+#[derive(Default)]
+pub struct MetricsPanel {
+    latest: Option<(Metrics, Instant)>,
+}
+
+impl MetricsPanel {
+    /// Metrics of the main run (and the comparison), refreshed four times a second.
+    pub fn metrics_ui(&mut self, ui: &mut egui::Ui, session: &Session) {
+        ui.heading("Metrics");
+        let stale = self
+            .latest
+            .as_ref()
+            .is_none_or(|(_, at)| at.elapsed() > Duration::from_millis(250));
+        if stale {
+            self.latest = Some((session.main.sim.metrics(), Instant::now()));
+        }
+        let Some((m, _)) = &self.latest else {
+            return;
+        };
+        let opt = |v: Option<f64>, unit: &str| v.map_or("-".to_string(), |x| format!("{x:.3} {unit}"));
+        egui::Grid::new("metrics").num_columns(2).show(ui, |ui| {
+            for (k, v) in [
+                ("first contact", opt(m.first_contact_time_s, "s")),
+                ("impact peak", opt(m.impact_peak_n, "N")),
+                ("overshoot", opt(m.overshoot_percent, "%")),
+                ("settling (5 %)", opt(m.settling_time_s, "s")),
+                ("RMS error moving", opt(m.rms_error_moving_n, "N")),
+                ("max |error| moving", opt(m.max_abs_error_moving_n, "N")),
+                ("contact losses", m.contact_losses.to_string()),
+            ] {
+                ui.label(k);
+                ui.label(v);
+                ui.end_row();
+            }
+        });
+    }
+}
