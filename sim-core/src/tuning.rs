@@ -104,6 +104,18 @@ pub fn resolve(name: &str) -> Resolved {
     }
 }
 
+/// Parameters given by name, as `--set` and `--grid` give them.
+pub type NamedValues = Vec<(String, f64)>;
+
+/// Splits parameters given by name into run parameters (names [`resolve`] sends to
+/// [`Params`]) and model fields, each in the order given.
+pub fn split_overrides(overrides: &[(String, f64)]) -> (NamedValues, NamedValues) {
+    overrides
+        .iter()
+        .cloned()
+        .partition(|(name, _)| matches!(resolve(name), Resolved::Param(_)))
+}
+
 impl Tunable {
     /// Every tunable, in the order the GUI lists them.
     pub const ALL: [Tunable; 16] = [

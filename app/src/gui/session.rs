@@ -236,10 +236,7 @@ impl Session {
     /// becomes a tuned value (as a slider move would make it), anything else (the control
     /// rate, a scenario field) is written into the scenario, which is loaded anew.
     pub fn set_overrides(&mut self, overrides: &[(String, f64)]) -> anyhow::Result<()> {
-        let (live, model_level): (Vec<_>, Vec<_>) = overrides
-            .iter()
-            .cloned()
-            .partition(|(name, _)| matches!(sim_core::tuning::resolve(name), sim_core::tuning::Resolved::Param(_)));
+        let (live, model_level) = sim_core::tuning::split_overrides(overrides);
         if !model_level.is_empty() {
             let loaded = with_overrides(&self.base, &model_level)?;
             self.load(loaded)?;

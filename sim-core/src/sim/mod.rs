@@ -31,7 +31,7 @@ pub use step::step;
 
 use crate::metrics::{Metrics, compute};
 use crate::scenario::{LoadedScenario, ScenarioError};
-use crate::tuning::{Applied, Resolved, Tunable, TuningError, resolve};
+use crate::tuning::{Applied, Resolved, Tunable, TuningError, resolve, split_overrides};
 
 /// The run stopped because the simulation diverged or the controller failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -89,10 +89,7 @@ impl Simulation {
     /// `gui --set`): each tunable's name or alias sets its [`Params`] field; any other name
     /// (the control rate, a scenario path) rebuilds the model with the changed scenario.
     pub fn with_overrides(loaded: &LoadedScenario, overrides: &[(String, f64)]) -> Result<Self, ScenarioError> {
-        let (live, model_level): (Vec<_>, Vec<_>) = overrides
-            .iter()
-            .cloned()
-            .partition(|(name, _)| matches!(resolve(name), Resolved::Param(_)));
+        let (live, model_level) = split_overrides(overrides);
         let model = if model_level.is_empty() {
             SimModel::new(loaded.clone())?
         } else {
