@@ -259,13 +259,19 @@ fn figures_writes_every_figure_and_the_report() {
     let dir = scratch_dir("figures");
     let r = forcelab(&["figures", "--out", dir.to_str().unwrap()]);
     assert!(r.success, "{}", r.stderr);
-    for k in 2..=8 {
-        let png = std::fs::read(dir.join(format!("fig{k}.png"))).unwrap();
-        assert!(png.starts_with(b"\x89PNG") && png.len() > 10_000, "fig{k}");
+    let names = (2..=8)
+        .map(|k| format!("fig{k}"))
+        .chain(["fig8-limit-cycle".to_string()]);
+    for name in names {
+        let png = std::fs::read(dir.join(format!("{name}.png"))).unwrap();
+        assert!(png.starts_with(b"\x89PNG") && png.len() > 10_000, "{name}");
     }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(
-        report.contains("| [fig3](fig3.png) | `paper-crack-integral` |") && report.contains("~60 % overshoot"),
+        report.contains("| [fig3](fig3.png) | `paper-crack-integral` |")
+            && report.contains("~60 % overshoot")
+            && report.contains("| `puma-curved-sheet` | ")
+            && report.contains("## Section 5 against the paper"),
         "{report}"
     );
 }

@@ -116,6 +116,45 @@ fn sinusoid_tracks_and_absorbs_the_stiffness_jump() {
     );
 }
 
+/// Figs. 4 and 6: in contact the tip follows the REAL wall (the crack, the sinusoid), not the
+/// estimate, which lies 1-4 cm inside it: from 0.3 s after first contact on, the tip is within
+/// `tol_m` of the real wall along the force axis (measured 0.50 mm on the crack and 0.82 mm on
+/// the sinusoid: the penetration f / k_e plus the sinusoid's slope), and the estimate is at
+/// least 1 cm away from it.
+#[test]
+fn figs4_and_6_the_tip_follows_the_real_wall_not_the_estimate() {
+    for (name, tol_m) in [("paper-crack-integral", 1.0e-3), ("paper-sinusoid", 1.5e-3)] {
+        let sim = run(load(name));
+        let rows = &sim.data.trace.rows;
+        let t_c = sim.metrics().first_contact_time_s.unwrap();
+        let settled: Vec<&TraceRow> = rows.iter().filter(|r| r.time_s > t_c + 0.3).collect();
+        assert!(settled.len() > 4000, "{name}: {} rows", settled.len());
+        let worst = settled
+            .iter()
+            .map(|r| (r.tip_force_axis_m - r.wall_depth_m).abs())
+            .fold(0.0_f64, f64::max);
+        assert!(worst < tol_m, "{name}: the tip strays {worst} m from the real wall");
+        let nearest_estimate = settled
+            .iter()
+            .map(|r| (r.wall_estimate_m - r.wall_depth_m).abs())
+            .fold(f64::MAX, f64::min);
+        assert!(
+            nearest_estimate >= 0.0099,
+            "{name}: the estimate comes within {nearest_estimate} m"
+        );
+        // The wall really moves under the tip (the crack is 2 cm deep, the sinusoid 2 cm
+        // peak to peak): following it is not standing still.
+        let (lo, hi) = settled.iter().fold((f64::MAX, f64::MIN), |(lo, hi), r| {
+            (lo.min(r.tip_force_axis_m), hi.max(r.tip_force_axis_m))
+        });
+        assert!(
+            hi - lo > 0.015,
+            "{name}: the tip moved only {} m along the force axis",
+            hi - lo
+        );
+    }
+}
+
 /// The conventional impedance baseline keeps K in the force direction: its force error follows
 /// the position error against the overestimated wall, k (xe_est - x) ~ 300 x 0.03 = 9 N.
 #[test]
@@ -132,17 +171,60 @@ fn conventional_impedance_has_the_predicted_offset() {
     );
 }
 
-/// The experiments (Section 5) side by side with the paper's ~60 % overshoot, ~2 s settling
-/// and 20 % worst error while moving: the flat surface settles in under 2 s and tracks the
-/// motion within 5 % RMS. Overshoot and worst error are reported in docs/paper-reproduction.md.
+/// Largest minus smallest measured force in `[t0, t1)`, N.
+fn force_swing(sim: &Simulation, t0: f64, t1: f64) -> f64 {
+    let f: Vec<f64> = sim
+        .data
+        .trace
+        .rows
+        .iter()
+        .filter(|r| r.time_s >= t0 && r.time_s < t1)
+        .map(|r| r.force_n)
+        .collect();
+    f.iter().copied().fold(f64::MIN, f64::max) - f.iter().copied().fold(f64::MAX, f64::min)
+}
+
+/// Section 5's three numbers, for both experiments: "the initial overshoot is approximately
+/// 60 %" (asserted within 40-80 %), "the force settles to -20 N in approximately two seconds"
+/// and "during the motion the force is controlled to within 20 %". The curved sheet settles in
+/// 1.5-2.5 s; the flat table settles faster than the paper's arm (about 0.1 s: with K's force
+/// entry at zero and gamma = 0.001 nothing in the loop is slow on a stiff table;
+/// docs/paper-reproduction.md). Neither hunts while it stands.
 #[test]
-fn flat_surface_experiment_settles_and_tracks() {
-    let sim = run(load("puma-flat-surface"));
+fn experiments_show_the_papers_overshoot_settling_and_moving_error() {
+    for (name, settle_lo, settle_hi) in [("puma-flat-surface", 0.0, 2.5), ("puma-curved-sheet", 1.5, 2.5)] {
+        let sim = run(load(name));
+        let m = sim.metrics();
+        let overshoot = m.overshoot_percent.unwrap();
+        assert!((40.0..=80.0).contains(&overshoot), "{name}: overshoot {overshoot} %");
+        let settle = m.settling_time_s.unwrap();
+        assert!((settle_lo..=settle_hi).contains(&settle), "{name}: settling {settle} s");
+        let worst = m.max_abs_error_moving_percent.unwrap();
+        assert!(worst <= 20.0, "{name}: worst error while moving {worst} % of f_d");
+        assert_eq!(m.contact_losses, 0, "{name}");
+        // Standing before the motion (2-5 s) and after it (25-30 s): no limit cycle.
+        for (t0, t1) in [(2.5, 5.0), (25.0, 30.0)] {
+            let swing = force_swing(&sim, t0, t1);
+            assert!(swing < 3.0, "{name}: the force swings {swing} N in [{t0}, {t1}) s");
+        }
+    }
+}
+
+/// The limit-cycle scenario: with the drive friction switching within 0.01 rad/s the same
+/// controller hunts while the arm stands (a swing of tens of newtons, contact lost), and calms
+/// while the arm slides.
+#[test]
+fn sharp_drive_friction_makes_the_curved_sheet_hunt_while_standing() {
+    let sim = run(load("puma-curved-sheet-limit-cycle"));
     let m = sim.metrics();
-    assert!(m.settling_time_s.unwrap() < 2.0, "{m:?}");
-    assert!(m.rms_error_moving_n.unwrap() < 0.05 * m.force_desired_n, "{m:?}");
-    assert!(m.steady_state_error_n.abs() < 0.05 * m.force_desired_n, "{m:?}");
-    assert_eq!(m.contact_losses, 0);
+    for (t0, t1) in [(2.0, 5.0), (25.0, 30.0)] {
+        let swing = force_swing(&sim, t0, t1);
+        assert!(swing > 25.0, "the force swings only {swing} N in [{t0}, {t1}) s");
+    }
+    assert!(m.contact_losses >= 1, "{m:?}");
+    // Sliding (10-18 s, well inside the 5-20 s motion) keeps the joints out of the band.
+    let sliding = force_swing(&sim, 10.0, 18.0);
+    assert!(sliding < 3.0, "the force swings {sliding} N while sliding");
 }
 
 /// TDE against computed torque with the nominal model, which the 10 kg tool and the friction

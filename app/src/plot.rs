@@ -179,7 +179,18 @@ pub fn force_figure(rows: &[TraceRow], title: &str, path: &Path) -> anyhow::Resu
     Ok(())
 }
 
-/// The paper's position figures (Figs. 4, 6): the path coordinate (vertical) against the force
+/// The force-axis position against time (the layout of the paper's Fig. 6): the tip, the real
+/// wall and the estimate.
+pub fn position_time_figure(rows: &[TraceRow], title: &str, path: &Path) -> anyhow::Result<()> {
+    let err = plot_err(path);
+    let root = BitMapBackend::new(path, (SIZE.0, SIZE.1 / 2 + 80)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    position_panel(&root, rows, title).map_err(&err)?;
+    root.present().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}
+
+/// The paper's Fig. 4: the path coordinate (vertical) against the force
 /// axis (horizontal), with the real wall's profile and the estimate.
 pub fn position_figure(rows: &[TraceRow], title: &str, path: &Path) -> anyhow::Result<()> {
     let err = plot_err(path);

@@ -32,6 +32,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
         include_str!("../../assets/scenarios/puma-curved-sheet.toml"),
     ),
     (
+        "puma-curved-sheet-limit-cycle",
+        include_str!("../../assets/scenarios/puma-curved-sheet-limit-cycle.toml"),
+    ),
+    (
         "sweep-flat-wall",
         include_str!("../../assets/scenarios/sweep-flat-wall.toml"),
     ),

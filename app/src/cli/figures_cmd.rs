@@ -10,7 +10,9 @@ use rayon::prelude::*;
 use sim_core::metrics::Metrics;
 use sim_core::sim::Simulation;
 
-/// (figure, scenario, kind, what the paper says).
+/// (figure, scenario, kind, what the paper says). Kinds: `force` (force against time),
+/// `position` (z against x, Fig. 4), `position_time` (the force-axis position against time,
+/// Fig. 6), `experiment` (force above, position below, Figs. 7 and 8).
 const FIGURES: &[(&str, &str, &str, &str)] = &[
     (
         "fig2",
@@ -36,18 +38,29 @@ const FIGURES: &[(&str, &str, &str, &str)] = &[
         "force",
         "excellent force tracking on the sinusoid (gamma = 0.2)",
     ),
-    ("fig6", "paper-sinusoid", "position", "excellent position tracking"),
+    (
+        "fig6",
+        "paper-sinusoid",
+        "position_time",
+        "excellent position tracking (the paper's layout: x against time)",
+    ),
     (
         "fig7",
         "puma-flat-surface",
-        "force",
+        "experiment",
         "~60 % overshoot at contact, settles to 20 N in ~2 s, within 20 % while moving",
     ),
     (
         "fig8",
         "puma-curved-sheet",
-        "force",
+        "experiment",
         "~60 % overshoot at contact, settles to 20 N in ~2 s, within 20 % while moving",
+    ),
+    (
+        "fig8-limit-cycle",
+        "puma-curved-sheet-limit-cycle",
+        "experiment",
+        "not the reproduction: a sharp drive friction makes the force hunt while the arm stands",
     ),
 ];
 
@@ -57,6 +70,41 @@ struct Done {
     metrics: Metrics,
     error: Option<String>,
     wall_s: f64,
+}
+
+/// The tolerances within which a Section 5 number counts as the paper's: overshoot "approximately
+/// 60 %" as 40-80 %, settling "approximately two seconds" as 1-3 s, "within 20 %" while moving.
+const OVERSHOOT_PERCENT_OK: std::ops::RangeInclusive<f64> = 40.0..=80.0;
+const SETTLING_S_OK: std::ops::RangeInclusive<f64> = 1.0..=3.0;
+const MOVING_PERCENT_MAX: f64 = 20.0;
+
+/// The experiment rows against the paper's three numbers, each with its verdict.
+fn experiments_against_the_paper(runs: &[Done]) -> String {
+    let mut out = String::from(
+        "\n## Section 5 against the paper\n\nAccepted: overshoot 40-80 % (paper: approximately 60 %), settling 1-3 s (approximately two seconds), worst error while moving at most 20 % of f_d.\n\n| experiment | overshoot | settling (5 %) | worst error moving |\n|---|---|---|---|\n",
+    );
+    let verdict = |ok: bool| if ok { "matches" } else { "DIFFERS" };
+    for name in [
+        "puma-flat-surface",
+        "puma-curved-sheet",
+        "puma-curved-sheet-limit-cycle",
+    ] {
+        let Some(d) = runs.iter().find(|d| d.name == name) else {
+            continue;
+        };
+        let m = &d.metrics;
+        let cell = |v: Option<f64>, unit: &str, ok: &dyn Fn(f64) -> bool| match v {
+            Some(x) => format!("{x:.2} {unit}: {}", verdict(ok(x))),
+            None => format!("none: {}", verdict(false)),
+        };
+        out.push_str(&format!(
+            "| `{name}` | {} | {} | {} |\n",
+            cell(m.overshoot_percent, "%", &|x| OVERSHOOT_PERCENT_OK.contains(&x)),
+            cell(m.settling_time_s, "s", &|x| SETTLING_S_OK.contains(&x)),
+            cell(m.max_abs_error_moving_percent, "%", &|x| x <= MOVING_PERCENT_MAX),
+        ));
+    }
+    out
 }
 
 fn opt(v: Option<f64>, unit: &str) -> String {
@@ -91,21 +139,20 @@ pub fn run(dir: &Path, out: &mut impl Write) -> anyhow::Result<()> {
     report.push_str("| figure | scenario | first contact | overshoot | settling (5 %) | steady error | RMS error moving | max error moving | contact losses | paper |\n|---|---|---|---|---|---|---|---|---|---|\n");
     for (fig, name, kind, claim) in FIGURES {
         let Some(d) = find(name) else { continue };
-        let title = format!(
-            "{} ({}): {}",
-            fig.replace("fig", "Fig. "),
-            name,
-            if *kind == "force" {
-                "contact force"
-            } else {
-                "tip against the wall"
-            }
-        );
+        let what = match *kind {
+            "force" => "contact force",
+            "position" => "tip against the wall",
+            "position_time" => "position along the force axis",
+            _ => "force and position",
+        };
+        let title = format!("{} ({}): {what}", fig.replace("fig", "Fig. "), name);
         let path = dir.join(format!("{fig}.png"));
-        if *kind == "force" {
-            crate::plot::force_figure(&d.sim.data.trace.rows, &title, &path)?;
-        } else {
-            crate::plot::position_figure(&d.sim.data.trace.rows, &title, &path)?;
+        let rows = &d.sim.data.trace.rows;
+        match *kind {
+            "force" => crate::plot::force_figure(rows, &title, &path)?,
+            "position" => crate::plot::position_figure(rows, &title, &path)?,
+            "position_time" => crate::plot::position_time_figure(rows, &title, &path)?,
+            _ => crate::plot::run_plot(rows, &format!("{} ({name})", fig.replace("fig", "Fig. ")), &path)?,
         }
         let m = &d.metrics;
         report.push_str(&format!(
@@ -120,6 +167,7 @@ pub fn run(dir: &Path, out: &mut impl Write) -> anyhow::Result<()> {
         ));
         writeln!(out, "wrote {}", path.display())?;
     }
+    report.push_str(&experiments_against_the_paper(&runs));
     report.push_str("\n| scenario | simulated | wall time | error |\n|---|---|---|---|\n");
     for d in &runs {
         report.push_str(&format!(

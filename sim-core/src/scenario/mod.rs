@@ -497,56 +497,96 @@ pub fn with_overrides(loaded: &LoadedScenario, overrides: &[(String, f64)]) -> R
         field: field.to_string(),
         message,
     };
-    let mut table: toml::Table = loaded.text.parse().map_err(|e: toml::de::Error| ScenarioError::Parse {
+    let table: toml::Table = loaded.text.parse().map_err(|e: toml::de::Error| ScenarioError::Parse {
         file: loaded.source_name.clone(),
         message: e.to_string(),
     })?;
+    let mut root = toml::Value::Table(table);
     for (name, value) in overrides {
         let path = name.as_str();
         let parts: Vec<&str> = path.split('.').collect();
         let Some((last, parents)) = parts.split_last() else {
             return Err(invalid(name, "empty parameter name".into()));
         };
-        let mut t = &mut table;
+        // Walk tables by key and arrays by index (`robot.initial_tip_m.2`).
+        let mut slot: &mut toml::Value = &mut root;
         for p in parents {
-            let keys = t.keys().cloned().collect::<Vec<_>>().join(", ");
-            t = match t.get_mut(*p) {
-                Some(toml::Value::Table(inner)) => inner,
-                _ => {
-                    return Err(invalid(
-                        name,
-                        format!("unknown parameter: no table '{p}' here (keys: {keys})"),
-                    ));
+            slot = match slot {
+                toml::Value::Table(t) => {
+                    let keys = t.keys().cloned().collect::<Vec<_>>().join(", ");
+                    match t.get_mut(*p) {
+                        Some(v @ (toml::Value::Table(_) | toml::Value::Array(_))) => v,
+                        _ => {
+                            return Err(invalid(
+                                name,
+                                format!("unknown parameter: no table or array '{p}' here (keys: {keys})"),
+                            ));
+                        }
+                    }
                 }
+                toml::Value::Array(a) => {
+                    let len = a.len();
+                    match p.parse::<usize>().ok().and_then(|i| a.get_mut(i)) {
+                        Some(v) => v,
+                        None => return Err(invalid(name, format!("'{p}' is not an index of this array (0..{len})"))),
+                    }
+                }
+                // The walk only ever descends into tables and arrays (checked above).
+                _ => unreachable!("descended into a scalar"),
             };
         }
-        match t.get(*last) {
-            Some(toml::Value::Float(_)) => {
-                t.insert((*last).to_string(), toml::Value::Float(*value));
-            }
-            // An absent key takes the narrowest type: integral values as integers (which serde
-            // also accepts for float fields), others as floats.
-            None if value.fract() == 0.0 && value.abs() <= 9.0e15 => {
-                // Checked: an exact integer within i64's range.
-                t.insert((*last).to_string(), toml::Value::Integer(*value as i64));
-            }
-            None => {
-                t.insert((*last).to_string(), toml::Value::Float(*value));
-            }
-            Some(toml::Value::Integer(_)) => {
-                if value.fract() != 0.0 || value.abs() > 9.0e15 {
+        let current = match slot {
+            toml::Value::Table(t) => t.get(*last).cloned(),
+            toml::Value::Array(a) => match last.parse::<usize>().ok().and_then(|i| a.get(i)) {
+                Some(v) => Some(v.clone()),
+                None => {
                     return Err(invalid(
                         name,
-                        format!("{value} is not an integer, which this parameter needs"),
+                        format!("'{last}' is not an index of this array (0..{})", a.len()),
                     ));
                 }
-                // Checked above: an exact integer within i64's range.
-                t.insert((*last).to_string(), toml::Value::Integer(*value as i64));
+            },
+            _ => unreachable!("descended into a scalar"),
+        };
+        let new_value = match current {
+            Some(toml::Value::Float(_)) => toml::Value::Float(*value),
+            // An absent key takes the narrowest type: integral values as integers (which serde
+            // also accepts for float fields), others as floats.
+            None | Some(toml::Value::Integer(_)) if value.fract() == 0.0 && value.abs() <= 9.0e15 => {
+                // Checked: an exact integer within i64's range.
+                toml::Value::Integer(*value as i64)
+            }
+            None => toml::Value::Float(*value),
+            Some(toml::Value::Integer(_)) => {
+                return Err(invalid(
+                    name,
+                    format!("{value} is not an integer, which this parameter needs"),
+                ));
+            }
+            // A switch: 0 is false, 1 is true.
+            Some(toml::Value::Boolean(_)) if *value == 0.0 || *value == 1.0 => toml::Value::Boolean(*value == 1.0),
+            Some(toml::Value::Boolean(_)) => {
+                return Err(invalid(
+                    name,
+                    format!("is a switch: give 0 (off) or 1 (on), not {value}"),
+                ));
             }
             Some(other) => return Err(invalid(name, format!("is a {}, not a number", other.type_str()))),
+        };
+        match slot {
+            toml::Value::Table(t) => {
+                t.insert((*last).to_string(), new_value);
+            }
+            toml::Value::Array(a) => {
+                // The index was checked when `current` was read.
+                if let Some(v) = last.parse::<usize>().ok().and_then(|i| a.get_mut(i)) {
+                    *v = new_value;
+                }
+            }
+            _ => unreachable!("descended into a scalar"),
         }
     }
-    let text = toml::to_string(&table).map_err(|e| invalid("", e.to_string()))?;
+    let text = toml::to_string(&root).map_err(|e| invalid("", e.to_string()))?;
     let scenario: Scenario = toml::from_str(&text).map_err(|e| {
         let names: Vec<&str> = overrides.iter().map(|(n, _)| n.as_str()).collect();
         invalid(

@@ -64,7 +64,7 @@ fn overrides_set_values_and_reject_unknown_names() {
     let e = with_overrides(&base, &[("controler.gamma".into(), 1.0)])
         .unwrap_err()
         .to_string();
-    assert!(e.contains("unknown parameter: no table 'controler'"), "{e}");
+    assert!(e.contains("unknown parameter: no table or array 'controler'"), "{e}");
     let e = with_overrides(&base, &[("controller.gains.force.b".into(), -1.0)])
         .unwrap_err()
         .to_string();
@@ -75,4 +75,29 @@ fn overrides_set_values_and_reject_unknown_names() {
         .unwrap_err()
         .to_string();
     assert_eq!(e, "t.toml: parameter duration_s: -1 is not a positive duration in s");
+}
+
+/// Array elements by index (`robot.initial_q_rad.1`) and switches by 0/1 can be set too.
+#[test]
+fn overrides_reach_array_elements_and_switches() {
+    let base = load_str(TEXT, "t.toml", Path::new(".")).unwrap();
+    let l = with_overrides(&base, &[("robot.initial_q_rad.1".into(), 0.6)]).unwrap();
+    assert_eq!(l.scenario.robot.initial_q_rad, vec![0.0, 0.6, -3.3]);
+    let e = with_overrides(&base, &[("robot.initial_q_rad.3".into(), 0.0)])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("'3' is not an index of this array (0..3)"), "{e}");
+    let e = with_overrides(&base, &[("robot.initial_q_rad.x".into(), 0.0)])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("'x' is not an index"), "{e}");
+    let crack = include_str!("../../../assets/scenarios/paper-crack-integral.toml");
+    let crack = load_str(crack, "crack.toml", Path::new(".")).unwrap();
+    assert!(crack.scenario.robot.rotor_inertia);
+    let off = with_overrides(&crack, &[("robot.rotor_inertia".into(), 0.0)]).unwrap();
+    assert!(!off.scenario.robot.rotor_inertia);
+    let e = with_overrides(&crack, &[("robot.rotor_inertia".into(), 0.5)])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("is a switch: give 0 (off) or 1 (on), not 0.5"), "{e}");
 }
