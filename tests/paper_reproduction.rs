@@ -309,11 +309,12 @@ fn a_gamma_above_its_bound_stops_with_the_likely_cause() {
     assert!(!sim.data.trace.rows.is_empty(), "the trace up to the failure is kept");
 }
 
-/// The simulated stability boundary of gamma lies within 10 % of the analytic discrete bound.
-/// Simulated: the frictionless arm settles on a flat wall with a stable gamma, then gamma is
-/// switched to the value under test and the joint rates are nudged; the loop is unstable when
-/// the force oscillation grows over the following 1.5 s (or has grown into bouncing). (Friction makes the loop nonlinear;
-/// docs/integral-gain.md compares that case separately.)
+/// The simulated stability boundary of gamma lies within 5 % of the analysis's small-signal
+/// bound (the whole loop linearised; `sim-core/src/sim/small_signal.rs` has its own bisection
+/// test on the sweep scenario with friction). Simulated here by a second, independent probe: the
+/// frictionless arm settles on a flat wall with a stable gamma, then gamma is switched to the
+/// value under test and a joint rate is nudged; the loop is unstable when the force error grows
+/// over the following 1.5 s (or has grown into bouncing).
 #[test]
 fn simulated_gamma_boundary_matches_the_analytic_bound() {
     let mut base = load("paper-crack-integral");
@@ -323,9 +324,11 @@ fn simulated_gamma_boundary_matches_the_analytic_bound() {
     };
     base.scenario.plant.friction = None;
     base.scenario.duration_s = 3.6;
-    let analytic = Simulation::new(base.clone()).unwrap().stability().per_stiffness[0]
-        .gamma_bound_discrete
-        .unwrap();
+    // The arm stands at the start of the path (the analysis's first stop).
+    base.scenario.task.path.speed_m_per_s = 0.0;
+    let summary = Simulation::new(base.clone()).unwrap().stability();
+    let analytic = summary.small_signal[0].gamma_max.unwrap();
+    assert_eq!(summary.small_signal[0].path_position_m, 0.0);
     let unstable = |gamma: f64| {
         let mut sim = Simulation::new(base.clone()).unwrap();
         while sim.data.state.time_s < 2.0 {
@@ -359,7 +362,7 @@ fn simulated_gamma_boundary_matches_the_analytic_bound() {
     let simulated = 0.5 * (lo + hi);
     eprintln!("gamma bound: simulated {simulated:.4}, analytic {analytic:.4}");
     assert!(
-        (simulated - analytic).abs() < 0.1 * analytic,
+        (simulated - analytic).abs() < 0.05 * analytic,
         "simulated {simulated} vs analytic {analytic}"
     );
 }

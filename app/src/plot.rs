@@ -263,12 +263,12 @@ fn colour(t: f64) -> RGBColor {
     )
 }
 
-/// A heat map of `cells` over two parameters, with an optional boundary curve (y against x)
-/// drawn over it; diverged cells are dark grey with a cross.
+/// A heat map of `cells` over two parameters, with boundary curves (label, points in the map's
+/// axes; red, then orange) drawn over it; diverged cells are dark grey with a cross.
 pub fn heat_map(
     cells: &[Cell],
     (x_name, y_name, metric): (&str, &str, &str),
-    boundary: &[(f64, f64)],
+    boundaries: &[(&str, Vec<(f64, f64)>)],
     path: &Path,
 ) -> anyhow::Result<()> {
     let err = plot_err(path);
@@ -316,18 +316,21 @@ pub fn heat_map(
                 .map(|c| Cross::new((c.x, c.y), 4, WHITE.stroke_width(1))),
         )
         .map_err(|e| err(e.to_string()))?;
-    if !boundary.is_empty() {
+    let colours = [RED, RGBColor(255, 140, 0)];
+    for (i, (label, line)) in boundaries.iter().enumerate().filter(|(_, (_, l))| !l.is_empty()) {
+        let colour = colours[i % colours.len()];
         chart
             .draw_series(LineSeries::new(
-                boundary
-                    .iter()
+                line.iter()
                     .copied()
                     .filter(|(x, y)| x_range.contains(x) && y_range.contains(y)),
-                RED.stroke_width(3),
+                colour.stroke_width(3),
             ))
             .map_err(|e| err(e.to_string()))?
-            .label("analytic stability boundary")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(3)));
+            .label(*label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
+    }
+    if boundaries.iter().any(|(_, l)| !l.is_empty()) {
         chart
             .configure_series_labels()
             .position(SeriesLabelPosition::UpperRight)

@@ -322,9 +322,46 @@ pub fn stability(path: &Path, set: &[(String, f64)], json: bool, out: &mut impl 
         "continuous bound: gamma < lambda b / m = {:.4}",
         s.gamma_bound_continuous
     )?;
+    match (&s.gamma_bound, &s.small_signal_error) {
+        (Some(b), _) => writeln!(
+            out,
+            "small-signal bound (the whole loop linearised standing in contact, {} cases): gamma < {:.4} (set at k_e = {} N/m){}",
+            s.small_signal.len(),
+            b.limit(),
+            b.stiffness_n_per_m(),
+            if b.allows(s.gamma) {
+                "; gamma inside"
+            } else {
+                "; gamma OUTSIDE"
+            }
+        )?,
+        (None, Some(e)) => writeln!(out, "small-signal bound: none ({e})")?,
+        (None, None) => writeln!(out, "small-signal bound: none")?,
+    }
+    for c in &s.small_signal {
+        writeln!(
+            out,
+            "  k_e = {} N/m, {:.4} m along the path: gamma < {}; spectral radius at gamma {:.6}",
+            c.stiffness_n_per_m,
+            c.path_position_m,
+            c.gamma_max
+                .map_or_else(|| "none (unstable)".into(), |g| format!("{g:.4}")),
+            c.spectral_radius
+        )?;
+    }
+    match s.bouncing {
+        Some(b) => writeln!(
+            out,
+            "bouncing boundary (the scenario's approach, simulated over {} s): gamma < {}",
+            b.window_s,
+            b.gamma_max
+                .map_or_else(|| "none (bounces for every gamma)".into(), |g| format!("{g:.4}"))
+        )?,
+        None => writeln!(out, "bouncing boundary: not found")?,
+    }
     writeln!(
         out,
-        "discrete analysis at the most critical of {} poses along the path: {:.4} m from the start",
+        "force-axis model (one mass along the force axis; explanatory, it overestimates: docs/integral-gain.md) at the most critical of {} poses along the path: {:.4} m from the start",
         s.along_path.len(),
         s.path_position_m
     )?;
@@ -344,7 +381,7 @@ pub fn stability(path: &Path, set: &[(String, f64)], json: bool, out: &mut impl 
         writeln!(out, "  continuous poles (1/s)     {}", poles.join(", "))?;
         writeln!(
             out,
-            "  discrete (implemented law with TDE) bound: gamma < {}; spectral radius at gamma: {:.6} ({})",
+            "  force-axis model, discrete (implemented law with TDE) bound: gamma < {}; spectral radius at gamma: {:.6} ({})",
             c.gamma_bound_discrete
                 .map_or_else(|| "none (unstable)".into(), |b| format!("{b:.4}")),
             c.spectral_radius,

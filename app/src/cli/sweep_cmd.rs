@@ -10,8 +10,10 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use rayon::prelude::*;
+use sim_core::contact::StiffnessSchedule;
 use sim_core::scenario::LoadedScenario;
-use sim_core::sim::{PathAnalysis, SimModel, Simulation, apply_overrides};
+use sim_core::sim::{BOUNCING_WINDOW_MAX_S, SimModel, Simulation, apply_overrides, small_signal};
+use sim_core::stability::GammaBound;
 use sim_core::tuning::{Resolved, Tunable, resolve};
 
 #[derive(Debug, Args)]
@@ -320,7 +322,7 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
     )?;
     writeln!(out, "results: {}", out_path.display())?;
     if let Some(p) = &cmd.plot {
-        let boundary = analytic_boundary(&base, &axes);
+        let boundaries = stability_boundaries(&base, &axes);
         let metric_col = METRICS.iter().position(|m| *m == cmd.metric).unwrap_or(5);
         let cells: Vec<crate::plot::Cell> = rows
             .iter()
@@ -331,25 +333,33 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
                 diverged: matches!(r.status, "diverged" | "bouncing" | "invalid"),
             })
             .collect();
-        crate::plot::heat_map(&cells, (&axes[0].name, &axes[1].name, &cmd.metric), &boundary, p)?;
+        crate::plot::heat_map(&cells, (&axes[0].name, &axes[1].name, &cmd.metric), &boundaries, p)?;
         writeln!(
             out,
             "map: {}{}",
             p.display(),
-            if boundary.is_empty() {
-                " (no analytic boundary for these parameters)"
+            if boundaries.iter().all(|(_, l)| l.is_empty()) {
+                " (no stability boundary for these parameters)"
             } else {
-                " (with the analytic gamma bound)"
+                " (with the small-signal gamma bound of the linearised loop, and the bouncing boundary of the simulated approach)"
             }
         )?;
     }
     Ok(())
 }
 
-/// The discrete gamma bound against the other axis, when one axis is gamma and the other the
-/// environment stiffness: (x, y) points of the boundary in the map's axes. The arm is
-/// linearised along the path once; only the force-loop model is evaluated per stiffness.
-fn analytic_boundary(base: &LoadedScenario, axes: &[Axis]) -> Vec<(f64, f64)> {
+/// Labels of the two boundaries a gamma-stiffness map shows.
+pub const SMALL_SIGNAL_LABEL: &str = "small-signal bound (linearised loop, standing)";
+/// See [`SMALL_SIGNAL_LABEL`].
+pub const BOUNCING_LABEL: &str = "bouncing boundary (simulated approach)";
+
+/// (k_e, small-signal bound, bouncing boundary) at one stiffness of the map.
+type Bounds = (f64, Option<f64>, Option<f64>);
+
+/// When one axis is gamma and the other the environment stiffness: the small-signal bound of
+/// the whole loop linearised standing in contact, and the bouncing boundary of the scenario's
+/// own approach, each as (x, y) points in the map's axes at 21 stiffnesses (empty otherwise).
+fn stability_boundaries(base: &LoadedScenario, axes: &[Axis]) -> Vec<(&'static str, Vec<(f64, f64)>)> {
     let is = |name: &str, t: Tunable| resolve(name) == Resolved::Param(t);
     let (gamma_axis, k_axis) = match (axes[0].name.as_str(), axes[1].name.as_str()) {
         (a, b) if is(a, Tunable::Gamma) && is(b, Tunable::Stiffness) => (0, 1),
@@ -359,18 +369,36 @@ fn analytic_boundary(base: &LoadedScenario, axes: &[Axis]) -> Vec<(f64, f64)> {
     let Ok(sim) = Simulation::new(base.clone()) else {
         return Vec::new();
     };
-    let path = PathAnalysis::new(&sim.model, &sim.params);
     let ks = &axes[k_axis].values;
     let samples: Vec<f64> = (0..=20)
         .map(|i| ks[0] + (ks[ks.len() - 1] - ks[0]) * f64::from(i) / 20.0)
         .collect();
-    samples
+    let window_s = sim.model.loaded.scenario.duration_s.min(BOUNCING_WINDOW_MAX_S);
+    let bounds: Vec<Bounds> = samples
         .par_iter()
-        .filter_map(|&k| {
-            let bound = path.gamma_bound(&sim.model, &sim.params, &[k])?.gamma_max()?;
-            Some(if gamma_axis == 0 { (bound, k) } else { (k, bound) })
+        .map(|&k| {
+            let mut params = sim.params.clone();
+            params.stiffness = StiffnessSchedule::Constant { stiffness_n_per_m: k };
+            let small = small_signal::loop_cases(&sim.model, &params, &[k])
+                .ok()
+                .and_then(|cases| GammaBound::over(cases.iter().map(|c| (k, c.gamma_max))))
+                .and_then(|b| b.gamma_max());
+            let bounce = small_signal::bouncing_gamma_bound(&sim.model, &params, window_s)
+                .ok()
+                .flatten();
+            (k, small, bounce)
         })
-        .collect()
+        .collect();
+    let line = |pick: fn(&Bounds) -> Option<f64>| -> Vec<(f64, f64)> {
+        bounds
+            .iter()
+            .filter_map(|b| {
+                let g = pick(b).filter(|g| g.is_finite())?;
+                Some(if gamma_axis == 0 { (g, b.0) } else { (b.0, g) })
+            })
+            .collect()
+    };
+    vec![(SMALL_SIGNAL_LABEL, line(|b| b.1)), (BOUNCING_LABEL, line(|b| b.2))]
 }
 
 fn merge(out_path: &Path, shards: &[PathBuf], out: &mut impl Write) -> anyhow::Result<()> {

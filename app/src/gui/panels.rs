@@ -171,9 +171,10 @@ impl GainsPanel {
         let mut s = format!("{}: {lo}..{hi} {}", t.path(), t.unit());
         match (t, summary) {
             (Tunable::Gamma, Some(st)) => {
-                let discrete = st.gamma_bound.map_or(f64::NAN, |b| b.limit());
+                let small = st.gamma_bound.map_or(f64::NAN, |b| b.limit());
+                let bounce = st.bouncing.and_then(|b| b.gamma_max).unwrap_or(f64::NAN);
                 s += &format!(
-                    "\nstable for gamma < {discrete:.4} (discrete, TDE + friction)\ncontinuous bound lambda b/m = {:.4}",
+                    "\nsmall-signal bound gamma < {small:.4} (whole loop, standing in contact)\nbouncing boundary gamma < {bounce:.4} (the approach, simulated)\ncontinuous bound lambda b/m = {:.4}",
                     st.gamma_bound_continuous
                 );
             }

@@ -1,13 +1,17 @@
-//! The stability panel: the analytic bounds for the current gains (the continuous bound
-//! gamma < lambda b / m, the discrete analysis with TDE and friction at the most critical pose
-//! along the path, and the TDE's alpha bound) and a small gamma-vs-k_e map marking the current
-//! point. Computed off the UI thread whenever the tuned parameters change.
+//! The stability panel: the bounds for the current gains (the continuous bound
+//! gamma < lambda b / m; the small-signal bound of the whole loop linearised standing in contact
+//! along the path; the bouncing boundary of the scenario's own approach; the TDE's alpha bound)
+//! and a small gamma-vs-k_e map of the small-signal bound marking the current point. The
+//! verdict names which boundary decides. Computed off the UI thread whenever the tuned
+//! parameters change.
 
 use std::sync::{Arc, mpsc};
 
 use egui::Color32;
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points, Polygon};
-use sim_core::sim::{Params, PathAnalysis, SimModel, StabilitySummary};
+use rayon::prelude::*;
+use sim_core::contact::StiffnessSchedule;
+use sim_core::sim::{BouncingBound, Params, SimModel, StabilitySummary, small_signal, stability_summary};
 use sim_core::stability::GammaBound;
 
 /// The analysis of one parameter set.
@@ -18,7 +22,8 @@ pub struct Analysis {
     pub params: Params,
     /// The scenario's summary.
     pub summary: StabilitySummary,
-    /// (k_e N/m, discrete gamma bound; 0 where no gamma is stable) over a range of stiffnesses.
+    /// (k_e N/m, small-signal gamma bound; 0 where no gamma is stable) over a range of
+    /// stiffnesses (those where the loop could be settled).
     pub map: Vec<(f64, f64)>,
 }
 
@@ -27,20 +32,54 @@ pub fn map_stiffnesses() -> Vec<f64> {
     (0..9).map(|i| 5e3 * (60.0f64).powf(f64::from(i) / 8.0)).collect()
 }
 
-/// The summary and the map: the arm is linearised along the path once, then only the force-loop
-/// model is evaluated per stiffness (no run is built).
+/// The small-signal bound at one constant stiffness (None where the loop cannot be settled).
+pub fn small_signal_bound_at(model: &SimModel, params: &Params, k_e: f64) -> Option<f64> {
+    let mut p = params.clone();
+    p.stiffness = StiffnessSchedule::Constant { stiffness_n_per_m: k_e };
+    let cases = small_signal::loop_cases(model, &p, &[k_e]).ok()?;
+    GammaBound::over(cases.iter().map(|c| (k_e, c.gamma_max))).map(|b| b.limit())
+}
+
+/// The summary and the map (the whole loop settled and linearised at each map stiffness, in
+/// parallel).
 fn analyse(model: Arc<SimModel>, params: Params) -> Analysis {
-    let path = PathAnalysis::new(&model, &params);
-    let summary = path.summary(&model, &params);
+    let summary = stability_summary(&model, &params);
     let map = map_stiffnesses()
-        .into_iter()
-        .map(|k| (k, path.gamma_bound(&model, &params, &[k]).map_or(0.0, |b| b.limit())))
+        .into_par_iter()
+        .filter_map(|k| Some((k, small_signal_bound_at(&model, &params, k)?)))
         .collect();
     Analysis {
         model,
         params,
         summary,
         map,
+    }
+}
+
+/// The verdict on `gamma`: (stable, the line to show). Stable only below both the small-signal
+/// bound and the bouncing boundary; the line names the boundary that decides.
+pub fn verdict(gamma: f64, s: &StabilitySummary) -> (bool, String) {
+    let small = s.gamma_bound.map(|b| b.limit());
+    let bounce = s.bouncing.map(|b| b.gamma_max.unwrap_or(0.0));
+    let (limit, which) = match (small, bounce) {
+        (Some(a), Some(b)) if b < a => (b, "bouncing boundary"),
+        (Some(a), _) => (a, "small-signal bound"),
+        (None, Some(b)) => (b, "bouncing boundary"),
+        (None, None) => return (false, format!("gamma = {gamma:.3}: no bound could be found")),
+    };
+    if gamma < limit {
+        (
+            true,
+            format!(
+                "gamma = {gamma:.3}: stable, margin {:.0} % to the {which} {limit:.3}",
+                100.0 * (1.0 - gamma / limit)
+            ),
+        )
+    } else {
+        (
+            false,
+            format!("WARNING: gamma = {gamma:.3} is beyond the {which} ({limit:.3})"),
+        )
     }
 }
 
@@ -111,15 +150,30 @@ impl StabilityPanel {
         ));
         match s.gamma_bound {
             Some(GammaBound::Bounded { gamma_max, .. }) => {
-                ui.label(format!("discrete (TDE, friction, worst pose): gamma < {gamma_max:.4}"));
+                ui.label(format!(
+                    "small-signal (whole loop, standing in contact): gamma < {gamma_max:.4}"
+                ));
             }
             Some(GammaBound::UnstableWithoutIntegral { stiffness_n_per_m }) => {
                 ui.colored_label(
                     Color32::RED,
-                    format!("discrete: unstable for every gamma at k_e = {stiffness_n_per_m:.0} N/m"),
+                    format!("small-signal: unstable for every gamma at k_e = {stiffness_n_per_m:.0} N/m"),
                 );
             }
-            None => {}
+            None => {
+                if let Some(e) = &s.small_signal_error {
+                    ui.weak(format!("small-signal bound: none ({e})"));
+                }
+            }
+        }
+        match s.bouncing {
+            Some(BouncingBound { gamma_max: Some(g), .. }) if g.is_finite() => {
+                ui.label(format!("bouncing (the approach, simulated): gamma < {g:.4}"));
+            }
+            Some(BouncingBound { gamma_max: None, .. }) => {
+                ui.colored_label(Color32::RED, "bouncing: the approach loses contact for every gamma");
+            }
+            _ => {}
         }
         if let Some(alpha) = s.alpha {
             ui.label(format!(
@@ -130,24 +184,9 @@ impl StabilityPanel {
                 ui.colored_label(Color32::RED, "WARNING: alpha is beyond the TDE's stability bound");
             }
         }
-        if let (Some(g), Some(bound)) = (gamma, s.gamma_bound) {
-            if bound.allows(g) {
-                ui.colored_label(
-                    Color32::DARK_GREEN,
-                    format!(
-                        "gamma = {g:.3}: stable, margin {:.0} %",
-                        100.0 * (1.0 - g / bound.limit())
-                    ),
-                );
-            } else {
-                ui.colored_label(
-                    Color32::RED,
-                    format!(
-                        "WARNING: gamma = {g:.3} is outside the stable region (< {:.3})",
-                        bound.limit()
-                    ),
-                );
-            }
+        if let Some(g) = gamma {
+            let line = verdict(g, s);
+            ui.colored_label(if line.0 { Color32::DARK_GREEN } else { Color32::RED }, line.1);
         }
         if a.map.is_empty() {
             return;
@@ -193,12 +232,11 @@ mod tests {
     use sim_core::sim::Simulation;
     use sim_core::tuning::Tunable;
 
-    /// The map varies k_e inside the force-loop model; at a stiffness of the map, a run
-    /// built with that constant stiffness (the route the panel used to take, ten times per
-    /// slider move) has the same bound.
+    /// The map's small-signal bound at one of its stiffnesses equals the summary of a run
+    /// rebuilt with that constant stiffness; the summary covers the scenario's own schedule.
     #[test]
     fn the_map_agrees_with_a_rebuilt_scenario_at_its_own_stiffness() {
-        let base = crate::scenarios::load(std::path::Path::new("builtin:paper-crack-integral")).unwrap();
+        let base = crate::scenarios::load(std::path::Path::new("builtin:sweep-flat-wall")).unwrap();
         let sim = Simulation::new(base.clone()).unwrap();
         let a = analyse(sim.model.clone(), sim.params.clone());
         assert_eq!(a.map.len(), map_stiffnesses().len());
@@ -206,12 +244,30 @@ mod tests {
         let rebuilt = Simulation::with_overrides(&base, &[(Tunable::Stiffness.path().into(), k3)]).unwrap();
         assert!(!Arc::ptr_eq(&rebuilt.model, &sim.model));
         let s = rebuilt.stability();
-        assert_eq!(s.per_stiffness.len(), 1);
         let bound = s.gamma_bound.unwrap().limit();
         let (k, on_map) = a.map[3];
         assert_eq!(k, k3);
         assert!((on_map - bound).abs() < 1e-12, "{on_map} vs {bound}");
-        // The summary covers the scenario's own schedule (40 and 80 kN/m).
-        assert_eq!(a.summary.per_stiffness.len(), 2);
+        assert!(s.small_signal.len() >= 2, "{:?}", s.small_signal);
+    }
+
+    /// The verdict is stable only below both boundaries and names the one that decides.
+    #[test]
+    fn the_verdict_names_the_deciding_boundary() {
+        let base = crate::scenarios::load(std::path::Path::new("builtin:sweep-flat-wall")).unwrap();
+        let mut s = Simulation::new(base).unwrap().stability();
+        let small = s.gamma_bound.unwrap().limit();
+        s.bouncing = Some(BouncingBound {
+            gamma_max: Some(0.5 * small),
+            window_s: 1.0,
+        });
+        let (ok, line) = verdict(0.6 * small, &s);
+        assert!(!ok && line.contains("bouncing boundary"), "{line}");
+        let (ok, line) = verdict(0.4 * small, &s);
+        assert!(ok && line.contains("margin 20 % to the bouncing boundary"), "{line}");
+        s.bouncing = None;
+        let (ok, line) = verdict(0.9 * small, &s);
+        assert!(ok && line.contains("small-signal bound"), "{line}");
+        assert!(!verdict(1.01 * small, &s).0);
     }
 }

@@ -59,6 +59,16 @@ pub struct ForceSensor {
 }
 
 impl ForceSensor {
+    /// The low-pass filter's output (None before the first sample or without a filter).
+    pub(crate) fn filter_state(&self) -> Option<DVec3> {
+        self.filtered
+    }
+
+    /// Sets the low-pass filter's output (for linearising the loop).
+    pub(crate) fn set_filter_state(&mut self, y: Option<DVec3>) {
+        self.filtered = y;
+    }
+
     /// A sensor with its own noise stream for `seed`.
     pub fn new(seed: u64) -> Self {
         Self {

@@ -246,6 +246,27 @@ pub struct ControllerState {
     pub path: PathPlan,
 }
 
+impl ControllerState {
+    /// The continuous part of the memory, for linearising the whole loop
+    /// ([`crate::sim::small_signal`]): the previous two joint angles, the previous torque and
+    /// the integral's sum (`3 n + 1` values for `n` joints).
+    pub(crate) fn push_linear_state(&self, n: usize, out: &mut Vec<f64>) {
+        out.extend_from_slice(&self.q_prev[..n]);
+        out.extend_from_slice(&self.q_prev2[..n]);
+        out.extend_from_slice(&self.tau_prev[..n]);
+        out.push(self.integral_sum_n);
+    }
+
+    /// Sets what [`Self::push_linear_state`] reads from `x`; returns the values used.
+    pub(crate) fn set_linear_state(&mut self, n: usize, x: &[f64]) -> usize {
+        self.q_prev[..n].copy_from_slice(&x[..n]);
+        self.q_prev2[..n].copy_from_slice(&x[n..2 * n]);
+        self.tau_prev[..n].copy_from_slice(&x[2 * n..3 * n]);
+        self.integral_sum_n = x[3 * n];
+        3 * n + 1
+    }
+}
+
 impl Controller {
     /// The controller's memory at rest at `q0`, before its first step.
     pub fn initial_state(&self, q0: &[f64], path: PathPlan) -> ControllerState {

@@ -1,11 +1,23 @@
-//! The stability analysis of a scenario with its parameters, `(&SimModel, &Params)`: the arm
-//! linearised at poses along the path (by IK from the start pose, once), then the force-loop
-//! model at each pose and stiffness. Changing k_e, gamma or the gains re-runs only the force-loop
-//! model ([`PathAnalysis::gamma_bound`]); no run is rebuilt.
+//! The stability analysis of a scenario with its parameters, `(&SimModel, &Params)`, in three
+//! parts:
+//!
+//! - the **small-signal bound** the verdicts use ([`StabilitySummary::gamma_bound`]): the whole
+//!   simulated loop linearised standing in contact at stops along the path
+//!   ([`super::small_signal`]); it predicts the simulated boundary (tested against a simulated
+//!   bisection);
+//! - the **bouncing boundary** ([`StabilitySummary::bouncing`]): the largest gamma whose own
+//!   approach does not lose contact after impact, by simulation (a large-signal effect no
+//!   linear analysis sees);
+//! - the **force-axis model** ([`PathAnalysis`], `force_axis_model_bound`): the arm reduced to
+//!   one mass along the force axis at poses along the path, with the joint friction linearised
+//!   at the path speed (docs/integral-gain.md). Cheap and explanatory (poles, polynomials), but
+//!   it leaves out the other joints' dynamics and friction while standing, so it overestimates
+//!   the bound (docs/integral-gain.md measures by how much).
 
 use glam::DVec3;
 use serde::Serialize;
 
+use super::small_signal::{self, LoopCase};
 use super::{Params, SimModel};
 use crate::control::{ForceLaw, PathPlan};
 use crate::linalg::JointArray;
@@ -31,9 +43,19 @@ pub struct StabilitySummary {
     pub gamma: f64,
     /// Continuous-time bound on gamma, `lambda b / m`.
     pub gamma_bound_continuous: f64,
-    /// The discrete bound over the stiffness schedule at the worst pose (the one rule,
-    /// [`GammaBound`]).
+    /// The small-signal bound over the stiffness schedule and the stops along the path: the
+    /// whole loop linearised standing in contact (the one rule, [`GammaBound`]). None with the
+    /// conventional law, or where the loop could not be settled (`small_signal_error`).
     pub gamma_bound: Option<GammaBound>,
+    /// Every case of the small-signal analysis (stiffness x stop along the path).
+    pub small_signal: Vec<LoopCase>,
+    /// Why there is no small-signal bound, where there is none.
+    pub small_signal_error: Option<String>,
+    /// The large-signal (bouncing) boundary of the scenario's own approach.
+    pub bouncing: Option<BouncingBound>,
+    /// The force-axis model's discrete bound over the stiffness schedule at its worst pose
+    /// (explanatory; optimistic: see the module docs).
+    pub force_axis_model_bound: Option<GammaBound>,
     /// Per environment stiffness of the schedule at the worst pose: (k_e, discrete bound on
     /// gamma, discrete spectral radius at the scenario's gamma).
     pub per_stiffness: Vec<StiffnessCase>,
@@ -54,6 +76,42 @@ pub struct StabilitySummary {
     pub path_position_m: f64,
     /// The analysis at every sampled pose along the path.
     pub along_path: Vec<PathSample>,
+}
+
+/// The largest gamma whose approach does not bounce.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct BouncingBound {
+    /// The largest gamma whose approach keeps contact after impact (None: it bounces even as
+    /// gamma -> 0; infinite: not within 64 x the continuous bound).
+    pub gamma_max: Option<f64>,
+    /// How long each probe looks for first contact, s (it then watches [`super::small_signal::IMPACT_WINDOW_S`]).
+    pub window_s: f64,
+}
+
+/// How long a bouncing probe runs: the scenario's duration, at most 3 s.
+pub const BOUNCING_WINDOW_MAX_S: f64 = 3.0;
+
+/// The full analysis: the force-axis model along the path, the whole loop's small-signal bound
+/// and the bouncing boundary. Simulates: tens of milliseconds to a second, depending on the
+/// scenario.
+pub fn stability_summary(model: &SimModel, params: &Params) -> StabilitySummary {
+    let mut s = PathAnalysis::new(model, params).summary(model, params);
+    if !matches!(params.control.law, ForceLaw::Proposed { .. }) {
+        s.small_signal_error = Some("the conventional law has no integral gain to bound".into());
+        return s;
+    }
+    match small_signal::loop_cases(model, params, &params.stiffness_values()) {
+        Ok(cases) => {
+            s.gamma_bound = GammaBound::over(cases.iter().map(|c| (c.stiffness_n_per_m, c.gamma_max)));
+            s.small_signal = cases;
+        }
+        Err(e) => s.small_signal_error = Some(e.to_string()),
+    }
+    let window_s = model.loaded.scenario.duration_s.min(BOUNCING_WINDOW_MAX_S);
+    s.bouncing = small_signal::bouncing_gamma_bound(model, params, window_s)
+        .ok()
+        .map(|gamma_max| BouncingBound { gamma_max, window_s });
+    s
 }
 
 /// The force loop at one pose along the path.
@@ -178,7 +236,8 @@ impl PathAnalysis {
         }))
     }
 
-    /// The summary over the parameters' stiffness schedule.
+    /// The force-axis model's summary over the parameters' stiffness schedule (the
+    /// small-signal and bouncing parts empty: [`stability_summary`] adds them).
     pub fn summary(&self, model: &SimModel, params: &Params) -> StabilitySummary {
         let stiffnesses = params.stiffness_values();
         let alpha = params.control.alpha();
@@ -226,7 +285,11 @@ impl PathAnalysis {
             b: g.b,
             gamma: params.control.gamma(),
             gamma_bound_continuous: dt * g.b / g.m,
-            gamma_bound,
+            gamma_bound: None,
+            small_signal: Vec::new(),
+            small_signal_error: None,
+            bouncing: None,
+            force_axis_model_bound: gamma_bound,
             per_stiffness,
             alpha,
             alpha_bound_at_start: along.iter().map(|p| p.alpha_bound).fold(f64::INFINITY, f64::min),
@@ -248,9 +311,10 @@ fn path_direction(model: &SimModel, u: DVec3) -> DVec3 {
 
 /// The most likely reason for a divergence, from the stability analysis.
 pub fn likely_cause(model: &SimModel, params: &Params) -> String {
-    let st = PathAnalysis::new(model, params).summary(model, params);
+    let st = stability_summary(model, params);
     if let ForceLaw::Proposed { gamma } = params.control.law {
-        match st.gamma_bound {
+        // The small-signal bound where the loop could be settled, else the force-axis model's.
+        match st.gamma_bound.or(st.force_axis_model_bound) {
             Some(GammaBound::UnstableWithoutIntegral { stiffness_n_per_m }) => {
                 return format!(
                     "the force loop with this inner loop is unstable at k_e = {stiffness_n_per_m} N/m even without the integral (docs/integral-gain.md)"
@@ -265,6 +329,16 @@ pub fn likely_cause(model: &SimModel, params: &Params) -> String {
                 );
             }
             _ => {}
+        }
+        if let Some(BouncingBound {
+            gamma_max: Some(bounce),
+            ..
+        }) = st.bouncing
+            && gamma >= bounce
+        {
+            return format!(
+                "gamma = {gamma} is above the bouncing boundary {bounce:.4} of this approach: the impact loses contact and the integral winds up (docs/integral-gain.md)"
+            );
         }
     }
     if let Some(alpha) = st.alpha

@@ -17,12 +17,14 @@ mod analysis;
 mod data;
 mod model;
 mod params;
+pub mod small_signal;
 mod step;
 
 use std::sync::Arc;
 
 pub use analysis::{
-    ANALYSIS_POSES, PathAnalysis, PathSample, StabilitySummary, StiffnessCase, likely_cause, path_poses,
+    ANALYSIS_POSES, BOUNCING_WINDOW_MAX_S, BouncingBound, PathAnalysis, PathSample, StabilitySummary, StiffnessCase,
+    likely_cause, path_poses, stability_summary,
 };
 pub use data::SimData;
 pub use model::{RUNAWAY_FORCE_FACTOR, RUNAWAY_FORCE_FLOOR_N, SimModel};
@@ -172,11 +174,11 @@ impl Simulation {
         })
     }
 
-    /// The stability analysis along the path (at [`ANALYSIS_POSES`] poses from the start
-    /// pose): the summary at the pose with the smallest gamma bound, every pose's figures in
-    /// `along_path`. Costs milliseconds, so it is computed on request.
+    /// The stability analysis ([`stability_summary`]): the small-signal bound of the whole
+    /// loop, the bouncing boundary, and the force-axis model along the path. Simulates (tens of
+    /// milliseconds to a second), so it is computed on request.
     pub fn stability(&self) -> StabilitySummary {
-        PathAnalysis::new(&self.model, &self.params).summary(&self.model, &self.params)
+        stability_summary(&self.model, &self.params)
     }
 
     /// The most likely reason for a divergence, from the stability analysis.

@@ -11,8 +11,21 @@ use crate::dynamics::{ExternalForce, Workspace, forward_kinematics, point_veloci
 use crate::linalg::MAX_DOF;
 use crate::trace::TraceRow;
 
-/// Advances `data` by one control period.
+/// Advances `data` by one control period. A divergence's error names its likely cause, from
+/// the stability analysis.
 pub fn step(model: &SimModel, params: &Params, data: &mut SimData) -> Result<(), SimError> {
+    step_unexplained(model, params, data).map_err(|mut e| {
+        if e.likely_cause.is_empty() {
+            e.likely_cause = super::likely_cause(model, params);
+        }
+        e
+    })
+}
+
+/// [`step`] whose divergence errors leave the likely cause empty: the stability analysis's own
+/// probes ([`super::small_signal`]) run through this, so that a probe that diverges does not
+/// start another analysis.
+pub(crate) fn step_unexplained(model: &SimModel, params: &Params, data: &mut SimData) -> Result<(), SimError> {
     let n = model.dof();
     // Times come from step counts, never from sums of dt, so that events such as a stiffness
     // switch at 3 s fall on the same step whatever the physics rate.
@@ -111,7 +124,7 @@ pub fn step(model: &SimModel, params: &Params, data: &mut SimData) -> Result<(),
     data.last_reaction = reaction;
     data.control_steps_done += 1;
     data.state.time_s = data.control_steps_done as f64 / rate;
-    check_divergence(model, params, data)
+    check_divergence(data, model)
 }
 
 /// Ball centre, its velocity and the sensor's axes for the true state.
@@ -133,14 +146,15 @@ fn tool_state(
 }
 
 /// A non-finite state, a runaway force or a joint beyond its limits stops the run.
-fn check_divergence(model: &SimModel, params: &Params, data: &SimData) -> Result<(), SimError> {
+fn check_divergence(data: &SimData, model: &SimModel) -> Result<(), SimError> {
     let n = model.dof();
     let t = data.state.time_s;
     let joints = &model.plant.model.joints;
+    // The likely cause is filled in by `step` (empty here: see `step_unexplained`).
     let stop = |what: String| SimError {
         time_s: t,
         what,
-        likely_cause: super::likely_cause(model, params),
+        likely_cause: String::new(),
     };
     if let Some(i) = (0..n).find(|&i| !data.state.q[i].is_finite() || !data.state.qd[i].is_finite()) {
         return Err(stop(format!("joint '{}' state became non-finite", joints[i].name)));

@@ -119,6 +119,39 @@ pub fn characteristic_polynomial(a: &[Vec<f64>]) -> Vec<f64> {
     coeffs
 }
 
+/// The spectral radius of a square matrix by Gelfand's formula, `rho = lim ||A^k||^(1/k)`, with
+/// k = 2^48 by repeated squaring (each square rescaled by its largest entry, the logs of the
+/// scales summed with weights 2^-j): no characteristic polynomial and no roots, so it stays
+/// accurate for the 20-odd states of a whole simulated loop ([`crate::sim::small_signal`]).
+pub fn spectral_radius_by_powers(a: &[Vec<f64>]) -> f64 {
+    let n = a.len();
+    let mut m = a.to_vec();
+    let mut log_rho = 0.0;
+    let mut weight = 1.0;
+    let mut sq = vec![vec![0.0; n]; n];
+    for _ in 0..48 {
+        let scale = m.iter().flatten().fold(0.0_f64, |s, v| s.max(v.abs()));
+        if scale == 0.0 {
+            return 0.0;
+        }
+        if !scale.is_finite() {
+            return f64::INFINITY;
+        }
+        log_rho += weight * scale.ln();
+        for v in m.iter_mut().flatten() {
+            *v /= scale;
+        }
+        for i in 0..n {
+            for j in 0..n {
+                sq[i][j] = (0..n).map(|l| m[i][l] * m[l][j]).sum();
+            }
+        }
+        std::mem::swap(&mut m, &mut sq);
+        weight *= 0.5;
+    }
+    log_rho.exp()
+}
+
 /// How the inner loop realises the commanded acceleration along the force axis.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -456,32 +489,6 @@ mod recurrence_tests {
 #[cfg(test)]
 mod decision_tests {
     use super::*;
-
-    /// The spectral radius by Gelfand's formula, `rho = lim ||A^k||^(1/k)`, with k = 2^48 by
-    /// repeated squaring (each square rescaled by its largest entry, the logs of the scales
-    /// summed with weights 2^-j): no characteristic polynomial and no roots.
-    fn spectral_radius_by_powers(a: &[Vec<f64>]) -> f64 {
-        let n = a.len();
-        let mut m = a.to_vec();
-        let mut log_rho = 0.0;
-        let mut weight = 1.0;
-        for _ in 0..48 {
-            let scale = m.iter().flatten().fold(0.0_f64, |s, v| s.max(v.abs()));
-            if scale == 0.0 {
-                return 0.0;
-            }
-            log_rho += weight * scale.ln();
-            for v in m.iter_mut().flatten() {
-                *v /= scale;
-            }
-            let sq: Vec<Vec<f64>> = (0..n)
-                .map(|i| (0..n).map(|j| (0..n).map(|l| m[i][l] * m[l][j]).sum()).collect())
-                .collect();
-            m = sq;
-            weight *= 0.5;
-        }
-        log_rho.exp()
-    }
 
     fn loops() -> Vec<ForceLoop> {
         let mut out = Vec::new();

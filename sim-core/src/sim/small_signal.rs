@@ -1,0 +1,405 @@
+//! Small-signal stability of the whole simulated loop in contact, found two independent ways:
+//!
+//! - **by linearisation** ([`linear_gamma_bound`]): the Jacobian of one control period
+//!   ([`super::step`]: sensing, the controller, every physics substep) over the loop's full
+//!   continuous state (joint angles and rates, the controller's previous two angles, previous
+//!   torque and integral sum, the sensor filter), by central differences about a state settled
+//!   in contact; the loop is stable iff its spectral radius is below 1
+//!   ([`crate::stability::spectral_radius_by_powers`]). Nothing is modelled apart from the
+//!   simulation itself: the multi-joint arm, its friction at the state's joint rates, the
+//!   sensor filter, TDE's delays and the physics substeps are all in it.
+//! - **by simulation** ([`simulated_gamma_bound`]): from the same settled state, gamma is
+//!   switched to the value under test, the joint rates are nudged, and the loop is unstable if
+//!   the force's sample-to-sample change grows over the next second (or the run diverges or
+//!   loses contact). A bisection on gamma gives the boundary.
+//!
+//! Both start in contact with the arm standing (path speed 0): the small-signal boundary. What
+//! happens at impact (bouncing) is a large-signal effect neither sees; [`bouncing_gamma_bound`]
+//! finds that boundary by simulating the scenario's own approach.
+
+use super::step::step_unexplained as step;
+use super::{Params, SimData, SimError, SimModel};
+use crate::control::ForceLaw;
+use crate::stability::spectral_radius_by_powers;
+
+/// How long the loop settles in contact before a probe, s.
+pub const SETTLE_S: f64 = 1.5;
+/// The gamma it settles with: small enough to be stable on any wall the analysis meets.
+pub const SETTLE_GAMMA: f64 = 0.02;
+/// The nudge on every joint rate at the start of a simulated probe, rad/s (inside the Coulomb
+/// ramp of the shipped friction models, so that the probe stays small-signal).
+pub const NUDGE_RAD_PER_S: f64 = 1e-4;
+/// How long a simulated probe watches the loop after the nudge, s.
+pub const PROBE_S: f64 = 1.2;
+/// Bisection steps on gamma (the bracket shrinks by 2^-n).
+pub const BISECTION_STEPS: usize = 14;
+
+/// The loop's continuous state, in the order [`step_jacobian`] uses.
+fn pack(data: &SimData, n: usize) -> Vec<f64> {
+    let mut x = Vec::with_capacity(5 * n + 4);
+    x.extend_from_slice(&data.state.q[..n]);
+    x.extend_from_slice(&data.state.qd[..n]);
+    data.controller.push_linear_state(n, &mut x);
+    if let Some(f) = data.sensor.filter_state() {
+        x.extend_from_slice(&f.to_array());
+    }
+    x
+}
+
+fn unpack(data: &mut SimData, n: usize, x: &[f64]) {
+    data.state.q[..n].copy_from_slice(&x[..n]);
+    data.state.qd[..n].copy_from_slice(&x[n..2 * n]);
+    let used = data.controller.set_linear_state(n, &x[2 * n..]);
+    let rest = &x[2 * n + used..];
+    if rest.len() == 3 {
+        data.sensor
+            .set_filter_state(Some(glam::DVec3::new(rest[0], rest[1], rest[2])));
+    }
+}
+
+/// The run's data without its trace (a probe's clones stay small).
+fn without_trace(data: &SimData) -> SimData {
+    let mut d = data.clone();
+    d.trace.rows = Vec::new();
+    d
+}
+
+/// The scenario settled in contact with the arm standing: the path speed set to 0, the
+/// proposed law with the parameters' gamma but at most [`SETTLE_GAMMA`], run for
+/// [`SETTLE_S`]. Errors if the run fails or ends out of contact.
+pub fn settle_in_contact(model: &SimModel, params: &Params) -> Result<(Params, SimData), SimError> {
+    let mut p = params.clone();
+    p.control.path_speed_m_per_s = 0.0;
+    p.control.law = ForceLaw::Proposed {
+        gamma: params.control.gamma().min(SETTLE_GAMMA),
+    };
+    let mut data = SimData::new(model);
+    let steps = (SETTLE_S * model.control_rate_hz()).round() as u64;
+    for _ in 0..steps {
+        step(model, &p, &mut data)?;
+    }
+    if !(data.last_control.in_contact && data.last_reaction.in_contact()) {
+        return Err(SimError {
+            time_s: data.state.time_s,
+            what: format!("the tool did not settle in contact within {SETTLE_S} s"),
+            likely_cause: "the start pose is too far from the surface, or the wall estimate lies outside it".into(),
+        });
+    }
+    Ok((p, without_trace(&data)))
+}
+
+/// The Jacobian of one control period over the loop's continuous state at `at`, by central
+/// differences (steps scaled to each entry's units: rad, rad/s, N m, N).
+pub fn step_jacobian(model: &SimModel, params: &Params, at: &SimData) -> Result<Vec<Vec<f64>>, SimError> {
+    let n = model.dof();
+    let base = without_trace(at);
+    let x0 = pack(&base, n);
+    let dim = x0.len();
+    let h_for = |j: usize| -> f64 {
+        match j / n {
+            0 | 2 | 3 => 1e-8, // angles, rad
+            1 => 1e-6,         // rates, rad/s (inside any Coulomb ramp)
+            4 => 1e-6,         // previous torque, N m
+            _ => 1e-6,         // the integral's sum and the filter, N
+        }
+    };
+    let mut a = vec![vec![0.0; dim]; dim];
+    for j in 0..dim {
+        let h = h_for(j);
+        let image = |sign: f64| -> Result<Vec<f64>, SimError> {
+            let mut d = base.clone();
+            let mut x = x0.clone();
+            x[j] += sign * h;
+            unpack(&mut d, n, &x);
+            step(model, params, &mut d)?;
+            Ok(pack(&d, n))
+        };
+        let (plus, minus) = (image(1.0)?, image(-1.0)?);
+        for i in 0..dim {
+            a[i][j] = (plus[i] - minus[i]) / (2.0 * h);
+        }
+    }
+    Ok(a)
+}
+
+/// The spectral radius of one control period at `at` with `gamma`.
+pub fn spectral_radius_at(model: &SimModel, params: &Params, at: &SimData, gamma: f64) -> Result<f64, SimError> {
+    let mut p = params.clone();
+    p.control.law = ForceLaw::Proposed { gamma };
+    Ok(spectral_radius_by_powers(&step_jacobian(model, &p, at)?))
+}
+
+/// Bisection for the boundary of `unstable` on gamma in `(0, hi)`, growing `hi` until it is
+/// unstable (None: unstable already near 0; infinite: stable up to 64 x the start).
+fn bisect(start_hi: f64, mut unstable: impl FnMut(f64) -> Result<bool, SimError>) -> Result<Option<f64>, SimError> {
+    let mut lo = 1e-6;
+    if unstable(lo)? {
+        return Ok(None);
+    }
+    let mut hi = start_hi;
+    let mut grow = 0;
+    while !unstable(hi)? {
+        lo = hi;
+        hi *= 2.0;
+        grow += 1;
+        if grow > 6 {
+            return Ok(Some(f64::INFINITY));
+        }
+    }
+    for _ in 0..BISECTION_STEPS {
+        let mid = 0.5 * (lo + hi);
+        if unstable(mid)? { hi = mid } else { lo = mid }
+    }
+    Ok(Some(0.5 * (lo + hi)))
+}
+
+/// The largest stable gamma of the linearised loop, standing in contact at the start (None:
+/// unstable without the integral; infinite: stable up to a large gamma).
+pub fn linear_gamma_bound(model: &SimModel, params: &Params) -> Result<Option<f64>, SimError> {
+    let (p, at) = settle_in_contact(model, params)?;
+    let start = 2.0 * model.controller.dt_secs * p.control.gains.force.b / p.control.gains.force.m;
+    bisect(start.max(1e-3), |gamma| {
+        Ok(spectral_radius_at(model, &p, &at, gamma)? >= 1.0)
+    })
+}
+
+/// True when the loop, settled in contact, grows away from `gamma` after a nudge (or
+/// diverges, or loses contact) within [`PROBE_S`].
+pub fn simulated_unstable(model: &SimModel, settled: &(Params, SimData), gamma: f64) -> bool {
+    let (p, at) = settled;
+    let mut p = p.clone();
+    p.control.law = ForceLaw::Proposed { gamma };
+    let mut d = at.clone();
+    let n = model.dof();
+    for qd in &mut d.state.qd[..n] {
+        *qd += NUDGE_RAD_PER_S;
+    }
+    let steps = (PROBE_S * model.control_rate_hz()).round() as usize;
+    let mut change = Vec::with_capacity(steps);
+    let mut last = d.last_control.force_n;
+    for _ in 0..steps {
+        if step(model, &p, &mut d).is_err() || !d.last_reaction.in_contact() {
+            return true;
+        }
+        let f = d.last_control.force_n;
+        change.push((f - last).abs());
+        last = f;
+    }
+    // The largest sample-to-sample change in the second fifth against the last fifth (the
+    // first fifth holds the nudge's own transient).
+    let fifth = steps / 5;
+    let peak = |w: &[f64]| w.iter().copied().fold(0.0, f64::max);
+    peak(&change[4 * fifth..]) > peak(&change[fifth..2 * fifth])
+}
+
+/// The largest gamma at which the settled loop stays small-signal stable in simulation.
+pub fn simulated_gamma_bound(model: &SimModel, params: &Params) -> Result<Option<f64>, SimError> {
+    let settled = settle_in_contact(model, params)?;
+    let start = 2.0 * model.controller.dt_secs * params.control.gains.force.b / params.control.gains.force.m;
+    bisect(start.max(1e-3), |gamma| Ok(simulated_unstable(model, &settled, gamma)))
+}
+
+/// How long after first contact a loss of contact counts as bouncing, s (later losses are
+/// tracking failures, e.g. on a receding slope without the integral).
+pub const IMPACT_WINDOW_S: f64 = 0.5;
+
+/// True when the scenario's own approach with `gamma` bounces: within [`IMPACT_WINDOW_S`]
+/// after first contact the detector loses contact again, or the run diverges. The path is held
+/// (speed 0), so that only the impact is judged, not tracking along the path. The run stops
+/// there, or at `window_s` if the tool has not touched by then.
+pub fn bounces(model: &SimModel, params: &Params, gamma: f64, window_s: f64) -> bool {
+    let mut p = params.clone();
+    p.control.law = ForceLaw::Proposed { gamma };
+    p.control.path_speed_m_per_s = 0.0;
+    let mut d = SimData::new(model);
+    let rate = model.control_rate_hz();
+    let steps = (window_s * rate).round() as u64;
+    let mut touched_at: Option<u64> = None;
+    let impact_steps = (IMPACT_WINDOW_S * rate).round() as u64;
+    for k in 0..steps {
+        if step(model, &p, &mut d).is_err() {
+            return true;
+        }
+        let c = d.last_control.in_contact;
+        match touched_at {
+            Some(_) if !c => return true,
+            Some(t) if k >= t + impact_steps => return false,
+            None if c => touched_at = Some(k),
+            _ => {}
+        }
+        d.trace.rows.clear();
+    }
+    false
+}
+
+/// The largest gamma whose approach (the scenario's start, its approach speed) does not bounce
+/// (first contact looked for within `window_s`): the large-signal boundary.
+pub fn bouncing_gamma_bound(model: &SimModel, params: &Params, window_s: f64) -> Result<Option<f64>, SimError> {
+    let start = 2.0 * model.controller.dt_secs * params.control.gains.force.b / params.control.gains.force.m;
+    bisect(start.max(1e-3), |gamma| Ok(bounces(model, params, gamma, window_s)))
+}
+
+/// Stops along the path where the loop is linearised standing: the start, the middle, the end.
+pub const PATH_STOPS: usize = 3;
+/// How long the loop stands at each later stop before it is linearised, s.
+pub const STAND_S: f64 = 0.5;
+
+/// The whole loop at one stiffness and one stop along the path.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct LoopCase {
+    /// k_e, N/m.
+    pub stiffness_n_per_m: f64,
+    /// Where along the path the loop stood, m from the start.
+    pub path_position_m: f64,
+    /// The largest stable gamma (None: unstable even near gamma = 0; infinite: stable up to
+    /// 64 x the continuous bound).
+    pub gamma_max: Option<f64>,
+    /// The spectral radius of one control period at the parameters' gamma.
+    pub spectral_radius: f64,
+}
+
+/// States settled in contact, standing, at [`PATH_STOPS`] stops along the path, with the
+/// constant stiffness `k_e`: settled at the start ([`settle_in_contact`]), then moved along
+/// the path at the parameters' speed to each stop and held there for [`STAND_S`].
+pub fn settled_along_path(
+    model: &SimModel,
+    params: &Params,
+    k_e: f64,
+) -> Result<Vec<(f64, Params, SimData)>, SimError> {
+    let mut p = params.clone();
+    p.stiffness = crate::contact::StiffnessSchedule::Constant { stiffness_n_per_m: k_e };
+    let speed = params.control.path_speed_m_per_s;
+    let (standing, mut d) = settle_in_contact(model, &p)?;
+    let mut out = vec![(0.0, standing.clone(), d.clone())];
+    let length = model.path.length_m;
+    if speed <= 0.0 || length <= 0.0 {
+        return Ok(out);
+    }
+    let rate = model.control_rate_hz();
+    let mut moving = standing.clone();
+    moving.control.path_speed_m_per_s = speed;
+    for k in 1..PATH_STOPS {
+        let segment_m = length / (PATH_STOPS - 1) as f64;
+        let now = d.control_steps_done as f64 / rate;
+        d.controller.path.reanchor(0.0, now);
+        let steps = (segment_m / speed * rate).round() as u64;
+        for _ in 0..steps {
+            step(model, &moving, &mut d)?;
+        }
+        let now = d.control_steps_done as f64 / rate;
+        d.controller.path.reanchor(speed, now);
+        for _ in 0..(STAND_S * rate).round() as u64 {
+            step(model, &standing, &mut d)?;
+        }
+        d.trace.rows.clear();
+        out.push((segment_m * k as f64, standing.clone(), d.clone()));
+    }
+    Ok(out)
+}
+
+/// The whole-loop analysis over `stiffnesses` at every stop along the path.
+pub fn loop_cases(model: &SimModel, params: &Params, stiffnesses: &[f64]) -> Result<Vec<LoopCase>, SimError> {
+    let gamma_now = params.control.gamma();
+    let start = 2.0 * model.controller.dt_secs * params.control.gains.force.b / params.control.gains.force.m;
+    let mut out = Vec::new();
+    for &k_e in stiffnesses {
+        for (s, p, at) in settled_along_path(model, params, k_e)? {
+            let gamma_max = bisect(start.max(1e-3), |gamma| {
+                Ok(spectral_radius_at(model, &p, &at, gamma)? >= 1.0)
+            })?;
+            out.push(LoopCase {
+                stiffness_n_per_m: k_e,
+                path_position_m: s,
+                gamma_max,
+                spectral_radius: spectral_radius_at(model, &p, &at, gamma_now)?,
+            });
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::load_str;
+    use crate::sim::Simulation;
+
+    fn sweep_at(k_e: f64) -> Simulation {
+        let text = include_str!("../../../assets/scenarios/sweep-flat-wall.toml");
+        let base = load_str(text, "sweep.toml", std::path::Path::new(".")).unwrap();
+        Simulation::with_overrides(&base, &[("environment.stiffness".into(), k_e)]).unwrap()
+    }
+
+    /// The linearised whole loop predicts the boundary that simulated probes find (nudge the
+    /// settled loop, watch it grow or decay), within 5 %, over 10-200 kN/m on the sweep
+    /// scenario's arm with the paper's friction. Measured: they agree to 0.03 % or better
+    /// (docs/integral-gain.md has the table).
+    #[test]
+    fn the_linearised_loop_predicts_the_simulated_small_signal_boundary() {
+        for k_e in [10_000.0, 40_000.0, 100_000.0, 200_000.0] {
+            let sim = sweep_at(k_e);
+            let (m, p) = (&sim.model, &sim.params);
+            let linear = linear_gamma_bound(m, p).unwrap().unwrap();
+            let simulated = simulated_gamma_bound(m, p).unwrap().unwrap();
+            assert!(
+                (linear - simulated).abs() < 0.05 * simulated,
+                "k_e {k_e}: linearised {linear}, simulated {simulated}"
+            );
+            // And the probe itself tells the two sides apart (it is not always "stable").
+            let settled = settle_in_contact(m, p).unwrap();
+            assert!(!simulated_unstable(m, &settled, 0.9 * simulated), "k_e {k_e}");
+            assert!(simulated_unstable(m, &settled, 1.1 * simulated), "k_e {k_e}");
+        }
+    }
+
+    /// The Jacobian by central differences matches a one-sided one (the map is smooth where it
+    /// is taken), and without the integral the loop in contact is stable.
+    #[test]
+    fn the_step_jacobian_is_consistent_and_the_loop_without_integral_is_stable() {
+        let sim = sweep_at(40_000.0);
+        let (m, p) = (&sim.model, &sim.params);
+        let (p, at) = settle_in_contact(m, p).unwrap();
+        let a = step_jacobian(m, &p, &at).unwrap();
+        let n = m.dof();
+        let x0 = pack(&at, n);
+        let mut d = without_trace(&at);
+        step(m, &p, &mut d).unwrap();
+        let f0 = pack(&d, n);
+        let j = n + 1; // a joint rate
+        let h = 1e-6;
+        let mut d = without_trace(&at);
+        let mut x = x0.clone();
+        x[j] += h;
+        unpack(&mut d, n, &x);
+        step(m, &p, &mut d).unwrap();
+        let f1 = pack(&d, n);
+        for i in 0..x0.len() {
+            let one_sided = (f1[i] - f0[i]) / h;
+            assert!(
+                (one_sided - a[i][j]).abs() <= 1e-3 * a[i][j].abs().max(1.0),
+                "entry ({i}, {j}): {one_sided} vs {}",
+                a[i][j]
+            );
+        }
+        assert!(spectral_radius_at(m, &p, &at, 0.0).unwrap() < 1.0);
+    }
+
+    /// The bouncing boundary is the scenario's own: just below it the full run keeps contact,
+    /// just above it the run loses contact after impact.
+    #[test]
+    fn the_bouncing_boundary_separates_runs_that_keep_contact() {
+        let sim = sweep_at(80_000.0);
+        let (m, p) = (&sim.model, &sim.params);
+        let window = m.loaded.scenario.duration_s;
+        let bound = bouncing_gamma_bound(m, p, window).unwrap().unwrap();
+        let run = |gamma: f64| {
+            let mut s = sim.clone();
+            s.params.control.law = ForceLaw::Proposed { gamma };
+            let ok = s.run().is_ok();
+            (ok, s.metrics().contact_losses)
+        };
+        assert_eq!(run(0.98 * bound), (true, 0), "below {bound}");
+        let (ok, losses) = run(1.02 * bound);
+        assert!(!ok || losses > 0, "above {bound}: ok {ok}, losses {losses}");
+    }
+}
