@@ -366,3 +366,64 @@ fn simulated_gamma_boundary_matches_the_analytic_bound() {
         "simulated {simulated} vs analytic {analytic}"
     );
 }
+
+/// Time-varying f_d (the paper mentions ramp and parabolic force commands), on the sweep
+/// scenario's flat wall with the arm standing: with k = 0 in contact the force obeys
+/// `m f''/k_e + b f'/k_e = eps + gamma_c * integral(eps)` (gamma_c = gamma / lambda), so a ramp
+/// of rate r leaves a lag `b r / k_e` without the integral and none with it, and a parabola
+/// of acceleration c leaves `b c lambda / (k_e gamma)` with it (and a growing lag without).
+/// Measured against those predictions: ramp lag 0.2209 N (predicted 0.2200), parabola
+/// 0.01105 / 0.00221 / 0.00074 N at gamma 0.02 / 0.1 / 0.3 (predicted 0.0110 / 0.0022 / 0.00073).
+#[test]
+fn the_integral_tracks_ramp_and_parabolic_force_commands_as_predicted() {
+    use sim_core::control::ForceProfile;
+    let (b, k_e, lambda, rate) = (440.0, 40_000.0, 1e-3, 20.0);
+    let mean_error = |gamma: f64, profile: ForceProfile, t0: f64| {
+        let mut l = load("sweep-flat-wall");
+        l.scenario.duration_s = 3.6;
+        l.scenario.task.path.speed_m_per_s = 0.0;
+        l.scenario.task.force_profile = profile;
+        l.scenario.controller.law = ForceLaw::Proposed { gamma };
+        let sim = run(l);
+        let e: Vec<f64> = sim
+            .data
+            .trace
+            .rows
+            .iter()
+            .filter(|r| r.time_s >= t0 && r.time_s < t0 + 0.5)
+            .map(|r| r.force_desired_n - r.force_n)
+            .collect();
+        assert!(e.len() >= 499, "{}", e.len());
+        e.iter().sum::<f64>() / e.len() as f64
+    };
+    let ramp = ForceProfile::Ramp {
+        start_time_s: 1.5,
+        rate_n_per_s: rate,
+        duration_s: 2.0,
+    };
+    let parabola = ForceProfile::Parabola {
+        start_time_s: 1.5,
+        accel_n_per_s2: rate,
+        duration_s: 2.0,
+    };
+    let lag = mean_error(0.0, ramp, 2.5);
+    assert!(
+        (lag - b * rate / k_e).abs() < 0.02 * b * rate / k_e,
+        "ramp lag without the integral {lag} N"
+    );
+    let with = mean_error(0.3, ramp, 2.5);
+    assert!(with.abs() < 1e-3, "ramp error with the integral {with} N");
+    for gamma in [0.02, 0.1] {
+        let predicted = b * rate * lambda / (k_e * gamma);
+        let e = mean_error(gamma, parabola, 2.5);
+        assert!(
+            (e - predicted).abs() < 0.03 * predicted,
+            "gamma {gamma}: parabola error {e} N vs {predicted} N"
+        );
+    }
+    // Without the integral the parabola's lag grows as b c (t - t0) / k_e.
+    let (early, late) = (mean_error(0.0, parabola, 2.0), mean_error(0.0, parabola, 3.0));
+    let predicted = |t_mid: f64| b * rate * (t_mid - 1.5) / k_e;
+    assert!((early - predicted(2.25)).abs() < 0.02 * predicted(2.25), "{early}");
+    assert!((late - predicted(3.25)).abs() < 0.02 * predicted(3.25), "{late}");
+}

@@ -141,11 +141,83 @@ pub struct ControlParams {
     pub force_desired_n: f64,
     /// Speed along the path, m/s.
     pub path_speed_m_per_s: f64,
+    /// How the desired force changes over time, added to `force_desired_n`.
+    pub force_profile: ForceProfile,
+}
+
+/// A time-varying force command (the paper mentions ramp and parabolic ones): an offset added to
+/// f_d from `start_time_s` for `duration_s`, then held.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ForceProfile {
+    /// f_d is constant.
+    #[default]
+    Constant,
+    /// `f_d + rate (t - start)`.
+    Ramp {
+        /// When the ramp starts, s.
+        start_time_s: f64,
+        /// N/s.
+        rate_n_per_s: f64,
+        /// How long it ramps, s.
+        duration_s: f64,
+    },
+    /// `f_d + accel (t - start)^2 / 2`.
+    Parabola {
+        /// When it starts, s.
+        start_time_s: f64,
+        /// N/s^2.
+        accel_n_per_s2: f64,
+        /// How long it lasts, s.
+        duration_s: f64,
+    },
+}
+
+impl ForceProfile {
+    /// The offset added to f_d at `t_s`, N.
+    pub fn offset_n(&self, t_s: f64) -> f64 {
+        match *self {
+            Self::Constant => 0.0,
+            Self::Ramp {
+                start_time_s,
+                rate_n_per_s,
+                duration_s,
+            } => rate_n_per_s * (t_s - start_time_s).clamp(0.0, duration_s),
+            Self::Parabola {
+                start_time_s,
+                accel_n_per_s2,
+                duration_s,
+            } => 0.5 * accel_n_per_s2 * (t_s - start_time_s).clamp(0.0, duration_s).powi(2),
+        }
+    }
+
+    /// The largest offset over the profile, N.
+    pub fn max_offset_n(&self) -> f64 {
+        match *self {
+            Self::Constant => 0.0,
+            Self::Ramp {
+                start_time_s,
+                duration_s,
+                ..
+            }
+            | Self::Parabola {
+                start_time_s,
+                duration_s,
+                ..
+            } => self.offset_n(start_time_s + duration_s).max(0.0),
+        }
+    }
 }
 
 impl ControlParams {
-    /// The scenario's controller settings with its desired force and path speed.
-    pub fn new(config: &ControllerConfig, force_desired_n: f64, path_speed_m_per_s: f64) -> Self {
+    /// The scenario's controller settings with its desired force (and its profile) and path
+    /// speed.
+    pub fn new(
+        config: &ControllerConfig,
+        force_desired_n: f64,
+        force_profile: ForceProfile,
+        path_speed_m_per_s: f64,
+    ) -> Self {
         Self {
             law: config.law,
             inner_loop: config.inner_loop,
@@ -153,7 +225,13 @@ impl ControlParams {
             contact: config.contact.clone(),
             force_desired_n,
             path_speed_m_per_s,
+            force_profile,
         }
+    }
+
+    /// The desired force at `t_s`, N.
+    pub fn force_desired_at(&self, t_s: f64) -> f64 {
+        self.force_desired_n + self.force_profile.offset_n(t_s)
     }
 
     /// gamma of the proposed law (0 for the conventional one).
@@ -379,7 +457,7 @@ impl Controller {
         let v_force = params.law.force_acceleration(
             &g.force,
             in_contact,
-            params.force_desired_n,
+            params.force_desired_at(time_s),
             f_e,
             frame.wall_estimate_m - x.x,
             -xd.x,

@@ -149,6 +149,9 @@ pub struct TaskSpec {
     pub wall_estimate_offset_m: f64,
     /// The motion along the surface.
     pub path: PathSpec,
+    /// A ramp or parabola added to the desired force (default: constant).
+    #[serde(default)]
+    pub force_profile: crate::control::ForceProfile,
 }
 
 /// Constant-speed motion along the surface's path direction from the start point.
@@ -380,6 +383,33 @@ fn validate(l: &LoadedScenario) -> Result<(), ScenarioError> {
     non_negative(s.task.path.start_time_s, "task.path.start_time_s", "time in s")?;
     non_negative(s.task.path.speed_m_per_s, "task.path.speed_m_per_s", "speed in m/s")?;
     non_negative(s.task.path.length_m, "task.path.length_m", "length in m")?;
+    match s.task.force_profile {
+        crate::control::ForceProfile::Constant => {}
+        crate::control::ForceProfile::Ramp {
+            start_time_s,
+            duration_s,
+            rate_n_per_s: slope,
+        }
+        | crate::control::ForceProfile::Parabola {
+            start_time_s,
+            duration_s,
+            accel_n_per_s2: slope,
+        } => {
+            non_negative(start_time_s, "task.force_profile.start_time_s", "time in s")?;
+            non_negative(duration_s, "task.force_profile.duration_s", "duration in s")?;
+            check(
+                slope.is_finite(),
+                "task.force_profile",
+                format!("the rate {slope} must be finite"),
+            )?;
+            let end = s.task.force_desired_n + s.task.force_profile.offset_n(start_time_s + duration_s);
+            check(
+                end > 0.0,
+                "task.force_profile",
+                format!("f_d would fall to {end} N at the profile's end; it must stay > 0 (pushing)"),
+            )?;
+        }
+    }
     let c = &s.controller;
     positive(c.control_rate_hz, "controller.control_rate_hz", "rate in Hz")?;
     for (axis, g) in [

@@ -101,3 +101,26 @@ fn overrides_reach_array_elements_and_switches() {
         .to_string();
     assert!(e.contains("is a switch: give 0 (off) or 1 (on), not 0.5"), "{e}");
 }
+
+/// A force profile is checked: f_d must stay a push, durations non-negative.
+#[test]
+fn force_profiles_are_checked() {
+    let ramp = |rate: f64, duration: f64| {
+        format!(
+            "{TEXT}\n[task.force_profile]\nkind = \"ramp\"\nstart_time_s = 0.5\nrate_n_per_s = {rate:?}\nduration_s = {duration:?}\n"
+        )
+    };
+    let ok = load_str(&ramp(10.0, 1.0), "t.toml", Path::new(".")).unwrap();
+    assert_eq!(ok.scenario.task.force_profile.offset_n(1.0), 5.0);
+    let e = load_str(&ramp(-30.0, 1.0), "t.toml", Path::new("."))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("task.force_profile") && e.contains("f_d would fall to -10 N"),
+        "{e}"
+    );
+    let e = load_str(&ramp(1.0, -1.0), "t.toml", Path::new("."))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("task.force_profile.duration_s"), "{e}");
+}

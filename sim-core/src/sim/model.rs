@@ -97,10 +97,10 @@ impl SimModel {
             .check_step(&mut Workspace::new(&plant.model), &q0, physics_dt_secs)
             .map_err(|e| loaded.invalid("simulation.physics_rate_hz", e))?;
         let control_steps_total = (s.duration_s * s.controller.control_rate_hz).round() as u64;
-        let runaway_force_n = s
-            .simulation
-            .runaway_force_n
-            .unwrap_or((RUNAWAY_FORCE_FACTOR * s.task.force_desired_n).max(RUNAWAY_FORCE_FLOOR_N));
+        let runaway_force_n = s.simulation.runaway_force_n.unwrap_or(
+            (RUNAWAY_FORCE_FACTOR * (s.task.force_desired_n + s.task.force_profile.max_offset_n()))
+                .max(RUNAWAY_FORCE_FLOOR_N),
+        );
         Ok(Self {
             plant,
             controller: Controller {
@@ -142,7 +142,12 @@ impl SimModel {
     pub fn scenario_params(&self) -> Params {
         let s = &self.loaded.scenario;
         Params {
-            control: ControlParams::new(&s.controller, s.task.force_desired_n, s.task.path.speed_m_per_s),
+            control: ControlParams::new(
+                &s.controller,
+                s.task.force_desired_n,
+                s.task.force_profile,
+                s.task.path.speed_m_per_s,
+            ),
             stiffness: s.environment.contact.stiffness.clone(),
             sensor_noise_std_n: s.sensor.noise_std_n,
         }

@@ -99,7 +99,7 @@ pub(crate) fn step_unexplained(model: &SimModel, params: &Params, data: &mut Sim
     let local_x = environment.surface.world_to_local(centre).x;
     let mut row = TraceRow {
         time_s: t,
-        force_desired_n: params.control.force_desired_n,
+        force_desired_n: params.control.force_desired_at(t),
         force_n: control.force_n,
         force_true_n: reaction.normal_force_n,
         in_contact: control.in_contact,
