@@ -253,6 +253,44 @@ fn tde_beats_nominal_computed_torque_with_the_unknown_tool() {
     assert!(p_ct > 5.0 * p_tde, "path RMS: TDE {p_tde} m, computed torque {p_ct} m");
 }
 
+/// The other reading of Section 4, nominal D-hat(q), h-hat(q, qdot) plus TDE of the remainder,
+/// tracks as well as TDE with Dbar = alpha I on the crack (Fig. 3) and in both experiments, and
+/// unlike computed torque it is not thrown off by the unknown tool. Measured (RMS force error
+/// while moving, alpha I / nominal + TDE): crack 0.556 / 0.583 N, flat table 0.098 / 0.035 N,
+/// curved sheet 0.073 / 0.042 N (docs/paper-reproduction.md).
+#[test]
+fn nominal_model_plus_tde_tracks_like_tde() {
+    for (name, rms_max) in [
+        ("paper-crack-integral", 0.7),
+        ("puma-flat-surface", 0.2),
+        ("puma-curved-sheet", 0.2),
+    ] {
+        let tde = run(load(name)).metrics();
+        let mut l = load(name);
+        l.scenario.controller.inner_loop = InnerLoop::NominalTde;
+        let sim = run(l);
+        let m = sim.metrics();
+        let rms = m.rms_error_moving_n.unwrap();
+        assert!(rms < rms_max, "{name}: nominal + TDE RMS error moving {rms} N");
+        assert!(
+            rms < 1.5 * tde.rms_error_moving_n.unwrap(),
+            "{name}: {rms} N against TDE's {:?}",
+            tde.rms_error_moving_n
+        );
+        assert!(
+            m.max_abs_error_moving_percent.unwrap() <= 20.0 || name == "paper-crack-integral",
+            "{m:?}"
+        );
+        assert_eq!(m.contact_losses, 0, "{name}");
+        // The estimate w_hat is the model's error: on the crack the 10 kg tool's weight, which
+        // the nominal model lacks, dominates it at the shoulder joint.
+        if name == "paper-crack-integral" {
+            let last = sim.data.trace.rows.last().unwrap();
+            assert!(last.w_hat_n_m[1].abs() > 10.0, "{:?}", last.w_hat_n_m);
+        }
+    }
+}
+
 #[test]
 fn reruns_are_bit_identical_and_noise_follows_the_seed() {
     let bits = |sim: &Simulation| {

@@ -329,10 +329,10 @@ impl Tunable {
             },
             Tunable::Alpha => match &mut c.inner_loop {
                 InnerLoop::Tde { alpha } => *alpha = value,
-                InnerLoop::ComputedTorque => {
+                InnerLoop::ComputedTorque | InnerLoop::NominalTde => {
                     return Err(TuningError::NotApplicable {
                         name: self.path(),
-                        why: "computed torque has no TDE",
+                        why: "only TDE with Dbar = alpha I has an alpha",
                     });
                 }
             },

@@ -83,7 +83,10 @@ impl Setup {
                 .map(|b| body_path(sim, Some(b)))
                 .collect(),
             dof: sim.data.trace.dof,
-            tde: matches!(sim.params.control.inner_loop, sim_core::control::InnerLoop::Tde { .. }),
+            tde: matches!(
+                sim.params.control.inner_loop,
+                sim_core::control::InnerLoop::Tde { .. } | sim_core::control::InnerLoop::NominalTde
+            ),
             frames,
             gain_names: gains(sim).into_iter().map(|(name, _)| name).collect(),
         }

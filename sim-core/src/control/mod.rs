@@ -246,7 +246,7 @@ impl ControlParams {
     pub fn alpha(&self) -> Option<f64> {
         match self.inner_loop {
             InnerLoop::Tde { alpha } => Some(alpha),
-            InnerLoop::ComputedTorque => None,
+            InnerLoop::NominalTde | InnerLoop::ComputedTorque => None,
         }
     }
 }
@@ -366,21 +366,24 @@ impl Controller {
         }
     }
 
-    /// Joint rates and the previous sample's acceleration from measured angles by differences,
-    /// as a real controller has them (backward differences; zero until there is history).
-    fn joint_rates(&self, st: &ControllerState, q: &[f64]) -> (JointArray, JointArray) {
+    /// Joint rates, the previous sample's rates and the previous sample's acceleration from
+    /// measured angles by differences, as a real controller has them (backward differences;
+    /// zero until there is history).
+    fn joint_rates(&self, st: &ControllerState, q: &[f64]) -> (JointArray, JointArray, JointArray) {
         let dt = self.dt_secs;
         let mut qd = [0.0; MAX_DOF];
+        let mut qd_prev = [0.0; MAX_DOF];
         let mut qdd_prev = [0.0; MAX_DOF];
         for i in 0..self.nominal.dof() {
             if st.steps >= 1 {
                 qd[i] = (q[i] - st.q_prev[i]) / dt;
             }
             if st.steps >= 2 {
+                qd_prev[i] = (st.q_prev[i] - st.q_prev2[i]) / dt;
                 qdd_prev[i] = (q[i] - 2.0 * st.q_prev[i] + st.q_prev2[i]) / (dt * dt);
             }
         }
-        (qd, qdd_prev)
+        (qd, qd_prev, qdd_prev)
     }
 
     /// The joint acceleration command `qdd = J^-1 (V - Jdot qdot)` for the desired linear task
@@ -432,7 +435,7 @@ impl Controller {
     ) -> Result<ControlStep, ControlError> {
         let n = self.nominal.dof();
         let dt = self.dt_secs;
-        let (qd, qdd_prev) = self.joint_rates(st, q);
+        let (qd, qd_prev, qdd_prev) = self.joint_rates(st, q);
         // Kinematics from measured q and the estimated qd (nominal kinematics equal the true
         // ones: payload and friction do not move frames).
         forward_kinematics(&self.nominal, &mut st.ws, q);
@@ -474,6 +477,18 @@ impl Controller {
         // Inner loop: torques.
         let (tau, w_hat) = match params.inner_loop {
             InnerLoop::Tde { alpha } => inner::tde(alpha, &qdd_cmd, &st.tau_prev, &qdd_prev, n),
+            InnerLoop::NominalTde => {
+                let q_prev = st.q_prev;
+                inner::nominal_tde(
+                    &self.nominal,
+                    &mut st.ws,
+                    q,
+                    &qd,
+                    &qdd_cmd,
+                    (&q_prev, &qd_prev, &qdd_prev),
+                    &st.tau_prev,
+                )
+            }
             InnerLoop::ComputedTorque => {
                 inner::computed_torque(&self.nominal, &mut st.ws, q, &qd, &qdd_cmd, &jac, force_world)
             }
