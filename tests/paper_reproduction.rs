@@ -187,7 +187,7 @@ fn force_swing(sim: &Simulation, t0: f64, t1: f64) -> f64 {
 /// Section 5's three numbers, for both experiments: "the initial overshoot is approximately
 /// 60 %" (asserted within 40-80 %), "the force settles to -20 N in approximately two seconds"
 /// and "during the motion the force is controlled to within 20 %". The curved sheet settles in
-/// 1.5-2.5 s; the flat table settles faster than the paper's arm (about 0.1 s: with K's force
+/// 1.5-2.5 s; the flat table settles faster than the paper's arm (0.24 s: with K's force
 /// entry at zero and gamma = 0.001 nothing in the loop is slow on a stiff table;
 /// docs/paper-reproduction.md). Neither hunts while it stands.
 #[test]
@@ -202,10 +202,11 @@ fn experiments_show_the_papers_overshoot_settling_and_moving_error() {
         let worst = m.max_abs_error_moving_percent.unwrap();
         assert!(worst <= 20.0, "{name}: worst error while moving {worst} % of f_d");
         assert_eq!(m.contact_losses, 0, "{name}");
-        // Standing before the motion (2-5 s) and after it (25-30 s): no limit cycle.
+        // Standing before the motion (2-5 s) and after it (25-30 s): no limit cycle (the
+        // limit-cycle scenario swings by 35-40 N; the encoders' ripple here is about 3 N).
         for (t0, t1) in [(2.5, 5.0), (25.0, 30.0)] {
             let swing = force_swing(&sim, t0, t1);
-            assert!(swing < 3.0, "{name}: the force swings {swing} N in [{t0}, {t1}) s");
+            assert!(swing < 5.0, "{name}: the force swings {swing} N in [{t0}, {t1}) s");
         }
     }
 }
@@ -254,10 +255,12 @@ fn tde_beats_nominal_computed_torque_with_the_unknown_tool() {
 }
 
 /// The other reading of Section 4, nominal D-hat(q), h-hat(q, qdot) plus TDE of the remainder,
-/// tracks as well as TDE with Dbar = alpha I on the crack (Fig. 3) and in both experiments, and
-/// unlike computed torque it is not thrown off by the unknown tool. Measured (RMS force error
-/// while moving, alpha I / nominal + TDE): crack 0.556 / 0.583 N, flat table 0.098 / 0.035 N,
-/// curved sheet 0.073 / 0.042 N (docs/paper-reproduction.md).
+/// tracks as well as TDE with Dbar = alpha I on the crack (Fig. 3) and in both experiments with
+/// ideal sensing (no `[hardware]`), and unlike computed torque it is not thrown off by the
+/// unknown tool. Measured (RMS force error while moving, alpha I / nominal + TDE): crack
+/// 0.556 / 0.583 N, flat table 0.142 / 0.035 N, curved sheet 0.134 / 0.042 N
+/// (docs/paper-reproduction.md; with the encoders and the delay the nominal model amplifies the
+/// quantisation through D_hat, a separate row there).
 #[test]
 fn nominal_model_plus_tde_tracks_like_tde() {
     for (name, rms_max) in [
@@ -265,8 +268,12 @@ fn nominal_model_plus_tde_tracks_like_tde() {
         ("puma-flat-surface", 0.2),
         ("puma-curved-sheet", 0.2),
     ] {
-        let tde = run(load(name)).metrics();
-        let mut l = load(name);
+        let ideal = |mut l: LoadedScenario| {
+            l.scenario.hardware = sim_core::sim::hardware::HardwareSpec::default();
+            l
+        };
+        let tde = run(ideal(load(name))).metrics();
+        let mut l = ideal(load(name));
         l.scenario.controller.inner_loop = InnerLoop::NominalTde;
         let sim = run(l);
         let m = sim.metrics();

@@ -402,6 +402,14 @@ pub fn stability(path: &Path, set: &[(String, f64)], json: bool, out: &mut impl 
             )?;
             writeln!(
                 out,
+                "     the whole loop linearised in contact (with any delay and filters): {}",
+                s.alpha_range_small_signal.map_or_else(
+                    || "no stable range around this alpha".into(),
+                    |(lo, hi)| format!("stable for {lo:.4} < alpha < {hi:.4}")
+                )
+            )?;
+            writeln!(
+                out,
                 "     along the force axis: effective inertia {:.4} kg, alpha seen in task space {:.4} kg",
                 s.effective_inertia_kg,
                 s.alpha_task_kg.unwrap_or(f64::NAN)

@@ -183,6 +183,16 @@ impl StabilityPanel {
             if alpha >= s.alpha_bound_at_start {
                 ui.colored_label(Color32::RED, "WARNING: alpha is beyond the TDE's stability bound");
             }
+            match s.alpha_range_small_signal {
+                Some((lo, hi)) => {
+                    ui.label(format!("whole loop in contact: stable for {lo:.3} < alpha < {hi:.3}"));
+                }
+                // Only where the loop could be analysed at all (not the conventional law, and settled).
+                None if s.gamma_bound.is_some() => {
+                    ui.colored_label(Color32::RED, "whole loop in contact: unstable at this alpha");
+                }
+                None => {}
+            }
         }
         if let Some(g) = gamma {
             let line = verdict(g, s);

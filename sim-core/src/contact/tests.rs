@@ -371,7 +371,7 @@ fn sensor_is_deterministic_noisy_and_filtered() {
     );
     let params = SensorParams {
         noise_std_n: 0.5,
-        cutoff_hz: None,
+        ..SensorParams::default()
     };
     let run = |seed| {
         let mut s = ForceSensor::new(seed);
@@ -388,8 +388,8 @@ fn sensor_is_deterministic_noisy_and_filtered() {
     // First-order low-pass: 63.2 % of a step after one time constant.
     let fc = 10.0;
     let lp_params = SensorParams {
-        noise_std_n: 0.0,
         cutoff_hz: Some(fc),
+        ..SensorParams::default()
     };
     let mut lp = ForceSensor::new(1);
     lp.sample(&lp_params, DVec3::ZERO, &glam::DMat3::IDENTITY, 1e-3);
@@ -401,6 +401,22 @@ fn sensor_is_deterministic_noisy_and_filtered() {
     }
     let expect = 20.0 * (1.0 - (-(steps as f64) * 1e-3 / tau).exp());
     assert!((y.z - expect).abs() < 1e-9, "{} vs {expect}", y.z);
+    // Bias adds in the sensor's axes; a 250 Hz sensor read at 1 kHz holds each sample 4 steps.
+    let slow = SensorParams {
+        bias_n: Some([0.5, -0.25, 1.0]),
+        sample_rate_hz: Some(250.0),
+        ..SensorParams::default()
+    };
+    let mut s = ForceSensor::new(1);
+    let ramp: Vec<f64> = (0..12)
+        .map(|k| {
+            s.sample(&slow, DVec3::new(0.0, 0.0, f64::from(k)), &glam::DMat3::IDENTITY, 1e-3)
+                .z
+        })
+        .collect();
+    assert_eq!(ramp, [1.0, 1.0, 1.0, 1.0, 5.0, 5.0, 5.0, 5.0, 9.0, 9.0, 9.0, 9.0]);
+    let x = s.sample(&slow, DVec3::ZERO, &glam::DMat3::IDENTITY, 1e-3).x;
+    assert_eq!(x, 0.5);
 }
 
 #[test]

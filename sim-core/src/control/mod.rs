@@ -308,6 +308,10 @@ pub struct Controller {
     pub task_space: TaskSpace,
     /// Control period lambda, s.
     pub dt_secs: f64,
+    /// The joint-rate filter's coefficient `1 - exp(-2 pi f_c lambda)` (None: raw differences):
+    /// a first-order low-pass on the backward-difference rates and the second-difference
+    /// accelerations, as a controller reading quantised encoders needs.
+    pub rate_filter: Option<f64>,
 }
 
 /// What a controller remembers between steps.
@@ -319,6 +323,13 @@ pub struct ControllerState {
     q_prev: JointArray,
     q_prev2: JointArray,
     tau_prev: JointArray,
+    /// The joint-rate filter's outputs: rates, the previous sample's accelerations, and the
+    /// rates of the previous step (used only with a filter).
+    qd_filtered: JointArray,
+    qdd_filtered: JointArray,
+    qd_last: JointArray,
+    /// Whether the joint-rate filter runs (its outputs are then part of the continuous state).
+    filtering: bool,
     steps: u64,
     /// Where the path motion is anchored (moves when the path speed changes).
     pub path: PathPlan,
@@ -327,12 +338,18 @@ pub struct ControllerState {
 impl ControllerState {
     /// The continuous part of the memory, for linearising the whole loop
     /// ([`crate::sim::small_signal`]): the previous two joint angles, the previous torque and
-    /// the integral's sum (`3 n + 1` values for `n` joints).
+    /// the integral's sum (`3 n + 1` values for `n` joints), and with a joint-rate filter its
+    /// three outputs (`6 n + 1` values).
     pub(crate) fn push_linear_state(&self, n: usize, out: &mut Vec<f64>) {
         out.extend_from_slice(&self.q_prev[..n]);
         out.extend_from_slice(&self.q_prev2[..n]);
         out.extend_from_slice(&self.tau_prev[..n]);
         out.push(self.integral_sum_n);
+        if self.filtering {
+            out.extend_from_slice(&self.qd_filtered[..n]);
+            out.extend_from_slice(&self.qdd_filtered[..n]);
+            out.extend_from_slice(&self.qd_last[..n]);
+        }
     }
 
     /// Sets what [`Self::push_linear_state`] reads from `x`; returns the values used.
@@ -341,7 +358,18 @@ impl ControllerState {
         self.q_prev2[..n].copy_from_slice(&x[n..2 * n]);
         self.tau_prev[..n].copy_from_slice(&x[2 * n..3 * n]);
         self.integral_sum_n = x[3 * n];
-        3 * n + 1
+        if !self.filtering {
+            return 3 * n + 1;
+        }
+        self.qd_filtered[..n].copy_from_slice(&x[3 * n + 1..4 * n + 1]);
+        self.qdd_filtered[..n].copy_from_slice(&x[4 * n + 1..5 * n + 1]);
+        self.qd_last[..n].copy_from_slice(&x[5 * n + 1..6 * n + 1]);
+        6 * n + 1
+    }
+
+    /// The previous torque (at the start: what TDE starts from).
+    pub(crate) fn previous_torque(&self) -> JointArray {
+        self.tau_prev
     }
 }
 
@@ -361,6 +389,10 @@ impl Controller {
             q_prev: q,
             q_prev2: q,
             tau_prev,
+            qd_filtered: [0.0; MAX_DOF],
+            qdd_filtered: [0.0; MAX_DOF],
+            qd_last: [0.0; MAX_DOF],
+            filtering: self.rate_filter.is_some(),
             steps: 0,
             path,
         }
@@ -369,7 +401,7 @@ impl Controller {
     /// Joint rates, the previous sample's rates and the previous sample's acceleration from
     /// measured angles by differences, as a real controller has them (backward differences;
     /// zero until there is history).
-    fn joint_rates(&self, st: &ControllerState, q: &[f64]) -> (JointArray, JointArray, JointArray) {
+    fn joint_rates(&self, st: &mut ControllerState, q: &[f64]) -> (JointArray, JointArray, JointArray) {
         let dt = self.dt_secs;
         let mut qd = [0.0; MAX_DOF];
         let mut qd_prev = [0.0; MAX_DOF];
@@ -382,6 +414,15 @@ impl Controller {
                 qd_prev[i] = (st.q_prev[i] - st.q_prev2[i]) / dt;
                 qdd_prev[i] = (q[i] - 2.0 * st.q_prev[i] + st.q_prev2[i]) / (dt * dt);
             }
+        }
+        if let Some(a) = self.rate_filter {
+            let n = self.nominal.dof();
+            st.qd_last = st.qd_filtered;
+            for i in 0..n {
+                st.qd_filtered[i] += a * (qd[i] - st.qd_filtered[i]);
+                st.qdd_filtered[i] += a * (qdd_prev[i] - st.qdd_filtered[i]);
+            }
+            return (st.qd_filtered, st.qd_last, st.qdd_filtered);
         }
         (qd, qd_prev, qdd_prev)
     }

@@ -40,6 +40,9 @@ pub struct Scenario {
     pub task: TaskSpec,
     /// The controller.
     pub controller: ControllerConfig,
+    /// Realistic sensing and actuation (encoders, delay, torque limits; all off by default).
+    #[serde(default)]
+    pub hardware: crate::sim::hardware::HardwareSpec,
     /// Physics settings.
     #[serde(default)]
     pub simulation: SimulationSpec,
@@ -544,12 +547,19 @@ pub fn with_overrides(loaded: &LoadedScenario, overrides: &[(String, f64)]) -> R
             slot = match slot {
                 toml::Value::Table(t) => {
                     let keys = t.keys().cloned().collect::<Vec<_>>().join(", ");
-                    match t.get_mut(*p) {
-                        Some(v @ (toml::Value::Table(_) | toml::Value::Array(_))) => v,
+                    // A section the file leaves out (e.g. `[hardware]`) is created; the parsed
+                    // scenario then says whether such a section exists.
+                    let v = t
+                        .entry((*p).to_string())
+                        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                    match v {
+                        toml::Value::Table(_) | toml::Value::Array(_) => v,
                         _ => {
                             return Err(invalid(
                                 name,
-                                format!("unknown parameter: no table or array '{p}' here (keys: {keys})"),
+                                format!(
+                                    "unknown parameter: '{p}' is a value, not a table or array (keys here: {keys})"
+                                ),
                             ));
                         }
                     }

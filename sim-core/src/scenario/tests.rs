@@ -64,7 +64,13 @@ fn overrides_set_values_and_reject_unknown_names() {
     let e = with_overrides(&base, &[("controler.gamma".into(), 1.0)])
         .unwrap_err()
         .to_string();
-    assert!(e.contains("unknown parameter: no table or array 'controler'"), "{e}");
+    assert!(
+        e.contains("controler.gamma") && e.contains("unknown field `controler`"),
+        "{e}"
+    );
+    // A section the file leaves out is created for the parameter.
+    let l = with_overrides(&base, &[("hardware.compute_delay_steps".into(), 2.0)]).unwrap();
+    assert_eq!(l.scenario.hardware.compute_delay_steps, 2);
     let e = with_overrides(&base, &[("controller.gains.force.b".into(), -1.0)])
         .unwrap_err()
         .to_string();

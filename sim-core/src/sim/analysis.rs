@@ -53,6 +53,11 @@ pub struct StabilitySummary {
     pub small_signal_error: Option<String>,
     /// The large-signal (bouncing) boundary of the scenario's own approach.
     pub bouncing: Option<BouncingBound>,
+    /// The range of TDE alpha (lower, upper) over which the whole loop linearised standing in
+    /// contact at the start stays stable at the parameters' gamma (None: not TDE, or unstable
+    /// at its own alpha); unlike `2 lambda_min(D)` it accounts for computation delay, filters,
+    /// the force loop and the contact.
+    pub alpha_range_small_signal: Option<(f64, f64)>,
     /// The force-axis model's discrete bound over the stiffness schedule at its worst pose
     /// (explanatory; optimistic: see the module docs).
     pub force_axis_model_bound: Option<GammaBound>,
@@ -105,8 +110,14 @@ pub fn stability_summary(model: &SimModel, params: &Params) -> StabilitySummary 
             s.gamma_bound = GammaBound::over(cases.iter().map(|c| (c.stiffness_n_per_m, c.gamma_max)));
             s.small_signal = cases;
         }
-        Err(e) => s.small_signal_error = Some(e.to_string()),
+        Err(e) => {
+            s.small_signal_error = Some(format!(
+                "the loop could not be settled in contact: at t = {:.4} s {}",
+                e.time_s, e.what
+            ));
+        }
     }
+    s.alpha_range_small_signal = small_signal::linear_alpha_range(model, params).ok().flatten();
     let window_s = model.loaded.scenario.duration_s.min(BOUNCING_WINDOW_MAX_S);
     s.bouncing = small_signal::bouncing_gamma_bound(model, params, window_s)
         .ok()
@@ -289,6 +300,7 @@ impl PathAnalysis {
             small_signal: Vec::new(),
             small_signal_error: None,
             bouncing: None,
+            alpha_range_small_signal: None,
             force_axis_model_bound: gamma_bound,
             per_stiffness,
             alpha,

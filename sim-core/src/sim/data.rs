@@ -30,15 +30,20 @@ pub struct SimData {
     pub last_reaction: ContactResult,
     /// The latest controller output.
     pub last_control: ControlStep,
+    /// Torques computed but not yet applied (the computation delay; empty without one).
+    pub(super) tau_queue: std::collections::VecDeque<crate::linalg::JointArray>,
 }
 
 impl SimData {
     /// A run at rest at the model's start pose, t = 0.
     pub fn new(model: &SimModel) -> Self {
         let n = model.dof();
+        let controller = model.controller.initial_state(&model.q0[..n], model.path);
+        // Until the first computed torque arrives the drives hold the one TDE starts from.
+        let tau_queue = std::iter::repeat_n(controller.previous_torque(), model.hardware.compute_delay_steps).collect();
         Self {
             state: PlantState::at_rest(&model.q0[..n]),
-            controller: model.controller.initial_state(&model.q0[..n], model.path),
+            controller,
             sensor: ForceSensor::new(model.loaded.scenario.seed),
             ws: Workspace::new(&model.plant.model),
             ws_tool: Workspace::new(&model.plant.model),
@@ -49,6 +54,7 @@ impl SimData {
             },
             last_reaction: ContactResult::default(),
             last_control: ControlStep::default(),
+            tau_queue,
         }
     }
 }

@@ -15,6 +15,7 @@
 
 mod analysis;
 mod data;
+pub mod hardware;
 mod model;
 mod params;
 pub mod small_signal;

@@ -48,6 +48,8 @@ pub struct SimModel {
     pub runaway_force_n: f64,
     /// Control steps in the whole run.
     pub control_steps_total: u64,
+    /// Encoders, computation delay and drive limits between the controller and the plant.
+    pub hardware: super::hardware::Hardware,
 }
 
 fn model_error(loaded: &LoadedScenario, field: &str, e: impl std::fmt::Display) -> ScenarioError {
@@ -101,6 +103,13 @@ impl SimModel {
             (RUNAWAY_FORCE_FACTOR * (s.task.force_desired_n + s.task.force_profile.max_offset_n()))
                 .max(RUNAWAY_FORCE_FLOOR_N),
         );
+        let hardware = super::hardware::Hardware::new(&s.hardware, &plant.model)
+            .map_err(|(field, message)| loaded.invalid(&field, message))?;
+        // The joint-rate filter's coefficient: exact discretisation of a first-order low-pass.
+        let rate_filter = s
+            .hardware
+            .joint_rate_filter_hz
+            .map(|fc| 1.0 - (-dt_secs * std::f64::consts::TAU * fc).exp());
         Ok(Self {
             plant,
             controller: Controller {
@@ -109,9 +118,10 @@ impl SimModel {
                 frame,
                 task_space,
                 dt_secs,
+                rate_filter,
             },
             environment,
-            sensor: s.sensor.clone(),
+            sensor: s.sensor,
             path,
             q0,
             substeps,
@@ -119,6 +129,7 @@ impl SimModel {
             integrator: s.simulation.integrator,
             runaway_force_n,
             control_steps_total,
+            hardware,
             loaded,
         })
     }

@@ -17,7 +17,7 @@
 //! happens at impact (bouncing) is a large-signal effect neither sees; [`bouncing_gamma_bound`]
 //! finds that boundary by simulating the scenario's own approach.
 
-use super::step::step_unexplained as step;
+use super::step::{Encoders, step_unexplained as step, step_with};
 use super::{Params, SimData, SimError, SimModel};
 use crate::control::ForceLaw;
 use crate::stability::spectral_radius_by_powers;
@@ -40,8 +40,9 @@ fn pack(data: &SimData, n: usize) -> Vec<f64> {
     x.extend_from_slice(&data.state.q[..n]);
     x.extend_from_slice(&data.state.qd[..n]);
     data.controller.push_linear_state(n, &mut x);
-    if let Some(f) = data.sensor.filter_state() {
-        x.extend_from_slice(&f.to_array());
+    data.sensor.push_linear_state(&mut x);
+    for tau in &data.tau_queue {
+        x.extend_from_slice(&tau[..n]);
     }
     x
 }
@@ -49,11 +50,12 @@ fn pack(data: &SimData, n: usize) -> Vec<f64> {
 fn unpack(data: &mut SimData, n: usize, x: &[f64]) {
     data.state.q[..n].copy_from_slice(&x[..n]);
     data.state.qd[..n].copy_from_slice(&x[n..2 * n]);
-    let used = data.controller.set_linear_state(n, &x[2 * n..]);
-    let rest = &x[2 * n + used..];
-    if rest.len() == 3 {
-        data.sensor
-            .set_filter_state(Some(glam::DVec3::new(rest[0], rest[1], rest[2])));
+    let mut at = 2 * n;
+    at += data.controller.set_linear_state(n, &x[at..]);
+    at += data.sensor.set_linear_state(&x[at..]);
+    for tau in &mut data.tau_queue {
+        tau[..n].copy_from_slice(&x[at..at + n]);
+        at += n;
     }
 }
 
@@ -88,9 +90,21 @@ pub fn settle_in_contact(model: &SimModel, params: &Params) -> Result<(Params, S
     Ok((p, without_trace(&data)))
 }
 
-/// The Jacobian of one control period over the loop's continuous state at `at`, by central
-/// differences (steps scaled to each entry's units: rad, rad/s, N m, N).
+/// Control periods in one period of the loop: 1, or with a force sensor slower than the
+/// control rate the periods between its samples (the loop is then periodic, and the map over
+/// that many periods is the one whose spectral radius decides).
+pub fn loop_period_steps(model: &SimModel) -> usize {
+    model
+        .sensor
+        .sample_rate_hz
+        .map_or(1, |r| (model.control_rate_hz() / r).round().max(1.0) as usize)
+}
+
+/// The Jacobian of one loop period ([`loop_period_steps`] control periods) over the loop's
+/// continuous state at `at`, by central differences (steps scaled to each entry's units: rad,
+/// rad/s, N m, N).
 pub fn step_jacobian(model: &SimModel, params: &Params, at: &SimData) -> Result<Vec<Vec<f64>>, SimError> {
+    let steps = loop_period_steps(model);
     let n = model.dof();
     let base = without_trace(at);
     let x0 = pack(&base, n);
@@ -111,7 +125,10 @@ pub fn step_jacobian(model: &SimModel, params: &Params, at: &SimData) -> Result<
             let mut x = x0.clone();
             x[j] += sign * h;
             unpack(&mut d, n, &x);
-            step(model, params, &mut d)?;
+            // Rounding to encoder counts has no derivative: the linearisation reads exact angles.
+            for _ in 0..steps {
+                step_with(model, params, &mut d, Encoders::Exact)?;
+            }
             Ok(pack(&d, n))
         };
         let (plus, minus) = (image(1.0)?, image(-1.0)?);
@@ -122,11 +139,13 @@ pub fn step_jacobian(model: &SimModel, params: &Params, at: &SimData) -> Result<
     Ok(a)
 }
 
-/// The spectral radius of one control period at `at` with `gamma`.
+/// The spectral radius per control period at `at` with `gamma` (the loop period's, to the
+/// power 1 / its length in control periods).
 pub fn spectral_radius_at(model: &SimModel, params: &Params, at: &SimData, gamma: f64) -> Result<f64, SimError> {
     let mut p = params.clone();
     p.control.law = ForceLaw::Proposed { gamma };
-    Ok(spectral_radius_by_powers(&step_jacobian(model, &p, at)?))
+    let rho = spectral_radius_by_powers(&step_jacobian(model, &p, at)?);
+    Ok(rho.powf(1.0 / loop_period_steps(model) as f64))
 }
 
 /// Bisection for the boundary of `unstable` on gamma in `(0, hi)`, growing `hi` until it is
@@ -237,6 +256,51 @@ pub fn bounces(model: &SimModel, params: &Params, gamma: f64, window_s: f64) -> 
 pub fn bouncing_gamma_bound(model: &SimModel, params: &Params, window_s: f64) -> Result<Option<f64>, SimError> {
     let start = 2.0 * model.controller.dt_secs * params.control.gains.force.b / params.control.gains.force.m;
     bisect(start.max(1e-3), |gamma| Ok(bounces(model, params, gamma, window_s)))
+}
+
+/// The range of TDE alpha around the parameters' own alpha over which the linearised loop,
+/// standing in contact at the start with the parameters' gamma, stays stable: (lower, upper)
+/// (None: not TDE with `Dbar = alpha I`, or unstable at its own alpha). Too small an alpha makes
+/// the force loop ring (docs/integral-gain.md), too large a one the TDE loop; with computation
+/// delay or a joint-rate filter this is the bound that counts, `2 lambda_min(D)` holds only
+/// without them. Each side is bisected to [`BISECTION_STEPS`]; a side not found within a factor
+/// 64 is reported as 0 or infinity.
+pub fn linear_alpha_range(model: &SimModel, params: &Params) -> Result<Option<(f64, f64)>, SimError> {
+    let crate::control::InnerLoop::Tde { alpha } = params.control.inner_loop else {
+        return Ok(None);
+    };
+    let (p, at) = settle_in_contact(model, params)?;
+    let gamma = params.control.gamma();
+    // The equilibrium does not depend on alpha: each trial alpha is linearised about the state
+    // settled with the scenario's.
+    let unstable = |a: f64| -> Result<bool, SimError> {
+        let mut q = p.clone();
+        q.control.inner_loop = crate::control::InnerLoop::Tde { alpha: a };
+        Ok(spectral_radius_at(model, &q, &at, gamma)? >= 1.0)
+    };
+    if unstable(alpha)? {
+        return Ok(None);
+    }
+    let side = |factor: f64| -> Result<f64, SimError> {
+        let (mut stable, mut beyond) = (alpha, alpha * factor);
+        let mut grow = 0;
+        while !unstable(beyond)? {
+            stable = beyond;
+            beyond *= factor;
+            grow += 1;
+            if grow > 6 {
+                return Ok(if factor > 1.0 { f64::INFINITY } else { 0.0 });
+            }
+        }
+        for _ in 0..BISECTION_STEPS {
+            let mid = 0.5 * (stable + beyond);
+            if unstable(mid)? { beyond = mid } else { stable = mid }
+        }
+        Ok(0.5 * (stable + beyond))
+    };
+    let upper = side(2.0)?;
+    let lower = side(0.5)?;
+    Ok(Some((lower, upper)))
 }
 
 /// Stops along the path where the loop is linearised standing: the start, the middle, the end.

@@ -26,6 +26,24 @@ pub fn step(model: &SimModel, params: &Params, data: &mut SimData) -> Result<(),
 /// probes ([`super::small_signal`]) run through this, so that a probe that diverges does not
 /// start another analysis.
 pub(crate) fn step_unexplained(model: &SimModel, params: &Params, data: &mut SimData) -> Result<(), SimError> {
+    step_with(model, params, data, Encoders::AsModelled)
+}
+
+/// Whether the controller reads quantised encoders (as the model says) or exact angles (the
+/// linearisation: rounding has no derivative).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Encoders {
+    AsModelled,
+    Exact,
+}
+
+/// One control period with the encoders as given.
+pub(crate) fn step_with(
+    model: &SimModel,
+    params: &Params,
+    data: &mut SimData,
+    encoders: Encoders,
+) -> Result<(), SimError> {
     let n = model.dof();
     // Times come from step counts, never from sums of dt, so that events such as a stiffness
     // switch at 3 s fall on the same step whatever the physics rate.
@@ -41,14 +59,18 @@ pub(crate) fn step_unexplained(model: &SimModel, params: &Params, data: &mut Sim
     let reaction = environment.reaction(&params.stiffness, t, centre, vel);
     let sensor = SensorParams {
         noise_std_n: params.sensor_noise_std_n,
-        cutoff_hz: model.sensor.cutoff_hz,
+        ..model.sensor
     };
     let measured = data
         .sensor
         .sample(&sensor, reaction.force_on_robot_world, &world_from_sensor, control_dt);
+    let q_measured = match encoders {
+        Encoders::AsModelled => model.hardware.measure(&data.state.q[..n]),
+        Encoders::Exact => data.state.q,
+    };
     let control = model
         .controller
-        .step(&params.control, &mut data.controller, t, &data.state.q[..n], measured)
+        .step(&params.control, &mut data.controller, t, &q_measured[..n], measured)
         .map_err(|e| match e {
             ControlError::SingularJacobian { time_s } => SimError {
                 time_s,
@@ -56,6 +78,7 @@ pub(crate) fn step_unexplained(model: &SimModel, params: &Params, data: &mut Sim
                 likely_cause: "the path or the initial pose takes the arm through a singularity".into(),
             },
         })?;
+    let tau_applied = model.hardware.actuate(&mut data.tau_queue, &control.tau);
     let qd_before = data.state.qd;
     for k in 0..model.substeps {
         let t_sub = t + f64::from(k) / (rate * f64::from(model.substeps));
@@ -76,7 +99,7 @@ pub(crate) fn step_unexplained(model: &SimModel, params: &Params, data: &mut Sim
             .step(
                 &mut data.ws,
                 &mut data.state,
-                &control.tau,
+                &tau_applied,
                 &mut ext,
                 model.physics_dt_secs,
                 model.integrator,
