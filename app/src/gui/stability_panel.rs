@@ -224,7 +224,9 @@ impl StabilityPanel {
                         .stroke(egui::Stroke::NONE),
                     );
                 }
-                p.line(Line::new("bound", PlotPoints::new(boundary)).color(Color32::from_rgb(214, 39, 40)));
+                p.line(
+                    Line::new("small-signal bound", PlotPoints::new(boundary)).color(Color32::from_rgb(214, 39, 40)),
+                );
                 if let Some(g) = gamma {
                     p.points(
                         Points::new("current", vec![[stiffness.log10(), g]])
