@@ -379,7 +379,7 @@ fn stability_boundaries(base: &LoadedScenario, axes: &[Axis]) -> Vec<(&'static s
         .map(|&k| {
             let mut params = sim.params.clone();
             params.stiffness = StiffnessSchedule::Constant { stiffness_n_per_m: k };
-            let small = small_signal::loop_cases(&sim.model, &params, &[k])
+            let small = small_signal::loop_cases(&sim.model, &params, &[k], small_signal::PATH_STOPS)
                 .ok()
                 .and_then(|cases| GammaBound::over(cases.iter().map(|c| (k, c.gamma_max))))
                 .and_then(|b| b.gamma_max());

@@ -36,7 +36,7 @@ pub fn map_stiffnesses() -> Vec<f64> {
 pub fn small_signal_bound_at(model: &SimModel, params: &Params, k_e: f64) -> Option<f64> {
     let mut p = params.clone();
     p.stiffness = StiffnessSchedule::Constant { stiffness_n_per_m: k_e };
-    let cases = small_signal::loop_cases(model, &p, &[k_e]).ok()?;
+    let cases = small_signal::loop_cases(model, &p, &[k_e], small_signal::PATH_STOPS).ok()?;
     GammaBound::over(cases.iter().map(|c| (k_e, c.gamma_max))).map(|b| b.limit())
 }
 

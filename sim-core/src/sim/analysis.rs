@@ -105,7 +105,7 @@ pub fn stability_summary(model: &SimModel, params: &Params) -> StabilitySummary 
         s.small_signal_error = Some("the conventional law has no integral gain to bound".into());
         return s;
     }
-    match small_signal::loop_cases(model, params, &params.stiffness_values()) {
+    match small_signal::loop_cases(model, params, &params.stiffness_values(), small_signal::PATH_STOPS) {
         Ok(cases) => {
             s.gamma_bound = GammaBound::over(cases.iter().map(|c| (c.stiffness_n_per_m, c.gamma_max)));
             s.small_signal = cases;
@@ -321,12 +321,18 @@ fn path_direction(model: &SimModel, u: DVec3) -> DVec3 {
     (d - u * d.dot(u)).normalize_or_zero()
 }
 
-/// The most likely reason for a divergence, from the stability analysis.
+/// The most likely reason for a divergence, from a quick stability analysis: the force-axis
+/// model and the small-signal bound at the start of the path only (milliseconds to tens of
+/// them, so that a sweep with many diverged runs or the GUI does not wait for the full
+/// analysis; `forcelab stability` adds the stops along the path and the bouncing boundary).
 pub fn likely_cause(model: &SimModel, params: &Params) -> String {
-    let st = stability_summary(model, params);
+    let st = PathAnalysis::new(model, params).summary(model, params);
     if let ForceLaw::Proposed { gamma } = params.control.law {
+        let start = small_signal::loop_cases(model, params, &params.stiffness_values(), 1)
+            .ok()
+            .and_then(|cases| GammaBound::over(cases.iter().map(|c| (c.stiffness_n_per_m, c.gamma_max))));
         // The small-signal bound where the loop could be settled, else the force-axis model's.
-        match st.gamma_bound.or(st.force_axis_model_bound) {
+        match start.or(st.force_axis_model_bound) {
             Some(GammaBound::UnstableWithoutIntegral { stiffness_n_per_m }) => {
                 return format!(
                     "the force loop with this inner loop is unstable at k_e = {stiffness_n_per_m} N/m even without the integral (docs/integral-gain.md)"
@@ -342,16 +348,6 @@ pub fn likely_cause(model: &SimModel, params: &Params) -> String {
             }
             _ => {}
         }
-        if let Some(BouncingBound {
-            gamma_max: Some(bounce),
-            ..
-        }) = st.bouncing
-            && gamma >= bounce
-        {
-            return format!(
-                "gamma = {gamma} is above the bouncing boundary {bounce:.4} of this approach: the impact loses contact and the integral winds up (docs/integral-gain.md)"
-            );
-        }
     }
     if let Some(alpha) = st.alpha
         && alpha >= st.alpha_bound_at_start
@@ -361,6 +357,6 @@ pub fn likely_cause(model: &SimModel, params: &Params) -> String {
             st.alpha_bound_at_start
         );
     }
-    "none of the analysed bounds is violated; check the gains against the environment stiffness and the physics rate"
+    "none of the quickly checked bounds is violated (the small-signal bound at the start of the path, the TDE bound on alpha); `forcelab stability` adds the bouncing boundary, the stops along the path and the alpha range with delay and filters"
         .into()
 }

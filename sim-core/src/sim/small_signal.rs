@@ -322,13 +322,15 @@ pub struct LoopCase {
     pub spectral_radius: f64,
 }
 
-/// States settled in contact, standing, at [`PATH_STOPS`] stops along the path, with the
-/// constant stiffness `k_e`: settled at the start ([`settle_in_contact`]), then moved along
-/// the path at the parameters' speed to each stop and held there for [`STAND_S`].
+/// States settled in contact, standing, at `stops` stops along the path (the start, then evenly
+/// to the end; [`PATH_STOPS`] in the full analysis), with the constant stiffness `k_e`:
+/// settled at the start ([`settle_in_contact`]), then moved along the path at the parameters'
+/// speed to each stop and held there for [`STAND_S`].
 pub fn settled_along_path(
     model: &SimModel,
     params: &Params,
     k_e: f64,
+    stops: usize,
 ) -> Result<Vec<(f64, Params, SimData)>, SimError> {
     let mut p = params.clone();
     p.stiffness = crate::contact::StiffnessSchedule::Constant { stiffness_n_per_m: k_e };
@@ -336,14 +338,14 @@ pub fn settled_along_path(
     let (standing, mut d) = settle_in_contact(model, &p)?;
     let mut out = vec![(0.0, standing.clone(), d.clone())];
     let length = model.path.length_m;
-    if speed <= 0.0 || length <= 0.0 {
+    if speed <= 0.0 || length <= 0.0 || stops < 2 {
         return Ok(out);
     }
     let rate = model.control_rate_hz();
     let mut moving = standing.clone();
     moving.control.path_speed_m_per_s = speed;
-    for k in 1..PATH_STOPS {
-        let segment_m = length / (PATH_STOPS - 1) as f64;
+    for k in 1..stops {
+        let segment_m = length / (stops - 1) as f64;
         let now = d.control_steps_done as f64 / rate;
         d.controller.path.reanchor(0.0, now);
         let steps = (segment_m / speed * rate).round() as u64;
@@ -361,13 +363,20 @@ pub fn settled_along_path(
     Ok(out)
 }
 
-/// The whole-loop analysis over `stiffnesses` at every stop along the path.
-pub fn loop_cases(model: &SimModel, params: &Params, stiffnesses: &[f64]) -> Result<Vec<LoopCase>, SimError> {
+/// The whole-loop analysis over `stiffnesses` at `stops` stops along the path ([`PATH_STOPS`]
+/// for the full analysis; 1, the start alone, where it must be quick: a divergence's likely
+/// cause).
+pub fn loop_cases(
+    model: &SimModel,
+    params: &Params,
+    stiffnesses: &[f64],
+    stops: usize,
+) -> Result<Vec<LoopCase>, SimError> {
     let gamma_now = params.control.gamma();
     let start = 2.0 * model.controller.dt_secs * params.control.gains.force.b / params.control.gains.force.m;
     let mut out = Vec::new();
     for &k_e in stiffnesses {
-        for (s, p, at) in settled_along_path(model, params, k_e)? {
+        for (s, p, at) in settled_along_path(model, params, k_e, stops)? {
             let gamma_max = bisect(start.max(1e-3), |gamma| {
                 Ok(spectral_radius_at(model, &p, &at, gamma)? >= 1.0)
             })?;
