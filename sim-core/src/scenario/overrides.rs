@@ -51,11 +51,17 @@ pub fn with_overrides(loaded: &LoadedScenario, overrides: &[(String, f64)]) -> R
                 toml::Value::Array(a) => {
                     let len = a.len();
                     match p.parse::<usize>().ok().and_then(|i| a.get_mut(i)) {
-                        Some(v) => v,
+                        Some(v @ (toml::Value::Table(_) | toml::Value::Array(_))) => v,
+                        Some(_) => {
+                            return Err(invalid(
+                                name,
+                                format!("unknown parameter: element {p} is a value, not a table or array"),
+                            ));
+                        }
                         None => return Err(invalid(name, format!("'{p}' is not an index of this array (0..{len})"))),
                     }
                 }
-                // The walk only ever descends into tables and arrays (checked above).
+                // The walk only ever descends into tables and arrays (both arms above check).
                 _ => unreachable!("descended into a scalar"),
             };
         }

@@ -97,6 +97,11 @@ fn overrides_reach_array_elements_and_switches() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("'x' is not an index"), "{e}");
+    // Past an array's number there is nothing to walk into: an error, not a panic.
+    let e = with_overrides(&base, &[("robot.initial_q_rad.1.x".into(), 0.0)])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("element 1 is a value, not a table or array"), "{e}");
     let crack = include_str!("../../../assets/scenarios/paper-crack-integral.toml");
     let crack = load_str(crack, "crack.toml", Path::new(".")).unwrap();
     assert!(crack.scenario.robot.rotor_inertia);
