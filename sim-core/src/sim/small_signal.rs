@@ -109,14 +109,9 @@ pub fn step_jacobian(model: &SimModel, params: &Params, at: &SimData) -> Result<
     let base = without_trace(at);
     let x0 = pack(&base, n);
     let dim = x0.len();
-    let h_for = |j: usize| -> f64 {
-        match j / n {
-            0 | 2 | 3 => 1e-8, // angles, rad
-            1 => 1e-6,         // rates, rad/s (inside any Coulomb ramp)
-            4 => 1e-6,         // previous torque, N m
-            _ => 1e-6,         // the integral's sum and the filter, N
-        }
-    };
+    // Angles (q, and the controller's two previous ones: blocks 0, 2, 3 of `pack`) by 1e-8 rad;
+    // everything else (rad/s, N m, N, the filters) by 1e-6, inside any Coulomb ramp.
+    let h_for = |j: usize| if matches!(j / n, 0 | 2 | 3) { 1e-8 } else { 1e-6 };
     let mut a = vec![vec![0.0; dim]; dim];
     for j in 0..dim {
         let h = h_for(j);
@@ -148,38 +143,52 @@ pub fn spectral_radius_at(model: &SimModel, params: &Params, at: &SimData, gamma
     Ok(rho.powf(1.0 / loop_period_steps(model) as f64))
 }
 
-/// Bisection for the boundary of `unstable` on gamma in `(0, hi)`, growing `hi` until it is
-/// unstable (None: unstable already near 0; infinite: stable up to 64 x the start).
-fn bisect(start_hi: f64, mut unstable: impl FnMut(f64) -> Result<bool, SimError>) -> Result<Option<f64>, SimError> {
-    let mut lo = 1e-6;
-    if unstable(lo)? {
-        return Ok(None);
-    }
-    let mut hi = start_hi;
-    let mut grow = 0;
-    while !unstable(hi)? {
-        lo = hi;
-        hi *= 2.0;
-        grow += 1;
-        if grow > 6 {
-            return Ok(Some(f64::INFINITY));
+/// Where `unstable` starts, searching from the stable value `stable` through `beyond`: while
+/// `beyond` is stable it moves on by `factor` (at most 6 times; then infinity for a factor
+/// above 1, 0 below), then the bracket is bisected [`BISECTION_STEPS`] times.
+fn edge(
+    mut stable: f64,
+    mut beyond: f64,
+    factor: f64,
+    mut unstable: impl FnMut(f64) -> Result<bool, SimError>,
+) -> Result<f64, SimError> {
+    let mut moves = 0;
+    while !unstable(beyond)? {
+        stable = beyond;
+        beyond *= factor;
+        moves += 1;
+        if moves > 6 {
+            return Ok(if factor > 1.0 { f64::INFINITY } else { 0.0 });
         }
     }
     for _ in 0..BISECTION_STEPS {
-        let mid = 0.5 * (lo + hi);
-        if unstable(mid)? { hi = mid } else { lo = mid }
+        let mid = 0.5 * (stable + beyond);
+        if unstable(mid)? { beyond = mid } else { stable = mid }
     }
-    Ok(Some(0.5 * (lo + hi)))
+    Ok(0.5 * (stable + beyond))
+}
+
+/// The boundary of `unstable` on gamma (None: unstable already near 0; infinite: stable up to
+/// 64 x twice the continuous bound `lambda b / m`, where the search starts).
+fn gamma_edge(
+    model: &SimModel,
+    params: &Params,
+    mut unstable: impl FnMut(f64) -> Result<bool, SimError>,
+) -> Result<Option<f64>, SimError> {
+    let lo = 1e-6;
+    if unstable(lo)? {
+        return Ok(None);
+    }
+    let g = &params.control.gains.force;
+    let start = (2.0 * model.controller.dt_secs * g.b / g.m).max(1e-3);
+    edge(lo, start, 2.0, unstable).map(Some)
 }
 
 /// The largest stable gamma of the linearised loop, standing in contact at the start (None:
 /// unstable without the integral; infinite: stable up to a large gamma).
 pub fn linear_gamma_bound(model: &SimModel, params: &Params) -> Result<Option<f64>, SimError> {
     let (p, at) = settle_in_contact(model, params)?;
-    let start = 2.0 * model.controller.dt_secs * p.control.gains.force.b / p.control.gains.force.m;
-    bisect(start.max(1e-3), |gamma| {
-        Ok(spectral_radius_at(model, &p, &at, gamma)? >= 1.0)
-    })
+    gamma_edge(model, &p, |gamma| Ok(spectral_radius_at(model, &p, &at, gamma)? >= 1.0))
 }
 
 /// True when the loop, settled in contact, grows away from `gamma` after a nudge (or
@@ -214,8 +223,7 @@ pub fn simulated_unstable(model: &SimModel, settled: &(Params, SimData), gamma: 
 /// The largest gamma at which the settled loop stays small-signal stable in simulation.
 pub fn simulated_gamma_bound(model: &SimModel, params: &Params) -> Result<Option<f64>, SimError> {
     let settled = settle_in_contact(model, params)?;
-    let start = 2.0 * model.controller.dt_secs * params.control.gains.force.b / params.control.gains.force.m;
-    bisect(start.max(1e-3), |gamma| Ok(simulated_unstable(model, &settled, gamma)))
+    gamma_edge(model, params, |gamma| Ok(simulated_unstable(model, &settled, gamma)))
 }
 
 /// How long after first contact a loss of contact counts as bouncing, s (later losses are
@@ -254,8 +262,7 @@ pub fn bounces(model: &SimModel, params: &Params, gamma: f64, window_s: f64) -> 
 /// The largest gamma whose approach (the scenario's start, its approach speed) does not bounce
 /// (first contact looked for within `window_s`): the large-signal boundary.
 pub fn bouncing_gamma_bound(model: &SimModel, params: &Params, window_s: f64) -> Result<Option<f64>, SimError> {
-    let start = 2.0 * model.controller.dt_secs * params.control.gains.force.b / params.control.gains.force.m;
-    bisect(start.max(1e-3), |gamma| Ok(bounces(model, params, gamma, window_s)))
+    gamma_edge(model, params, |gamma| Ok(bounces(model, params, gamma, window_s)))
 }
 
 /// The range of TDE alpha around the parameters' own alpha over which the linearised loop,
@@ -281,23 +288,7 @@ pub fn linear_alpha_range(model: &SimModel, params: &Params) -> Result<Option<(f
     if unstable(alpha)? {
         return Ok(None);
     }
-    let side = |factor: f64| -> Result<f64, SimError> {
-        let (mut stable, mut beyond) = (alpha, alpha * factor);
-        let mut grow = 0;
-        while !unstable(beyond)? {
-            stable = beyond;
-            beyond *= factor;
-            grow += 1;
-            if grow > 6 {
-                return Ok(if factor > 1.0 { f64::INFINITY } else { 0.0 });
-            }
-        }
-        for _ in 0..BISECTION_STEPS {
-            let mid = 0.5 * (stable + beyond);
-            if unstable(mid)? { beyond = mid } else { stable = mid }
-        }
-        Ok(0.5 * (stable + beyond))
-    };
+    let side = |factor: f64| edge(alpha, alpha * factor, factor, &unstable);
     let upper = side(2.0)?;
     let lower = side(0.5)?;
     Ok(Some((lower, upper)))
@@ -373,11 +364,10 @@ pub fn loop_cases(
     stops: usize,
 ) -> Result<Vec<LoopCase>, SimError> {
     let gamma_now = params.control.gamma();
-    let start = 2.0 * model.controller.dt_secs * params.control.gains.force.b / params.control.gains.force.m;
     let mut out = Vec::new();
     for &k_e in stiffnesses {
         for (s, p, at) in settled_along_path(model, params, k_e, stops)? {
-            let gamma_max = bisect(start.max(1e-3), |gamma| {
+            let gamma_max = gamma_edge(model, params, |gamma| {
                 Ok(spectral_radius_at(model, &p, &at, gamma)? >= 1.0)
             })?;
             out.push(LoopCase {

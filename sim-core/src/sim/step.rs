@@ -110,11 +110,12 @@ pub(crate) fn step_with(
                 likely_cause: "the state became non-finite; see the trace before this time".into(),
             })?;
     }
-    // The true w = tau - Dbar qdd over the period: what TDE estimates one step late.
+    // The true w = tau - Dbar qdd over the period, tau the torque the drives applied (after any
+    // delay and limits): what TDE estimates one step late from the torque it commanded.
     let alpha = params.control.alpha().unwrap_or(0.0);
     let mut w_true = [0.0; MAX_DOF];
     for i in 0..n {
-        w_true[i] = control.tau[i] - alpha * (data.state.qd[i] - qd_before[i]) / control_dt;
+        w_true[i] = tau_applied[i] - alpha * (data.state.qd[i] - qd_before[i]) / control_dt;
     }
     let frame = &model.controller.frame;
     let u = frame.world_from_task.x_axis;
