@@ -12,4 +12,5 @@ mod cli_sweep;
 mod gui;
 mod gui_window;
 mod paper_reproduction;
+mod real_arms;
 mod render_offscreen;

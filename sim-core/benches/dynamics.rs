@@ -62,7 +62,7 @@ fn bench(c: &mut Criterion) {
         c.bench_function(&format!("{name}/crba"), |b| {
             b.iter(|| {
                 let s = next();
-                crba(&m, &mut ws, &s[0])
+                crba(&m, &mut ws, &s[0]).get(1, 0)
             })
         });
         c.bench_function(&format!("{name}/forward_dynamics"), |b| {

@@ -24,6 +24,17 @@ pub enum Shape {
         /// Radius, m.
         radius_m: f64,
     },
+    /// A triangle mesh from a file (STL, COLLADA, OBJ), see [`crate::mesh_file`].
+    Mesh {
+        /// The URI as the URDF wrote it (`package://...`, `file://...`, a path).
+        uri: String,
+        /// The file it resolved to.
+        path: std::path::PathBuf,
+        /// Scale per axis (URDF `scale`, default 1).
+        scale: [f64; 3],
+        /// The file's triangles (shared through the process-wide cache).
+        mesh: std::sync::Arc<crate::mesh_file::MeshFile>,
+    },
 }
 
 /// A visual attached to a link.
@@ -35,8 +46,10 @@ pub struct Visual {
     pub link_from_visual: Iso,
     /// The primitive.
     pub shape: Shape,
-    /// Linear RGBA colour, 0..1.
+    /// Linear RGBA colour, 0..1 (for a mesh: the URDF material's, else the mesh's own, else grey).
     pub rgba: [f32; 4],
+    /// Whether the URDF gave the colour (a `<material>`); a mesh's own colours win otherwise.
+    pub rgba_from_urdf: bool,
 }
 
 /// One URDF link.
@@ -52,20 +65,72 @@ pub struct LinkDesc {
     pub line: u32,
 }
 
+/// How a moving joint moves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointType {
+    /// Rotation within limits; q in rad.
+    Revolute,
+    /// Rotation without limits; q is the angle in rad (not wrapped).
+    Continuous,
+    /// Translation along the axis within limits; q in m.
+    Prismatic,
+}
+
+impl JointType {
+    /// The URDF name of the type.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JointType::Revolute => "revolute",
+            JointType::Continuous => "continuous",
+            JointType::Prismatic => "prismatic",
+        }
+    }
+
+    /// The unit of q ("rad" or "m").
+    pub fn unit(self) -> &'static str {
+        match self {
+            JointType::Prismatic => "m",
+            _ => "rad",
+        }
+    }
+}
+
 /// What a joint does.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum JointKind {
     /// Rigid.
     Fixed,
-    /// Rotation about `axis` (unit, joint frame) within [lower, upper] radians.
-    Revolute {
+    /// A moving joint: rotation about or translation along `axis` (unit, joint frame), q within
+    /// [lower, upper] (rad or m; infinite for a continuous joint).
+    Moving {
+        /// Revolute, continuous or prismatic.
+        joint_type: JointType,
         /// Unit axis in the joint frame.
         axis: glam::DVec3,
-        /// Lower limit, rad.
-        lower_rad: f64,
-        /// Upper limit, rad.
-        upper_rad: f64,
+        /// Lower limit, rad or m.
+        lower: f64,
+        /// Upper limit, rad or m.
+        upper: f64,
     },
+}
+
+impl JointKind {
+    /// Whether the joint moves.
+    pub fn is_moving(&self) -> bool {
+        matches!(self, JointKind::Moving { .. })
+    }
+}
+
+/// A URDF `<mimic>`: this joint's q is `multiplier * q_leader + offset`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mimic {
+    /// Index of the leading joint in [`RobotDescription::joints`].
+    pub leader: usize,
+    /// Multiplier (URDF default 1).
+    pub multiplier: f64,
+    /// Offset, rad or m (URDF default 0).
+    pub offset: f64,
 }
 
 /// One URDF joint.
@@ -73,8 +138,10 @@ pub enum JointKind {
 pub struct JointDesc {
     /// Joint name.
     pub name: String,
-    /// Fixed or revolute.
+    /// Fixed or moving, with its axis and limits.
     pub kind: JointKind,
+    /// The joint it follows, if it has a `<mimic>`.
+    pub mimic: Option<Mimic>,
     /// Index of the parent link in [`RobotDescription::links`].
     pub parent: usize,
     /// Index of the child link.
@@ -107,7 +174,8 @@ impl Drive {
     }
 }
 
-/// A validated URDF: a tree of links joined by fixed and revolute joints, rooted at one link.
+/// A validated URDF: a tree of links joined by fixed, revolute, continuous and prismatic joints,
+/// rooted at one link.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RobotDescription {
     /// `<robot name>`.

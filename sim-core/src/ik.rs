@@ -1,6 +1,7 @@
 //! Inverse kinematics for initial poses: damped Newton iterations in the arm's task space
-//! ([`TaskSpace`]): on the position of a point (three joints), or on position and orientation
-//! (six joints), with the controller's task Jacobian and orientation error.
+//! ([`TaskSpace`]): on the position of a point (three to five joints), or on position and
+//! orientation (six or more), with the controller's task Jacobian and orientation error; a
+//! redundant arm takes the minimum-norm step (damped least squares), so it stays near the seed.
 
 use glam::{DMat3, DVec3};
 
@@ -39,10 +40,11 @@ pub fn solve(
         if residual < 1e-12 {
             return check_limits(model, q);
         }
-        let jm = task_space.task_jacobian(&frame_jacobian(model, &ws, body, point_in_body));
-        if jm.solve_in_place(&mut rhs[..n]).is_none() {
+        let jac = frame_jacobian(model, &ws, body, point_in_body);
+        let Some(step) = task_space.solve(&jac, n, &rhs) else {
             return Err("the arm is at a singular pose; change initial_q_rad (the IK seed)".to_string());
-        }
+        };
+        rhs = step;
         // Damp long steps: at most 0.2 rad per joint per iteration.
         let longest = rhs[..n].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         let scale = if longest > 0.2 { 0.2 / longest } else { 1.0 };
@@ -57,10 +59,10 @@ pub fn solve(
 
 fn check_limits(model: &Model, q: JointArray) -> Result<JointArray, String> {
     for (i, j) in model.joints.iter().enumerate() {
-        if q[i] < j.lower_rad || q[i] > j.upper_rad {
+        if q[i] < j.lower || q[i] > j.upper {
             return Err(format!(
                 "the solution puts joint '{}' at {:.4} rad, outside its limits [{:.4}, {:.4}]; try another initial_q_rad",
-                j.name, q[i], j.lower_rad, j.upper_rad
+                j.name, q[i], j.lower, j.upper
             ));
         }
     }

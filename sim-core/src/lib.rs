@@ -23,6 +23,7 @@ pub mod dynamics;
 pub mod error;
 pub mod ik;
 pub mod linalg;
+pub mod mesh_file;
 pub mod metrics;
 pub mod model;
 pub mod plant;

@@ -1,23 +1,35 @@
-//! Fixed-capacity joint-space linear algebra: vectors and square matrices of at most
-//! [`MAX_DOF`] joints, stored inline (no heap), with an in-place Cholesky factorisation.
+//! Joint-space linear algebra: fixed-capacity vectors ([`JointArray`]) and square matrices
+//! ([`JointMatrix`]) of at most [`MAX_DOF`] joints, stored inline (no heap), with an in-place
+//! Cholesky factorisation.
 //!
-//! Why not a crate: the arm has at most six joints, every call sits in the 10 kHz physics loop,
-//! and a 6x6 array on the stack with the exact loops Cholesky needs is both faster than a
-//! general dynamic matrix (no allocation, no dimension dispatch) and far cheaper to compile than
-//! pulling nalgebra into the headless core. The type is deliberately tiny: what the algorithms
-//! need, nothing else.
+//! Why not a crate: every call sits in the 10 kHz physics loop; the arms have 3 to about 30
+//! joints, and plain loops over exactly `n` entries with no dimension dispatch are both faster
+//! than a general dynamic matrix and far cheaper to compile than pulling nalgebra into the
+//! headless core. Storage is inline with a constant row stride, so that indexing compiles to
+//! the same code whatever `n` is; only the `n x n` block is ever touched. A 32 x 32 matrix is
+//! 8 KiB: the matrix is `Clone` but not `Copy`, it is made once per workspace (clearing it
+//! costs a few hundred nanoseconds), and nothing in the hot loop creates or copies one. The
+//! types are deliberately tiny: what the algorithms need.
 
-/// The most joints a [`crate::Model`] may have.
-pub const MAX_DOF: usize = 6;
+/// The most independent joint coordinates a [`crate::Model`] may have.
+pub const MAX_DOF: usize = 32;
 
 /// A joint-space vector with room for [`MAX_DOF`] entries; only the first `n` are used.
 pub type JointArray = [f64; MAX_DOF];
 
-/// A square `n x n` joint-space matrix (`n <= MAX_DOF`), row-major.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// A square `n x n` joint-space matrix (`n <= MAX_DOF`), row-major with stride [`MAX_DOF`].
+/// Create it once and reuse it; nothing in the hot loop makes or copies one.
+#[derive(Clone, Debug)]
 pub struct JointMatrix {
     n: usize,
     data: [[f64; MAX_DOF]; MAX_DOF],
+}
+
+impl PartialEq for JointMatrix {
+    /// Equal dimension and equal `n x n` blocks (what lies beyond is scratch).
+    fn eq(&self, other: &Self) -> bool {
+        self.n == other.n && (0..self.n).all(|r| self.row(r) == other.row(r))
+    }
 }
 
 /// The matrix was not positive definite: pivot `index` was `value`.
@@ -48,11 +60,21 @@ impl JointMatrix {
         self.n = n.min(MAX_DOF);
     }
 
+    /// Sets the `n x n` block to zero.
+    pub fn clear(&mut self) {
+        for r in 0..self.n {
+            self.data[r][..self.n].fill(0.0);
+        }
+    }
+
     /// Copies the lower triangle (diagonal included) of `other`'s n x n block, and its size.
     pub(crate) fn copy_lower_from(&mut self, other: &Self) {
         self.n = other.n;
+        // Element by element: for a few joints a slice copy would be a call to memmove per row.
         for r in 0..other.n {
-            self.data[r][..=r].copy_from_slice(&other.data[r][..=r]);
+            for c in 0..=r {
+                self.data[r][c] = other.data[r][c];
+            }
         }
     }
 
@@ -74,22 +96,30 @@ impl JointMatrix {
         self.data[row][col] += value;
     }
 
+    /// Row `r` as a slice.
+    #[inline]
+    pub fn row(&self, r: usize) -> &[f64] {
+        &self.data[r][..self.n]
+    }
+
     /// Rows as vectors (for printing and JSON).
     pub fn to_rows(&self) -> Vec<Vec<f64>> {
-        (0..self.n).map(|r| self.data[r][..self.n].to_vec()).collect()
+        (0..self.n).map(|r| self.row(r).to_vec()).collect()
     }
 
     /// `y = A x` for the first `n` entries.
     pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
-        for r in 0..self.n {
-            y[r] = (0..self.n).map(|c| self.data[r][c] * x[c]).sum();
+        let n = self.n;
+        for r in 0..n {
+            y[r] = (0..n).map(|c| self.data[r][c] * x[c]).sum();
         }
     }
 
     /// Largest |a_ij - a_ji|.
     pub fn asymmetry(&self) -> f64 {
         let mut worst: f64 = 0.0;
-        for r in 0..self.n {
+        let n = self.n;
+        for r in 0..n {
             for c in 0..r {
                 worst = worst.max((self.data[r][c] - self.data[c][r]).abs());
             }
@@ -146,10 +176,16 @@ impl JointMatrix {
 
     /// Solves `A x = b` in place by Gaussian elimination with partial pivoting (for the
     /// square task Jacobian). Returns the smallest pivot magnitude relative to the largest
-    /// entry, a cheap conditioning indicator; `None` when the matrix is singular.
+    /// entry, a cheap conditioning indicator; `None` when the matrix is singular. Allocates a
+    /// copy; the hot loop uses [`Self::lu_solve_in_place`].
     pub fn solve_in_place(&self, x: &mut [f64]) -> Option<f64> {
+        self.clone().lu_solve_in_place(x)
+    }
+
+    /// [`Self::solve_in_place`] that overwrites the matrix with its elimination (no allocation).
+    pub fn lu_solve_in_place(&mut self, x: &mut [f64]) -> Option<f64> {
         let n = self.n;
-        let mut a = self.data;
+        let a = &mut self.data;
         let scale = (0..n)
             .flat_map(|r| (0..n).map(move |c| (r, c)))
             .fold(0.0_f64, |m, (r, c)| m.max(a[r][c].abs()));
@@ -251,7 +287,7 @@ mod tests {
         let x_true = [1.0, -2.0, 0.5];
         let mut b = [0.0; 3];
         a.mul_vec(&x_true, &mut b);
-        let mut l = a;
+        let mut l = a.clone();
         l.cholesky_in_place().unwrap();
         l.cholesky_solve_in_place(&mut b);
         for i in 0..3 {

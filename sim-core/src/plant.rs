@@ -16,7 +16,7 @@
 //! joint's inertia (explicit stability of the ramp's slope); [`Plant::check_step`] tests it.
 
 use crate::description::Drive;
-use crate::dynamics::{ExternalForce, Workspace, crba, forward_dynamics_from_transforms, forward_kinematics};
+use crate::dynamics::{ExternalForce, Workspace, crba, forward_dynamics_in_place, forward_kinematics};
 use crate::error::DynamicsError;
 use crate::linalg::{JointArray, MAX_DOF};
 use crate::model::Model;
@@ -193,31 +193,36 @@ impl Plant {
         integrator: Integrator,
     ) -> Result<(), DynamicsError> {
         let n = self.model.dof();
-        let mut eval = |ws: &mut Workspace, q: &JointArray, qd: &JointArray| -> Result<JointArray, DynamicsError> {
+        // One dynamics evaluation; the accelerations are left in `ws.qdd`.
+        let mut eval = |ws: &mut Workspace, q: &JointArray, qd: &JointArray| -> Result<(), DynamicsError> {
             forward_kinematics(&self.model, ws, &q[..n]);
             let e = ext(ws, &q[..n], &qd[..n]);
             let forces: &[ExternalForce] = match &e {
                 Some(f) => std::slice::from_ref(f),
                 None => &[],
             };
-            let fr = self.friction_torque(qd);
             let mut total = [0.0; MAX_DOF];
             for i in 0..n {
-                total[i] = tau[i] + fr[i];
+                let friction = self
+                    .friction
+                    .get(i)
+                    .map_or(0.0, |f| f.torque(qd[i], self.friction_smoothing_rad_per_s));
+                total[i] = tau[i] + friction;
             }
-            forward_dynamics_from_transforms(&self.model, ws, qd, &total, forces)
+            forward_dynamics_in_place(&self.model, ws, qd, &total, forces)
         };
         match integrator {
             Integrator::SemiImplicitEuler => {
-                let qdd = eval(ws, &state.q, &state.qd)?;
+                eval(ws, &state.q, &state.qd)?;
                 for i in 0..n {
-                    state.qd[i] += dt_secs * qdd[i];
+                    state.qd[i] += dt_secs * ws.qdd[i];
                     state.q[i] += dt_secs * state.qd[i];
                 }
             }
             Integrator::Rk4 => {
                 let (q0, v0) = (state.q, state.qd);
-                let a1 = eval(ws, &q0, &v0)?;
+                eval(ws, &q0, &v0)?;
+                let a1 = ws.qdd;
                 let (mut q, mut v) = (q0, v0);
                 let h = 0.5 * dt_secs;
                 for i in 0..n {
@@ -225,19 +230,22 @@ impl Plant {
                     v[i] = v0[i] + h * a1[i];
                 }
                 let v2 = v;
-                let a2 = eval(ws, &q, &v)?;
+                eval(ws, &q, &v)?;
+                let a2 = ws.qdd;
                 for i in 0..n {
                     q[i] = q0[i] + h * v2[i];
                     v[i] = v0[i] + h * a2[i];
                 }
                 let v3 = v;
-                let a3 = eval(ws, &q, &v)?;
+                eval(ws, &q, &v)?;
+                let a3 = ws.qdd;
                 for i in 0..n {
                     q[i] = q0[i] + dt_secs * v3[i];
                     v[i] = v0[i] + dt_secs * a3[i];
                 }
                 let v4 = v;
-                let a4 = eval(ws, &q, &v)?;
+                eval(ws, &q, &v)?;
+                let a4 = ws.qdd;
                 for i in 0..n {
                     state.q[i] = q0[i] + dt_secs / 6.0 * (v0[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
                     state.qd[i] = v0[i] + dt_secs / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);

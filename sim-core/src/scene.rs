@@ -8,6 +8,7 @@ use glam::DVec3;
 use crate::contact::SurfaceMesh;
 use crate::description::Shape;
 use crate::dynamics::{Workspace, forward_kinematics};
+use crate::model::Model;
 use crate::sim::{SimModel, Simulation};
 use crate::spatial::Iso;
 
@@ -22,6 +23,8 @@ pub struct SceneVisual {
     pub shape: Shape,
     /// Linear RGBA colour, 0..1.
     pub rgba: [f32; 4],
+    /// Whether the URDF gave the colour (else a mesh's own part colours are used).
+    pub rgba_from_urdf: bool,
 }
 
 /// What stays constant during a run.
@@ -78,22 +81,42 @@ impl SimModel {
     /// The constant part of the scene (tessellates the surface: call it once per scene).
     pub fn scene_static(&self) -> SceneStatic {
         SceneStatic {
-            visuals: self
-                .plant
-                .model
-                .visuals
-                .iter()
-                .map(|v| SceneVisual {
-                    body: v.body,
-                    body_from_visual: v.body_from_visual,
-                    shape: v.visual.shape.clone(),
-                    rgba: v.visual.rgba,
-                })
-                .collect(),
-            bodies: self.dof(),
             surface: self.environment.surface.mesh(SURFACE_SAMPLES_PER_M),
             tool_radius_m: self.environment.tool_radius_m,
+            ..arm_scene(&self.plant.model)
         }
+    }
+}
+
+/// The scene of an arm alone (no surface, no tool): what `forcelab model render` draws.
+pub fn arm_scene(model: &Model) -> SceneStatic {
+    SceneStatic {
+        visuals: model
+            .visuals
+            .iter()
+            .map(|v| SceneVisual {
+                body: v.body,
+                body_from_visual: v.body_from_visual,
+                shape: v.visual.shape.clone(),
+                rgba: v.visual.rgba,
+                rgba_from_urdf: v.visual.rgba_from_urdf,
+            })
+            .collect(),
+        bodies: model.body_count(),
+        surface: SurfaceMesh::default(),
+        tool_radius_m: 0.0,
+    }
+}
+
+/// The arm at joint values `q` (no contact), for [`arm_scene`].
+pub fn arm_frame(model: &Model, q: &[f64]) -> SceneFrame {
+    let mut ws = Workspace::new(model);
+    forward_kinematics(model, &mut ws, q);
+    SceneFrame {
+        time_s: 0.0,
+        world_from_body: ws.world_from_body.clone(),
+        tip_world_m: ws.world_from_body.last().map_or(DVec3::ZERO, |x| x.translation),
+        contact: None,
     }
 }
 
@@ -120,7 +143,7 @@ impl Simulation {
         });
         SceneFrame {
             time_s: self.data.state.time_s,
-            world_from_body: ws.world_from_body[..model.dof()].to_vec(),
+            world_from_body: ws.world_from_body.clone(),
             tip_world_m: tip,
             contact,
         }

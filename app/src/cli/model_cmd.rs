@@ -7,7 +7,9 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use serde::{Deserialize, Serialize};
+use sim_core::description::JointType;
 use sim_core::dynamics::{Workspace, crba, forward_dynamics, gravity_torque, rnea};
+use sim_core::linalg::{JointArray, MAX_DOF};
 use sim_core::plant::{Integrator, JointFriction, Plant, PlantState};
 use sim_core::rng::SplitMix64;
 use sim_core::{Model, ModelOptions};
@@ -55,6 +57,25 @@ pub enum ModelCommand {
         #[arg(long, default_value_t = 200_000)]
         iters: usize,
     },
+    /// Draws the arm with its meshes at joint values Q into a PNG (offscreen, framed
+    /// automatically).
+    Render {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Joint values (rad or m), comma-separated, in the order `inspect` lists; default: 0
+        /// for each joint (clamped into its limits).
+        #[arg(long, allow_hyphen_values = true)]
+        q: Option<String>,
+        /// Output PNG.
+        #[arg(long)]
+        out: PathBuf,
+        /// Image size, WIDTHxHEIGHT pixels.
+        #[arg(long, default_value = "960x720", value_parser = crate::args::parse_size)]
+        size: (u32, u32),
+        /// Camera: yaw=DEG,pitch=DEG,distance=M,fov=DEG,target=X;Y;Z (any subset).
+        #[arg(long)]
+        camera: Option<String>,
+    },
     /// Energy drift of the free, frictionless arm (a check of the integrator).
     Energy {
         #[command(flatten)]
@@ -90,6 +111,10 @@ pub struct ModelArgs {
     /// Leave the drives' rotor inertia out of the dynamics.
     #[arg(long)]
     no_rotor_inertia: bool,
+    /// Where a ROS package's files are, for `package://NAME/...` mesh URIs (tried before
+    /// ROS_PACKAGE_PATH, AMENT_PREFIX_PATH and the folders above the URDF); repeat for several.
+    #[arg(long = "package-path", value_name = "NAME=DIR")]
+    package_paths: Vec<String>,
 }
 
 impl ModelArgs {
@@ -117,12 +142,21 @@ impl ModelArgs {
         if let Some(r) = rotor {
             options.rotor_inertia = r;
         }
-        load_model(&self.urdf, &options)
+        load_model(&self.urdf, &options, &self.package_paths)
     }
 }
 
-fn load_model(path: &Path, options: &ModelOptions) -> anyhow::Result<Model> {
-    let desc = sim_core::urdf::load_urdf_file(path)?;
+/// Parses the `--package-path NAME=DIR` arguments.
+pub fn parse_package_paths(args: &[String]) -> anyhow::Result<Vec<(String, PathBuf)>> {
+    args.iter()
+        .map(|a| {
+            sim_core::urdf::ResolveOptions::parse_package_path(a).map_err(|e| anyhow::anyhow!("--package-path {e}"))
+        })
+        .collect()
+}
+
+fn load_model(path: &Path, options: &ModelOptions, package_paths: &[String]) -> anyhow::Result<Model> {
+    let desc = sim_core::urdf::load_urdf_file_with(path, parse_package_paths(package_paths)?)?;
     Ok(Model::from_description(&desc, options)?)
 }
 
@@ -151,6 +185,20 @@ pub fn run(cmd: ModelCommand, out: &mut impl Write) -> anyhow::Result<()> {
             let q = parse_list("q", &q, m.dof())?;
             fk(&m, &q, out)
         }
+        ModelCommand::Render {
+            model,
+            q,
+            out: png,
+            size,
+            camera,
+        } => {
+            let m = model.load(None)?;
+            let q = match q {
+                Some(text) => parse_list("q", &text, m.dof())?,
+                None => m.joints.iter().map(|j| 0.0_f64.clamp(j.lower, j.upper)).collect(),
+            };
+            render(&m, &q, &png, size, camera.as_deref(), out)
+        }
         ModelCommand::Energy {
             model,
             seconds,
@@ -168,15 +216,33 @@ pub fn run(cmd: ModelCommand, out: &mut impl Write) -> anyhow::Result<()> {
 #[derive(Serialize)]
 struct JointInfo<'a> {
     name: &'a str,
+    /// revolute, continuous or prismatic.
+    #[serde(rename = "type")]
+    joint_type: &'static str,
+    /// The unit of q and the limits: rad or m.
+    unit: &'static str,
+    /// Unit axis in the joint frame.
     axis: [f64; 3],
-    lower_rad: f64,
-    upper_rad: f64,
-    lower_deg: f64,
-    upper_deg: f64,
+    /// Limits in `unit` (null for a continuous joint).
+    lower: Option<f64>,
+    upper: Option<f64>,
+    /// Limits in degrees (rotational joints with limits only).
+    lower_deg: Option<f64>,
+    upper_deg: Option<f64>,
+    /// Joints that mimic this one: q_follower = multiplier * q + offset. They are not
+    /// coordinates of their own.
+    followers: Vec<Follower<'a>>,
     rotor_inertia_kg_m2: f64,
     rotor_inertia_applied: bool,
     drive: Option<sim_core::description::Drive>,
     link_side_friction: Option<JointFriction>,
+}
+
+#[derive(Serialize)]
+struct Follower<'a> {
+    name: &'a str,
+    multiplier: f64,
+    offset: f64,
 }
 
 #[derive(Serialize)]
@@ -218,17 +284,36 @@ fn inspect(model: &Model, json: bool, out: &mut impl Write) -> anyhow::Result<()
             .joints
             .iter()
             .enumerate()
-            .map(|(i, j)| JointInfo {
-                name: &j.name,
-                axis: j.axis.to_array(),
-                lower_rad: j.lower_rad,
-                upper_rad: j.upper_rad,
-                lower_deg: j.lower_rad.to_degrees(),
-                upper_deg: j.upper_rad.to_degrees(),
-                rotor_inertia_kg_m2: model.rotor_inertia_data[i],
-                rotor_inertia_applied: model.armature[i] != 0.0,
-                drive: j.drive,
-                link_side_friction: j.drive.as_ref().map(JointFriction::from_drive),
+            .map(|(i, j)| {
+                let finite = |v: f64| v.is_finite().then_some(v);
+                let deg = |v: f64| {
+                    (j.joint_type != JointType::Prismatic)
+                        .then_some(v.to_degrees())
+                        .and_then(finite)
+                };
+                JointInfo {
+                    name: &j.name,
+                    joint_type: j.joint_type.as_str(),
+                    unit: j.joint_type.unit(),
+                    axis: model.tree[j.body].axis.to_array(),
+                    lower: finite(j.lower),
+                    upper: finite(j.upper),
+                    lower_deg: deg(j.lower),
+                    upper_deg: deg(j.upper),
+                    followers: j
+                        .followers
+                        .iter()
+                        .map(|(name, multiplier, offset)| Follower {
+                            name,
+                            multiplier: *multiplier,
+                            offset: *offset,
+                        })
+                        .collect(),
+                    rotor_inertia_kg_m2: model.rotor_inertia_data[i],
+                    rotor_inertia_applied: model.armature[i] != 0.0,
+                    drive: j.drive,
+                    link_side_friction: j.drive.as_ref().map(JointFriction::from_drive),
+                }
             })
             .collect(),
         bodies: model
@@ -265,22 +350,35 @@ fn inspect(model: &Model, json: bool, out: &mut impl Write) -> anyhow::Result<()
     for (name, angle) in info.locked_joints {
         writeln!(out, "locked: {name} at {angle} rad")?;
     }
+    let width = info.joints.iter().map(|j| j.name.len()).max().unwrap_or(5).max(10);
     writeln!(
         out,
-        "\n{:<10} {:>18} {:>18} {:>14} {:>8}",
-        "joint", "limits (deg)", "axis", "G^2 Jm kg m^2", "applied"
+        "\n{:<width$} {:<10} {:>22} {:>18} {:>14} {:>8}",
+        "joint", "type", "limits (deg or m)", "axis", "G^2 Jm kg m^2", "applied"
     )?;
     for j in &info.joints {
+        let limits = match (j.lower_deg, j.upper_deg, j.lower, j.upper) {
+            (Some(lo), Some(hi), _, _) => format!("{lo:.1} .. {hi:.1} deg"),
+            (_, _, Some(lo), Some(hi)) => format!("{lo:.3} .. {hi:.3} m"),
+            _ => "none".to_string(),
+        };
         writeln!(
             out,
-            "{:<10} {:>8.1} .. {:>6.1} {:>18} {:>14.5} {:>8}",
+            "{:<width$} {:<10} {:>22} {:>18} {:>14.5} {:>8}",
             j.name,
-            j.lower_deg,
-            j.upper_deg,
+            j.joint_type,
+            limits,
             format!("({:.2}, {:.2}, {:.2})", j.axis[0], j.axis[1], j.axis[2]),
             j.rotor_inertia_kg_m2,
             if j.rotor_inertia_applied { "yes" } else { "no" }
         )?;
+        for f in &j.followers {
+            writeln!(
+                out,
+                "{:<width$}   mimicked by {} (q = {} * q_{} + {}; not a coordinate of its own)",
+                "", f.name, f.multiplier, j.name, f.offset
+            )?;
+        }
     }
     writeln!(
         out,
@@ -417,19 +515,19 @@ fn dynamics(rigid: &Model, with_rotor: &Model, states: &[JointState], out: &mut 
     for s in states {
         let g = gravity_torque(rigid, &mut ws, &s.q);
         let tau = rnea(rigid, &mut ws, &s.q, &s.qd, &s.qdd, &[]);
-        let m = crba(rigid, &mut ws, &s.q);
+        let m = crba(rigid, &mut ws, &s.q).to_rows();
         let tau_r = rnea(with_rotor, &mut ws, &s.q, &s.qd, &s.qdd, &[]);
-        let m_r = crba(with_rotor, &mut ws, &s.q);
+        let m_r = crba(with_rotor, &mut ws, &s.q).to_rows();
         results.push(DynamicsOut {
             q: &s.q,
             qd: &s.qd,
             qdd: &s.qdd,
             gravity_torque: g[..n].to_vec(),
             rigid_tau: tau[..n].to_vec(),
-            rigid_mass_matrix: m.to_rows(),
+            rigid_mass_matrix: m,
             rotor_inertia: with_rotor.armature[..n].to_vec(),
             tau_with_rotor_inertia: tau_r[..n].to_vec(),
-            mass_matrix_with_rotor_inertia: m_r.to_rows(),
+            mass_matrix_with_rotor_inertia: m_r,
         });
     }
     serde_json::to_writer_pretty(&mut *out, &results)?;
@@ -475,12 +573,12 @@ fn bench(model: &Model, iters: usize, out: &mut impl Write) -> anyhow::Result<()
     }
     let n = model.dof();
     let mut rng = SplitMix64::new(2024);
-    let states: Vec<[[f64; 6]; 3]> = (0..1024)
+    let states: Vec<[JointArray; 3]> = (0..1024)
         .map(|_| {
-            let mut s = [[0.0; 6]; 3];
+            let mut s = [[0.0; MAX_DOF]; 3];
             for i in 0..n {
                 let j = &model.joints[i];
-                let (lo, hi) = (j.lower_rad.max(-3.0), j.upper_rad.min(3.0));
+                let (lo, hi) = (j.lower.max(-3.0), j.upper.min(3.0));
                 s[0][i] = lo + (hi - lo) * rng.next_f64();
                 s[1][i] = 2.0 * rng.next_f64() - 1.0;
                 s[2][i] = 2.0 * rng.next_f64() - 1.0;
@@ -492,7 +590,7 @@ fn bench(model: &Model, iters: usize, out: &mut impl Write) -> anyhow::Result<()
     // Batches of 1024 calls; the median over batches of the per-call time resists noise.
     let batches = (iters / states.len()).max(5);
     let mut sink = 0.0;
-    let mut time = |f: &mut dyn FnMut(&[[f64; 6]; 3]) -> f64| -> f64 {
+    let mut time = |f: &mut dyn FnMut(&[JointArray; 3]) -> f64| -> f64 {
         let mut per_call = Vec::with_capacity(batches);
         for _ in 0..batches {
             let t0 = Instant::now();
@@ -522,20 +620,70 @@ fn bench(model: &Model, iters: usize, out: &mut impl Write) -> anyhow::Result<()
     Ok(())
 }
 
+/// `forcelab model render`: the arm alone, its meshes drawn by the offscreen renderer.
+fn render(
+    model: &Model,
+    q: &[f64],
+    png: &Path,
+    (w, h): (u32, u32),
+    camera_spec: Option<&str>,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
+    let scene = sim_core::scene::arm_scene(model);
+    let frame = sim_core::scene::arm_frame(model, q);
+    let mut camera = crate::render::default_camera(&scene, &frame);
+    if let Some(spec) = camera_spec {
+        camera.apply_spec(spec).map_err(|e| anyhow::anyhow!("--camera: {e}"))?;
+    }
+    let mut offscreen = crate::render::offscreen::Offscreen::new()?;
+    offscreen.renderer.set_scene(&scene, &frame);
+    let view = crate::render::SceneView {
+        frame: &frame,
+        tip_path_world_m: &[],
+        ghost_world_from_body: None,
+    };
+    let image = offscreen.capture(&view, &camera, w, h)?;
+    crate::export::save_png(&image, png)?;
+    let triangles: usize = model
+        .visuals
+        .iter()
+        .map(|v| match &v.visual.shape {
+            sim_core::description::Shape::Mesh { mesh, .. } => mesh.triangle_count(),
+            _ => 0,
+        })
+        .sum();
+    writeln!(
+        out,
+        "wrote {} ({w}x{h}: {} with {} visuals, {triangles} mesh triangles, on {})",
+        png.display(),
+        model.name,
+        model.visuals.len(),
+        offscreen.gpu.describe()
+    )?;
+    Ok(())
+}
+
 fn energy(model: &Model, seconds: f64, dt: f64, integrator: Integrator, out: &mut impl Write) -> anyhow::Result<()> {
     let plant = Plant::frictionless(model.clone());
     let n = model.dof();
     let mut ws = Workspace::new(model);
-    let q0 = [0.3, 0.6, 2.5, 0.2, 0.5, 0.1];
-    let qd0 = [0.5, -0.3, 0.4, 1.0, -0.8, 0.6];
-    let mut s = PlantState::at_rest(&q0[..n]);
-    s.qd[..n].copy_from_slice(&qd0[..n]);
+    // The PUMA's test pose, repeated for longer arms and clamped into each joint's limits.
+    let q_pattern: [f64; 6] = [0.3, 0.6, 2.5, 0.2, 0.5, 0.1];
+    let qd_pattern = [0.5, -0.3, 0.4, 1.0, -0.8, 0.6];
+    let q0: Vec<f64> = (0..n)
+        .map(|i| q_pattern[i % 6].clamp(model.joints[i].lower, model.joints[i].upper))
+        .collect();
+    let mut s = PlantState::at_rest(&q0);
+    for i in 0..n {
+        s.qd[i] = qd_pattern[i % 6];
+    }
+    let s0_qd = s.qd;
     let e0 = plant.energy(&mut ws, &s.q, &s.qd);
     let steps = (seconds / dt).round() as u64;
     let mut worst: f64 = 0.0;
     let t0 = Instant::now();
     for _ in 0..steps {
-        plant.step(&mut ws, &mut s, &[0.0; 6], &mut |_, _, _| None, dt, integrator)?;
+        plant.step(&mut ws, &mut s, &[0.0; MAX_DOF], &mut |_, _, _| None, dt, integrator)?;
         worst = worst.max((plant.energy(&mut ws, &s.q, &s.qd) - e0).abs());
     }
     let drift = plant.energy(&mut ws, &s.q, &s.qd) - e0;
@@ -543,7 +691,7 @@ fn energy(model: &Model, seconds: f64, dt: f64, integrator: Integrator, out: &mu
         out,
         "integrator {integrator:?}, dt {dt} s, {seconds} s, {steps} steps, start q {:?} qd {:?}",
         &q0[..n],
-        &qd0[..n]
+        &s0_qd[..n]
     )?;
     writeln!(out, "initial_energy_j {e0:.6}")?;
     writeln!(out, "final_drift_j {drift:.3e}")?;

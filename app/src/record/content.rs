@@ -123,16 +123,16 @@ pub(super) fn log_static_scene(rec: &rerun::RecordingStream, setup: &Setup) -> a
     let mut meshes = vec![(crate::render::geometry::MeshData::default(), Vec::new()); setup.body_paths.len() + 1];
     let scene = setup.model.scene_static();
     for visual in &scene.visuals {
-        let (body, rgba) = (visual.body, &visual.rgba);
         let body_from_mesh = crate::render::mat4(&visual.body_from_visual);
-        let mut part = crate::render::shape_mesh(&visual.shape);
-        for v in &mut part.vertices {
-            v.position = body_from_mesh.transform_point3(v.position.into()).to_array();
-            v.normal = body_from_mesh.transform_vector3(v.normal.into()).to_array();
+        for (mut part, rgba) in crate::render::visual_parts(&visual.shape, visual.rgba, visual.rgba_from_urdf) {
+            for v in &mut part.vertices {
+                v.position = body_from_mesh.transform_point3(v.position.into()).to_array();
+                v.normal = body_from_mesh.transform_vector3(v.normal.into()).to_array();
+            }
+            let (mesh, colors) = &mut meshes[visual.body.map_or(0, |b| b + 1)];
+            mesh.append(&part);
+            colors.resize(mesh.vertices.len(), colour(rgba));
         }
-        let (mesh, colors) = &mut meshes[body.map_or(0, |b| b + 1)];
-        mesh.append(&part);
-        colors.resize(mesh.vertices.len(), colour(*rgba));
     }
     let paths = std::iter::once(&setup.base_path).chain(&setup.body_paths);
     for (path, (mesh, colors)) in paths.zip(meshes) {

@@ -79,7 +79,7 @@ impl Setup {
             ),
             model: Arc::clone(&sim.model),
             base_path: body_path(sim, None),
-            body_paths: (0..sim.model.plant.model.dof())
+            body_paths: (0..sim.model.plant.model.body_count())
                 .map(|b| body_path(sim, Some(b)))
                 .collect(),
             dof: sim.data.trace.dof,
@@ -263,7 +263,7 @@ impl Recorder {
         Ok(Self {
             visual_period_s: 1.0 / visual_rate_hz,
             next_visual_s: 0.0,
-            frames: FrameLog::for_bodies(sim.model.plant.model.dof()),
+            frames: FrameLog::for_bodies(sim.model.plant.model.body_count()),
             rows_sent: 0,
             schedule,
             next_block_at: schedule.map_or(usize::MAX, |(block, last)| block.min(last)),

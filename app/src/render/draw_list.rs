@@ -72,18 +72,12 @@ impl SceneLayout {
             all.indices.extend_from_slice(&m.indices);
             range
         };
-        let visuals = stat
-            .visuals
-            .iter()
-            .map(|v| {
-                (
-                    v.body,
-                    mat4(&v.body_from_visual),
-                    v.rgba,
-                    push(&super::shape_mesh(&v.shape)),
-                )
-            })
-            .collect();
+        let mut visuals = Vec::with_capacity(stat.visuals.len());
+        for v in &stat.visuals {
+            for (mesh, rgba) in super::visual_parts(&v.shape, v.rgba, v.rgba_from_urdf) {
+                visuals.push((v.body, mat4(&v.body_from_visual), rgba, push(&mesh)));
+            }
+        }
         let surface_mesh = MeshData {
             vertices: stat
                 .surface

@@ -43,6 +43,27 @@ impl MeshData {
         (self.vertices.len() - 1) as u32
     }
 
+    /// A mesh file's part, scaled per axis (normals transformed by the inverse scale;
+    /// `mirrored` flips the winding of a mesh scaled by a negative factor).
+    pub fn from_part(part: &sim_core::mesh_file::MeshPart, scale: Vec3, mirrored: bool) -> Self {
+        let inv = Vec3::ONE / scale;
+        let vertices = part
+            .positions
+            .iter()
+            .zip(&part.normals)
+            .map(|(p, n)| MeshVertex {
+                position: (Vec3::from(*p) * scale).to_array(),
+                normal: (Vec3::from(*n) * inv).normalize_or_zero().to_array(),
+            })
+            .collect();
+        let indices = part
+            .triangles
+            .iter()
+            .flat_map(|t| if mirrored { [t[0], t[2], t[1]] } else { *t })
+            .collect();
+        Self { vertices, indices }
+    }
+
     /// Appends `other` (its indices shifted).
     pub fn append(&mut self, other: &MeshData) {
         let base = self.vertices.len() as u32;

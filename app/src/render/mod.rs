@@ -161,22 +161,49 @@ pub(crate) fn mat4(x: &Iso) -> Mat4 {
     )
 }
 
-/// A visual primitive tessellated in its own frame (also the Rerun recording's arm meshes).
-pub(crate) fn shape_mesh(shape: &Shape) -> MeshData {
-    match *shape {
+/// A visual tessellated in its own frame, as parts with their colours (also the Rerun
+/// recording's arm meshes): a primitive is one part in the visual's colour; a mesh file gives
+/// one part per file part, scaled, in the part's own colour unless the URDF gave one.
+pub(crate) fn visual_parts(shape: &Shape, rgba: [f32; 4], rgba_from_urdf: bool) -> Vec<(MeshData, [f32; 4])> {
+    let mesh = match shape {
         Shape::Box { size_m } => MeshData::cuboid(Vec3::from(size_m.map(|s| s as f32))),
-        Shape::Cylinder { radius_m, length_m } => MeshData::cylinder(radius_m as f32, length_m as f32),
-        Shape::Sphere { radius_m } => MeshData::sphere(radius_m as f32, 16, 32),
-    }
+        Shape::Cylinder { radius_m, length_m } => MeshData::cylinder(*radius_m as f32, *length_m as f32),
+        Shape::Sphere { radius_m } => MeshData::sphere(*radius_m as f32, 16, 32),
+        Shape::Mesh { scale, mesh, .. } => {
+            let scale = Vec3::from(scale.map(|s| s as f32));
+            // A negative scale mirrors the mesh: flip the winding so that it stays outward.
+            let mirrored = scale.x * scale.y * scale.z < 0.0;
+            return mesh
+                .parts
+                .iter()
+                .map(|part| {
+                    let data = geometry::MeshData::from_part(part, scale, mirrored);
+                    let colour = if rgba_from_urdf {
+                        rgba
+                    } else {
+                        part.rgba.unwrap_or(rgba)
+                    };
+                    (data, colour)
+                })
+                .collect();
+        }
+    };
+    vec![(mesh, rgba)]
 }
 
-/// Half the extent of a shape along its own axes, m (its meshes are centred on the origin).
-fn shape_half_extents(shape: &Shape) -> Vec3 {
-    match *shape {
+/// The box a shape occupies in its own frame, m (min, max).
+fn shape_bounds(shape: &Shape) -> (Vec3, Vec3) {
+    let half = match shape {
         Shape::Box { size_m } => 0.5 * Vec3::from(size_m.map(|s| s as f32)),
-        Shape::Cylinder { radius_m, length_m } => Vec3::new(radius_m as f32, radius_m as f32, 0.5 * length_m as f32),
-        Shape::Sphere { radius_m } => Vec3::splat(radius_m as f32),
-    }
+        Shape::Cylinder { radius_m, length_m } => Vec3::new(*radius_m as f32, *radius_m as f32, 0.5 * *length_m as f32),
+        Shape::Sphere { radius_m } => Vec3::splat(*radius_m as f32),
+        Shape::Mesh { scale, mesh, .. } => {
+            let s = Vec3::from(scale.map(|s| s as f32));
+            let (a, b) = (Vec3::from(mesh.bounds.0) * s, Vec3::from(mesh.bounds.1) * s);
+            return (a.min(b), a.max(b));
+        }
+    };
+    (-half, half)
 }
 
 /// World-frame bounds of the scene at `frame`: the arm's visuals and the surface.
@@ -190,12 +217,12 @@ pub fn scene_bounds(stat: &SceneStatic, frame: &SceneFrame) -> (Vec3, Vec3) {
             .copied()
             .unwrap_or(Iso::IDENTITY);
         let m = mat4(&world_from_body) * mat4(&v.body_from_visual);
-        let h = shape_half_extents(&v.shape);
+        let (a, b) = shape_bounds(&v.shape);
         for i in 0..8 {
             let corner = Vec3::new(
-                if i & 1 == 0 { -h.x } else { h.x },
-                if i & 2 == 0 { -h.y } else { h.y },
-                if i & 4 == 0 { -h.z } else { h.z },
+                if i & 1 == 0 { a.x } else { b.x },
+                if i & 2 == 0 { a.y } else { b.y },
+                if i & 4 == 0 { a.z } else { b.z },
             );
             let p = m.transform_point3(corner);
             lo = lo.min(p);

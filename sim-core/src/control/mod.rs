@@ -33,7 +33,9 @@ use crate::model::Model;
 pub use inner::InnerLoop;
 pub use outer::{AxisGains, ContactDetector, ContactDetectorParams, ForceLaw};
 pub use reference::{ForceProfile, PathPlan};
-pub use task_space::{TaskSpace, UnsupportedTaskSpace, orientation_error};
+pub use task_space::{
+    DlsSolution, POSTURE_DAMPING_PER_S, POSTURE_STIFFNESS_PER_S2, TaskSpace, UnsupportedTaskSpace, orientation_error,
+};
 
 /// Where the tool is on the arm: the ball centre and the wrist sensor's axes.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -225,6 +227,12 @@ pub struct ControllerState {
     steps: u64,
     /// Where the path motion is anchored (moves when the path speed changes).
     pub path: PathPlan,
+    /// The task Jacobian's scratch (solved in place every control step).
+    task_jacobian: crate::linalg::JointMatrix,
+    /// The posture a redundant arm's null space holds: the initial joint angles.
+    posture_q: JointArray,
+    /// The manipulability of the last redundant solve (NaN for a square task Jacobian).
+    pub manipulability: f64,
 }
 
 impl ControllerState {
@@ -287,6 +295,9 @@ impl Controller {
             filtering: self.rate_filter.is_some(),
             steps: 0,
             path,
+            task_jacobian: crate::linalg::JointMatrix::zeros(self.task_space.dim()),
+            posture_q: q,
+            manipulability: f64::NAN,
         }
     }
 
@@ -352,8 +363,23 @@ impl Controller {
             rhs[3..6].copy_from_slice(&a_ang.to_array());
         }
         let n = self.nominal.dof();
-        self.task_space.task_jacobian(jac).solve_in_place(&mut rhs[..n])?;
-        Some(rhs)
+        if n == self.task_space.dim() {
+            let task_rhs = rhs;
+            self.task_space.task_jacobian_into(jac, &mut st.task_jacobian);
+            if st.task_jacobian.lu_solve_in_place(&mut rhs[..n]).is_some() {
+                return Some(rhs);
+            }
+            // Singular: the damped least squares give a bounded answer.
+            return self.task_space.dls_solve(jac, n, &task_rhs, None).map(|s| s.joints);
+        }
+        // Redundant: the task by damped least squares, the posture in the null space.
+        let mut posture = [0.0; MAX_DOF];
+        for i in 0..n {
+            posture[i] = POSTURE_STIFFNESS_PER_S2 * (st.posture_q[i] - q[i]) - POSTURE_DAMPING_PER_S * qd[i];
+        }
+        let solution = self.task_space.dls_solve(jac, n, &rhs, Some(&posture))?;
+        st.manipulability = solution.manipulability;
+        Some(solution.joints)
     }
 
     /// One control step at `time_s` from measured joint angles and the sensor's force reading

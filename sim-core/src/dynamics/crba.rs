@@ -9,11 +9,11 @@ use crate::linalg::JointMatrix;
 use crate::model::Model;
 use crate::spatial::{Iso, RigidInertia};
 
-/// Fills `ws.mass_matrix` with M(q) and returns a copy.
-pub fn crba(model: &Model, ws: &mut Workspace, q: &[f64]) -> JointMatrix {
+/// Fills `ws.mass_matrix` with M(q) and returns it.
+pub fn crba<'w>(model: &Model, ws: &'w mut Workspace, q: &[f64]) -> &'w JointMatrix {
     update_transforms(model, ws, q, false);
     crba_pass(model, ws);
-    ws.mass_matrix
+    &ws.mass_matrix
 }
 
 /// A composite rigid body in a body frame: mass, first mass moment `h = m c`, and rotational
@@ -32,6 +32,7 @@ impl Composite {
         inertia_about_origin: DMat3::ZERO,
     };
 
+    #[inline(always)]
     fn of(b: &RigidInertia) -> Self {
         Self {
             mass_kg: b.mass_kg,
@@ -42,6 +43,7 @@ impl Composite {
 
     /// Expressed in the parent frame through `parent_from_child = (R, p)`:
     /// `I' = R I R^T + (2 h'.p + m |p|^2) 1 - (h' p^T + p h'^T + m p p^T)` with `h' = R h`.
+    #[inline(always)]
     fn in_parent(&self, x: &Iso) -> Self {
         let (r, p) = (x.rotation, x.translation);
         let m = self.mass_kg;
@@ -61,6 +63,7 @@ impl Composite {
         }
     }
 
+    #[inline(always)]
     fn plus(&self, o: &Self) -> Self {
         Self {
             mass_kg: self.mass_kg + o.mass_kg,
@@ -70,34 +73,102 @@ impl Composite {
     }
 }
 
-/// CRBA on the transforms already in `ws`.
+/// CRBA on the transforms in `ws`. Composite inertias accumulate from the leaves to the root
+/// over the parent array; column `b` is `F = Ic_b S_b` carried up the chain of `b`'s ancestors,
+/// each ancestor `a` giving `M[coord_b][coord_a] = S_a^T F` times both coupling multipliers
+/// (`M = G^T M_body G`). A serial chain without couplings writes every entry once; a tree or a
+/// coupled model clears the matrix and accumulates.
 pub(crate) fn crba_pass(model: &Model, ws: &mut Workspace) {
+    if model.serial {
+        crba_chain(model, ws);
+    } else {
+        crba_tree(model, ws);
+    }
+}
+
+/// `F = Ic S` for a joint: spatial force of the composite body moving with unit joint rate.
+#[inline(always)]
+fn unit_motion_force(prismatic: bool, s: DVec3, c: &Composite) -> (DVec3, DVec3) {
+    if prismatic {
+        (s * c.mass_kg, c.first_moment.cross(s))
+    } else {
+        (s.cross(c.first_moment), c.inertia_about_origin * s)
+    }
+}
+
+/// `S^T F`: the part of a spatial force the joint feels.
+#[inline(always)]
+fn along(prismatic: bool, s: DVec3, force: DVec3, moment: DVec3) -> f64 {
+    if prismatic { s.dot(force) } else { s.dot(moment) }
+}
+
+/// A chain without couplings: body i is coordinate i, its parent i - 1; every entry of M is
+/// written once.
+fn crba_chain(model: &Model, ws: &mut Workspace) {
     let n = model.dof();
-    // Composite inertias, tip to base, each in its own body frame.
+    let m = &mut ws.mass_matrix;
+    m.set_dim(n);
+    if n == 0 {
+        return;
+    }
     ws.composite[n - 1] = Composite::of(&model.bodies[n - 1]);
     for i in (0..n - 1).rev() {
         let child = ws.composite[i + 1].in_parent(&ws.parent_from_body[i + 1]);
         ws.composite[i] = Composite::of(&model.bodies[i]).plus(&child);
     }
-    let m = &mut ws.mass_matrix;
-    // Every entry of the n x n block is written below.
-    m.set_dim(n);
     for i in 0..n {
-        let ci = &ws.composite[i];
-        let s = model.joints[i].axis;
-        // Momentum of composite i turning at unit rate about its axis (which passes through the
-        // frame origin): moment about the origin I_o s, linear s x h.
-        let mut moment = ci.inertia_about_origin * s;
-        let mut force = s.cross(ci.first_moment);
-        m.set(i, i, s.dot(moment) + model.armature[i]);
+        let ti = &model.tree[i];
+        let (mut force, mut moment) = unit_motion_force(ti.prismatic, ti.axis, &ws.composite[i]);
+        m.set(i, i, along(ti.prismatic, ti.axis, force, moment) + model.armature[i]);
         for j in (0..i).rev() {
             let x = &ws.parent_from_body[j + 1];
             force = x.rotation * force;
             moment = x.rotation * moment + x.translation.cross(force);
-            let v = model.joints[j].axis.dot(moment);
+            let tj = &model.tree[j];
+            let v = along(tj.prismatic, tj.axis, force, moment);
             m.set(i, j, v);
             m.set(j, i, v);
         }
+    }
+}
+
+/// A tree or a coupled model: composites accumulate over the parent array; column `b` is
+/// carried up `b`'s ancestors, each ancestor `a` adding `S_a^T F` times both coupling
+/// multipliers at (coord_b, coord_a) and its mirror (`M = G^T M_body G`).
+fn crba_tree(model: &Model, ws: &mut Workspace) {
+    let n = model.dof();
+    let nb = model.body_count();
+    for b in 0..nb {
+        ws.composite[b] = Composite::of(&model.bodies[b]);
+    }
+    for b in (0..nb).rev() {
+        if let Some(p) = model.tree[b].parent {
+            let child = ws.composite[b].in_parent(&ws.parent_from_body[b]);
+            ws.composite[p] = ws.composite[p].plus(&child);
+        }
+    }
+    let m = &mut ws.mass_matrix;
+    m.set_dim(n);
+    m.clear();
+    for b in 0..nb {
+        let tb = &model.tree[b];
+        let (mut force, mut moment) = unit_motion_force(tb.prismatic, tb.axis, &ws.composite[b]);
+        let diag = along(tb.prismatic, tb.axis, force, moment);
+        m.add(tb.coord, tb.coord, tb.multiplier * tb.multiplier * diag);
+        let mut j = b;
+        while let Some(a) = model.tree[j].parent {
+            let x = &ws.parent_from_body[j];
+            force = x.rotation * force;
+            moment = x.rotation * moment + x.translation.cross(force);
+            let ta = &model.tree[a];
+            let w = tb.multiplier * ta.multiplier * along(ta.prismatic, ta.axis, force, moment);
+            m.add(tb.coord, ta.coord, w);
+            m.add(ta.coord, tb.coord, w);
+            j = a;
+        }
+    }
+    for c in 0..n {
+        m.add(c, c, model.armature[c]);
     }
 }
 
@@ -114,7 +185,7 @@ mod tests {
         let model = puma(false);
         let mut ws = Workspace::new(&model);
         for s in random_states(&model, 100, 13) {
-            let m = crba(&model, &mut ws, &s.q);
+            let m = crba(&model, &mut ws, &s.q).clone();
             forward_kinematics(&model, &mut ws, &s.q);
             let mut expect = [[0.0; 6]; 6];
             for k in 0..6 {
@@ -148,7 +219,7 @@ mod tests {
                 // Link 6's own Izz is 4e-5 kg m^2; the rotors add at least 0.17 to every joint.
                 let floor = if rotor { 0.1 } else { 1e-5 };
                 assert!(eig[0] > floor, "smallest eigenvalue {}", eig[0]);
-                let mut l = m;
+                let mut l = m.clone();
                 assert!(l.cholesky_in_place().is_ok());
             }
         }

@@ -14,13 +14,27 @@ pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
 /// algorithm combining RNEA and CRBA pays for them once.
 #[inline]
 pub(crate) fn update_transforms(model: &Model, ws: &mut Workspace, q: &[f64], world: bool) {
-    let mut world_from_parent = Iso::IDENTITY;
-    for i in 0..model.dof() {
-        let parent_from_body = model.parent_from_body(i, q[i]);
-        ws.parent_from_body[i] = parent_from_body;
+    if model.serial {
+        // A chain: the parent's world pose carried in registers.
+        let mut world_from_parent = Iso::IDENTITY;
+        for i in 0..model.dof() {
+            let parent_from_body = model.parent_from_body(i, q[i]);
+            ws.parent_from_body[i] = parent_from_body;
+            if world {
+                world_from_parent = world_from_parent.mul(&parent_from_body);
+                ws.world_from_body[i] = world_from_parent;
+            }
+        }
+        return;
+    }
+    for b in 0..model.body_count() {
+        let parent_from_body = model.parent_from_body(b, model.body_q(b, q));
+        ws.parent_from_body[b] = parent_from_body;
         if world {
-            world_from_parent = world_from_parent.mul(&parent_from_body);
-            ws.world_from_body[i] = world_from_parent;
+            ws.world_from_body[b] = match model.tree[b].parent {
+                Some(p) => ws.world_from_body[p].mul(&parent_from_body),
+                None => parent_from_body,
+            };
         }
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::dynamics::crba::crba_pass;
 use crate::dynamics::fk::update_transforms;
-use crate::dynamics::rnea::rnea_pass;
+use crate::dynamics::rnea::rnea_pass_in_place;
 use crate::dynamics::{ExternalForce, Workspace};
 use crate::error::DynamicsError;
 use crate::linalg::{JointArray, MAX_DOF};
@@ -34,14 +34,25 @@ pub fn forward_dynamics_from_transforms(
     tau: &[f64],
     ext: &[ExternalForce],
 ) -> Result<JointArray, DynamicsError> {
+    forward_dynamics_in_place(model, ws, qd, tau, ext)?;
+    Ok(ws.qdd)
+}
+
+/// [`forward_dynamics_from_transforms`] that leaves the accelerations in `ws.qdd` only (no
+/// copy of the joint array: the physics loop reads them there).
+pub fn forward_dynamics_in_place(
+    model: &Model,
+    ws: &mut Workspace,
+    qd: &[f64],
+    tau: &[f64],
+    ext: &[ExternalForce],
+) -> Result<(), DynamicsError> {
     let n = model.dof();
-    let bias = rnea_pass(model, ws, qd, &[0.0; MAX_DOF], ext, model.gravity_world);
-    let mut qdd = [0.0; MAX_DOF];
+    rnea_pass_in_place(model, ws, qd, &ZERO_QDD, ext, model.gravity_world);
     for i in 0..n {
-        qdd[i] = tau[i] - bias[i];
+        ws.qdd[i] = tau[i] - ws.tau[i];
     }
     crba_pass(model, ws);
-    // Cholesky reads only the lower triangle.
     ws.cholesky.copy_lower_from(&ws.mass_matrix);
     ws.cholesky
         .cholesky_in_place()
@@ -49,16 +60,18 @@ pub fn forward_dynamics_from_transforms(
             index: e.index,
             value: e.value,
         })?;
-    ws.cholesky.cholesky_solve_in_place(&mut qdd[..n]);
-    if let Some(joint) = qdd[..n].iter().position(|a| !a.is_finite()) {
+    ws.cholesky.cholesky_solve_in_place(&mut ws.qdd[..n]);
+    if let Some(joint) = ws.qdd[..n].iter().position(|a| !a.is_finite()) {
         return Err(DynamicsError::NonFiniteAcceleration {
             joint,
-            value: qdd[joint],
+            value: ws.qdd[joint],
         });
     }
-    ws.qdd = qdd;
-    Ok(qdd)
+    Ok(())
 }
+
+/// The bias pass's joint accelerations.
+static ZERO_QDD: JointArray = [0.0; MAX_DOF];
 
 #[cfg(test)]
 mod tests {

@@ -28,37 +28,59 @@ impl FrameJacobian {
     }
 }
 
-/// Jacobian of `point_in_body` on `body`, after [`crate::dynamics::forward_kinematics`].
+/// Jacobian of `point_in_body` on `body`, after [`crate::dynamics::forward_kinematics`]: the
+/// bodies from `body` to the root contribute to their coordinates' columns (times the coupling
+/// multiplier); a prismatic joint moves the point along its axis without turning it.
 pub fn frame_jacobian(model: &Model, ws: &Workspace, body: usize, point_in_body: DVec3) -> FrameJacobian {
     let mut jac = FrameJacobian {
         linear: [DVec3::ZERO; MAX_DOF],
         angular: [DVec3::ZERO; MAX_DOF],
     };
+    if body >= model.body_count() {
+        return jac;
+    }
     let p = ws.world_from_body[body].transform_point(point_in_body);
-    for j in 0..=body.min(model.dof().saturating_sub(1)) {
+    let mut k = Some(body);
+    while let Some(j) = k {
+        let tj = &model.tree[j];
         let x = &ws.world_from_body[j];
-        let z = x.rotation * model.joints[j].axis;
-        jac.angular[j] = z;
-        jac.linear[j] = z.cross(p - x.translation);
+        let z = x.rotation * tj.axis * tj.multiplier;
+        if tj.prismatic {
+            jac.linear[tj.coord] += z;
+        } else {
+            jac.angular[tj.coord] += z;
+            jac.linear[tj.coord] += z.cross(p - x.translation);
+        }
+        k = tj.parent;
     }
     jac
 }
 
 /// Linear velocity of the world point `point_world` moving with `body` at joint rates `qd`,
-/// after [`crate::dynamics::forward_kinematics`]: `sum_j z_j x (p - o_j) qd_j` (the Jacobian's
-/// product without building it, for the physics loop).
+/// after [`crate::dynamics::forward_kinematics`]: `sum_j z_j x (p - o_j) qd_j` over the body's
+/// ancestors (the Jacobian's product without building it, for the physics loop).
 #[inline]
 pub fn point_velocity(model: &Model, ws: &Workspace, body: usize, point_world: DVec3, qd: &[f64]) -> DVec3 {
     let mut v = DVec3::ZERO;
-    for j in 0..=body.min(model.dof().saturating_sub(1)) {
+    let mut k = if body < model.body_count() { Some(body) } else { None };
+    while let Some(j) = k {
+        let tj = &model.tree[j];
         let x = &ws.world_from_body[j];
-        v += (x.rotation * model.joints[j].axis).cross(point_world - x.translation) * qd[j];
+        let z = x.rotation * tj.axis;
+        let rate = tj.multiplier * qd[tj.coord];
+        v += if tj.prismatic {
+            z * rate
+        } else {
+            z.cross(point_world - x.translation) * rate
+        };
+        k = tj.parent;
     }
     v
 }
 
 /// `J_dot * q_dot` of `point_in_body` on `body` (linear, angular; world axes): the point's
-/// classical acceleration when `qdd = 0` and gravity is off. Computes its own kinematics.
+/// classical acceleration when `qdd = 0` and gravity is off. Computes its own kinematics for
+/// bodies `0..=body` (the ancestors have smaller indices; siblings' results are unused).
 pub fn frame_jdot_qdot(
     model: &Model,
     ws: &mut Workspace,
@@ -67,27 +89,34 @@ pub fn frame_jdot_qdot(
     body: usize,
     point_in_body: DVec3,
 ) -> (DVec3, DVec3) {
-    let mut omega_p = DVec3::ZERO;
-    let mut domega_p = DVec3::ZERO;
-    let mut acc_p = DVec3::ZERO;
-    let mut world_from = crate::spatial::Iso::IDENTITY;
-    for i in 0..=body {
-        let x = model.parent_from_body(i, q[i]);
-        world_from = world_from.mul(&x);
-        ws.world_from_body[i] = world_from;
-        let s = model.joints[i].axis;
+    for b in 0..=body.min(model.body_count().saturating_sub(1)) {
+        let tj = &model.tree[b];
+        let x = model.parent_from_body(b, model.body_q(b, q));
+        let (world_from_p, omega_p, domega_p, acc_p) = match tj.parent {
+            Some(p) => (ws.world_from_body[p], ws.omega[p], ws.domega[p], ws.acc[p]),
+            None => (crate::spatial::Iso::IDENTITY, DVec3::ZERO, DVec3::ZERO, DVec3::ZERO),
+        };
+        ws.world_from_body[b] = world_from_p.mul(&x);
+        let s = tj.axis;
+        let qd_b = tj.multiplier * qd[tj.coord];
         let (r, p) = (x.rotation, x.translation);
         let omega_in = r.mul_transpose_vec3(omega_p);
-        let omega = omega_in + s * qd[i];
-        let domega = r.mul_transpose_vec3(domega_p) + omega_in.cross(s * qd[i]);
-        let acc = r.mul_transpose_vec3(acc_p + domega_p.cross(p) + omega_p.cross(omega_p.cross(p)));
-        omega_p = omega;
-        domega_p = domega;
-        acc_p = acc;
+        let acc_in = r.mul_transpose_vec3(acc_p + domega_p.cross(p) + omega_p.cross(omega_p.cross(p)));
+        if tj.prismatic {
+            ws.omega[b] = omega_in;
+            ws.domega[b] = r.mul_transpose_vec3(domega_p);
+            ws.acc[b] = acc_in + 2.0 * omega_in.cross(s * qd_b);
+        } else {
+            ws.omega[b] = omega_in + s * qd_b;
+            ws.domega[b] = r.mul_transpose_vec3(domega_p) + omega_in.cross(s * qd_b);
+            ws.acc[b] = acc_in;
+        }
     }
     let c = point_in_body;
-    let a = acc_p + domega_p.cross(c) + omega_p.cross(omega_p.cross(c));
-    (world_from.rotation * a, world_from.rotation * domega_p)
+    let (omega, domega, acc) = (ws.omega[body], ws.domega[body], ws.acc[body]);
+    let a = acc + domega.cross(c) + omega.cross(omega.cross(c));
+    let rot = ws.world_from_body[body].rotation;
+    (rot * a, rot * domega)
 }
 
 #[cfg(test)]

@@ -15,7 +15,7 @@ mod workspace;
 
 pub use crba::crba;
 pub use fk::{forward_kinematics, link_pose};
-pub use forward_dynamics::{forward_dynamics, forward_dynamics_from_transforms};
+pub use forward_dynamics::{forward_dynamics, forward_dynamics_from_transforms, forward_dynamics_in_place};
 pub use gravity::gravity_torque;
 pub use jacobian::{FrameJacobian, frame_jacobian, frame_jdot_qdot, point_velocity};
 pub use rnea::rnea;
@@ -23,3 +23,5 @@ pub use workspace::{ExternalForce, Workspace};
 
 #[cfg(test)]
 pub(crate) mod test_support;
+#[cfg(test)]
+mod tree_tests;

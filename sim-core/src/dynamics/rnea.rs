@@ -38,7 +38,7 @@ pub(crate) fn rnea_with_gravity(
 }
 
 /// RNEA on the transforms already in `ws` (from [`update_transforms`]; with world poses when
-/// `ext` is not empty).
+/// `ext` is not empty). Leaves the torques in `ws.tau` and returns a copy.
 pub(crate) fn rnea_pass(
     model: &Model,
     ws: &mut Workspace,
@@ -47,33 +47,23 @@ pub(crate) fn rnea_pass(
     ext: &[ExternalForce],
     gravity_world: DVec3,
 ) -> JointArray {
-    let n = model.dof();
-    // The base frame is the world frame; a fixed base "accelerates" upward to stand for gravity.
-    let mut omega_p = DVec3::ZERO;
-    let mut domega_p = DVec3::ZERO;
-    let mut acc_p = -gravity_world;
-    for i in 0..n {
-        let x = ws.parent_from_body[i];
-        let s = model.joints[i].axis;
-        let r = x.rotation;
-        let p = x.translation;
-        let omega_in = r.mul_transpose_vec3(omega_p);
-        let omega = omega_in + s * qd[i];
-        let domega = r.mul_transpose_vec3(domega_p) + s * qdd[i] + omega_in.cross(s * qd[i]);
-        let acc = r.mul_transpose_vec3(acc_p + domega_p.cross(p) + omega_p.cross(omega_p.cross(p)));
-        let body = &model.bodies[i];
-        let c = body.com;
-        let acc_com = acc + domega.cross(c) + omega.cross(omega.cross(c));
-        let f = acc_com * body.mass_kg;
-        let ic = body.inertia_about_com;
-        ws.force[i] = f;
-        ws.moment[i] = ic * domega + omega.cross(ic * omega) + c.cross(f);
-        ws.omega[i] = omega;
-        ws.domega[i] = domega;
-        ws.acc[i] = acc;
-        omega_p = omega;
-        domega_p = domega;
-        acc_p = acc;
+    rnea_pass_in_place(model, ws, qd, qdd, ext, gravity_world);
+    ws.tau
+}
+
+/// [`rnea_pass`] without the copy: the torques are in `ws.tau`.
+pub(crate) fn rnea_pass_in_place(
+    model: &Model,
+    ws: &mut Workspace,
+    qd: &[f64],
+    qdd: &[f64],
+    ext: &[ExternalForce],
+    gravity_world: DVec3,
+) {
+    if model.serial {
+        forward_chain(model, ws, qd, qdd, gravity_world);
+    } else {
+        forward_tree(model, ws, qd, qdd, gravity_world);
     }
     for e in ext {
         let b = e.body;
@@ -83,20 +73,113 @@ pub(crate) fn rnea_pass(
         ws.force[b] -= f;
         ws.moment[b] -= m + e.point_in_body.cross(f);
     }
-    let mut tau = [0.0; crate::linalg::MAX_DOF];
-    for i in (0..n).rev() {
-        let f = ws.force[i];
-        let m = ws.moment[i];
-        tau[i] = model.joints[i].axis.dot(m) + model.armature[i] * qdd[i];
-        if i > 0 {
-            let x = ws.parent_from_body[i];
+    let n = model.dof();
+    let tau = &mut ws.tau;
+    if model.serial {
+        // A chain: body i is coordinate i, its parent body i - 1.
+        for i in (0..n).rev() {
+            let tj = &model.tree[i];
+            let f = ws.force[i];
+            let m = ws.moment[i];
+            let along = if tj.prismatic { tj.axis.dot(f) } else { tj.axis.dot(m) };
+            tau[i] = along + model.armature[i] * qdd[i];
+            if i > 0 {
+                let x = ws.parent_from_body[i];
+                let f_p = x.rotation * f;
+                ws.force[i - 1] += f_p;
+                ws.moment[i - 1] += x.rotation * m + x.translation.cross(f_p);
+            }
+        }
+        return;
+    }
+    // A tree: a body's joint torque lands on its coordinate times the coupling multiplier
+    // (tau = G^T tau_body); forces go back to the parent.
+    for c in 0..n {
+        tau[c] = model.armature[c] * qdd[c];
+    }
+    for b in (0..model.body_count()).rev() {
+        let tj = &model.tree[b];
+        let f = ws.force[b];
+        let m = ws.moment[b];
+        let along = if tj.prismatic { tj.axis.dot(f) } else { tj.axis.dot(m) };
+        tau[tj.coord] += tj.multiplier * along;
+        if let Some(p) = tj.parent {
+            let x = ws.parent_from_body[b];
             let f_p = x.rotation * f;
-            ws.force[i - 1] += f_p;
-            ws.moment[i - 1] += x.rotation * m + x.translation.cross(f_p);
+            ws.force[p] += f_p;
+            ws.moment[p] += x.rotation * m + x.translation.cross(f_p);
         }
     }
-    ws.tau = tau;
-    tau
+}
+
+/// One body's motion from its parent's, and its inertial force and moment, body frame.
+#[inline(always)]
+fn body_motion(
+    model: &Model,
+    ws: &mut Workspace,
+    b: usize,
+    (omega_p, domega_p, acc_p): (DVec3, DVec3, DVec3),
+    qd_b: f64,
+    qdd_b: f64,
+) -> (DVec3, DVec3, DVec3) {
+    let tj = &model.tree[b];
+    let x = ws.parent_from_body[b];
+    let s = tj.axis;
+    let r = x.rotation;
+    let p = x.translation;
+    let omega_in = r.mul_transpose_vec3(omega_p);
+    let acc_in = r.mul_transpose_vec3(acc_p + domega_p.cross(p) + omega_p.cross(omega_p.cross(p)));
+    let (omega, domega, acc) = if tj.prismatic {
+        (
+            omega_in,
+            r.mul_transpose_vec3(domega_p),
+            acc_in + s * qdd_b + 2.0 * omega_in.cross(s * qd_b),
+        )
+    } else {
+        let omega = omega_in + s * qd_b;
+        let domega = r.mul_transpose_vec3(domega_p) + s * qdd_b + omega_in.cross(s * qd_b);
+        (omega, domega, acc_in)
+    };
+    let body = &model.bodies[b];
+    let c = body.com;
+    let acc_com = acc + domega.cross(c) + omega.cross(omega.cross(c));
+    let f = acc_com * body.mass_kg;
+    let ic = body.inertia_about_com;
+    ws.force[b] = f;
+    ws.moment[b] = ic * domega + omega.cross(ic * omega) + c.cross(f);
+    (omega, domega, acc)
+}
+
+/// The forward pass down a chain, the parent's motion carried in registers.
+fn forward_chain(model: &Model, ws: &mut Workspace, qd: &[f64], qdd: &[f64], gravity_world: DVec3) {
+    // The base frame is the world frame; a fixed base "accelerates" upward to stand for gravity.
+    let mut parent = (DVec3::ZERO, DVec3::ZERO, -gravity_world);
+    for i in 0..model.dof() {
+        parent = body_motion(model, ws, i, parent, qd[i], qdd[i]);
+    }
+}
+
+/// The forward pass over a tree: each body's motion from its parent's (the base for a root
+/// body), with the coupling multipliers.
+fn forward_tree(model: &Model, ws: &mut Workspace, qd: &[f64], qdd: &[f64], gravity_world: DVec3) {
+    for b in 0..model.body_count() {
+        let tj = &model.tree[b];
+        let parent = match tj.parent {
+            Some(p) => (ws.omega[p], ws.domega[p], ws.acc[p]),
+            None => (DVec3::ZERO, DVec3::ZERO, -gravity_world),
+        };
+        let (omega, domega, acc) = body_motion(
+            model,
+            ws,
+            b,
+            parent,
+            tj.multiplier * qd[tj.coord],
+            tj.multiplier * qdd[tj.coord],
+        );
+        ws.omega[b] = omega;
+        ws.domega[b] = domega;
+        ws.acc[b] = acc;
+    }
 }
 
 #[cfg(test)]
@@ -161,7 +244,7 @@ mod tests {
             let tau = rnea(&model, &mut ws, &s.q, &[0.0; 6], &[0.0; 6], &[]);
             forward_kinematics(&model, &mut ws, &s.q);
             for i in 0..6 {
-                let axis = ws.world_from_body[i].rotation * model.joints[i].axis;
+                let axis = ws.world_from_body[i].rotation * model.tree[i].axis;
                 let origin = ws.world_from_body[i].translation;
                 let mut moment = DVec3::ZERO;
                 for k in i..6 {

@@ -52,7 +52,7 @@ pub(crate) fn random_states(model: &Model, count: usize, seed: u64) -> Vec<State
             };
             for i in 0..model.dof() {
                 let j = &model.joints[i];
-                s.q[i] = j.lower_rad + (j.upper_rad - j.lower_rad) * rng.next_f64();
+                s.q[i] = j.lower + (j.upper - j.lower) * rng.next_f64();
                 s.qd[i] = 4.0 * rng.next_f64() - 2.0;
                 s.qdd[i] = 10.0 * rng.next_f64() - 5.0;
             }

@@ -20,20 +20,23 @@ pub struct ExternalForce {
     pub moment_world: DVec3,
 }
 
-/// Scratch state for one model.
+/// Scratch state for one model: per-body arrays sized to the model's bodies, joint-space
+/// vectors and matrices sized to its coordinates.
 #[derive(Clone, Debug)]
 pub struct Workspace {
     pub(crate) dof: usize,
     /// `parent_from_body` of the last pass.
-    pub(crate) parent_from_body: [Iso; MAX_DOF],
+    pub(crate) parent_from_body: Vec<Iso>,
     /// `world_from_body` after [`crate::dynamics::forward_kinematics`].
-    pub world_from_body: [Iso; MAX_DOF],
-    pub(crate) omega: [DVec3; MAX_DOF],
-    pub(crate) domega: [DVec3; MAX_DOF],
-    pub(crate) acc: [DVec3; MAX_DOF],
-    pub(crate) force: [DVec3; MAX_DOF],
-    pub(crate) moment: [DVec3; MAX_DOF],
-    pub(crate) composite: [crate::dynamics::crba::Composite; MAX_DOF],
+    pub world_from_body: Vec<Iso>,
+    pub(crate) omega: Vec<DVec3>,
+    pub(crate) domega: Vec<DVec3>,
+    pub(crate) acc: Vec<DVec3>,
+    pub(crate) force: Vec<DVec3>,
+    pub(crate) moment: Vec<DVec3>,
+    pub(crate) composite: Vec<crate::dynamics::crba::Composite>,
+    /// Subtree mass per body (gravity torque).
+    pub(crate) subtree_mass: Vec<f64>,
     /// Joint torques of the last [`crate::dynamics::rnea`] or gravity call.
     pub tau: JointArray,
     /// Joint accelerations of the last [`crate::dynamics::forward_dynamics`] call.
@@ -44,19 +47,21 @@ pub struct Workspace {
 }
 
 impl Workspace {
-    /// A workspace sized for `model`.
+    /// A workspace sized for `model` (the only allocation: the algorithms reuse it).
     pub fn new(model: &Model) -> Self {
         let n = model.dof();
+        let nb = model.body_count();
         Self {
             dof: n,
-            parent_from_body: [Iso::IDENTITY; MAX_DOF],
-            world_from_body: [Iso::IDENTITY; MAX_DOF],
-            omega: [DVec3::ZERO; MAX_DOF],
-            domega: [DVec3::ZERO; MAX_DOF],
-            acc: [DVec3::ZERO; MAX_DOF],
-            force: [DVec3::ZERO; MAX_DOF],
-            moment: [DVec3::ZERO; MAX_DOF],
-            composite: [crate::dynamics::crba::Composite::ZERO; MAX_DOF],
+            parent_from_body: vec![Iso::IDENTITY; nb],
+            world_from_body: vec![Iso::IDENTITY; nb],
+            omega: vec![DVec3::ZERO; nb],
+            domega: vec![DVec3::ZERO; nb],
+            acc: vec![DVec3::ZERO; nb],
+            force: vec![DVec3::ZERO; nb],
+            moment: vec![DVec3::ZERO; nb],
+            composite: vec![crate::dynamics::crba::Composite::ZERO; nb],
+            subtree_mass: vec![0.0; nb],
             tau: [0.0; MAX_DOF],
             qdd: [0.0; MAX_DOF],
             mass_matrix: JointMatrix::zeros(n),

@@ -57,6 +57,11 @@ pub struct Scenario {
 pub struct RobotSpec {
     /// URDF path relative to the scenario file, or `builtin:puma560` for the embedded PUMA.
     pub urdf: String,
+    /// Where ROS packages named by the URDF's `package://NAME/...` mesh URIs are, relative to
+    /// the scenario file (tried before ROS_PACKAGE_PATH, AMENT_PREFIX_PATH and the folders
+    /// above the URDF).
+    #[serde(default)]
+    pub package_paths: BTreeMap<String, String>,
     /// Joints held at fixed angles, rad (the paper's three-link arm locks joints 4-6).
     #[serde(default)]
     pub locked_joints: BTreeMap<String, f64>,

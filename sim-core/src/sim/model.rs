@@ -171,7 +171,13 @@ fn build_robot(loaded: &LoadedScenario) -> Result<(Model, Plant), ScenarioError>
     let desc = if s.robot.urdf == "builtin:puma560" {
         crate::urdf::load_urdf_str(crate::puma560::URDF_TEXT, "builtin:puma560")
     } else {
-        crate::urdf::load_urdf_file(&loaded.base_dir.join(&s.robot.urdf))
+        let package_paths = s
+            .robot
+            .package_paths
+            .iter()
+            .map(|(name, dir)| (name.clone(), loaded.base_dir.join(dir)))
+            .collect();
+        crate::urdf::load_urdf_file_with(&loaded.base_dir.join(&s.robot.urdf), package_paths)
     }
     .map_err(|e| model_error(loaded, "robot.urdf", e))?;
     let options = ModelOptions {
@@ -270,12 +276,12 @@ fn initial_pose(loaded: &LoadedScenario, nominal: &Model, tool: &ToolMount) -> R
         }
     };
     for (i, j) in nominal.joints.iter().enumerate() {
-        if q0[i] < j.lower_rad || q0[i] > j.upper_rad {
+        if q0[i] < j.lower || q0[i] > j.upper {
             return Err(loaded.invalid(
                 "robot.initial_q_rad",
                 format!(
                     "joint '{}' starts at {:.4} rad, outside its limits [{:.4}, {:.4}]",
-                    j.name, q0[i], j.lower_rad, j.upper_rad
+                    j.name, q0[i], j.lower, j.upper
                 ),
             ));
         }
@@ -296,19 +302,29 @@ fn build_environment(
         s.robot.tool_radius_m,
         "environment",
     )?;
-    let reach = nominal
-        .joints
-        .iter()
-        .skip(1)
-        .map(|j| j.parent_from_joint.translation.length())
-        .sum::<f64>()
-        + tool.ball_centre_in_body.length();
-    check_reachable(
-        &surface,
-        nominal.joints[0].parent_from_joint.translation,
-        reach,
-        "environment.placement",
-    )?;
+    // Reach: the link offsets on the path from the tool to the base, plus each prismatic
+    // joint's longest stroke; measured from the first moving joint on that path.
+    let mut reach = tool.ball_centre_in_body.length();
+    let mut shoulder = DVec3::ZERO;
+    let mut k = Some(tool.body);
+    while let Some(b) = k {
+        let tj = &nominal.tree[b];
+        let stroke = if tj.prismatic {
+            let j = &nominal.joints[tj.coord];
+            (tj.multiplier * j.lower + tj.offset)
+                .abs()
+                .max((tj.multiplier * j.upper + tj.offset).abs())
+        } else {
+            0.0
+        };
+        reach += stroke;
+        match tj.parent {
+            Some(_) => reach += tj.parent_from_joint.translation.length(),
+            None => shoulder = tj.parent_from_joint.translation,
+        }
+        k = tj.parent;
+    }
+    check_reachable(&surface, shoulder, reach, "environment.placement")?;
     Environment::new(
         surface,
         s.environment.contact.clone(),

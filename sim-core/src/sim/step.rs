@@ -193,10 +193,10 @@ fn check_divergence(data: &SimData, model: &SimModel) -> Result<(), SimError> {
     }
     for (i, j) in joints.iter().enumerate() {
         let q = data.state.q[i];
-        if q < j.lower_rad || q > j.upper_rad {
+        if q < j.lower || q > j.upper {
             return Err(stop(format!(
                 "joint '{}' reached {q:.4} rad, beyond its limits [{:.4}, {:.4}]",
-                j.name, j.lower_rad, j.upper_rad
+                j.name, j.lower, j.upper
             )));
         }
     }

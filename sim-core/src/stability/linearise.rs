@@ -41,16 +41,15 @@ pub fn linearise(
     let n = model.dof();
     let u = force_axis;
     let mut ws = Workspace::new(model);
-    let d = crba(model, &mut ws, &q[..n]);
+    let d = crba(model, &mut ws, &q[..n]).clone();
     let alpha_bound = tde_alpha_bound(&d);
     forward_kinematics(model, &mut ws, &q[..n]);
     let jac = frame_jacobian(model, &ws, tool.body, tool.ball_centre_in_body);
-    let jm = task_space.task_jacobian(&jac);
     let mut jt_u = [0.0; MAX_DOF];
     for i in 0..n {
         jt_u[i] = jac.linear[i].dot(u);
     }
-    let mut l = d;
+    let mut l = d.clone();
     let effective_inertia_kg = if l.cholesky_in_place().is_ok() {
         let mut y = jt_u;
         l.cholesky_solve_in_place(&mut y[..n]);
@@ -60,19 +59,27 @@ pub fn linearise(
     };
     let mut jinv_u = [0.0; MAX_DOF];
     jinv_u[..3].copy_from_slice(&u.to_array());
-    let task_inverse_norm2 = if jm.solve_in_place(&mut jinv_u[..n]).is_some() {
-        jinv_u[..n].iter().map(|v| v * v).sum::<f64>()
-    } else {
-        f64::NAN
+    let task_inverse_norm2 = match task_space.solve(&jac, n, &jinv_u) {
+        Some(x) => {
+            jinv_u = x;
+            jinv_u[..n].iter().map(|v| v * v).sum::<f64>()
+        }
+        None => f64::NAN,
     };
     // Friction linearised about the path motion: joints whose path speed lies inside the
     // Coulomb ramp feel its slope as viscous damping.
     let mut qd_path = [0.0; MAX_DOF];
     qd_path[..3].copy_from_slice(&path_velocity_world.to_array());
-    let joint_speed_known = jm.solve_in_place(&mut qd_path[..n]).is_some();
-    if !joint_speed_known {
-        qd_path = [0.0; MAX_DOF];
-    }
+    let joint_speed_known = match task_space.solve(&jac, n, &qd_path) {
+        Some(x) => {
+            qd_path = x;
+            true
+        }
+        None => {
+            qd_path = [0.0; MAX_DOF];
+            false
+        }
+    };
     let smoothing = plant.friction_smoothing_rad_per_s;
     let friction_damping_n_s_per_m = (0..n)
         .map(|j| {
@@ -134,7 +141,7 @@ mod tests {
         let lin = linearise(&plant, TaskSpace::Pose6, &tool, &q, u, DVec3::ZERO);
         // Lambda = (J D^-1 J^T)^-1 for the square 6x6 J: Lambda = J^-T D J^-1; u^T Lambda^-1 u.
         let mut ws = Workspace::new(&model);
-        let d = crba(&model, &mut ws, &q);
+        let d = crba(&model, &mut ws, &q).clone();
         forward_kinematics(&model, &mut ws, &q);
         let jac = frame_jacobian(&model, &ws, 5, tool.ball_centre_in_body);
         let jm = TaskSpace::Pose6.task_jacobian(&jac);
@@ -142,7 +149,7 @@ mod tests {
         for c in 0..6 {
             let mut e = [0.0; 6];
             e[c] = 1.0;
-            let mut l = d;
+            let mut l = d.clone();
             l.cholesky_in_place().unwrap();
             l.cholesky_solve_in_place(&mut e);
             d_inv_cols[c] = e;

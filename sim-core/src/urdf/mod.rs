@@ -18,7 +18,7 @@ use std::path::Path;
 
 use glam::{DMat3, DVec3};
 
-use crate::description::{Drive, JointDesc, JointKind, LinkDesc, RobotDescription, Shape, Visual};
+use crate::description::{Drive, JointDesc, JointKind, JointType, LinkDesc, Mimic, RobotDescription, Shape, Visual};
 use crate::error::ModelError;
 use crate::linalg::JointMatrix;
 use crate::spatial::{Iso, RigidInertia};
@@ -29,19 +29,36 @@ pub const EXTENSION_NAMESPACE: &str = "urn:forcelab:urdf-extensions:1";
 /// Relative tolerance for the inertia checks (positive semi-definite, triangle inequality).
 const INERTIA_TOLERANCE: f64 = 1e-9;
 
-/// Reads and validates a URDF file.
+mod resolve;
+
+pub use resolve::ResolveOptions;
+
+/// Reads and validates a URDF file; mesh URIs resolve from its folder and the ROS variables.
 pub fn load_urdf_file(path: &Path) -> Result<RobotDescription, ModelError> {
+    load_urdf_file_with(path, Vec::new())
+}
+
+/// [`load_urdf_file`] with the user's `NAME=DIR` package folders tried first.
+pub fn load_urdf_file_with(
+    path: &Path,
+    package_paths: Vec<(String, std::path::PathBuf)>,
+) -> Result<RobotDescription, ModelError> {
     let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    load_urdf_str(&text, &path.display().to_string())
+    load_urdf_str_with(
+        &text,
+        &path.display().to_string(),
+        &ResolveOptions::for_file(path, package_paths),
+    )
 }
 
 struct Ctx<'a> {
     source_name: &'a str,
     text: &'a str,
     doc: &'a roxmltree::Document<'a>,
+    resolve: &'a ResolveOptions,
 }
 
 impl Ctx<'_> {
@@ -71,8 +88,23 @@ impl Ctx<'_> {
     }
 }
 
-/// Validates a URDF held in memory; `source_name` names it in messages.
+/// Validates a URDF held in memory; `source_name` names it in messages. Relative mesh paths
+/// resolve from the current folder.
 pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, ModelError> {
+    let resolve = ResolveOptions {
+        ros_package_path: std::env::var("ROS_PACKAGE_PATH").ok(),
+        ament_prefix_path: std::env::var("AMENT_PREFIX_PATH").ok(),
+        ..ResolveOptions::default()
+    };
+    load_urdf_str_with(text, source_name, &resolve)
+}
+
+/// Validates a URDF held in memory, resolving mesh URIs with `resolve`.
+pub fn load_urdf_str_with(
+    text: &str,
+    source_name: &str,
+    resolve: &ResolveOptions,
+) -> Result<RobotDescription, ModelError> {
     let doc = roxmltree::Document::parse(text).map_err(|e| ModelError::Xml {
         source_name: source_name.to_string(),
         message: e.to_string(),
@@ -81,6 +113,7 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
         source_name,
         text,
         doc: &doc,
+        resolve,
     };
     let root = doc.root_element();
     if root.tag_name().name() != "robot" {
@@ -132,11 +165,25 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
         };
         let line = ctx.line(node);
         let inertia = read_inertial(&ctx, link, node, line)?;
+        let visual_lines: Vec<u32> = node
+            .children()
+            .filter(|c| c.has_tag_name("visual"))
+            .map(|c| ctx.line(c))
+            .collect();
         let visuals = link
             .visual
             .iter()
             .enumerate()
-            .map(|(k, v)| read_visual(&ctx, link, k, v, &materials, line))
+            .map(|(k, v)| {
+                read_visual(
+                    &ctx,
+                    link,
+                    k,
+                    v,
+                    &materials,
+                    visual_lines.get(k).copied().unwrap_or(line),
+                )
+            })
             .collect::<Result<Vec<_>, _>>()?;
         link_index.insert(link.name.as_str(), links.len());
         links.push(LinkDesc {
@@ -190,9 +237,11 @@ pub fn load_urdf_str(text: &str, source_name: &str) -> Result<RobotDescription, 
             parent,
             child,
             parent_from_joint: Iso::from_xyz_rpy(*joint.origin.xyz, *joint.origin.rpy),
+            mimic: None,
             line,
         });
     }
+    resolve_mimics(&ctx, &robot, &mut joints)?;
 
     let root_link = find_root(&ctx, root, &links, &joints, &parent_of)?;
 
@@ -249,8 +298,10 @@ fn read_inertial(
     ))
 }
 
-/// Visual `k` of a link: a box, cylinder or sphere with positive dimensions, and its colour
-/// (the visual's own material, else the robot's material of that name, else grey).
+/// Visual `k` of a link: a box, cylinder or sphere with positive dimensions, or a mesh file
+/// whose URI resolves (see [`resolve`]), and its colour (the visual's own material, else the
+/// robot's material of that name, else grey; a mesh keeps its own colours unless the URDF
+/// gives one).
 fn read_visual(
     ctx: &Ctx<'_>,
     link: &urdf_rs::Link,
@@ -267,11 +318,36 @@ fn read_visual(
             length_m: *length,
         },
         urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius_m: *radius },
+        urdf_rs::Geometry::Mesh { filename, scale } => {
+            let path = ctx.resolve.resolve(filename).map_err(|tried| {
+                let list: Vec<String> = tried.iter().map(|p| format!("  {}", p.display())).collect();
+                ctx.invalid(
+                    line,
+                    format!(
+                        "link '{}', visual '{name}': mesh '{filename}' not found; tried:\n{}\n(give the package's folder with --package-path NAME=DIR, or set ROS_PACKAGE_PATH / AMENT_PREFIX_PATH)",
+                        link.name,
+                        if list.is_empty() { "  (nothing: the URI names no package)".to_string() } else { list.join("\n") }
+                    ),
+                )
+            })?;
+            let mesh = crate::mesh_file::load_mesh_file(&path).map_err(|e| {
+                ctx.invalid(
+                    line,
+                    format!("link '{}', visual '{name}': mesh '{filename}': {e}", link.name),
+                )
+            })?;
+            Shape::Mesh {
+                uri: filename.clone(),
+                path,
+                scale: scale.map_or([1.0; 3], |s| *s),
+                mesh,
+            }
+        }
         other => {
             return Err(ctx.invalid(
                 line,
                 format!(
-                    "link '{}', visual '{name}': geometry {} is not supported; use box, cylinder or sphere",
+                    "link '{}', visual '{name}': geometry {} is not supported; use box, cylinder, sphere or mesh",
                     link.name,
                     geometry_kind(other)
                 ),
@@ -282,81 +358,132 @@ fn read_visual(
         Shape::Box { size_m } => size_m.iter().all(|s| s.is_finite() && *s > 0.0),
         Shape::Cylinder { radius_m, length_m } => *radius_m > 0.0 && *length_m > 0.0,
         Shape::Sphere { radius_m } => *radius_m > 0.0,
+        Shape::Mesh { scale, .. } => scale.iter().all(|s| s.is_finite() && *s != 0.0),
     };
     if !dims_ok {
         return Err(ctx.invalid(
             line,
-            format!("link '{}', visual '{name}': dimensions must be positive", link.name),
+            format!(
+                "link '{}', visual '{name}': dimensions must be positive (a mesh's scale finite and non-zero)",
+                link.name
+            ),
         ));
     }
-    let rgba = v
-        .material
-        .as_ref()
-        .and_then(|m| {
-            m.color
-                .as_ref()
-                .map(|c| rgba_f32(&c.rgba))
-                .or_else(|| materials.get(m.name.as_str()).copied())
-        })
-        .unwrap_or([0.6, 0.6, 0.6, 1.0]);
+    let urdf_rgba = v.material.as_ref().and_then(|m| {
+        m.color
+            .as_ref()
+            .map(|c| rgba_f32(&c.rgba))
+            .or_else(|| materials.get(m.name.as_str()).copied())
+    });
     Ok(Visual {
         name,
         link_from_visual: Iso::from_xyz_rpy(*v.origin.xyz, *v.origin.rpy),
         shape,
-        rgba,
+        rgba: urdf_rgba.unwrap_or([0.6, 0.6, 0.6, 1.0]),
+        rgba_from_urdf: urdf_rgba.is_some(),
     })
 }
 
-/// A joint's kind: fixed, or revolute (continuous: without limits) with a unit axis.
+/// A joint's kind: fixed, or revolute / continuous / prismatic with a unit axis and limits
+/// (continuous: infinite ones). Floating and planar joints are refused: ForceLab simulates
+/// fixed-base arms.
 fn read_joint_kind(
     ctx: &Ctx<'_>,
     joint: &urdf_rs::Joint,
     node: roxmltree::Node<'_, '_>,
     line: u32,
 ) -> Result<JointKind, ModelError> {
-    Ok(match joint.joint_type {
-        urdf_rs::JointType::Fixed => JointKind::Fixed,
-        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
-            let axis = DVec3::from_array(*joint.axis.xyz);
-            if !axis.is_finite() || axis.length() < 1e-9 {
-                return Err(ctx.invalid(
-                    line,
-                    format!("joint '{}': axis {axis} is not a non-zero finite vector", joint.name),
-                ));
-            }
-            let (lower_rad, upper_rad) = if joint.joint_type == urdf_rs::JointType::Continuous {
-                (f64::NEG_INFINITY, f64::INFINITY)
-            } else {
-                let Some(limit) = node.children().find(|c| c.has_tag_name("limit")) else {
-                    return Err(ctx.invalid(
-                        line,
-                        format!("revolute joint '{}' has no <limit>; give lower and upper in radians (or use type=\"continuous\")", joint.name),
-                    ));
-                };
-                let what = format!("revolute joint '{}' <limit>", joint.name);
-                let lower = ctx.attr_f64(limit, "lower", &what)?;
-                let upper = ctx.attr_f64(limit, "upper", &what)?;
-                if lower >= upper {
-                    return Err(ctx.invalid(line, format!("{what}: lower {lower} must be below upper {upper}")));
-                }
-                (lower, upper)
-            };
-            JointKind::Revolute {
-                axis: axis.normalize(),
-                lower_rad,
-                upper_rad,
-            }
-        }
+    let joint_type = match joint.joint_type {
+        urdf_rs::JointType::Fixed => return Ok(JointKind::Fixed),
+        urdf_rs::JointType::Revolute => JointType::Revolute,
+        urdf_rs::JointType::Continuous => JointType::Continuous,
+        urdf_rs::JointType::Prismatic => JointType::Prismatic,
         ref other => {
             return Err(ctx.invalid(
                 line,
                 format!(
-                    "joint '{}' has type {other:?}; ForceLab supports revolute, continuous and fixed joints",
-                    joint.name
+                    "joint '{}' has type {}; ForceLab simulates fixed-base arms, whose joints are revolute, continuous, prismatic or fixed (a mobile or floating base is not supported: make the arm's base link the root)",
+                    joint.name,
+                    format!("{other:?}").to_lowercase()
                 ),
             ));
         }
+    };
+    // URDF's default axis is (1, 0, 0) when <axis> is absent; urdf-rs fills that in.
+    let axis = DVec3::from_array(*joint.axis.xyz);
+    if !axis.is_finite() || axis.length() < 1e-9 {
+        return Err(ctx.invalid(
+            line,
+            format!("joint '{}': axis {axis} is not a non-zero finite vector", joint.name),
+        ));
+    }
+    let (lower, upper) = if joint_type == JointType::Continuous {
+        (f64::NEG_INFINITY, f64::INFINITY)
+    } else {
+        let type_name = joint_type.as_str();
+        let unit = joint_type.unit();
+        let Some(limit) = node.children().find(|c| c.has_tag_name("limit")) else {
+            let hint = if joint_type == JointType::Revolute {
+                " (or use type=\"continuous\")"
+            } else {
+                ""
+            };
+            return Err(ctx.invalid(
+                line,
+                format!(
+                    "{type_name} joint '{}' has no <limit>; give lower and upper in {unit}{hint}",
+                    joint.name
+                ),
+            ));
+        };
+        let what = format!("{type_name} joint '{}' <limit>", joint.name);
+        let lower = ctx.attr_f64(limit, "lower", &what)?;
+        let upper = ctx.attr_f64(limit, "upper", &what)?;
+        if lower >= upper {
+            return Err(ctx.invalid(line, format!("{what}: lower {lower} must be below upper {upper}")));
+        }
+        (lower, upper)
+    };
+    Ok(JointKind::Moving {
+        joint_type,
+        axis: axis.normalize(),
+        lower,
+        upper,
     })
+}
+
+/// The `<mimic>` couplings: each names an existing moving joint that does not itself follow
+/// another (chains of mimics are refused: no common description uses them) and is not the
+/// joint itself; multiplier and offset are finite.
+fn resolve_mimics(ctx: &Ctx<'_>, robot: &urdf_rs::Robot, joints: &mut [JointDesc]) -> Result<(), ModelError> {
+    for (j, joint) in robot.joints.iter().enumerate() {
+        let Some(m) = &joint.mimic else { continue };
+        let line = joints[j].line;
+        let what = format!("joint '{}' <mimic joint=\"{}\">", joint.name, m.joint);
+        if !joints[j].kind.is_moving() {
+            return Err(ctx.invalid(line, format!("{what}: a fixed joint cannot mimic another")));
+        }
+        let Some(leader) = joints.iter().position(|o| o.name == m.joint) else {
+            return Err(ctx.invalid(line, format!("{what}: no joint of that name")));
+        };
+        if leader == j || !joints[leader].kind.is_moving() || robot.joints[leader].mimic.is_some() {
+            return Err(ctx.invalid(
+                line,
+                format!("{what}: the leader must be another moving joint that does not mimic one itself"),
+            ));
+        }
+        let multiplier = m.multiplier.unwrap_or(1.0);
+        let offset = m.offset.unwrap_or(0.0);
+        if !multiplier.is_finite() || !offset.is_finite() {
+            return Err(ctx.invalid(line, format!("{what}: multiplier and offset must be finite numbers")));
+        }
+        joints[j].mimic = Some(Mimic {
+            leader,
+            multiplier,
+            offset,
+        });
+    }
+    Ok(())
 }
 
 /// The tree's shape: exactly one root link, and every link reachable from it (else the joints
@@ -508,7 +635,7 @@ fn check_inertials(
     triangle_exemptions: &[(String, String)],
 ) -> Result<(), ModelError> {
     for (l, link) in links.iter().enumerate() {
-        let moving = parent_of[l].is_some_and(|j| matches!(joints[j].kind, JointKind::Revolute { .. }));
+        let moving = parent_of[l].is_some_and(|j| joints[j].kind.is_moving());
         match link.inertia {
             None if moving => {
                 let jname = parent_of[l].map_or("", |j| joints[j].name.as_str());

@@ -154,16 +154,174 @@ fn rejects_cycles_and_several_roots() {
 }
 
 #[test]
-fn rejects_unsupported_joint_types() {
-    let msg = err_of(&GOOD.replace(r#"name="elbow" type="revolute""#, r#"name="elbow" type="prismatic""#));
-    assert_mentions(
-        &msg,
-        &["joint 'elbow' has type Prismatic", "revolute, continuous and fixed"],
-    );
+fn rejects_floating_and_planar_joints_as_not_fixed_base() {
+    for kind in ["floating", "planar"] {
+        let msg = err_of(&GOOD.replace(
+            r#"name="elbow" type="revolute""#,
+            &format!(r#"name="elbow" type="{kind}""#),
+        ));
+        assert_mentions(
+            &msg,
+            &[
+                "bad.urdf:",
+                &format!("joint 'elbow' has type {kind}"),
+                "fixed-base arms",
+            ],
+        );
+    }
 }
 
 #[test]
-fn rejects_branching_moving_chains_when_building_a_model() {
+fn prismatic_and_continuous_joints_load_with_their_limits() {
+    let d = load_urdf_str(
+        &GOOD
+            .replace(r#"name="elbow" type="revolute""#, r#"name="elbow" type="prismatic""#)
+            .replace(
+                r#"name="shoulder" type="revolute""#,
+                r#"name="shoulder" type="continuous""#,
+            ),
+        "pc.urdf",
+    )
+    .unwrap();
+    let kind = |name: &str| d.joints[d.joint_index(name).unwrap()].kind;
+    assert!(
+        matches!(kind("shoulder"), JointKind::Moving { joint_type: JointType::Continuous, lower, upper, .. } if lower.is_infinite() && upper.is_infinite())
+    );
+    assert!(
+        matches!(kind("elbow"), JointKind::Moving { joint_type: JointType::Prismatic, lower, upper, .. } if lower == -2.0 && upper == 2.0)
+    );
+    let model = crate::Model::from_description(&d, &crate::ModelOptions::default()).unwrap();
+    assert!(model.tree[1].prismatic && !model.tree[0].prismatic);
+    // A prismatic joint without limits says what unit they are in.
+    let elbow_limit = r#"<axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="0" velocity="0"/>
+  </joint>
+  <joint name="tool_mount""#;
+    assert!(GOOD.contains(elbow_limit));
+    let no_limit = GOOD
+        .replace(r#"name="elbow" type="revolute""#, r#"name="elbow" type="prismatic""#)
+        .replace(
+            elbow_limit,
+            "<axis xyz=\"0 1 0\"/>\n  </joint>\n  <joint name=\"tool_mount\"",
+        );
+    assert_mentions(&err_of(&no_limit), &["prismatic joint 'elbow' has no <limit>", "in m"]);
+}
+
+#[test]
+fn mimic_joints_couple_to_an_existing_leader() {
+    let elbow_limit = r#"<limit lower="-2" upper="2" effort="0" velocity="0"/>
+  </joint>
+  <joint name="tool_mount""#;
+    let mimic = GOOD.replace(
+        elbow_limit,
+        &elbow_limit.replace(
+            "/>\n",
+            "/><mimic joint=\"shoulder\" multiplier=\"-0.5\" offset=\"0.1\"/>\n",
+        ),
+    );
+    assert_ne!(mimic, GOOD);
+    let d = load_urdf_str(&mimic, "mimic.urdf").unwrap();
+    let m = d.joints[d.joint_index("elbow").unwrap()].mimic.clone().unwrap();
+    assert_eq!(
+        (d.joints[m.leader].name.as_str(), m.multiplier, m.offset),
+        ("shoulder", -0.5, 0.1)
+    );
+    let model = crate::Model::from_description(&d, &crate::ModelOptions::default()).unwrap();
+    assert_eq!((model.dof(), model.body_count()), (1, 2));
+    assert_eq!(model.joints[0].followers, vec![("elbow".to_string(), -0.5, 0.1)]);
+    assert_eq!(
+        (model.tree[1].coord, model.tree[1].multiplier, model.tree[1].offset),
+        (0, -0.5, 0.1)
+    );
+    // Locking the leader locks the follower at multiplier * value + offset.
+    let opts = crate::ModelOptions {
+        locked_joints: vec![("shoulder".into(), 0.4)],
+        ..Default::default()
+    };
+    // Nothing moves then: every body is merged into the base.
+    let all_locked = crate::Model::from_description(&d, &opts).unwrap();
+    assert_eq!(all_locked.dof(), 0);
+    assert!(
+        all_locked
+            .locked_joints
+            .contains(&("elbow".to_string(), -0.5 * 0.4 + 0.1))
+    );
+    let bad = mimic.replace(r#"<mimic joint="shoulder""#, r#"<mimic joint="wrist""#);
+    assert_mentions(
+        &err_of(&bad),
+        &[
+            "bad.urdf:",
+            "joint 'elbow' <mimic joint=\"wrist\">",
+            "no joint of that name",
+        ],
+    );
+    let locked_follower = crate::ModelOptions {
+        locked_joints: vec![("elbow".into(), 0.0)],
+        ..Default::default()
+    };
+    let e = crate::Model::from_description(&d, &locked_follower)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("it mimics 'shoulder'"), "{e}");
+}
+
+#[test]
+fn mesh_visuals_resolve_or_name_every_place_tried() {
+    let text = GOOD.replace(
+        r#"<link name="tool"/>"#,
+        r#"<link name="tool"><visual><geometry><mesh filename="package://tool_pkg/meshes/tool.stl" scale="0.001 0.001 0.001"/></geometry></visual></link>"#,
+    );
+    let dir = std::env::temp_dir().join(format!("forcelab-urdf-mesh-{}", std::process::id()));
+    let opts = ResolveOptions {
+        base_dir: Some(dir.join("robot/urdf")),
+        ..ResolveOptions::default()
+    };
+    std::fs::create_dir_all(dir.join("robot/urdf")).unwrap();
+    let e = load_urdf_str_with(&text, "arm.urdf", &opts).unwrap_err().to_string();
+    assert_mentions(
+        &e,
+        &[
+            "arm.urdf:12:",
+            "link 'tool'",
+            "mesh 'package://tool_pkg/meshes/tool.stl' not found",
+            "tried:",
+            "tool_pkg/meshes/tool.stl",
+            "--package-path",
+        ],
+    );
+    std::fs::create_dir_all(dir.join("tool_pkg/meshes")).unwrap();
+    std::fs::write(dir.join("tool_pkg/meshes/tool.stl"), "solid t\nendsolid t\n").unwrap();
+    // Found but empty: the error names the line, the URI and the file.
+    let e = load_urdf_str_with(&text, "arm.urdf", &opts).unwrap_err().to_string();
+    assert_mentions(
+        &e,
+        &[
+            "arm.urdf:12:",
+            "mesh 'package://tool_pkg/meshes/tool.stl'",
+            "tool.stl: the file holds no triangles",
+        ],
+    );
+    std::fs::write(
+        dir.join("tool_pkg/meshes/tool.stl"),
+        "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid t\n",
+    )
+    .unwrap();
+    let d = load_urdf_str_with(&text, "arm.urdf", &opts).unwrap();
+    let tool = &d.links[d.link_index("tool").unwrap()];
+    match &tool.visuals[0].shape {
+        Shape::Mesh { path, scale, uri, mesh } => {
+            assert_eq!(mesh.triangle_count(), 1);
+            assert!(path.ends_with("tool_pkg/meshes/tool.stl"));
+            assert_eq!(*scale, [0.001; 3]);
+            assert!(uri.starts_with("package://"));
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(!tool.visuals[0].rgba_from_urdf);
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn branching_moving_chains_build_a_tree() {
     let branched = GOOD.replace(
         "<forcelab:drive",
         r#"<link name="side"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
@@ -171,25 +329,21 @@ fn rejects_branching_moving_chains_when_building_a_model() {
   <forcelab:drive"#,
     );
     let desc = load_urdf_str(&branched, "branch.urdf").unwrap();
-    let msg = crate::Model::from_description(&desc, &crate::ModelOptions::default())
-        .unwrap_err()
-        .to_string();
-    assert_mentions(
-        &msg,
-        &[
-            "branch.urdf:4",
-            "link 'upper' starts 2 moving branches",
-            "elbow",
-            "side_joint",
-            "serial chain",
-        ],
-    );
+    let model = crate::Model::from_description(&desc, &crate::ModelOptions::default()).unwrap();
+    // Depth-first in document order: elbow's branch first, then the side branch.
+    let names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ["shoulder", "elbow", "side_joint"]);
+    assert_eq!(model.tree[1].parent, Some(0));
+    assert_eq!(model.tree[2].parent, Some(0));
+    assert!(!model.is_serial_chain());
     // Locking one branch makes it serial again.
     let opts = crate::ModelOptions {
         locked_joints: vec![("side_joint".into(), 0.0)],
         ..Default::default()
     };
-    assert_eq!(crate::Model::from_description(&desc, &opts).unwrap().dof(), 2);
+    let serial = crate::Model::from_description(&desc, &opts).unwrap();
+    assert_eq!(serial.dof(), 2);
+    assert!(serial.is_serial_chain());
 }
 
 #[test]
@@ -205,13 +359,4 @@ fn rejects_malformed_xml_and_bad_extensions() {
     assert_mentions(&msg, &["forcelab:drive names joint 'knee'"]);
     let msg = err_of(&GOOD.replace("<forcelab:drive", "<forcelab:motor"));
     assert_mentions(&msg, &["unknown ForceLab extension element <forcelab:motor>"]);
-}
-
-#[test]
-fn rejects_mesh_visuals() {
-    let text = GOOD.replace(
-        r#"<link name="tool"/>"#,
-        r#"<link name="tool"><visual><geometry><mesh filename="tool.stl"/></geometry></visual></link>"#,
-    );
-    assert_mentions(&err_of(&text), &["link 'tool'", "geometry mesh is not supported"]);
 }

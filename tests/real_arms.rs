@@ -1,0 +1,302 @@
+//! Real robot description packages: Pinocchio's example-robot-data (installed from PyPI by
+//! `scripts/fetch-robots.sh` into a cache outside the clone, never vendored). Each arm loads
+//! with its meshes behind `package://` URIs, its dynamics agree across independent routes at
+//! random states, and `forcelab model render` draws it.
+//!
+//! `scripts/test-all.sh` (and so `.ci/run`) fetches the package and sets FORCELAB_ROBOTS_DIR and
+//! FORCELAB_REQUIRE_ROBOTS=1, so these tests fail there when the arms are missing. A plain
+//! `cargo test` without the variable tries the script once; when that cannot download, the
+//! tests say so on stderr and pass without checking anything.
+
+// Test code: an unwrap that fails is a test failure with a clear location.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::PathBuf;
+
+use forcelab_tests::{forcelab, repo_root, scratch_dir};
+use sim_core::dynamics::{Workspace, crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea};
+use sim_core::linalg::{JointArray, MAX_DOF};
+use sim_core::rng::SplitMix64;
+use sim_core::{Model, ModelOptions};
+
+/// One arm of the package: its URDF (relative to the package folder), the tool link, the
+/// moving joints it must have, and how many of them are coupled followers.
+pub struct Arm {
+    pub name: &'static str,
+    pub urdf: &'static str,
+    pub tool_link: &'static str,
+    pub dof: usize,
+}
+
+pub const ARMS: [Arm; 6] = [
+    Arm {
+        name: "panda",
+        urdf: "robots/panda_description/urdf/panda.urdf",
+        tool_link: "panda_hand",
+        // Seven arm joints and the fingers (finger_joint2 mimics finger_joint1).
+        dof: 8,
+    },
+    Arm {
+        name: "ur5",
+        urdf: "robots/ur_description/urdf/ur5_robot.urdf",
+        tool_link: "tool0",
+        dof: 6,
+    },
+    Arm {
+        name: "xarm7",
+        urdf: "robots/xarm_description/urdf/xarm7.urdf",
+        tool_link: "link7",
+        dof: 7,
+    },
+    Arm {
+        name: "kinova",
+        urdf: "robots/kinova_description/robots/kinova.urdf",
+        tool_link: "j2s6s200_end_effector",
+        dof: 6,
+    },
+    Arm {
+        name: "z1",
+        urdf: "robots/z1_description/urdf/z1.urdf",
+        tool_link: "link06",
+        dof: 7,
+    },
+    Arm {
+        name: "so101",
+        urdf: "robots/so_arm_description/urdf/so101.urdf",
+        tool_link: "gripper_link",
+        dof: 6,
+    },
+];
+
+/// The package folder (PREFIX/share/example-robot-data), or None when it cannot be had here.
+pub fn robots_dir() -> Option<PathBuf> {
+    static DIR: std::sync::OnceLock<Option<PathBuf>> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let required = std::env::var_os("FORCELAB_REQUIRE_ROBOTS").is_some_and(|v| v == "1");
+        if let Some(d) = std::env::var_os("FORCELAB_ROBOTS_DIR") {
+            let d = PathBuf::from(d);
+            assert!(
+                d.join("robots").is_dir(),
+                "FORCELAB_ROBOTS_DIR={} has no robots/ folder",
+                d.display()
+            );
+            return Some(d);
+        }
+        let out = std::process::Command::new(repo_root().join("scripts/fetch-robots.sh")).output();
+        match out {
+            Ok(o) if o.status.success() => Some(PathBuf::from(String::from_utf8_lossy(&o.stdout).trim())),
+            other => {
+                let why = match other {
+                    Ok(o) => String::from_utf8_lossy(&o.stderr).to_string(),
+                    Err(e) => e.to_string(),
+                };
+                assert!(
+                    !required,
+                    "FORCELAB_REQUIRE_ROBOTS=1 but scripts/fetch-robots.sh failed: {why}"
+                );
+                eprintln!("real_arms: example-robot-data is not available here, these tests check nothing: {why}");
+                None
+            }
+        }
+    })
+    .clone()
+}
+
+fn load(arm: &Arm) -> Model {
+    let dir = robots_dir().unwrap();
+    let desc = sim_core::urdf::load_urdf_file(&dir.join(arm.urdf)).unwrap_or_else(|e| panic!("{}: {e}", arm.name));
+    Model::from_description(&desc, &ModelOptions::default()).unwrap_or_else(|e| panic!("{}: {e}", arm.name))
+}
+
+fn random(model: &Model, rng: &mut SplitMix64, scale: f64) -> JointArray {
+    let mut v = [0.0; MAX_DOF];
+    for (i, j) in model.joints.iter().enumerate() {
+        v[i] = if scale == 0.0 {
+            let (lo, hi) = (j.lower.max(-3.0), j.upper.min(3.0));
+            lo + (hi - lo) * rng.next_f64()
+        } else {
+            scale * (2.0 * rng.next_f64() - 1.0)
+        };
+    }
+    v
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * 1.0_f64.max(a.abs()).max(b.abs())
+}
+
+#[test]
+fn every_arm_loads_with_its_meshes() {
+    if robots_dir().is_none() {
+        return;
+    }
+    for arm in &ARMS {
+        let model = load(arm);
+        assert_eq!(
+            model.dof(),
+            arm.dof,
+            "{}: joints {:?}",
+            arm.name,
+            model.joints.iter().map(|j| &j.name).collect::<Vec<_>>()
+        );
+        let meshes = model
+            .visuals
+            .iter()
+            .filter(|v| matches!(&v.visual.shape, sim_core::description::Shape::Mesh { mesh, .. } if mesh.triangle_count() > 0))
+            .count();
+        assert!(meshes >= arm.dof, "{}: {meshes} mesh visuals", arm.name);
+        let tool = model
+            .link(arm.tool_link)
+            .unwrap_or_else(|| panic!("{}: no link {}", arm.name, arm.tool_link));
+        assert!(tool.body.is_some(), "{}", arm.name);
+    }
+    // The Panda's second finger mimics the first: a body without a coordinate.
+    let panda = load(&ARMS[0]);
+    assert_eq!(panda.body_count(), panda.dof() + 1);
+    let finger = panda.joint_index("panda_finger_joint1").unwrap();
+    assert_eq!(panda.joints[finger].followers.len(), 1);
+}
+
+/// RNEA against CRBA + bias, forward dynamics against RNEA, and CRBA against the sum of the
+/// bodies' Jacobian quadratic forms, at 50 random states of each arm: to 1e-9 relative.
+#[test]
+fn every_arm_agrees_with_itself_across_independent_routes() {
+    if robots_dir().is_none() {
+        return;
+    }
+    for arm in &ARMS {
+        let model = load(arm);
+        let n = model.dof();
+        let mut ws = Workspace::new(&model);
+        let mut rng = SplitMix64::new(2026);
+        for k in 0..50 {
+            let q = random(&model, &mut rng, 0.0);
+            let qd = random(&model, &mut rng, 1.5);
+            let qdd = random(&model, &mut rng, 4.0);
+            let tau = rnea(&model, &mut ws, &q, &qd, &qdd, &[]);
+            let bias = rnea(&model, &mut ws, &q, &qd, &[0.0; MAX_DOF], &[]);
+            let m = crba(&model, &mut ws, &q).clone();
+            let mut mq = [0.0; MAX_DOF];
+            m.mul_vec(&qdd, &mut mq);
+            for i in 0..n {
+                assert!(
+                    close(tau[i], mq[i] + bias[i], 1e-9),
+                    "{} state {k} joint {i}: rnea {} vs crba {}",
+                    arm.name,
+                    tau[i],
+                    mq[i] + bias[i]
+                );
+            }
+            let back = forward_dynamics(&model, &mut ws, &q, &qd, &tau, &[]).unwrap();
+            for i in 0..n {
+                // Relative to the state's accelerations: a light finger makes M ill-conditioned.
+                assert!(
+                    (back[i] - qdd[i]).abs() < 1e-9 * 4.0 * 1e3,
+                    "{} state {k} joint {i}: fd {} vs {}",
+                    arm.name,
+                    back[i],
+                    qdd[i]
+                );
+            }
+            forward_kinematics(&model, &mut ws, &q);
+            let mut expect = vec![vec![0.0; n]; n];
+            for (b, body) in model.bodies.iter().enumerate() {
+                let j = frame_jacobian(&model, &ws, b, body.com);
+                let r = ws.world_from_body[b].rotation;
+                let iw = r * body.inertia_about_com * r.transpose();
+                for a in 0..n {
+                    for c in 0..n {
+                        expect[a][c] +=
+                            body.mass_kg * j.linear[a].dot(j.linear[c]) + j.angular[a].dot(iw * j.angular[c]);
+                    }
+                }
+            }
+            let scale = (0..n).map(|i| m.get(i, i)).fold(0.0_f64, f64::max);
+            for a in 0..n {
+                for c in 0..n {
+                    assert!(
+                        (m.get(a, c) - expect[a][c]).abs() < 1e-9 * scale,
+                        "{} M[{a}][{c}]",
+                        arm.name
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// `forcelab model inspect --json` lists the joints in the order of q with their types;
+/// `model render` draws each arm (a PNG in the scratch folder, mostly not background).
+#[test]
+fn the_cli_inspects_and_renders_every_arm() {
+    let Some(dir) = robots_dir() else { return };
+    let out = scratch_dir("real-arms");
+    for arm in &ARMS {
+        let urdf = dir.join(arm.urdf);
+        let urdf = urdf.to_str().unwrap();
+        let run = forcelab(&["model", "inspect", urdf, "--json"]);
+        assert!(run.success, "{}: {}", arm.name, run.stderr);
+        let v: serde_json::Value = serde_json::from_str(&run.stdout).unwrap();
+        let joints = v["joints"].as_array().unwrap();
+        assert_eq!(joints.len(), arm.dof, "{}", arm.name);
+        for j in joints {
+            let t = j["type"].as_str().unwrap();
+            assert!(
+                ["revolute", "continuous", "prismatic"].contains(&t),
+                "{}: {t}",
+                arm.name
+            );
+        }
+        let png = out.join(format!("{}.png", arm.name));
+        let run = forcelab(&[
+            "model",
+            "render",
+            urdf,
+            "--out",
+            png.to_str().unwrap(),
+            "--size",
+            "320x240",
+        ]);
+        assert!(run.success, "{}: {}", arm.name, run.stderr);
+        let image = image::open(&png).unwrap().to_rgba8();
+        let corner = *image.get_pixel(0, 0);
+        let differs = image
+            .pixels()
+            .filter(|p| p.0.iter().zip(corner.0).any(|(a, b)| a.abs_diff(b) > 24))
+            .count();
+        let fraction = differs as f64 / f64::from(image.width() * image.height());
+        assert!(
+            fraction > 0.03,
+            "{}: only {:.1} % of the render is not background",
+            arm.name,
+            100.0 * fraction
+        );
+    }
+    // The Panda's inspect names the mimic follower under its leader.
+    let panda = dir.join(ARMS[0].urdf);
+    let run = forcelab(&["model", "inspect", panda.to_str().unwrap()]);
+    assert!(run.stdout.contains("mimicked by panda_finger_joint2"), "{}", run.stdout);
+}
+
+/// A URI that resolves nowhere is an error naming the URDF line, the URI and the places tried;
+/// `--package-path` fixes it.
+#[test]
+fn a_moved_urdf_needs_its_package_path() {
+    let Some(dir) = robots_dir() else { return };
+    let out = scratch_dir("real-arms-moved");
+    let moved = out.join("ur5_robot.urdf");
+    std::fs::copy(dir.join(ARMS[1].urdf), &moved).unwrap();
+    let run = forcelab(&["model", "inspect", moved.to_str().unwrap()]);
+    assert!(!run.success);
+    for part in [
+        "ur5_robot.urdf:",
+        "package://example-robot-data/robots/ur_description/meshes",
+        "not found; tried:",
+        "--package-path",
+    ] {
+        assert!(run.stderr.contains(part), "{part:?} missing in {}", run.stderr);
+    }
+    let arg = format!("example-robot-data={}", dir.display());
+    let run = forcelab(&["model", "inspect", moved.to_str().unwrap(), "--package-path", &arg]);
+    assert!(run.success, "{}", run.stderr);
+}
