@@ -17,12 +17,13 @@ pub const MAX_DOF: usize = 32;
 /// A joint-space vector with room for [`MAX_DOF`] entries; only the first `n` are used.
 pub type JointArray = [f64; MAX_DOF];
 
-/// A square `n x n` joint-space matrix (`n <= MAX_DOF`), row-major with stride [`MAX_DOF`].
-/// Create it once and reuse it; nothing in the hot loop makes or copies one.
+/// A square `n x n` joint-space matrix (`n <= MAX_DOF`), row-major and packed (row stride `n`,
+/// so a 6 x 6 matrix occupies the first 288 bytes, as compact as a 6 x 6 array). Create it once
+/// and reuse it; nothing in the hot loop makes or copies one.
 #[derive(Clone, Debug)]
 pub struct JointMatrix {
     n: usize,
-    data: [[f64; MAX_DOF]; MAX_DOF],
+    data: [f64; MAX_DOF * MAX_DOF],
 }
 
 impl PartialEq for JointMatrix {
@@ -46,7 +47,7 @@ impl JointMatrix {
     pub fn zeros(n: usize) -> Self {
         Self {
             n: n.min(MAX_DOF),
-            data: [[0.0; MAX_DOF]; MAX_DOF],
+            data: [0.0; MAX_DOF * MAX_DOF],
         }
     }
 
@@ -55,25 +56,25 @@ impl JointMatrix {
         self.n
     }
 
-    /// Sets the dimension without clearing (for algorithms that then write every entry).
+    /// Sets the dimension without clearing (for algorithms that then write every entry; the
+    /// packing changes with `n`, so the old entries are scrambled).
     pub(crate) fn set_dim(&mut self, n: usize) {
         self.n = n.min(MAX_DOF);
     }
 
     /// Sets the `n x n` block to zero.
     pub fn clear(&mut self) {
-        for r in 0..self.n {
-            self.data[r][..self.n].fill(0.0);
-        }
+        self.data[..self.n * self.n].fill(0.0);
     }
 
     /// Copies the lower triangle (diagonal included) of `other`'s n x n block, and its size.
     pub(crate) fn copy_lower_from(&mut self, other: &Self) {
-        self.n = other.n;
+        let n = other.n;
+        self.n = n;
         // Element by element: for a few joints a slice copy would be a call to memmove per row.
-        for r in 0..other.n {
+        for r in 0..n {
             for c in 0..=r {
-                self.data[r][c] = other.data[r][c];
+                self.data[r * n + c] = other.data[r * n + c];
             }
         }
     }
@@ -81,25 +82,33 @@ impl JointMatrix {
     /// Entry (row, col).
     #[inline]
     pub fn get(&self, row: usize, col: usize) -> f64 {
-        self.data[row][col]
+        self.data[row * self.n + col]
     }
 
     /// Sets entry (row, col).
     #[inline]
     pub fn set(&mut self, row: usize, col: usize, value: f64) {
-        self.data[row][col] = value;
+        self.data[row * self.n + col] = value;
+    }
+
+    /// Sets entry (row, col) of a matrix whose dimension the caller knows is `n` (lets a
+    /// specialised loop index with a constant).
+    #[inline(always)]
+    pub(crate) fn set_known_dim(&mut self, n: usize, row: usize, col: usize, value: f64) {
+        debug_assert_eq!(n, self.n);
+        self.data[row * n + col] = value;
     }
 
     /// Adds to entry (row, col).
     #[inline]
     pub fn add(&mut self, row: usize, col: usize, value: f64) {
-        self.data[row][col] += value;
+        self.data[row * self.n + col] += value;
     }
 
     /// Row `r` as a slice.
     #[inline]
     pub fn row(&self, r: usize) -> &[f64] {
-        &self.data[r][..self.n]
+        &self.data[r * self.n..(r + 1) * self.n]
     }
 
     /// Rows as vectors (for printing and JSON).
@@ -111,7 +120,7 @@ impl JointMatrix {
     pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
         let n = self.n;
         for r in 0..n {
-            y[r] = (0..n).map(|c| self.data[r][c] * x[c]).sum();
+            y[r] = (0..n).map(|c| self.data[r * n + c] * x[c]).sum();
         }
     }
 
@@ -121,7 +130,7 @@ impl JointMatrix {
         let n = self.n;
         for r in 0..n {
             for c in 0..r {
-                worst = worst.max((self.data[r][c] - self.data[c][r]).abs());
+                worst = worst.max((self.data[r * n + c] - self.data[c * n + r]).abs());
             }
         }
         worst
@@ -130,47 +139,24 @@ impl JointMatrix {
     /// Cholesky factorisation `A = L L^T` of the symmetric matrix (only the lower triangle is
     /// read). On success `self` holds L in its lower triangle.
     pub fn cholesky_in_place(&mut self) -> Result<(), NotPositiveDefinite> {
-        let n = self.n;
-        for j in 0..n {
-            let mut d = self.data[j][j];
-            for k in 0..j {
-                d -= self.data[j][k] * self.data[j][k];
-            }
-            // `d > 0.0` is false for NaN too, so a NaN pivot fails here as well.
-            if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-                return Err(NotPositiveDefinite { index: j, value: d });
-            }
-            let l_jj = d.sqrt();
-            self.data[j][j] = l_jj;
-            let inv = 1.0 / l_jj;
-            for i in (j + 1)..n {
-                let mut s = self.data[i][j];
-                for k in 0..j {
-                    s -= self.data[i][k] * self.data[j][k];
-                }
-                self.data[i][j] = s * inv;
-            }
+        // The common sizes get a copy with n a constant (unrolled, no bounds checks); the
+        // arithmetic is the same in every copy.
+        match self.n {
+            3 => cholesky_impl(&mut self.data, 3),
+            6 => cholesky_impl(&mut self.data, 6),
+            7 => cholesky_impl(&mut self.data, 7),
+            n => cholesky_impl(&mut self.data, n),
         }
-        Ok(())
     }
 
     /// Solves `L L^T x = b` in place (`x` holds b on entry), with `self` a factor from
     /// [`Self::cholesky_in_place`].
     pub fn cholesky_solve_in_place(&self, x: &mut [f64]) {
-        let n = self.n;
-        for i in 0..n {
-            let mut s = x[i];
-            for k in 0..i {
-                s -= self.data[i][k] * x[k];
-            }
-            x[i] = s / self.data[i][i];
-        }
-        for i in (0..n).rev() {
-            let mut s = x[i];
-            for k in (i + 1)..n {
-                s -= self.data[k][i] * x[k];
-            }
-            x[i] = s / self.data[i][i];
+        match self.n {
+            3 => cholesky_solve_impl(&self.data, 3, x),
+            6 => cholesky_solve_impl(&self.data, 6, x),
+            7 => cholesky_solve_impl(&self.data, 7, x),
+            n => cholesky_solve_impl(&self.data, n, x),
         }
     }
 
@@ -186,26 +172,28 @@ impl JointMatrix {
     pub fn lu_solve_in_place(&mut self, x: &mut [f64]) -> Option<f64> {
         let n = self.n;
         let a = &mut self.data;
-        let scale = (0..n)
-            .flat_map(|r| (0..n).map(move |c| (r, c)))
-            .fold(0.0_f64, |m, (r, c)| m.max(a[r][c].abs()));
+        let scale = a[..n * n].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         if !(scale > 0.0 && scale.is_finite()) {
             return None;
         }
         let mut smallest = f64::INFINITY;
         for col in 0..n {
-            let pivot = (col..n).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
-            let p = a[pivot][col];
+            let pivot = (col..n).max_by(|&i, &j| a[i * n + col].abs().total_cmp(&a[j * n + col].abs()))?;
+            let p = a[pivot * n + col];
             if p.abs() <= 1e-14 * scale {
                 return None;
             }
             smallest = smallest.min(p.abs() / scale);
-            a.swap(col, pivot);
-            x.swap(col, pivot);
+            if pivot != col {
+                for c in 0..n {
+                    a.swap(col * n + c, pivot * n + c);
+                }
+                x.swap(col, pivot);
+            }
             for r in (col + 1)..n {
-                let f = a[r][col] / a[col][col];
+                let f = a[r * n + col] / a[col * n + col];
                 for c in col..n {
-                    a[r][c] -= f * a[col][c];
+                    a[r * n + c] -= f * a[col * n + c];
                 }
                 x[r] -= f * x[col];
             }
@@ -213,9 +201,9 @@ impl JointMatrix {
         for r in (0..n).rev() {
             let mut s = x[r];
             for c in (r + 1)..n {
-                s -= a[r][c] * x[c];
+                s -= a[r * n + c] * x[c];
             }
-            x[r] = s / a[r][r];
+            x[r] = s / a[r * n + r];
         }
         Some(smallest)
     }
@@ -229,7 +217,7 @@ impl JointMatrix {
             let mut off = 0.0;
             for p in 0..n {
                 for q in (p + 1)..n {
-                    off += a[p][q] * a[p][q];
+                    off += a[p * n + q] * a[p * n + q];
                 }
             }
             if off < 1e-30 {
@@ -237,32 +225,77 @@ impl JointMatrix {
             }
             for p in 0..n {
                 for q in (p + 1)..n {
-                    if a[p][q].abs() < 1e-300 {
+                    if a[p * n + q].abs() < 1e-300 {
                         continue;
                     }
-                    let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+                    let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * a[p * n + q]);
                     let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
                     let t = if theta == 0.0 { 1.0 } else { t };
                     let c = 1.0 / (t * t + 1.0).sqrt();
                     let s = t * c;
                     for k in 0..n {
-                        let akp = a[k][p];
-                        let akq = a[k][q];
-                        a[k][p] = c * akp - s * akq;
-                        a[k][q] = s * akp + c * akq;
+                        let akp = a[k * n + p];
+                        let akq = a[k * n + q];
+                        a[k * n + p] = c * akp - s * akq;
+                        a[k * n + q] = s * akp + c * akq;
                     }
                     for k in 0..n {
-                        let apk = a[p][k];
-                        let aqk = a[q][k];
-                        a[p][k] = c * apk - s * aqk;
-                        a[q][k] = s * apk + c * aqk;
+                        let apk = a[p * n + k];
+                        let aqk = a[q * n + k];
+                        a[p * n + k] = c * apk - s * aqk;
+                        a[q * n + k] = s * apk + c * aqk;
                     }
                 }
             }
         }
-        let mut eig: Vec<f64> = (0..n).map(|i| a[i][i]).collect();
+        let mut eig: Vec<f64> = (0..n).map(|i| a[i * n + i]).collect();
         eig.sort_by(f64::total_cmp);
         eig
+    }
+}
+
+/// [`JointMatrix::cholesky_in_place`] on packed `n x n` storage.
+#[inline(always)]
+fn cholesky_impl(data: &mut [f64; MAX_DOF * MAX_DOF], n: usize) -> Result<(), NotPositiveDefinite> {
+    for j in 0..n {
+        let mut d = data[j * n + j];
+        for k in 0..j {
+            d -= data[j * n + k] * data[j * n + k];
+        }
+        // `d > 0.0` is false for NaN too, so a NaN pivot fails here as well.
+        if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+            return Err(NotPositiveDefinite { index: j, value: d });
+        }
+        let l_jj = d.sqrt();
+        data[j * n + j] = l_jj;
+        let inv = 1.0 / l_jj;
+        for i in (j + 1)..n {
+            let mut s = data[i * n + j];
+            for k in 0..j {
+                s -= data[i * n + k] * data[j * n + k];
+            }
+            data[i * n + j] = s * inv;
+        }
+    }
+    Ok(())
+}
+
+/// [`JointMatrix::cholesky_solve_in_place`] on packed `n x n` storage.
+#[inline(always)]
+fn cholesky_solve_impl(data: &[f64; MAX_DOF * MAX_DOF], n: usize, x: &mut [f64]) {
+    for i in 0..n {
+        let mut s = x[i];
+        for k in 0..i {
+            s -= data[i * n + k] * x[k];
+        }
+        x[i] = s / data[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = x[i];
+        for k in (i + 1)..n {
+            s -= data[k * n + i] * x[k];
+        }
+        x[i] = s / data[i * n + i];
     }
 }
 

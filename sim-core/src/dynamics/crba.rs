@@ -80,7 +80,13 @@ impl Composite {
 /// coupled model clears the matrix and accumulates.
 pub(crate) fn crba_pass(model: &Model, ws: &mut Workspace) {
     if model.serial {
-        crba_chain(model, ws);
+        // The common chain lengths get a copy with n a constant (same arithmetic).
+        match model.dof() {
+            3 => crba_chain(model, ws, 3),
+            6 => crba_chain(model, ws, 6),
+            7 => crba_chain(model, ws, 7),
+            n => crba_chain(model, ws, n),
+        }
     } else {
         crba_tree(model, ws);
     }
@@ -104,30 +110,33 @@ fn along(prismatic: bool, s: DVec3, force: DVec3, moment: DVec3) -> f64 {
 
 /// A chain without couplings: body i is coordinate i, its parent i - 1; every entry of M is
 /// written once.
-fn crba_chain(model: &Model, ws: &mut Workspace) {
-    let n = model.dof();
+#[inline(always)]
+fn crba_chain(model: &Model, ws: &mut Workspace, n: usize) {
     let m = &mut ws.mass_matrix;
     m.set_dim(n);
     if n == 0 {
         return;
     }
-    ws.composite[n - 1] = Composite::of(&model.bodies[n - 1]);
+    let composite = &mut ws.composite[..n];
+    let x_parent = &ws.parent_from_body[..n];
+    let (tree, bodies) = (&model.tree[..n], &model.bodies[..n]);
+    composite[n - 1] = Composite::of(&bodies[n - 1]);
     for i in (0..n - 1).rev() {
-        let child = ws.composite[i + 1].in_parent(&ws.parent_from_body[i + 1]);
-        ws.composite[i] = Composite::of(&model.bodies[i]).plus(&child);
+        let child = composite[i + 1].in_parent(&x_parent[i + 1]);
+        composite[i] = Composite::of(&bodies[i]).plus(&child);
     }
     for i in 0..n {
-        let ti = &model.tree[i];
-        let (mut force, mut moment) = unit_motion_force(ti.prismatic, ti.axis, &ws.composite[i]);
-        m.set(i, i, along(ti.prismatic, ti.axis, force, moment) + model.armature[i]);
+        let ti = &tree[i];
+        let (mut force, mut moment) = unit_motion_force(ti.prismatic, ti.axis, &composite[i]);
+        m.set_known_dim(n, i, i, along(ti.prismatic, ti.axis, force, moment) + model.armature[i]);
         for j in (0..i).rev() {
-            let x = &ws.parent_from_body[j + 1];
+            let x = &x_parent[j + 1];
             force = x.rotation * force;
             moment = x.rotation * moment + x.translation.cross(force);
-            let tj = &model.tree[j];
+            let tj = &tree[j];
             let v = along(tj.prismatic, tj.axis, force, moment);
-            m.set(i, j, v);
-            m.set(j, i, v);
+            m.set_known_dim(n, i, j, v);
+            m.set_known_dim(n, j, i, v);
         }
     }
 }

@@ -15,15 +15,12 @@ pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
 #[inline]
 pub(crate) fn update_transforms(model: &Model, ws: &mut Workspace, q: &[f64], world: bool) {
     if model.serial {
-        // A chain: the parent's world pose carried in registers.
-        let mut world_from_parent = Iso::IDENTITY;
-        for i in 0..model.dof() {
-            let parent_from_body = model.parent_from_body(i, q[i]);
-            ws.parent_from_body[i] = parent_from_body;
-            if world {
-                world_from_parent = world_from_parent.mul(&parent_from_body);
-                ws.world_from_body[i] = world_from_parent;
-            }
+        // The common chain lengths get a copy with n a constant (same arithmetic).
+        match model.dof() {
+            3 => transforms_chain(model, ws, 3, q, world),
+            6 => transforms_chain(model, ws, 6, q, world),
+            7 => transforms_chain(model, ws, 7, q, world),
+            n => transforms_chain(model, ws, n, q, world),
         }
         return;
     }
@@ -35,6 +32,22 @@ pub(crate) fn update_transforms(model: &Model, ws: &mut Workspace, q: &[f64], wo
                 Some(p) => ws.world_from_body[p].mul(&parent_from_body),
                 None => parent_from_body,
             };
+        }
+    }
+}
+
+/// A chain: the parent's world pose carried in registers.
+#[inline(always)]
+fn transforms_chain(model: &Model, ws: &mut Workspace, n: usize, q: &[f64], world: bool) {
+    let parent_from = &mut ws.parent_from_body[..n];
+    let world_from = &mut ws.world_from_body[..n];
+    let mut world_from_parent = Iso::IDENTITY;
+    for i in 0..n {
+        let parent_from_body = model.parent_from_body(i, q[i]);
+        parent_from[i] = parent_from_body;
+        if world {
+            world_from_parent = world_from_parent.mul(&parent_from_body);
+            world_from[i] = world_from_parent;
         }
     }
 }

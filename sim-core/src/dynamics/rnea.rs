@@ -7,7 +7,8 @@ use glam::DVec3;
 use crate::dynamics::fk::update_transforms;
 use crate::dynamics::{ExternalForce, Workspace};
 use crate::linalg::JointArray;
-use crate::model::Model;
+use crate::model::{Model, TreeJoint};
+use crate::spatial::{Iso, RigidInertia};
 
 /// Inverse dynamics. Returns the joint torques (also left in `ws.tau`). After the call
 /// `ws.parent_from_body` holds the pose of the pass, and `ws.world_from_body` too when `ext`
@@ -61,7 +62,13 @@ pub(crate) fn rnea_pass_in_place(
     gravity_world: DVec3,
 ) {
     if model.serial {
-        forward_chain(model, ws, qd, qdd, gravity_world);
+        // The common chain lengths get a copy with n a constant (same arithmetic).
+        match model.dof() {
+            3 => forward_chain(model, ws, 3, qd, qdd, gravity_world),
+            6 => forward_chain(model, ws, 6, qd, qdd, gravity_world),
+            7 => forward_chain(model, ws, 7, qd, qdd, gravity_world),
+            n => forward_chain(model, ws, n, qd, qdd, gravity_world),
+        }
     } else {
         forward_tree(model, ws, qd, qdd, gravity_world);
     }
@@ -74,24 +81,16 @@ pub(crate) fn rnea_pass_in_place(
         ws.moment[b] -= m + e.point_in_body.cross(f);
     }
     let n = model.dof();
-    let tau = &mut ws.tau;
     if model.serial {
-        // A chain: body i is coordinate i, its parent body i - 1.
-        for i in (0..n).rev() {
-            let tj = &model.tree[i];
-            let f = ws.force[i];
-            let m = ws.moment[i];
-            let along = if tj.prismatic { tj.axis.dot(f) } else { tj.axis.dot(m) };
-            tau[i] = along + model.armature[i] * qdd[i];
-            if i > 0 {
-                let x = ws.parent_from_body[i];
-                let f_p = x.rotation * f;
-                ws.force[i - 1] += f_p;
-                ws.moment[i - 1] += x.rotation * m + x.translation.cross(f_p);
-            }
+        match n {
+            3 => backward_chain(model, ws, 3, qdd),
+            6 => backward_chain(model, ws, 6, qdd),
+            7 => backward_chain(model, ws, 7, qdd),
+            n => backward_chain(model, ws, n, qdd),
         }
         return;
     }
+    let tau = &mut ws.tau;
     // A tree: a body's joint torque lands on its coordinate times the coupling multiplier
     // (tau = G^T tau_body); forces go back to the parent.
     for c in 0..n {
@@ -112,18 +111,17 @@ pub(crate) fn rnea_pass_in_place(
     }
 }
 
-/// One body's motion from its parent's, and its inertial force and moment, body frame.
+/// One body's motion from its parent's, and its inertial force and moment, body frame:
+/// (omega, domega, acc, force, moment).
 #[inline(always)]
 fn body_motion(
-    model: &Model,
-    ws: &mut Workspace,
-    b: usize,
+    tj: &TreeJoint,
+    x: &Iso,
+    body: &RigidInertia,
     (omega_p, domega_p, acc_p): (DVec3, DVec3, DVec3),
     qd_b: f64,
     qdd_b: f64,
-) -> (DVec3, DVec3, DVec3) {
-    let tj = &model.tree[b];
-    let x = ws.parent_from_body[b];
+) -> (DVec3, DVec3, DVec3, DVec3, DVec3) {
     let s = tj.axis;
     let r = x.rotation;
     let p = x.translation;
@@ -140,22 +138,49 @@ fn body_motion(
         let domega = r.mul_transpose_vec3(domega_p) + s * qdd_b + omega_in.cross(s * qd_b);
         (omega, domega, acc_in)
     };
-    let body = &model.bodies[b];
     let c = body.com;
     let acc_com = acc + domega.cross(c) + omega.cross(omega.cross(c));
     let f = acc_com * body.mass_kg;
     let ic = body.inertia_about_com;
-    ws.force[b] = f;
-    ws.moment[b] = ic * domega + omega.cross(ic * omega) + c.cross(f);
-    (omega, domega, acc)
+    let moment = ic * domega + omega.cross(ic * omega) + c.cross(f);
+    (omega, domega, acc, f, moment)
 }
 
-/// The forward pass down a chain, the parent's motion carried in registers.
-fn forward_chain(model: &Model, ws: &mut Workspace, qd: &[f64], qdd: &[f64], gravity_world: DVec3) {
+/// The forward pass down a chain of `n` bodies, the parent's motion carried in registers.
+#[inline(always)]
+fn forward_chain(model: &Model, ws: &mut Workspace, n: usize, qd: &[f64], qdd: &[f64], gravity_world: DVec3) {
+    let (tree, bodies) = (&model.tree[..n], &model.bodies[..n]);
+    let x_parent = &ws.parent_from_body[..n];
+    let (force, moment) = (&mut ws.force[..n], &mut ws.moment[..n]);
+    let (qd, qdd) = (&qd[..n], &qdd[..n]);
     // The base frame is the world frame; a fixed base "accelerates" upward to stand for gravity.
     let mut parent = (DVec3::ZERO, DVec3::ZERO, -gravity_world);
-    for i in 0..model.dof() {
-        parent = body_motion(model, ws, i, parent, qd[i], qdd[i]);
+    for i in 0..n {
+        let (omega, domega, acc, f, m) = body_motion(&tree[i], &x_parent[i], &bodies[i], parent, qd[i], qdd[i]);
+        force[i] = f;
+        moment[i] = m;
+        parent = (omega, domega, acc);
+    }
+}
+
+/// The backward pass up a chain: body i is coordinate i, its parent body i - 1.
+#[inline(always)]
+fn backward_chain(model: &Model, ws: &mut Workspace, n: usize, qdd: &[f64]) {
+    let (force, moment) = (&mut ws.force[..n], &mut ws.moment[..n]);
+    let x_parent = &ws.parent_from_body[..n];
+    let (tree, armature, qdd, tau) = (&model.tree[..n], &model.armature[..n], &qdd[..n], &mut ws.tau[..n]);
+    for i in (0..n).rev() {
+        let tj = &tree[i];
+        let f = force[i];
+        let m = moment[i];
+        let along = if tj.prismatic { tj.axis.dot(f) } else { tj.axis.dot(m) };
+        tau[i] = along + armature[i] * qdd[i];
+        if i > 0 {
+            let x = x_parent[i];
+            let f_p = x.rotation * f;
+            force[i - 1] += f_p;
+            moment[i - 1] += x.rotation * m + x.translation.cross(f_p);
+        }
     }
 }
 
@@ -168,14 +193,16 @@ fn forward_tree(model: &Model, ws: &mut Workspace, qd: &[f64], qdd: &[f64], grav
             Some(p) => (ws.omega[p], ws.domega[p], ws.acc[p]),
             None => (DVec3::ZERO, DVec3::ZERO, -gravity_world),
         };
-        let (omega, domega, acc) = body_motion(
-            model,
-            ws,
-            b,
+        let (omega, domega, acc, f, m) = body_motion(
+            tj,
+            &ws.parent_from_body[b],
+            &model.bodies[b],
             parent,
             tj.multiplier * qd[tj.coord],
             tj.multiplier * qdd[tj.coord],
         );
+        ws.force[b] = f;
+        ws.moment[b] = m;
         ws.omega[b] = omega;
         ws.domega[b] = domega;
         ws.acc[b] = acc;
