@@ -1,6 +1,12 @@
 #!/usr/bin/env bash
-# All tests on a fresh machine: install what the build needs, then every test of the workspace.
+# All tests on a fresh machine: install what the build needs, fetch the real robot description
+# packages the any-arm tests load and Pinocchio, their independent reference (into a cache
+# outside the clone), then every test of the workspace.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
+FORCELAB_ROBOTS_DIR="$(scripts/fetch-robots.sh)"
+FORCELAB_PINOCCHIO_PYTHON="$(scripts/fetch-pinocchio.sh)"
+export FORCELAB_ROBOTS_DIR FORCELAB_PINOCCHIO_PYTHON
+export FORCELAB_REQUIRE_ROBOTS=1
 cargo test --workspace

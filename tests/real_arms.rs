@@ -102,6 +102,35 @@ pub fn robots_dir() -> Option<PathBuf> {
     .clone()
 }
 
+/// Pinocchio's python (FORCELAB_PINOCCHIO_PYTHON, else `scripts/fetch-pinocchio.sh`), or None
+/// when it cannot be had here (an error under FORCELAB_REQUIRE_ROBOTS=1).
+pub fn pinocchio_python() -> Option<PathBuf> {
+    static PY: std::sync::OnceLock<Option<PathBuf>> = std::sync::OnceLock::new();
+    PY.get_or_init(|| {
+        let required = std::env::var_os("FORCELAB_REQUIRE_ROBOTS").is_some_and(|v| v == "1");
+        if let Some(p) = std::env::var_os("FORCELAB_PINOCCHIO_PYTHON") {
+            return Some(PathBuf::from(p));
+        }
+        let out = std::process::Command::new(repo_root().join("scripts/fetch-pinocchio.sh")).output();
+        match out {
+            Ok(o) if o.status.success() => Some(PathBuf::from(String::from_utf8_lossy(&o.stdout).trim())),
+            other => {
+                let why = match other {
+                    Ok(o) => String::from_utf8_lossy(&o.stderr).to_string(),
+                    Err(e) => e.to_string(),
+                };
+                assert!(
+                    !required,
+                    "FORCELAB_REQUIRE_ROBOTS=1 but scripts/fetch-pinocchio.sh failed: {why}"
+                );
+                eprintln!("real_arms: Pinocchio is not available here, the comparison checks nothing: {why}");
+                None
+            }
+        }
+    })
+    .clone()
+}
+
 fn load(arm: &Arm) -> Model {
     let dir = robots_dir().unwrap();
     let desc = sim_core::urdf::load_urdf_file(&dir.join(arm.urdf)).unwrap_or_else(|e| panic!("{}: {e}", arm.name));
@@ -299,4 +328,86 @@ fn a_moved_urdf_needs_its_package_path() {
     let arg = format!("example-robot-data={}", dir.display());
     let run = forcelab(&["model", "inspect", moved.to_str().unwrap(), "--package-path", &arg]);
     assert!(run.success, "{}", run.stderr);
+}
+
+/// The independent implementation: Pinocchio (its own URDF parser, RNEA and CRBA) against
+/// `forcelab model dynamics --states` at 20 random states of every arm, to 1e-9 relative. The
+/// Panda's mimic finger is an independent joint in Pinocchio; the script maps it through G.
+#[test]
+fn every_arm_matches_pinocchio() {
+    let Some(dir) = robots_dir() else { return };
+    let Some(python) = pinocchio_python() else { return };
+    let out = scratch_dir("real-arms-pinocchio");
+    for arm in &ARMS {
+        let model = load(arm);
+        let urdf = dir.join(arm.urdf);
+        let urdf = urdf.to_str().unwrap();
+        let mut rng = SplitMix64::new(7);
+        let states: Vec<serde_json::Value> = (0..20)
+            .map(|_| {
+                let q = random(&model, &mut rng, 0.0);
+                let qd = random(&model, &mut rng, 1.5);
+                let qdd = random(&model, &mut rng, 4.0);
+                let n = model.dof();
+                serde_json::json!({"q": &q[..n], "qd": &qd[..n], "qdd": &qdd[..n]})
+            })
+            .collect();
+        let states_path = out.join(format!("{}-states.json", arm.name));
+        std::fs::write(&states_path, serde_json::to_string(&states).unwrap()).unwrap();
+        let inspect = forcelab(&["model", "inspect", urdf, "--json"]);
+        assert!(inspect.success, "{}", inspect.stderr);
+        let inspect_path = out.join(format!("{}-inspect.json", arm.name));
+        std::fs::write(&inspect_path, &inspect.stdout).unwrap();
+        let ours = forcelab(&["model", "dynamics", urdf, "--states", states_path.to_str().unwrap()]);
+        assert!(ours.success, "{}: {}", arm.name, ours.stderr);
+        let ours: serde_json::Value = serde_json::from_str(&ours.stdout).unwrap();
+        let reference = std::process::Command::new(&python)
+            .arg(repo_root().join("scripts/pinocchio_reference.py"))
+            .args([urdf, inspect_path.to_str().unwrap(), states_path.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            reference.status.success(),
+            "{}: {}",
+            arm.name,
+            String::from_utf8_lossy(&reference.stderr)
+        );
+        let theirs: serde_json::Value = serde_json::from_slice(&reference.stdout).unwrap();
+        let mut worst: f64 = 0.0;
+        for (k, (a, b)) in ours
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(theirs.as_array().unwrap())
+            .enumerate()
+        {
+            let tau_a = a["rigid_tau"].as_array().unwrap();
+            let tau_b = b["tau"].as_array().unwrap();
+            for (i, (x, y)) in tau_a.iter().zip(tau_b).enumerate() {
+                let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+                worst = worst.max((x - y).abs() / 1.0_f64.max(x.abs()).max(y.abs()));
+                assert!(
+                    close(x, y, 1e-9),
+                    "{} state {k} tau[{i}]: ForceLab {x} vs Pinocchio {y}",
+                    arm.name
+                );
+            }
+            let m_a = a["rigid_mass_matrix"].as_array().unwrap();
+            let m_b = b["mass_matrix"].as_array().unwrap();
+            for (r, (ra, rb)) in m_a.iter().zip(m_b).enumerate() {
+                for (c, (x, y)) in ra.as_array().unwrap().iter().zip(rb.as_array().unwrap()).enumerate() {
+                    let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+                    assert!(
+                        close(x, y, 1e-9),
+                        "{} state {k} M[{r}][{c}]: ForceLab {x} vs Pinocchio {y}",
+                        arm.name
+                    );
+                }
+            }
+        }
+        eprintln!(
+            "real_arms: {} agrees with Pinocchio, worst relative torque difference {worst:.1e}",
+            arm.name
+        );
+    }
 }
