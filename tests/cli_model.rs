@@ -195,3 +195,57 @@ fn energy_of_the_free_arm_is_reported() {
     let err: f64 = line.split_whitespace().nth(1).unwrap().parse().unwrap();
     assert!(err < 1e-6, "{err}");
 }
+
+/// `forcelab scenario new` on the shipped PUMA (no download needed): the written scenario loads,
+/// names the tool flange, and runs; a missing URDF and an unknown task are clear errors.
+#[test]
+fn scenario_new_writes_a_runnable_scenario_for_the_puma() {
+    let dir = scratch_dir("scenario-new-puma");
+    let out = dir.join("puma-crack.toml");
+    let urdf = forcelab_tests::asset("puma560.urdf");
+    let run = forcelab(&[
+        "scenario",
+        "new",
+        "--urdf",
+        urdf.to_str().unwrap(),
+        "--task",
+        "crack",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.success, "{}", run.stderr);
+    assert!(run.stdout.contains("tool link tool_flange"), "{}", run.stdout);
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        text.contains("kind = \"crack\"") && text.contains("checked when generated"),
+        "{text}"
+    );
+    let again = forcelab(&["run", out.to_str().unwrap()]);
+    assert!(again.success, "{}", again.stderr);
+    let bad = forcelab(&[
+        "scenario",
+        "new",
+        "--urdf",
+        "nope.urdf",
+        "--task",
+        "crack",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!bad.success && bad.stderr.contains("nope.urdf"), "{}", bad.stderr);
+    let task = forcelab(&[
+        "scenario",
+        "new",
+        "--urdf",
+        urdf.to_str().unwrap(),
+        "--task",
+        "wavy",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        !task.success && task.stderr.contains("expected flat, crack, sinusoid or curved"),
+        "{}",
+        task.stderr
+    );
+}

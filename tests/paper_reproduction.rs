@@ -292,7 +292,7 @@ fn nominal_model_plus_tde_tracks_like_tde() {
         // The estimate w_hat is the model's error: on the crack the 10 kg tool's weight, which
         // the nominal model lacks, dominates it at the shoulder joint.
         if name == "paper-crack-integral" {
-            let last = sim.data.trace.rows.last().unwrap();
+            let last = sim.data.trace.joints(sim.data.trace.rows.len() - 1);
             assert!(last.w_hat_n_m[1].abs() > 10.0, "{:?}", last.w_hat_n_m);
         }
     }
@@ -301,11 +301,17 @@ fn nominal_model_plus_tde_tracks_like_tde() {
 #[test]
 fn reruns_are_bit_identical_and_noise_follows_the_seed() {
     let bits = |sim: &Simulation| {
-        sim.data
-            .trace
-            .rows
+        let t = &sim.data.trace;
+        t.rows
             .iter()
-            .flat_map(|r| [r.force_n.to_bits(), r.tip_m[0].to_bits(), r.tau_n_m[1].to_bits()])
+            .enumerate()
+            .flat_map(|(k, r)| {
+                [
+                    r.force_n.to_bits(),
+                    r.tip_m[0].to_bits(),
+                    t.joints(k).tau_n_m[1].to_bits(),
+                ]
+            })
             .collect::<Vec<_>>()
     };
     let mut noisy = load("paper-crack-integral");

@@ -411,3 +411,78 @@ fn every_arm_matches_pinocchio() {
         );
     }
 }
+
+/// Runs `forcelab run SCENARIO [--set ...]` and returns the metric line's value.
+fn metric(scenario: &str, set: &[&str], name: &str) -> f64 {
+    let mut args = vec!["run", scenario];
+    for s in set {
+        args.extend(["--set", s]);
+    }
+    let run = forcelab(&args);
+    assert!(run.success, "{scenario}: {}", run.stderr);
+    let line = run
+        .stdout
+        .lines()
+        .find(|l| l.starts_with(name))
+        .unwrap_or_else(|| panic!("{scenario}: no '{name}' in {}", run.stdout));
+    line[name.len()..].split_whitespace().next().unwrap().parse().unwrap()
+}
+
+/// `forcelab scenario new` on arms the project has never seen: every arm gets a crack scenario
+/// that runs (the generator itself simulates it), and the paper's claims are checked on them:
+/// with the integral the RMS force error while moving along the crack is at most a quarter of
+/// the error without it, and on the flat table the force settles within 2 % of f_d. Where an
+/// arm does not meet a claim the test says which (docs/any-arm.md lists them): the Z1's and
+/// the SO-101's cracks (gamma cut to half the small-signal bound, or the nominal-model TDE),
+/// and no flat placement for the Kinova and the Z1.
+#[test]
+fn generated_scenarios_track_force_on_real_arms() {
+    let Some(dir) = robots_dir() else { return };
+    let out = scratch_dir("real-arms-generated");
+    let crack_claim = ["ur5", "panda", "xarm7", "kinova"];
+    let flat_claim = ["ur5", "panda", "xarm7", "so101"];
+    let mut report = Vec::new();
+    for arm in &ARMS {
+        let urdf = dir.join(arm.urdf);
+        for task in ["crack", "flat"] {
+            let toml = out.join(format!("{}-{task}.toml", arm.name));
+            let toml_s = toml.to_str().unwrap();
+            let run = forcelab(&[
+                "scenario",
+                "new",
+                "--urdf",
+                urdf.to_str().unwrap(),
+                "--task",
+                task,
+                "--out",
+                toml_s,
+            ]);
+            let claimed = if task == "crack" { &crack_claim } else { &flat_claim };
+            if !run.success {
+                assert!(!claimed.contains(&arm.name), "{} {task}: {}", arm.name, run.stderr);
+                assert!(run.stderr.contains("cannot generate a scenario"), "{}", run.stderr);
+                report.push(format!("{} {task}: not generated", arm.name));
+                continue;
+            }
+            assert!(run.stdout.contains("checked when generated"), "{}", run.stdout);
+            if task == "crack" {
+                let with = metric(toml_s, &[], "RMS error moving");
+                let without = metric(toml_s, &["controller.law.gamma=0"], "RMS error moving");
+                report.push(format!(
+                    "{} crack: RMS {with:.2} N with the integral, {without:.2} N without",
+                    arm.name
+                ));
+                if crack_claim.contains(&arm.name) {
+                    assert!(with <= 0.25 * without, "{}: {with} vs {without}", arm.name);
+                }
+            } else {
+                let steady = metric(toml_s, &[], "steady-state error");
+                report.push(format!("{} flat: steady-state error {steady:.3} N", arm.name));
+                if flat_claim.contains(&arm.name) {
+                    assert!(steady.abs() <= 0.02 * 20.0, "{}: {steady}", arm.name);
+                }
+            }
+        }
+    }
+    eprintln!("real_arms generated:\n  {}", report.join("\n  "));
+}

@@ -13,8 +13,8 @@ pub fn write_csv(sim: &Simulation, path: &Path) -> anyhow::Result<()> {
     let mut w = std::io::BufWriter::new(file);
     let trace = &sim.data.trace;
     writeln!(w, "{}", trace.csv_header()).with_context(|| format!("writing {}", path.display()))?;
-    for row in &trace.rows {
-        writeln!(w, "{}", trace.csv_row(row)).with_context(|| format!("writing {}", path.display()))?;
+    for k in 0..trace.rows.len() {
+        writeln!(w, "{}", trace.csv_row(k)).with_context(|| format!("writing {}", path.display()))?;
     }
     w.flush().with_context(|| format!("writing {}", path.display()))?;
     Ok(())
@@ -25,6 +25,27 @@ pub fn save_png(image: &image::RgbaImage, path: &Path) -> anyhow::Result<()> {
     image
         .save_with_format(path, image::ImageFormat::Png)
         .with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file beside it, flushed, then renamed, so
+/// that an error or a crash never leaves a half-written file under the final name.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let name = path
+        .file_name()
+        .with_context(|| format!("{}: not a file name", path.display()))?;
+    let tmp = path.with_file_name(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
+    let result = (|| -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        // Best effort: the temporary file is ours; the error that matters is the write's.
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e).with_context(|| format!("cannot write {}", path.display()));
+    }
+    Ok(())
 }
 
 /// Frame-time statistics of `frames` timings, ms.

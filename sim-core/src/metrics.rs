@@ -144,7 +144,11 @@ mod tests {
                 }
             })
             .collect();
-        Trace { rows, dof: 3 }
+        Trace {
+            rows,
+            dof: 3,
+            joint_values: Vec::new(),
+        }
     }
 
     /// Contact at 0.1 s, a linear rise to a 30-N peak at 0.2 s, a linear fall to 20 N at 0.3 s,

@@ -32,28 +32,72 @@ pub struct TraceRow {
     pub lateral_error_m: f64,
     /// The integral term gamma * S, N.
     pub integral_n: f64,
-    /// Joint torques, N m.
-    pub tau_n_m: [f64; 6],
-    /// TDE estimate of the unknown dynamics w, N m.
-    pub w_hat_n_m: [f64; 6],
-    /// The true w = tau - Dbar qdd over the step (what the TDE estimates), N m.
-    pub w_true_n_m: [f64; 6],
-    /// Joint angles, rad.
-    pub q_rad: [f64; 6],
     /// Environment stiffness at the contact (or the schedule's value at the tip), N/m.
     pub stiffness_n_per_m: f64,
 }
 
-/// A run's rows plus the number of joints (how many torque columns are meaningful).
+/// A run's rows, and the per-joint values of each row kept apart (any number of joints, no
+/// per-row allocation): `4 dof` values per row, see [`JointValues`].
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Trace {
     /// The rows.
     pub rows: Vec<TraceRow>,
     /// Moving joints.
     pub dof: usize,
+    /// Row k's joint values at `[4 dof k, 4 dof (k + 1))`: tau, w_hat, w_true, q.
+    pub joint_values: Vec<f64>,
+}
+
+/// One row's per-joint values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointValues<'a> {
+    /// Joint torques, N m.
+    pub tau_n_m: &'a [f64],
+    /// TDE estimate of the unknown dynamics w, N m.
+    pub w_hat_n_m: &'a [f64],
+    /// The true w = tau - Dbar qdd over the step (what the TDE estimates), N m.
+    pub w_true_n_m: &'a [f64],
+    /// Joint values, rad (m for a prismatic joint).
+    pub q_rad: &'a [f64],
 }
 
 impl Trace {
+    /// An empty trace for `dof` joints.
+    pub fn new(dof: usize) -> Self {
+        Self {
+            rows: Vec::new(),
+            dof,
+            joint_values: Vec::new(),
+        }
+    }
+
+    /// Appends a row with its joint values (the first `dof` of each slice).
+    pub fn push(&mut self, row: TraceRow, tau: &[f64], w_hat: &[f64], w_true: &[f64], q: &[f64]) {
+        let n = self.dof;
+        self.rows.push(row);
+        for values in [tau, w_hat, w_true, q] {
+            self.joint_values.extend_from_slice(&values[..n]);
+        }
+    }
+
+    /// Removes every row, keeping the allocations.
+    pub fn clear(&mut self) {
+        self.rows.clear();
+        self.joint_values.clear();
+    }
+
+    /// Row `k`'s joint values.
+    pub fn joints(&self, k: usize) -> JointValues<'_> {
+        let n = self.dof;
+        let v = &self.joint_values[4 * n * k..4 * n * (k + 1)];
+        JointValues {
+            tau_n_m: &v[..n],
+            w_hat_n_m: &v[n..2 * n],
+            w_true_n_m: &v[2 * n..3 * n],
+            q_rad: &v[3 * n..4 * n],
+        }
+    }
+
     /// CSV header (the columns [`Self::csv_row`] writes).
     pub fn csv_header(&self) -> String {
         let mut h = String::from(
@@ -68,8 +112,9 @@ impl Trace {
         h
     }
 
-    /// One row as CSV (shortest round-trip float formatting).
-    pub fn csv_row(&self, r: &TraceRow) -> String {
+    /// Row `k` as CSV (shortest round-trip float formatting).
+    pub fn csv_row(&self, k: usize) -> String {
+        let r = &self.rows[k];
         let mut s = format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.time_s,
@@ -90,11 +135,10 @@ impl Trace {
             r.integral_n,
             r.stiffness_n_per_m
         );
-        for arr in [&r.tau_n_m, &r.w_hat_n_m, &r.w_true_n_m, &r.q_rad] {
-            for v in &arr[..self.dof] {
-                s.push(',');
-                s.push_str(&v.to_string());
-            }
+        let n = self.dof;
+        for v in &self.joint_values[4 * n * k..4 * n * (k + 1)] {
+            s.push(',');
+            s.push_str(&v.to_string());
         }
         s
     }

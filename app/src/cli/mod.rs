@@ -5,6 +5,7 @@ mod figures_cmd;
 mod model_cmd;
 pub mod render_cmd;
 pub mod run_cmd;
+mod scenario_cmd;
 mod sweep_cmd;
 
 use std::io::Write;
@@ -56,6 +57,9 @@ enum Command {
         #[arg(long = "set", value_name = "NAME=VALUE", value_parser = crate::args::parse_name_value)]
         set: Vec<(String, f64)>,
     },
+    /// Create scenarios: `scenario new` writes one of the paper's tasks for any arm.
+    #[command(subcommand)]
+    Scenario(scenario_cmd::ScenarioCommand),
     /// Open the desktop tuning GUI (the default without a command).
     Gui(crate::gui::GuiCommand),
     /// Simulate to a time and render the frame offscreen to a PNG (or time frames).
@@ -95,6 +99,7 @@ pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
     match command {
         Command::Gui(cmd) => crate::gui::run(cmd, out),
         Command::Model(cmd) => model_cmd::run(cmd, out),
+        Command::Scenario(cmd) => scenario_cmd::run(cmd, out),
         Command::Run {
             scenario,
             json,

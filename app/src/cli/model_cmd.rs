@@ -9,7 +9,7 @@ use clap::{Args, Subcommand};
 use serde::{Deserialize, Serialize};
 use sim_core::description::JointType;
 use sim_core::dynamics::{Workspace, crba, forward_dynamics, gravity_torque, rnea};
-use sim_core::linalg::{JointArray, MAX_DOF};
+use sim_core::linalg::MAX_DOF;
 use sim_core::plant::{Integrator, JointFriction, Plant, PlantState};
 use sim_core::rng::SplitMix64;
 use sim_core::{Model, ModelOptions};
@@ -179,7 +179,14 @@ pub fn run(cmd: ModelCommand, out: &mut impl Write) -> anyhow::Result<()> {
             let with_rotor = model.load(Some(true))?;
             dynamics(&rigid, &with_rotor, &states, out)
         }
-        ModelCommand::Bench { model, iters } => bench(&model.load(None)?, iters, out),
+        ModelCommand::Bench { model, iters } => {
+            // Loading (URDF, meshes, model) timed on a cold mesh cache: the first load in this process.
+            let t0 = Instant::now();
+            let m = model.load(None)?;
+            let load_ms = t0.elapsed().as_secs_f64() * 1e3;
+            writeln!(out, "load_ms {load_ms:.1}")?;
+            bench(&m, iters, out)
+        }
         ModelCommand::Fk { model, q } => {
             let m = model.load(None)?;
             let q = parse_list("q", &q, m.dof())?;
@@ -567,45 +574,50 @@ fn fk(model: &Model, q: &[f64], out: &mut impl Write) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// One timed call on a state's (q, qd, qdd or tau) slices, returning a value to keep.
+type StateCall<'a> = dyn FnMut(&[f64], &[f64], &[f64]) -> f64 + 'a;
+
 fn bench(model: &Model, iters: usize, out: &mut impl Write) -> anyhow::Result<()> {
     if iters < 1000 {
         bail!("--iters {iters}: use at least 1000 calls for a meaningful median");
     }
     let n = model.dof();
     let mut rng = SplitMix64::new(2024);
-    let states: Vec<[JointArray; 3]> = (0..1024)
-        .map(|_| {
-            let mut s = [[0.0; MAX_DOF]; 3];
-            for i in 0..n {
-                let j = &model.joints[i];
-                let (lo, hi) = (j.lower.max(-3.0), j.upper.min(3.0));
-                s[0][i] = lo + (hi - lo) * rng.next_f64();
-                s[1][i] = 2.0 * rng.next_f64() - 1.0;
-                s[2][i] = 2.0 * rng.next_f64() - 1.0;
-            }
-            s
-        })
-        .collect();
+    // The states packed (3 n values each): 1024 full-size joint arrays would be 768 KiB and
+    // measure the cache rather than the algorithms.
+    let count = 1024;
+    let mut states: Vec<f64> = Vec::with_capacity(count * 3 * n);
+    for _ in 0..count {
+        let mut s = vec![0.0; 3 * n];
+        for i in 0..n {
+            let j = &model.joints[i];
+            let (lo, hi) = (j.lower.max(-3.0), j.upper.min(3.0));
+            s[i] = lo + (hi - lo) * rng.next_f64();
+            s[n + i] = 2.0 * rng.next_f64() - 1.0;
+            s[2 * n + i] = 2.0 * rng.next_f64() - 1.0;
+        }
+        states.extend_from_slice(&s);
+    }
     let mut ws = Workspace::new(model);
     // Batches of 1024 calls; the median over batches of the per-call time resists noise.
-    let batches = (iters / states.len()).max(5);
+    let batches = (iters / count).max(5);
     let mut sink = 0.0;
-    let mut time = |f: &mut dyn FnMut(&[JointArray; 3]) -> f64| -> f64 {
+    let mut time = |f: &mut StateCall<'_>| -> f64 {
         let mut per_call = Vec::with_capacity(batches);
         for _ in 0..batches {
             let t0 = Instant::now();
-            for s in &states {
-                sink += f(s);
+            for s in states.chunks_exact(3 * n.max(1)) {
+                sink += f(&s[..n], &s[n..2 * n], &s[2 * n..]);
             }
-            per_call.push(t0.elapsed().as_nanos() as f64 / states.len() as f64);
+            per_call.push(t0.elapsed().as_nanos() as f64 / count as f64);
         }
         per_call.sort_by(f64::total_cmp);
         per_call[per_call.len() / 2]
     };
-    let rnea_ns = time(&mut |s| rnea(model, &mut ws, &s[0], &s[1], &s[2], &[])[0]);
-    let crba_ns = time(&mut |s| crba(model, &mut ws, &s[0]).get(0, 0));
-    let fd_ns = time(&mut |s| forward_dynamics(model, &mut ws, &s[0], &s[1], &s[2], &[]).map_or(f64::NAN, |a| a[0]));
-    let gravity_ns = time(&mut |s| gravity_torque(model, &mut ws, &s[0])[1]);
+    let rnea_ns = time(&mut |q, qd, qdd| rnea(model, &mut ws, q, qd, qdd, &[])[0]);
+    let crba_ns = time(&mut |q, _, _| crba(model, &mut ws, q).get(0, 0));
+    let fd_ns = time(&mut |q, qd, tau| forward_dynamics(model, &mut ws, q, qd, tau, &[]).map_or(f64::NAN, |a| a[0]));
+    let gravity_ns = time(&mut |q, _, _| gravity_torque(model, &mut ws, q)[1]);
     writeln!(out, "rnea_ns {rnea_ns:.1}")?;
     writeln!(out, "crba_ns {crba_ns:.1}")?;
     writeln!(out, "forward_dynamics_ns {fd_ns:.1}")?;
@@ -615,7 +627,7 @@ fn bench(model: &Model, iters: usize, out: &mut impl Write) -> anyhow::Result<()
         out,
         "# {} joints, {} calls each, checksum {sink:.3e}",
         n,
-        batches * states.len()
+        batches * count
     )?;
     Ok(())
 }

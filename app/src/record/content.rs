@@ -4,7 +4,7 @@
 //! about threads or the simulation's timing.
 
 use rerun::blueprint::{Blueprint, ContainerLike, Horizontal, Spatial3DView, TimeSeriesView, Vertical};
-use sim_core::trace::TraceRow;
+use sim_core::trace::{JointValues, TraceRow};
 
 use super::{ContactFrame, FrameLog, RENDER_ENTITY, Setup, colour, f32s};
 
@@ -13,7 +13,8 @@ use super::{ContactFrame, FrameLog, RENDER_ENTITY, Setup, colour, f32s};
 struct Series {
     path: &'static str,
     names: fn(usize) -> Vec<String>,
-    fill: fn(&TraceRow, usize, &mut Vec<f64>),
+    /// Appends the series' values of one row (its joint values: tau, w_hat, w_true, q).
+    fill: fn(&TraceRow, &JointValues<'_>, &mut Vec<f64>),
 }
 
 fn names(list: &[&str]) -> Vec<String> {
@@ -46,7 +47,7 @@ const SERIES: [Series; 6] = [
     Series {
         path: "plots/torque",
         names: |dof| (0..dof).map(|j| format!("joint{j}")).collect(),
-        fill: |r, dof, v| v.extend_from_slice(&r.tau_n_m[..dof]),
+        fill: |_, j, v| v.extend_from_slice(j.tau_n_m),
     },
     Series {
         path: "plots/tde",
@@ -56,9 +57,9 @@ const SERIES: [Series; 6] = [
                 .chain((0..dof).map(|j| format!("w_true_{j}")))
                 .collect()
         },
-        fill: |r, dof, v| {
-            v.extend_from_slice(&r.w_hat_n_m[..dof]);
-            v.extend_from_slice(&r.w_true_n_m[..dof]);
+        fill: |_, j, v| {
+            v.extend_from_slice(j.w_hat_n_m);
+            v.extend_from_slice(j.w_true_n_m);
         },
     },
 ];
@@ -195,13 +196,25 @@ pub(super) fn log_static_scene(rec: &rerun::RecordingStream, setup: &Setup) -> a
 }
 
 /// Sends `rows` as one chunk per plot.
-pub(super) fn send_rows(rec: &rerun::RecordingStream, rows: &[TraceRow], dof: usize) -> anyhow::Result<()> {
+pub(super) fn send_rows(
+    rec: &rerun::RecordingStream,
+    rows: &[TraceRow],
+    joints: &[f64],
+    dof: usize,
+) -> anyhow::Result<()> {
     let times: Vec<f64> = rows.iter().map(|r| r.time_s).collect();
     let mut values = Vec::new();
     for series in &SERIES {
         values.clear();
-        for r in rows {
-            (series.fill)(r, dof, &mut values);
+        for (k, r) in rows.iter().enumerate() {
+            let v = joints.get(4 * dof * k..4 * dof * (k + 1)).unwrap_or_default();
+            let j = JointValues {
+                tau_n_m: v.get(..dof).unwrap_or_default(),
+                w_hat_n_m: v.get(dof..2 * dof).unwrap_or_default(),
+                w_true_n_m: v.get(2 * dof..3 * dof).unwrap_or_default(),
+                q_rad: v.get(3 * dof..).unwrap_or_default(),
+            };
+            (series.fill)(r, &j, &mut values);
         }
         let k = values.len() / rows.len().max(1);
         rec.send_columns(

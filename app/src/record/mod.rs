@@ -175,9 +175,13 @@ struct Final {
 
 /// Work for the recording thread.
 enum Job {
-    Rows(Vec<TraceRow>),
+    /// Rows and their joint values (`4 dof` per row, as [`sim_core::trace::Trace`] keeps them).
+    Rows(Vec<TraceRow>, Vec<f64>),
     Frames(FrameLog),
-    Image { time_s: f64, png: Vec<u8> },
+    Image {
+        time_s: f64,
+        png: Vec<u8>,
+    },
     Finish(Box<Final>),
 }
 
@@ -324,7 +328,7 @@ impl Recorder {
         if rows.len() < self.next_block_at {
             return Ok(());
         }
-        self.queue_rows(rows)?;
+        self.queue_rows(&sim.data.trace)?;
         self.next_block_at = match self.schedule {
             Some((block, last)) if rows.len() < last => (rows.len() + block).min(last),
             _ => {
@@ -338,12 +342,15 @@ impl Recorder {
     }
 
     /// Hands the rows not sent yet to the recording thread.
-    fn queue_rows(&mut self, rows: &[TraceRow]) -> anyhow::Result<()> {
+    fn queue_rows(&mut self, trace: &sim_core::trace::Trace) -> anyhow::Result<()> {
+        let rows = &trace.rows;
         let block = rows.get(self.rows_sent..).unwrap_or_default();
         if block.is_empty() {
             return Ok(());
         }
-        self.send(Job::Rows(block.to_vec()))?;
+        let per_row = 4 * trace.dof;
+        let joints = trace.joint_values.get(per_row * self.rows_sent..).unwrap_or_default();
+        self.send(Job::Rows(block.to_vec(), joints.to_vec()))?;
         self.rows_sent = rows.len();
         Ok(())
     }
@@ -364,7 +371,7 @@ impl Recorder {
     /// [`Closing`] waits for it.
     pub fn close(mut self, sim: &Simulation) -> anyhow::Result<Closing> {
         let rows = &sim.data.trace.rows;
-        self.queue_rows(rows)?;
+        self.queue_rows(&sim.data.trace)?;
         // The gains as they are now (a headless run keeps them constant; the GUI's export
         // writes the values at export time).
         let gains = gains(sim).into_iter().map(|(_, v)| v).collect();
@@ -429,7 +436,7 @@ fn record(
     let mut tip_path = Vec::new();
     for job in jobs {
         match job {
-            Job::Rows(rows) => send_rows(&rec, &rows, setup.dof)?,
+            Job::Rows(rows, joints) => send_rows(&rec, &rows, &joints, setup.dof)?,
             Job::Frames(frames) => send_frames(&rec, setup, &frames, &mut tip_path)?,
             Job::Image { time_s, png } => {
                 rec.set_duration_secs("sim_time", time_s);

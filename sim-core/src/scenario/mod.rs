@@ -525,6 +525,7 @@ pub fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
     Some((line, column))
 }
 
+pub mod generate;
 mod overrides;
 pub use overrides::with_overrides;
 

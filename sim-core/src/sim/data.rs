@@ -51,6 +51,7 @@ impl SimData {
             trace: Trace {
                 rows: Vec::with_capacity(model.control_steps_total as usize + 1),
                 dof: n,
+                joint_values: Vec::with_capacity(4 * n * (model.control_steps_total as usize + 1)),
             },
             last_reaction: ContactResult::default(),
             last_control: ControlStep::default(),

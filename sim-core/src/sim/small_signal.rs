@@ -62,7 +62,7 @@ fn unpack(data: &mut SimData, n: usize, x: &[f64]) {
 /// The run's data without its trace (a probe's clones stay small).
 fn without_trace(data: &SimData) -> SimData {
     let mut d = data.clone();
-    d.trace.rows = Vec::new();
+    d.trace = crate::trace::Trace::new(d.trace.dof);
     d
 }
 
@@ -254,7 +254,7 @@ pub fn bounces(model: &SimModel, params: &Params, gamma: f64, window_s: f64) -> 
             None if c => touched_at = Some(k),
             _ => {}
         }
-        d.trace.rows.clear();
+        d.trace.clear();
     }
     false
 }
@@ -348,7 +348,7 @@ pub fn settled_along_path(
         for _ in 0..(STAND_S * rate).round() as u64 {
             step(model, &standing, &mut d)?;
         }
-        d.trace.rows.clear();
+        d.trace.clear();
         out.push((segment_m * k as f64, standing.clone(), d.clone()));
     }
     Ok(out)

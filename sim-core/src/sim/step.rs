@@ -121,7 +121,7 @@ pub(crate) fn step_with(
     let u = frame.world_from_task.x_axis;
     let surface_point = environment.surface.surface_point_under(centre);
     let local_x = environment.surface.world_to_local(centre).x;
-    let mut row = TraceRow {
+    let row = TraceRow {
         time_s: t,
         force_desired_n: params.control.force_desired_at(t),
         force_n: control.force_n,
@@ -137,13 +137,9 @@ pub(crate) fn step_with(
         lateral_error_m: control.desired_task.y - frame.world_from_task.y_axis.dot(centre),
         integral_n: control.integral_term_n,
         stiffness_n_per_m: params.stiffness.stiffness_at(t, local_x),
-        ..TraceRow::default()
     };
-    row.tau_n_m[..n].copy_from_slice(&control.tau[..n]);
-    row.w_hat_n_m[..n].copy_from_slice(&control.w_hat[..n]);
-    row.w_true_n_m[..n].copy_from_slice(&w_true[..n]);
-    row.q_rad[..n].copy_from_slice(&data.state.q[..n]);
-    data.trace.rows.push(row);
+    data.trace
+        .push(row, &control.tau, &control.w_hat, &w_true, &data.state.q);
     data.last_control = control;
     data.last_reaction = reaction;
     data.control_steps_done += 1;
