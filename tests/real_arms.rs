@@ -486,3 +486,35 @@ fn generated_scenarios_track_force_on_real_arms() {
     }
     eprintln!("real_arms generated:\n  {}", report.join("\n  "));
 }
+
+/// A Rerun recording of a mesh arm carries its meshes: one static mesh per body, on the body's
+/// entity (the Panda's seven links), read back with Rerun's own decoder. (Measured: the 6-s
+/// Panda crack recording is 16.0 MB, the PUMA's 2.4 MB.)
+#[test]
+fn a_recording_of_a_mesh_arm_carries_its_meshes() {
+    let Some(dir) = robots_dir() else { return };
+    let out = scratch_dir("real-arms-rrd");
+    let toml = out.join("panda-crack.toml");
+    let urdf = dir.join(ARMS[0].urdf);
+    let run = forcelab(&["scenario", "new", "--urdf", urdf.to_str().unwrap(), "--task", "crack", "--out", toml.to_str().unwrap()]);
+    assert!(run.success, "{}", run.stderr);
+    let rrd = out.join("panda.rrd");
+    let run = forcelab(&["run", toml.to_str().unwrap(), "--rrd", rrd.to_str().unwrap()]);
+    assert!(run.success, "{}", run.stderr);
+    let file = std::fs::File::open(&rrd).unwrap();
+    let mut statics = std::collections::BTreeSet::new();
+    for msg in re_log_encoding::Decoder::<re_log_types::LogMsg>::decode_eager(std::io::BufReader::new(file)).unwrap() {
+        if let re_log_types::LogMsg::ArrowMsg(store, arrow) = msg.unwrap()
+            && store.kind() == re_log_types::StoreKind::Recording
+        {
+            let chunk = re_chunk::Chunk::from_arrow_msg(&arrow).unwrap();
+            if chunk.is_static() {
+                statics.insert(chunk.entity_path().to_string());
+            }
+        }
+    }
+    for link in 1..=7 {
+        let entity = format!("/world/arm/panda_link{link}");
+        assert!(statics.contains(&entity), "no mesh on {entity}: {statics:?}");
+    }
+}
