@@ -496,7 +496,16 @@ fn a_recording_of_a_mesh_arm_carries_its_meshes() {
     let out = scratch_dir("real-arms-rrd");
     let toml = out.join("panda-crack.toml");
     let urdf = dir.join(ARMS[0].urdf);
-    let run = forcelab(&["scenario", "new", "--urdf", urdf.to_str().unwrap(), "--task", "crack", "--out", toml.to_str().unwrap()]);
+    let run = forcelab(&[
+        "scenario",
+        "new",
+        "--urdf",
+        urdf.to_str().unwrap(),
+        "--task",
+        "crack",
+        "--out",
+        toml.to_str().unwrap(),
+    ]);
     assert!(run.success, "{}", run.stderr);
     let rrd = out.join("panda.rrd");
     let run = forcelab(&["run", toml.to_str().unwrap(), "--rrd", rrd.to_str().unwrap()]);

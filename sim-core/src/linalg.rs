@@ -170,6 +170,12 @@ impl JointMatrix {
 
     /// [`Self::solve_in_place`] that overwrites the matrix with its elimination (no allocation).
     pub fn lu_solve_in_place(&mut self, x: &mut [f64]) -> Option<f64> {
+        self.lu_solve_with_det(x).map(|(smallest, _)| smallest)
+    }
+
+    /// [`Self::lu_solve_in_place`] that also returns `|det A|`, the product of the pivots (for a
+    /// square task Jacobian: the manipulability `sqrt(det(J J^T))`).
+    pub fn lu_solve_with_det(&mut self, x: &mut [f64]) -> Option<(f64, f64)> {
         let n = self.n;
         let a = &mut self.data;
         let scale = a[..n * n].iter().fold(0.0_f64, |m, v| m.max(v.abs()));
@@ -205,7 +211,8 @@ impl JointMatrix {
             }
             x[r] = s / a[r * n + r];
         }
-        Some(smallest)
+        let abs_det = (0..n).map(|i| a[i * n + i].abs()).product();
+        Some((smallest, abs_det))
     }
 
     /// Eigenvalues of the symmetric matrix by cyclic Jacobi rotations, ascending. For analysis

@@ -42,6 +42,9 @@ pub struct Metrics {
     pub contact_losses: usize,
     /// Steps that counted as moving in contact.
     pub moving_samples: usize,
+    /// The smallest manipulability `sqrt(det(J J^T))` of the task Jacobian over the run, m^3
+    /// (how close the path came to a singularity).
+    pub min_manipulability_m3: Option<f64>,
 }
 
 /// Computes the metrics; `moving(t)` says whether the path reference moves at t.
@@ -119,6 +122,11 @@ pub fn compute(trace: &Trace, spec: &MetricsSpec, moving: impl Fn(f64) -> bool) 
     } else {
         tail.iter().sum::<f64>() / tail.len() as f64
     };
+    m.min_manipulability_m3 = rows
+        .iter()
+        .map(|r| r.manipulability_m3)
+        .filter(|w| w.is_finite())
+        .reduce(f64::min);
     m
 }
 

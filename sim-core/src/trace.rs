@@ -34,6 +34,8 @@ pub struct TraceRow {
     pub integral_n: f64,
     /// Environment stiffness at the contact (or the schedule's value at the tip), N/m.
     pub stiffness_n_per_m: f64,
+    /// The task Jacobian's manipulability `sqrt(det(J J^T))`, m^3 (small near a singularity).
+    pub manipulability_m3: f64,
 }
 
 /// A run's rows, and the per-joint values of each row kept apart (any number of joints, no
@@ -101,7 +103,7 @@ impl Trace {
     /// CSV header (the columns [`Self::csv_row`] writes).
     pub fn csv_header(&self) -> String {
         let mut h = String::from(
-            "time_s,force_desired_n,force_n,force_true_n,in_contact,touching,tip_x_m,tip_y_m,tip_z_m,tip_force_axis_m,wall_depth_m,wall_estimate_m,path_desired_m,path_m,lateral_error_m,integral_n,stiffness_n_per_m",
+            "time_s,force_desired_n,force_n,force_true_n,in_contact,touching,tip_x_m,tip_y_m,tip_z_m,tip_force_axis_m,wall_depth_m,wall_estimate_m,path_desired_m,path_m,lateral_error_m,integral_n,stiffness_n_per_m,manipulability_m3",
         );
         for prefix in ["tau", "w_hat", "w_true", "q"] {
             for j in 0..self.dof {
@@ -116,7 +118,7 @@ impl Trace {
     pub fn csv_row(&self, k: usize) -> String {
         let r = &self.rows[k];
         let mut s = format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.time_s,
             r.force_desired_n,
             r.force_n,
@@ -133,7 +135,8 @@ impl Trace {
             r.path_m,
             r.lateral_error_m,
             r.integral_n,
-            r.stiffness_n_per_m
+            r.stiffness_n_per_m,
+            r.manipulability_m3
         );
         let n = self.dof;
         for v in &self.joint_values[4 * n * k..4 * n * (k + 1)] {

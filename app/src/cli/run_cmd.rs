@@ -288,6 +288,12 @@ fn print_report(r: &RunReport<'_>, out: &mut impl Write) -> anyhow::Result<()> {
         opt(m.max_abs_error_moving_percent, "%")
     )?;
     writeln!(out, "contact losses         {}", m.contact_losses)?;
+    writeln!(
+        out,
+        "min manipulability     {}",
+        m.min_manipulability_m3
+            .map_or("-".to_string(), |w| format!("{w:.4} m^3"))
+    )?;
     Ok(())
 }
 

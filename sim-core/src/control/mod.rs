@@ -186,6 +186,8 @@ pub struct ControlStep {
     pub integral_term_n: f64,
     /// The inner loop's estimate of the unknown dynamics w (TDE), or the nominal model's h.
     pub w_hat: JointArray,
+    /// The task Jacobian's manipulability `sqrt(det(J J^T))` at this step, m^3.
+    pub manipulability: f64,
 }
 
 /// The constant part of a controller: the model it believes, where the tool is, the task and
@@ -231,7 +233,8 @@ pub struct ControllerState {
     task_jacobian: crate::linalg::JointMatrix,
     /// The posture a redundant arm's null space holds: the initial joint angles.
     posture_q: JointArray,
-    /// The manipulability of the last redundant solve (NaN for a square task Jacobian).
+    /// The manipulability `sqrt(det(J J^T))` of the last control step's task Jacobian, m^3
+    /// (NaN before the first step).
     pub manipulability: f64,
 }
 
@@ -366,11 +369,14 @@ impl Controller {
         if n == self.task_space.dim() {
             let task_rhs = rhs;
             self.task_space.task_jacobian_into(jac, &mut st.task_jacobian);
-            if st.task_jacobian.lu_solve_in_place(&mut rhs[..n]).is_some() {
+            if let Some((_, abs_det)) = st.task_jacobian.lu_solve_with_det(&mut rhs[..n]) {
+                st.manipulability = abs_det;
                 return Some(rhs);
             }
             // Singular: the damped least squares give a bounded answer.
-            return self.task_space.dls_solve(jac, n, &task_rhs, None).map(|s| s.joints);
+            let solution = self.task_space.dls_solve(jac, n, &task_rhs, None)?;
+            st.manipulability = solution.manipulability;
+            return Some(solution.joints);
         }
         // Redundant: the task by damped least squares, the posture in the null space.
         let mut posture = [0.0; MAX_DOF];
@@ -463,6 +469,7 @@ impl Controller {
             desired_task: DVec3::new(frame.wall_estimate_m, frame.lateral_m, path_d),
             integral_term_n: params.law.integral_term(st.integral_sum_n),
             w_hat,
+            manipulability: st.manipulability,
         })
     }
 }
@@ -535,6 +542,34 @@ mod tests {
         );
         assert!((x.y - c.frame.lateral_m).abs() < 1e-9, "lateral {}", x.y);
         assert!((x.z - model.path.start_m).abs() < 1e-9, "path {}", x.z);
+    }
+
+    /// The manipulability a control step reports (|det J| from the LU pivots for the square
+    /// crack arm) equals sqrt(det(J J^T)) from a Cholesky factor of J J^T (the damped
+    /// least-squares route), at the start pose and at a perturbed one.
+    #[test]
+    fn manipulability_is_the_jacobian_volume_by_two_routes() {
+        let text = include_str!("../../../assets/scenarios/paper-crack-integral.toml");
+        let model = SimModel::new(load_str(text, "crack.toml", std::path::Path::new(".")).unwrap()).unwrap();
+        let c = &model.controller;
+        let params = model.scenario_params();
+        let n = c.nominal.dof();
+        for shift in [0.0, 0.3] {
+            let mut q = model.q0;
+            q[1] += shift;
+            let mut st = c.initial_state(&q[..n], model.path);
+            let step = c.step(&params.control, &mut st, 0.0, &q[..n], DVec3::ZERO).unwrap();
+            let mut ws = Workspace::new(&c.nominal);
+            forward_kinematics(&c.nominal, &mut ws, &q[..n]);
+            let jac = crate::dynamics::frame_jacobian(&c.nominal, &ws, c.tool.body, c.tool.ball_centre_in_body);
+            let w = c.task_space.dls_solve(&jac, n, &[0.0; 6], None).unwrap().manipulability;
+            assert!(
+                (step.manipulability - w).abs() < 1e-12 * w.max(1.0),
+                "{} vs {w}",
+                step.manipulability
+            );
+            assert!(w > 1e-3, "{w}");
+        }
     }
 
     /// In contact the proposed law drops k and integrates eps once per step; the detector

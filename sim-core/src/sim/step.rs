@@ -137,6 +137,7 @@ pub(crate) fn step_with(
         lateral_error_m: control.desired_task.y - frame.world_from_task.y_axis.dot(centre),
         integral_n: control.integral_term_n,
         stiffness_n_per_m: params.stiffness.stiffness_at(t, local_x),
+        manipulability_m3: control.manipulability,
     };
     data.trace
         .push(row, &control.tau, &control.w_hat, &w_true, &data.state.q);
