@@ -175,3 +175,41 @@ fn the_controller_selector_switches_the_force_law() {
     assert_eq!(sim.data.state.time_s, 0.0);
     assert_eq!(h.state().session.base.scenario.name, "paper-crack-integral");
 }
+
+/// A URDF dropped on the window is turned into the paper's crack scenario for that arm on a
+/// thread (`scenario new`'s rules): the window keeps drawing frames meanwhile, shows that it is
+/// working, and switches to the generated scenario when it is ready.
+#[test]
+fn a_dropped_urdf_becomes_a_generated_scenario_while_the_window_stays_live() {
+    #[derive(Debug)]
+    struct Dropped(std::path::PathBuf);
+    impl egui::DroppedFile for Dropped {
+        fn path(&self) -> &std::path::Path {
+            &self.0
+        }
+        fn bytes(&self) -> Result<Vec<u8>, String> {
+            Err("not read: the window opens the path".to_string())
+        }
+    }
+    let mut h = window("paper-crack-integral");
+    h.run_steps(2);
+    let urdf = forcelab_tests::asset("puma560.urdf");
+    h.input_mut().dropped_files.push(std::sync::Arc::new(Dropped(urdf)));
+    h.run_steps(1);
+    assert!(h.state().playback.pending.is_some(), "no generation started");
+    let t0 = std::time::Instant::now();
+    let mut frames = 0;
+    while h.state().session.base.scenario.name != "puma560-crack" {
+        assert!(
+            t0.elapsed() < std::time::Duration::from_secs(180),
+            "no scenario after 180 s: {:?}",
+            h.state().session.messages
+        );
+        h.run_steps(1);
+        frames += 1;
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(frames > 3, "the window drew {frames} frames while generating");
+    assert!(h.state().playback.pending.is_none());
+    assert_eq!(h.state().session.main.sim.data.state.time_s, 0.0);
+}

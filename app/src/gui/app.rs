@@ -219,6 +219,19 @@ impl ForceLabApp {
         }
         self.ticked = false;
 
+        // Files dropped on the window: a scenario TOML or a URDF (the last one wins).
+        let dropped = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .last()
+                .map(|f| f.path().to_path_buf())
+                .filter(|p| !p.as_os_str().is_empty())
+        });
+        if let Some(path) = dropped {
+            let source = path.display().to_string();
+            self.playback.open_path = source.clone();
+            self.playback.open(&ctx, &mut self.session, &source);
+        }
         egui::Panel::top("playback").show(ui, |ui| self.playback_ui(ui));
         // Minimum sizes bring the panels back after the window was shrunk to a few pixels.
         egui::Panel::left("controls")

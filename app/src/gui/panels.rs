@@ -19,6 +19,11 @@ pub struct PlaybackPanel {
     pub open_path: String,
     /// Time cursor while scrubbing (None: live).
     pub cursor_s: Option<f64>,
+    /// A URDF being turned into a scenario on a thread: what it is, and where the result comes.
+    pub pending: Option<(
+        String,
+        std::sync::mpsc::Receiver<Result<sim_core::scenario::LoadedScenario, String>>,
+    )>,
 }
 
 impl PlaybackPanel {
@@ -42,9 +47,19 @@ impl PlaybackPanel {
                     .desired_width(140.0),
             )
             .labelled_by(label.id);
-            if ui.button("open").clicked() && !self.open_path.trim().is_empty() {
+            if ui
+                .button("open")
+                .on_hover_text("a scenario TOML, or a robot's URDF (a crack scenario is generated for it: forcelab scenario new); files can also be dropped on the window")
+                .clicked()
+                && !self.open_path.trim().is_empty()
+            {
                 let path = self.open_path.trim().to_string();
-                Self::load(session, &path);
+                self.open(ui.ctx(), session, &path);
+            }
+            self.poll_pending(session);
+            if let Some((what, _)) = &self.pending {
+                ui.spinner();
+                ui.label(format!("generating a scenario for {what}"));
             }
             ui.separator();
             let law = session.law;
@@ -124,6 +139,69 @@ impl PlaybackPanel {
             Err(e) => session.messages.push(format!("{e:#}")),
         }
     }
+
+    /// Opens a scenario file, or a URDF: then the paper's crack task is generated for that arm
+    /// on a thread (the placement search and the check run take seconds) and loaded when done;
+    /// the window stays responsive and shows a spinner meanwhile.
+    pub fn open(&mut self, ctx: &egui::Context, session: &mut Session, source: &str) {
+        let is_urdf = std::path::Path::new(source)
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
+        if !is_urdf {
+            Self::load(session, source);
+            return;
+        }
+        let (tx, rx) = std::sync::mpsc::channel();
+        let ctx = ctx.clone();
+        let urdf = std::path::PathBuf::from(source);
+        std::thread::spawn(move || {
+            let result = generate_for(&urdf);
+            // The window may have closed meanwhile; nothing waits for the result then.
+            let _ = tx.send(result);
+            ctx.request_repaint();
+        });
+        self.pending = Some((source.to_string(), rx));
+    }
+
+    /// Takes a finished URDF scenario, if any.
+    fn poll_pending(&mut self, session: &mut Session) {
+        let Some((_, rx)) = &self.pending else { return };
+        match rx.try_recv() {
+            Ok(Ok(loaded)) => {
+                session.queue(Action::Load(Box::new(loaded)));
+                self.pending = None;
+            }
+            Ok(Err(e)) => {
+                session.messages.push(e);
+                self.pending = None;
+            }
+            Err(std::sync::mpsc::TryRecvError::Empty) => {}
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                session
+                    .messages
+                    .push("the scenario generation thread stopped without a result".to_string());
+                self.pending = None;
+            }
+        }
+    }
+}
+
+/// A crack scenario for the URDF at `urdf` (the rules of `forcelab scenario new`), loaded.
+fn generate_for(urdf: &std::path::Path) -> Result<sim_core::scenario::LoadedScenario, String> {
+    use sim_core::scenario::generate::{NewScenarioOptions, NewTask, new_scenario};
+    let absolute = urdf
+        .canonicalize()
+        .map_err(|e| format!("{}: cannot open: {e}", urdf.display()))?;
+    let options = NewScenarioOptions {
+        task: NewTask::Crack,
+        tool_link: None,
+        force_desired_n: 20.0,
+        package_paths: Vec::new(),
+    };
+    let generated = new_scenario(&absolute, &absolute.display().to_string(), &options)
+        .map_err(|e| format!("{}: cannot generate a scenario: {}", urdf.display(), e.message))?;
+    let name = format!("{} (generated)", urdf.display());
+    sim_core::scenario::load_str(&generated.toml, &name, std::path::Path::new(".")).map_err(|e| format!("{name}: {e}"))
 }
 
 /// The gain and parameter sliders (with the stability bounds in their tooltips).
