@@ -68,67 +68,48 @@ pub const ARMS: [Arm; 6] = [
     },
 ];
 
+/// What a fetch script gives (its printed path), from `env` when set, else by running
+/// `scripts/SCRIPT`; None when the script cannot run here (an error under
+/// FORCELAB_REQUIRE_ROBOTS=1, which `scripts/test-all.sh` sets).
+fn fetched(env: &str, script: &str) -> Option<PathBuf> {
+    if let Some(p) = std::env::var_os(env) {
+        return Some(PathBuf::from(p));
+    }
+    let required = std::env::var_os("FORCELAB_REQUIRE_ROBOTS").is_some_and(|v| v == "1");
+    let out = std::process::Command::new(repo_root().join("scripts").join(script)).output();
+    match out {
+        Ok(o) if o.status.success() => Some(PathBuf::from(String::from_utf8_lossy(&o.stdout).trim())),
+        other => {
+            let why = match other {
+                Ok(o) => String::from_utf8_lossy(&o.stderr).to_string(),
+                Err(e) => e.to_string(),
+            };
+            assert!(
+                !required,
+                "FORCELAB_REQUIRE_ROBOTS=1 but scripts/{script} failed: {why}"
+            );
+            eprintln!("real_arms: scripts/{script} cannot run here, the tests that need it check nothing: {why}");
+            None
+        }
+    }
+}
+
 /// The package folder (PREFIX/share/example-robot-data), or None when it cannot be had here.
 pub fn robots_dir() -> Option<PathBuf> {
     static DIR: std::sync::OnceLock<Option<PathBuf>> = std::sync::OnceLock::new();
     DIR.get_or_init(|| {
-        let required = std::env::var_os("FORCELAB_REQUIRE_ROBOTS").is_some_and(|v| v == "1");
-        if let Some(d) = std::env::var_os("FORCELAB_ROBOTS_DIR") {
-            let d = PathBuf::from(d);
-            assert!(
-                d.join("robots").is_dir(),
-                "FORCELAB_ROBOTS_DIR={} has no robots/ folder",
-                d.display()
-            );
-            return Some(d);
-        }
-        let out = std::process::Command::new(repo_root().join("scripts/fetch-robots.sh")).output();
-        match out {
-            Ok(o) if o.status.success() => Some(PathBuf::from(String::from_utf8_lossy(&o.stdout).trim())),
-            other => {
-                let why = match other {
-                    Ok(o) => String::from_utf8_lossy(&o.stderr).to_string(),
-                    Err(e) => e.to_string(),
-                };
-                assert!(
-                    !required,
-                    "FORCELAB_REQUIRE_ROBOTS=1 but scripts/fetch-robots.sh failed: {why}"
-                );
-                eprintln!("real_arms: example-robot-data is not available here, these tests check nothing: {why}");
-                None
-            }
-        }
+        let dir = fetched("FORCELAB_ROBOTS_DIR", "fetch-robots.sh")?;
+        assert!(dir.join("robots").is_dir(), "{} has no robots/ folder", dir.display());
+        Some(dir)
     })
     .clone()
 }
 
-/// Pinocchio's python (FORCELAB_PINOCCHIO_PYTHON, else `scripts/fetch-pinocchio.sh`), or None
-/// when it cannot be had here (an error under FORCELAB_REQUIRE_ROBOTS=1).
+/// Pinocchio's python, or None when it cannot be had here.
 pub fn pinocchio_python() -> Option<PathBuf> {
     static PY: std::sync::OnceLock<Option<PathBuf>> = std::sync::OnceLock::new();
-    PY.get_or_init(|| {
-        let required = std::env::var_os("FORCELAB_REQUIRE_ROBOTS").is_some_and(|v| v == "1");
-        if let Some(p) = std::env::var_os("FORCELAB_PINOCCHIO_PYTHON") {
-            return Some(PathBuf::from(p));
-        }
-        let out = std::process::Command::new(repo_root().join("scripts/fetch-pinocchio.sh")).output();
-        match out {
-            Ok(o) if o.status.success() => Some(PathBuf::from(String::from_utf8_lossy(&o.stdout).trim())),
-            other => {
-                let why = match other {
-                    Ok(o) => String::from_utf8_lossy(&o.stderr).to_string(),
-                    Err(e) => e.to_string(),
-                };
-                assert!(
-                    !required,
-                    "FORCELAB_REQUIRE_ROBOTS=1 but scripts/fetch-pinocchio.sh failed: {why}"
-                );
-                eprintln!("real_arms: Pinocchio is not available here, the comparison checks nothing: {why}");
-                None
-            }
-        }
-    })
-    .clone()
+    PY.get_or_init(|| fetched("FORCELAB_PINOCCHIO_PYTHON", "fetch-pinocchio.sh"))
+        .clone()
 }
 
 fn load(arm: &Arm) -> Model {

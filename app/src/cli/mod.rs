@@ -3,6 +3,7 @@
 
 mod figures_cmd;
 mod model_cmd;
+mod model_tools;
 pub mod render_cmd;
 pub mod run_cmd;
 mod scenario_cmd;

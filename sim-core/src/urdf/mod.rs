@@ -18,18 +18,19 @@ use std::path::Path;
 
 use glam::{DMat3, DVec3};
 
-use crate::description::{Drive, JointDesc, JointKind, JointType, LinkDesc, Mimic, RobotDescription, Shape, Visual};
+use crate::description::{Drive, JointDesc, JointKind, LinkDesc, RobotDescription, Shape, Visual};
 use crate::error::ModelError;
-use crate::linalg::JointMatrix;
 use crate::spatial::{Iso, RigidInertia};
 
 /// The XML namespace of ForceLab's URDF extension elements.
 pub const EXTENSION_NAMESPACE: &str = "urn:forcelab:urdf-extensions:1";
 
-/// Relative tolerance for the inertia checks (positive semi-definite, triangle inequality).
-const INERTIA_TOLERANCE: f64 = 1e-9;
-
+mod inertia;
+mod joints;
 mod resolve;
+
+use inertia::check_inertials;
+use joints::{read_joint_kind, resolve_mimics};
 
 pub use resolve::ResolveOptions;
 
@@ -384,108 +385,6 @@ fn read_visual(
     })
 }
 
-/// A joint's kind: fixed, or revolute / continuous / prismatic with a unit axis and limits
-/// (continuous: infinite ones). Floating and planar joints are refused: ForceLab simulates
-/// fixed-base arms.
-fn read_joint_kind(
-    ctx: &Ctx<'_>,
-    joint: &urdf_rs::Joint,
-    node: roxmltree::Node<'_, '_>,
-    line: u32,
-) -> Result<JointKind, ModelError> {
-    let joint_type = match joint.joint_type {
-        urdf_rs::JointType::Fixed => return Ok(JointKind::Fixed),
-        urdf_rs::JointType::Revolute => JointType::Revolute,
-        urdf_rs::JointType::Continuous => JointType::Continuous,
-        urdf_rs::JointType::Prismatic => JointType::Prismatic,
-        ref other => {
-            return Err(ctx.invalid(
-                line,
-                format!(
-                    "joint '{}' has type {}; ForceLab simulates fixed-base arms, whose joints are revolute, continuous, prismatic or fixed (a mobile or floating base is not supported: make the arm's base link the root)",
-                    joint.name,
-                    format!("{other:?}").to_lowercase()
-                ),
-            ));
-        }
-    };
-    // URDF's default axis is (1, 0, 0) when <axis> is absent; urdf-rs fills that in.
-    let axis = DVec3::from_array(*joint.axis.xyz);
-    if !axis.is_finite() || axis.length() < 1e-9 {
-        return Err(ctx.invalid(
-            line,
-            format!("joint '{}': axis {axis} is not a non-zero finite vector", joint.name),
-        ));
-    }
-    let (lower, upper) = if joint_type == JointType::Continuous {
-        (f64::NEG_INFINITY, f64::INFINITY)
-    } else {
-        let type_name = joint_type.as_str();
-        let unit = joint_type.unit();
-        let Some(limit) = node.children().find(|c| c.has_tag_name("limit")) else {
-            let hint = if joint_type == JointType::Revolute {
-                " (or use type=\"continuous\")"
-            } else {
-                ""
-            };
-            return Err(ctx.invalid(
-                line,
-                format!(
-                    "{type_name} joint '{}' has no <limit>; give lower and upper in {unit}{hint}",
-                    joint.name
-                ),
-            ));
-        };
-        let what = format!("{type_name} joint '{}' <limit>", joint.name);
-        let lower = ctx.attr_f64(limit, "lower", &what)?;
-        let upper = ctx.attr_f64(limit, "upper", &what)?;
-        if lower >= upper {
-            return Err(ctx.invalid(line, format!("{what}: lower {lower} must be below upper {upper}")));
-        }
-        (lower, upper)
-    };
-    Ok(JointKind::Moving {
-        joint_type,
-        axis: axis.normalize(),
-        lower,
-        upper,
-    })
-}
-
-/// The `<mimic>` couplings: each names an existing moving joint that does not itself follow
-/// another (chains of mimics are refused: no common description uses them) and is not the
-/// joint itself; multiplier and offset are finite.
-fn resolve_mimics(ctx: &Ctx<'_>, robot: &urdf_rs::Robot, joints: &mut [JointDesc]) -> Result<(), ModelError> {
-    for (j, joint) in robot.joints.iter().enumerate() {
-        let Some(m) = &joint.mimic else { continue };
-        let line = joints[j].line;
-        let what = format!("joint '{}' <mimic joint=\"{}\">", joint.name, m.joint);
-        if !joints[j].kind.is_moving() {
-            return Err(ctx.invalid(line, format!("{what}: a fixed joint cannot mimic another")));
-        }
-        let Some(leader) = joints.iter().position(|o| o.name == m.joint) else {
-            return Err(ctx.invalid(line, format!("{what}: no joint of that name")));
-        };
-        if leader == j || !joints[leader].kind.is_moving() || robot.joints[leader].mimic.is_some() {
-            return Err(ctx.invalid(
-                line,
-                format!("{what}: the leader must be another moving joint that does not mimic one itself"),
-            ));
-        }
-        let multiplier = m.multiplier.unwrap_or(1.0);
-        let offset = m.offset.unwrap_or(0.0);
-        if !multiplier.is_finite() || !offset.is_finite() {
-            return Err(ctx.invalid(line, format!("{what}: multiplier and offset must be finite numbers")));
-        }
-        joints[j].mimic = Some(Mimic {
-            leader,
-            multiplier,
-            offset,
-        });
-    }
-    Ok(())
-}
-
 /// The tree's shape: exactly one root link, and every link reachable from it (else the joints
 /// form a cycle). Returns the root.
 fn find_root(
@@ -623,78 +522,6 @@ fn read_extensions(
         }
     }
     Ok((drives, triangle_exemptions))
-}
-
-/// Inertial checks: moving links need one with positive mass; every given inertia must be
-/// physical (unless exempted from the triangle inequality).
-fn check_inertials(
-    ctx: &Ctx<'_>,
-    links: &[LinkDesc],
-    joints: &[JointDesc],
-    parent_of: &[Option<usize>],
-    triangle_exemptions: &[(String, String)],
-) -> Result<(), ModelError> {
-    for (l, link) in links.iter().enumerate() {
-        let moving = parent_of[l].is_some_and(|j| joints[j].kind.is_moving());
-        match link.inertia {
-            None if moving => {
-                let jname = parent_of[l].map_or("", |j| joints[j].name.as_str());
-                return Err(ctx.invalid(
-                    link.line,
-                    format!(
-                        "link '{}' moves with joint '{jname}' but has no <inertial>; give its mass, origin and inertia",
-                        link.name
-                    ),
-                ));
-            }
-            None => {}
-            Some(inertia) => {
-                if moving && inertia.mass_kg <= 0.0 {
-                    return Err(ctx.invalid(
-                        link.line,
-                        format!(
-                            "link '{}' moves but its mass is {} kg; expected a positive mass",
-                            link.name, inertia.mass_kg
-                        ),
-                    ));
-                }
-                let exempt = triangle_exemptions.iter().any(|(n, _)| n == &link.name);
-                check_inertia(ctx, link, &inertia.inertia_about_com, exempt)?;
-            }
-        }
-    }
-    Ok(())
-}
-
-fn check_inertia(ctx: &Ctx<'_>, link: &LinkDesc, tensor: &DMat3, triangle_exempt: bool) -> Result<(), ModelError> {
-    let mut m = JointMatrix::zeros(3);
-    for r in 0..3 {
-        for c in 0..3 {
-            m.set(r, c, tensor.col(c)[r]);
-        }
-    }
-    let eig = m.symmetric_eigenvalues();
-    let scale = eig.iter().fold(0.0_f64, |a, e| a.max(e.abs())).max(1e-12);
-    if eig[0] < -INERTIA_TOLERANCE * scale {
-        return Err(ctx.invalid(
-            link.line,
-            format!(
-                "link '{}': inertia is not positive semi-definite (principal moments {:.6e}, {:.6e}, {:.6e} kg m^2)",
-                link.name, eig[0], eig[1], eig[2]
-            ),
-        ));
-    }
-    // Sorted ascending, the only inequality that can fail is eig0 + eig1 >= eig2.
-    if !triangle_exempt && eig[0] + eig[1] < eig[2] - INERTIA_TOLERANCE * scale {
-        return Err(ctx.invalid(
-            link.line,
-            format!(
-                "link '{}': principal moments {:.6e}, {:.6e}, {:.6e} kg m^2 break the triangle inequality ({:.6e} + {:.6e} < {:.6e}); no rigid body has such an inertia",
-                link.name, eig[0], eig[1], eig[2], eig[0], eig[1], eig[2]
-            ),
-        ));
-    }
-    Ok(())
 }
 
 fn rgba_f32(v: &urdf_rs::Vec4) -> [f32; 4] {

@@ -2,6 +2,7 @@
 //! line and what was expected).
 
 use super::*;
+use crate::description::JointType;
 
 /// A valid two-joint arm with a fixed tool frame; each bad-input test breaks one thing.
 const GOOD: &str = r#"<?xml version="1.0"?>

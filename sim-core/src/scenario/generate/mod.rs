@@ -1,0 +1,300 @@
+//! `forcelab scenario new`: a runnable, commented scenario for an arm the project has never
+//! seen, from its URDF alone. The rules (docs/any-arm.md explains them):
+//!
+//! - Tool link: the deepest link on the longest chain of arm joints, where gripper joints
+//!   (prismatic joints, mimic couplings, joints whose name says finger, gripper or jaw, and
+//!   joints moving a finger or jaw link) do not count; among the links fixed to that chain's last body, a name
+//!   with tcp, tool, eef, ee or flange is preferred. Every moving joint off the tool's chain
+//!   (the gripper, another arm) is locked at 0 (clamped into its limits).
+//! - Placement: the paper's task geometry (a wall facing the arm, the path down it, for crack
+//!   and sinusoid; a table with the path along it, for flat and curved), tried at distances and
+//!   heights scaled by the arm's reach; a placement is accepted when inverse kinematics reaches
+//!   every one of [`PATH_CHECKS`] points along the path within the joint limits (a 5 % margin)
+//!   at a manipulability above [`MIN_MANIPULABILITY_M3`]; the best (largest minimum
+//!   manipulability) wins. The path is shortened (0.22, 0.15, 0.10 m) for a small arm.
+//! - Gains: the paper's Section 4 impedance (M = I, B = diag(440, 40, 440), K = diag(300, 100,
+//!   300)) scaled by the arm's effective inertia along the force axis at the start pose,
+//!   m_eff: M = m_eff I, B and K times m_eff, so that the closed loop has the paper's
+//!   bandwidths whatever the arm's size. TDE's alpha makes alpha I look like m_eff along the
+//!   force axis (alpha = m_eff / |J# u|^2, the rule of docs/integral-gain.md), capped at the
+//!   TDE bound's half, lambda_min(M(q0)).
+//! - gamma: the paper's 0.3 (crack, flat, curved) or 0.2 (sinusoid), or half the whole-loop
+//!   small-signal bound when that is lower (the bound is computed on the generated scenario).
+
+use std::path::{Path, PathBuf};
+
+use glam::DVec3;
+
+use crate::control::TaskSpace;
+use crate::dynamics::{Workspace, crba, forward_kinematics, frame_jacobian};
+use crate::linalg::MAX_DOF;
+use crate::model::{Model, ModelOptions};
+
+/// Points along the path at which the placement is checked by inverse kinematics.
+pub const PATH_CHECKS: usize = 8;
+/// The smallest manipulability `sqrt(det(J J^T))` accepted along the path, m^3.
+pub const MIN_MANIPULABILITY_M3: f64 = 2e-3;
+
+/// Which of the paper's tasks to set up.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NewTask {
+    /// Section 5's flat hard table.
+    Flat,
+    /// Section 4 Task A: a wall with a triangular crack.
+    Crack,
+    /// Section 4 Task B: a sinusoidal wall.
+    Sinusoid,
+    /// Section 5's curved sheet.
+    Curved,
+}
+
+impl NewTask {
+    /// Parses `flat`, `crack`, `sinusoid` or `curved`.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        match text {
+            "flat" => Ok(Self::Flat),
+            "crack" => Ok(Self::Crack),
+            "sinusoid" => Ok(Self::Sinusoid),
+            "curved" => Ok(Self::Curved),
+            other => Err(format!("'{other}': expected flat, crack, sinusoid or curved")),
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::Flat => "flat",
+            Self::Crack => "crack",
+            Self::Sinusoid => "sinusoid",
+            Self::Curved => "curved",
+        }
+    }
+
+    /// A wall facing the arm (Section 4) rather than a table (Section 5).
+    fn is_wall(self) -> bool {
+        matches!(self, Self::Crack | Self::Sinusoid)
+    }
+}
+
+/// What to generate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NewScenarioOptions {
+    /// The task.
+    pub task: NewTask,
+    /// The tool link (default: the rule in the module documentation).
+    pub tool_link: Option<String>,
+    /// Desired contact force, N.
+    pub force_desired_n: f64,
+    /// `NAME=DIR` package folders for the URDF's mesh URIs.
+    pub package_paths: Vec<(String, PathBuf)>,
+}
+
+/// A generated scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Generated {
+    /// The scenario file's text.
+    pub toml: String,
+    /// What was chosen, one line each (the CLI prints it).
+    pub summary: Vec<String>,
+}
+
+mod draft;
+mod placement;
+
+/// Generates the scenario for the URDF at `urdf_path`; `urdf_in_scenario` is how the scenario
+/// file names it (relative to where the scenario is written).
+pub fn new_scenario(
+    urdf_path: &Path,
+    urdf_in_scenario: &str,
+    options: &NewScenarioOptions,
+) -> Result<Generated, GenerateError> {
+    let desc = crate::urdf::load_urdf_file_with(urdf_path, options.package_paths.clone()).map_err(|e| e.to_string())?;
+    let (tool_link, locks) = placement::choose_tool(&desc, options.tool_link.as_deref())?;
+    let model = Model::from_description(
+        &desc,
+        &ModelOptions {
+            locked_joints: locks.clone(),
+            ..ModelOptions::default()
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    let n = model.dof();
+    if n < 3 {
+        return Err(format!(
+            "the chain to '{}' has {n} moving joints; the force controller needs at least 3",
+            desc.links[tool_link].name
+        )
+        .into());
+    }
+    let tool_name = desc.links[tool_link].name.clone();
+    let Some(frame) = model.link(&tool_name).cloned() else {
+        return Err(format!("link '{tool_name}' is not in the model").into());
+    };
+    let Some(tool_body) = frame.body else {
+        return Err(format!("link '{tool_name}' is fixed to the base").into());
+    };
+    // The ball 2 cm beyond the tool frame along its z axis.
+    let tool_offset = DVec3::new(0.0, 0.0, 0.02);
+    let tool_point = frame.body_from_link.transform_point(tool_offset);
+    // Reach and shoulder, as the scenario check measures them.
+    let mut reach = tool_point.length();
+    let mut shoulder = DVec3::ZERO;
+    let mut k = Some(tool_body);
+    while let Some(b) = k {
+        let tj = &model.tree[b];
+        match tj.parent {
+            Some(_) => reach += tj.parent_from_joint.translation.length(),
+            None => shoulder = tj.parent_from_joint.translation,
+        }
+        k = tj.parent;
+    }
+    let (w_min, c, q0) = placement::find_placement(
+        &model,
+        tool_body,
+        tool_point,
+        frame.body_from_link.rotation,
+        options.task,
+        reach,
+        shoulder,
+    )?;
+    // Start 2 cm off the surface (plus the ball's radius) along the normal.
+    let radius = 0.005;
+    let gap = 0.02;
+    let start_tip = c.start + c.normal * (gap + radius);
+    let surface_point = c.start + c.path_dir * (0.5 * c.length_m);
+    // The arm along the force axis at the start pose: effective inertia and |J# u|^2.
+    let mut ws = Workspace::new(&model);
+    let task = TaskSpace::for_arm(n).map_err(|e| e.to_string())?;
+    forward_kinematics(&model, &mut ws, &q0[..n]);
+    let jac = frame_jacobian(&model, &ws, tool_body, tool_point);
+    let u = -c.normal;
+    let mut rhs = [0.0; 6];
+    rhs[..3].copy_from_slice(&u.to_array());
+    let jinv_u = task.solve(&jac, n, &rhs).ok_or("the start pose is singular")?;
+    let jinv_u2: f64 = jinv_u[..n].iter().map(|v| v * v).sum();
+    let m = crba(&model, &mut ws, &q0[..n]).clone();
+    let mut chol = m.clone();
+    chol.cholesky_in_place()
+        .map_err(|_| "the mass matrix at the start pose is not positive definite".to_string())?;
+    let mut jt_u = [0.0; MAX_DOF];
+    for i in 0..n {
+        jt_u[i] = jac.linear[i].dot(u);
+    }
+    let mut y = jt_u;
+    chol.cholesky_solve_in_place(&mut y[..n]);
+    let m_eff = 1.0 / (0..n).map(|i| jt_u[i] * y[i]).sum::<f64>();
+    let lambda_min = m.symmetric_eigenvalues().first().copied().unwrap_or(0.0);
+    let alpha = (m_eff / jinv_u2).min(lambda_min);
+    let mass = (m_eff * 100.0).round() / 100.0;
+    let mass = mass.max(0.01);
+    let gamma_paper = if options.task == NewTask::Sinusoid { 0.2 } else { 0.3 };
+
+    let t = draft::write_draft(&draft::DraftInputs {
+        urdf_name: &desc.name,
+        options,
+        tool_name: &tool_name,
+        n,
+        locks: &locks,
+        q0: &q0,
+        start_tip,
+        gap,
+        tool_offset,
+        radius,
+        m: &m,
+        c: &c,
+        w_min,
+        surface_point,
+        mass,
+        task,
+    });
+    // The paper's inner loop first: TDE with Dbar = alpha I. Where its run diverges (an arm whose
+    // joint inertias span too wide a range for one alpha: alpha below the lightest joint's bound
+    // leaves the heavy joints far too slow), the nominal-model TDE, and the scenario says why.
+    let m_min = (0..n).map(|i| m.get(i, i)).fold(f64::INFINITY, f64::min);
+    let m_max = (0..n).map(|i| m.get(i, i)).fold(0.0_f64, f64::max);
+    let tde_line = format!(
+        "inner_loop = {{ kind = \"tde\", alpha = {alpha:.5} }}   # alpha |J# u|^2 = m_eff ({m_eff:.3} kg), at most lambda_min(M(q0)) = {lambda_min:.4}"
+    );
+    let absolute = urdf_path.canonicalize().unwrap_or_else(|_| urdf_path.to_path_buf());
+    let first = draft::finish(&t, &tde_line, gamma_paper, &absolute, options.force_desired_n);
+    let (text, gamma, gamma_note, check, inner_note) = match first {
+        Ok(done) => {
+            let (a, b, c, d) = done;
+            (a, b, c, d, format!("TDE alpha {alpha:.5}"))
+        }
+        Err(tde_error) => {
+            let tde_error = draft::named(tde_error, urdf_in_scenario);
+            let why = format!(
+                "TDE with alpha I ({alpha:.5}) diverges on this arm (joint inertias {m_min:.4} to {m_max:.3} kg m^2 at the start: {}); the nominal-model TDE is used",
+                tde_error.message
+            );
+            let line = format!(
+                "inner_loop = {{ kind = \"nominal_tde\" }}   # {}",
+                why.replace('\n', " ")
+            );
+            let (a, b, c, d) = draft::finish(&t, &line, gamma_paper, &absolute, options.force_desired_n)
+                .map_err(|e| draft::named(e, urdf_in_scenario))?;
+            (a, b, c, d, why)
+        }
+    };
+    let summary = vec![
+        format!(
+            "tool link {tool_name} (body of joint '{}'), {n} joints",
+            model.tree[tool_body].name
+        ),
+        format!(
+            "locked: {}",
+            if locks.is_empty() {
+                "none".to_string()
+            } else {
+                locks.iter().map(|(k, _)| k.as_str()).collect::<Vec<_>>().join(", ")
+            }
+        ),
+        format!(
+            "surface at {:?}, path {} m, minimum manipulability {w_min:.4} m^3",
+            surface_point.to_array().map(|v| (v * 1000.0).round() / 1000.0),
+            c.length_m
+        ),
+        format!("m_eff {m_eff:.3} kg, gamma {gamma:.4} ({gamma_note})"),
+        format!("inner loop: {inner_note}"),
+        check,
+    ];
+    let text = text.replace("URDF_PATH", &format!("{urdf_in_scenario:?}"));
+    Ok(Generated { toml: text, summary })
+}
+
+/// Why a scenario could not be generated, with the draft when there was one (the CLI writes
+/// it beside the requested file for hand tuning).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GenerateError {
+    /// What went wrong.
+    pub message: String,
+    /// The scenario as far as it got.
+    pub draft: Option<String>,
+}
+
+impl GenerateError {
+    fn with_draft(message: String, draft: &str) -> Self {
+        Self {
+            message,
+            draft: Some(draft.to_string()),
+        }
+    }
+}
+
+impl From<String> for GenerateError {
+    fn from(message: String) -> Self {
+        Self { message, draft: None }
+    }
+}
+
+impl From<&str> for GenerateError {
+    fn from(message: &str) -> Self {
+        Self::from(message.to_string())
+    }
+}
+
+impl std::fmt::Display for GenerateError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
