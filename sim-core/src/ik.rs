@@ -57,8 +57,19 @@ pub fn solve(
     ))
 }
 
-fn check_limits(model: &Model, q: JointArray) -> Result<JointArray, String> {
+fn check_limits(model: &Model, mut q: JointArray) -> Result<JointArray, String> {
     for (i, j) in model.joints.iter().enumerate() {
+        // A revolute joint's angle is the same pose a full turn away: bring it into the limits
+        // when a turn does (the Newton steps know nothing of limits; a Kinova's joints 2 and 3
+        // range over [0.33, 5.95] rad and the solution often comes out below zero).
+        if j.joint_type == crate::description::JointType::Revolute {
+            let turn = std::f64::consts::TAU;
+            if q[i] < j.lower {
+                q[i] += turn * ((j.lower - q[i]) / turn).ceil();
+            } else if q[i] > j.upper {
+                q[i] -= turn * ((q[i] - j.upper) / turn).ceil();
+            }
+        }
         if q[i] < j.lower || q[i] > j.upper {
             return Err(format!(
                 "the solution puts joint '{}' at {:.4} rad, outside its limits [{:.4}, {:.4}]; try another initial_q_rad",
@@ -67,4 +78,36 @@ fn check_limits(model: &Model, q: JointArray) -> Result<JointArray, String> {
         }
     }
     Ok(q)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn one_joint(lower: f64, upper: f64) -> Model {
+        let urdf = format!(
+            r#"<robot name="one"><link name="base"/>
+<link name="arm"><inertial><origin xyz="0.2 0 0"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+<joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/><limit lower="{lower}" upper="{upper}" effort="1" velocity="1"/></joint>
+</robot>"#
+        );
+        let desc = crate::urdf::load_urdf_str(&urdf, "one.urdf").unwrap();
+        Model::from_description(&desc, &crate::ModelOptions::default()).unwrap()
+    }
+
+    /// An angle a full turn outside the limits is the same pose inside them (a Kinova's joints
+    /// range over [0.33, 5.95] rad); one that no turn brings inside stays an error.
+    #[test]
+    fn revolute_solutions_are_brought_into_the_limits_by_full_turns() {
+        let m = one_joint(0.33, 5.95);
+        let mut q = [0.0; MAX_DOF];
+        q[0] = -1.0;
+        let inside = check_limits(&m, q).unwrap();
+        assert!((inside[0] - (-1.0 + std::f64::consts::TAU)).abs() < 1e-12);
+        q[0] = 0.1;
+        assert!(check_limits(&m, q).unwrap_err().contains("outside its limits"));
+        let narrow = one_joint(-0.5, 0.5);
+        q[0] = 0.2 + 2.0 * std::f64::consts::TAU;
+        assert!((check_limits(&narrow, q).unwrap()[0] - 0.2).abs() < 1e-12);
+    }
 }
