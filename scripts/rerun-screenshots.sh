@@ -35,6 +35,9 @@ python="$venv/bin/python"
 cargo test --workspace --no-run --quiet
 forcelab="${CARGO_TARGET_DIR:-target}/debug/forcelab"
 
+# The real arms' cache, found before HOME and XDG_CACHE_HOME are replaced below.
+robots="${FORCELAB_ROBOTS_DIR:-$(scripts/fetch-robots.sh)}"
+
 # A scratch HOME: the viewer writes its settings there, and analytics stay off. Keep rustup's and
 # cargo's homes where they are.
 export RUSTUP_HOME="${RUSTUP_HOME:-$HOME/.rustup}" CARGO_HOME="${CARGO_HOME:-$HOME/.cargo}"
@@ -55,19 +58,27 @@ export WGPU_BACKEND=vulkan
 sleep 1
 
 status=0
-for s in paper-crack-no-integral paper-crack-integral paper-sinusoid conventional-impedance-crack puma-flat-surface puma-curved-sheet; do
-  rrd="$out/$s.rrd"
-  png="$out/$s.png"
+# Record SCENARIO_FILE as NAME, verify the recording, screenshot it in the viewer, check the shot.
+shoot() {
+  local s="$1" toml="$2"
+  local rrd="$out/$s.rrd" png="$out/$s.png"
   rm -f "$rrd" "$png"
-  "$forcelab" run "assets/scenarios/$s.toml" --rrd "$rrd" >/dev/null
-  "$rerun" rrd verify "$rrd" >/dev/null 2>"$out/$s.verify.log" || { echo "FAIL $s: rrd verify"; cat "$out/$s.verify.log"; status=1; continue; }
+  "$forcelab" run "$toml" --rrd "$rrd" >/dev/null
+  "$rerun" rrd verify "$rrd" >/dev/null 2>"$out/$s.verify.log" || { echo "FAIL $s: rrd verify"; cat "$out/$s.verify.log"; status=1; return; }
   # The viewer was seen to write the PNG and still exit with code 102: judge by the file.
   timeout 180 "$rerun" "$rrd" --screenshot-to "$png" --window-size 1280x800 >"$out/$s.viewer.log" 2>&1 || true
   if ! "$python" scripts/check_screenshot.py "$png"; then
     echo "FAIL $s: screenshot (viewer log: $out/$s.viewer.log)"
     status=1
-    continue
+    return
   fi
   echo "ok   $s: $rrd verified, $png"
+}
+for s in paper-crack-no-integral paper-crack-integral paper-sinusoid conventional-impedance-crack puma-flat-surface puma-curved-sheet; do
+  shoot "$s" "assets/scenarios/$s.toml"
 done
+# A mesh arm: the Panda from example-robot-data (scripts/fetch-robots.sh, cached outside the
+# clone), on the crack scenario `forcelab scenario new` writes for it.
+"$forcelab" scenario new --urdf "$robots/robots/panda_description/urdf/panda.urdf" --task crack --out "$out/panda-crack.toml" >/dev/null
+shoot panda-crack "$out/panda-crack.toml"
 exit $status
