@@ -478,3 +478,23 @@ fn the_integral_tracks_ramp_and_parabolic_force_commands_as_predicted() {
     assert!((early - predicted(2.25)).abs() < 0.02 * predicted(2.25), "{early}");
     assert!((late - predicted(3.25)).abs() < 0.02 * predicted(3.25), "{late}");
 }
+
+/// The paper's Fig. 2 / Fig. 3 contrast on a current arm: the shipped UR5e (assets/ur5e.urdf,
+/// from Universal Robots' published DH table, masses and centres of mass) on the crack wall
+/// and the sinusoid. With the integral the RMS force error while moving is at most a quarter
+/// of the error without it (measured: crack 0.81 vs 11.22 N, sinusoid 1.04 vs 17.24 N).
+#[test]
+fn the_integral_contrast_holds_on_the_ur5e() {
+    let rms = |loaded: LoadedScenario| run(loaded).metrics().rms_error_moving_n.unwrap();
+    let with = rms(load("ur5e-crack-integral"));
+    let without = rms(load("ur5e-crack-no-integral"));
+    assert!(with <= 0.25 * without, "crack: {with} vs {without}");
+    let mut no_integral = load("ur5e-sinusoid");
+    no_integral.scenario.controller.law = sim_core::control::ForceLaw::Proposed { gamma: 0.0 };
+    let sine_with = rms(load("ur5e-sinusoid"));
+    let sine_without = rms(no_integral);
+    assert!(
+        sine_with <= 0.25 * sine_without,
+        "sinusoid: {sine_with} vs {sine_without}"
+    );
+}

@@ -39,6 +39,18 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "sweep-flat-wall",
         include_str!("../../assets/scenarios/sweep-flat-wall.toml"),
     ),
+    (
+        "ur5e-crack-integral",
+        include_str!("../../assets/scenarios/ur5e-crack-integral.toml"),
+    ),
+    (
+        "ur5e-crack-no-integral",
+        include_str!("../../assets/scenarios/ur5e-crack-no-integral.toml"),
+    ),
+    (
+        "ur5e-sinusoid",
+        include_str!("../../assets/scenarios/ur5e-sinusoid.toml"),
+    ),
 ];
 
 /// Loads a scenario file, or a shipped one by `builtin:NAME`.

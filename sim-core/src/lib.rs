@@ -29,6 +29,7 @@ pub mod model;
 pub mod plant;
 pub mod puma560;
 pub mod rng;
+pub mod robots;
 pub mod scenario;
 pub mod scene;
 pub mod sim;

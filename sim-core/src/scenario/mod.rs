@@ -55,7 +55,8 @@ pub struct Scenario {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
-    /// URDF path relative to the scenario file, or `builtin:puma560` for the embedded PUMA.
+    /// URDF path relative to the scenario file, or `builtin:puma560` / `builtin:ur5e` for the
+    /// embedded ones ([`crate::robots`]).
     pub urdf: String,
     /// Where ROS packages named by the URDF's `package://NAME/...` mesh URIs are, relative to
     /// the scenario file (tried before ROS_PACKAGE_PATH, AMENT_PREFIX_PATH and the folders

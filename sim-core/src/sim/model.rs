@@ -168,8 +168,8 @@ impl SimModel {
 /// The nominal model (what the controller believes) and the true plant.
 fn build_robot(loaded: &LoadedScenario) -> Result<(Model, Plant), ScenarioError> {
     let s = &loaded.scenario;
-    let desc = if s.robot.urdf == "builtin:puma560" {
-        crate::urdf::load_urdf_str(crate::puma560::URDF_TEXT, "builtin:puma560")
+    let desc = if let Some(text) = crate::robots::builtin_urdf(&s.robot.urdf) {
+        crate::urdf::load_urdf_str(text, &s.robot.urdf)
     } else {
         let package_paths = s
             .robot
