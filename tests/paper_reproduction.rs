@@ -485,16 +485,30 @@ fn the_integral_tracks_ramp_and_parabolic_force_commands_as_predicted() {
 /// of the error without it (measured: crack 0.81 vs 11.22 N, sinusoid 1.04 vs 17.24 N).
 #[test]
 fn the_integral_contrast_holds_on_the_ur5e() {
+    integral_contrast("ur5e");
+}
+
+/// The same contrast on the shipped Panda (assets/panda.urdf: Franka's kinematics, Gaz et al.'s
+/// identified dynamics), with the paper's alpha I TDE (measured: crack 1.37 vs 35.55 N,
+/// sinusoid 2.43 vs 60.60 N).
+#[test]
+fn the_integral_contrast_holds_on_the_panda() {
+    integral_contrast("panda");
+}
+
+/// `ARM-crack-integral` against `ARM-crack-no-integral`, and `ARM-sinusoid` against itself
+/// without the integral: the RMS force error while moving at most a quarter.
+fn integral_contrast(arm: &str) {
     let rms = |loaded: LoadedScenario| run(loaded).metrics().rms_error_moving_n.unwrap();
-    let with = rms(load("ur5e-crack-integral"));
-    let without = rms(load("ur5e-crack-no-integral"));
-    assert!(with <= 0.25 * without, "crack: {with} vs {without}");
-    let mut no_integral = load("ur5e-sinusoid");
+    let with = rms(load(&format!("{arm}-crack-integral")));
+    let without = rms(load(&format!("{arm}-crack-no-integral")));
+    assert!(with <= 0.25 * without, "{arm} crack: {with} vs {without}");
+    let mut no_integral = load(&format!("{arm}-sinusoid"));
     no_integral.scenario.controller.law = sim_core::control::ForceLaw::Proposed { gamma: 0.0 };
-    let sine_with = rms(load("ur5e-sinusoid"));
+    let sine_with = rms(load(&format!("{arm}-sinusoid")));
     let sine_without = rms(no_integral);
     assert!(
         sine_with <= 0.25 * sine_without,
-        "sinusoid: {sine_with} vs {sine_without}"
+        "{arm} sinusoid: {sine_with} vs {sine_without}"
     );
 }

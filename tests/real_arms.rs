@@ -508,3 +508,42 @@ fn a_recording_of_a_mesh_arm_carries_its_meshes() {
         assert!(statics.contains(&entity), "no mesh on {entity}: {statics:?}");
     }
 }
+
+/// The shipped Panda (assets/panda.urdf, written from Franka's DH table) has the kinematics of
+/// Franka's own description (example-robot-data's panda.urdf): the flange (panda_link8 there)
+/// at 50 random joint angles, to 1e-9 m and 1e-9 in the rotation.
+#[test]
+fn the_shipped_panda_has_the_kinematics_of_franka_s_own_urdf() {
+    if robots_dir().is_none() {
+        return;
+    }
+    let ours = sim_core::urdf::load_urdf_str(sim_core::robots::PANDA_URDF_TEXT, "panda.urdf").unwrap();
+    let ours = Model::from_description(&ours, &ModelOptions::default()).unwrap();
+    let theirs = load(&ARMS[0]);
+    let (mut wo, mut wt) = (Workspace::new(&ours), Workspace::new(&theirs));
+    let flange_o = ours.links.iter().position(|l| l.name == "panda_flange").unwrap();
+    let flange_t = theirs.links.iter().position(|l| l.name == "panda_link8").unwrap();
+    let mut rng = SplitMix64::new(8);
+    for _ in 0..50 {
+        let q = random(&ours, &mut rng, 0.0);
+        let mut qt = [0.0; MAX_DOF];
+        qt[..7].copy_from_slice(&q[..7]);
+        forward_kinematics(&ours, &mut wo, &q);
+        forward_kinematics(&theirs, &mut wt, &qt);
+        let a = sim_core::dynamics::link_pose(&ours, &wo, flange_o);
+        let b = sim_core::dynamics::link_pose(&theirs, &wt, flange_t);
+        assert!(
+            (a.translation - b.translation).length() < 1e-9,
+            "{:?} vs {:?}",
+            a.translation,
+            b.translation
+        );
+        assert!(
+            (a.rotation - b.rotation)
+                .abs()
+                .to_cols_array()
+                .iter()
+                .all(|e| *e < 1e-9)
+        );
+    }
+}
