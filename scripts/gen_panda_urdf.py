@@ -26,6 +26,8 @@ tensors go in unchanged.
 import math
 import pathlib
 
+from urdf_text import fmt, visual_xml
+
 # i: a, d, alpha [Franka]
 DH = [
     (0.0, 0.333, 0.0),
@@ -71,29 +73,9 @@ WHITE = "0.92 0.92 0.92 1"
 DARK = "0.20 0.21 0.23 1"
 
 
-def fmt(x):
-    if abs(x) < 1e-15:
-        return "0"
-    r = round(x, 12)
-    return repr(r) if abs(r - x) < 1e-16 else repr(x)
-
-
 def joint_origin(i):
     a, d, alpha = DH[i]
     return (a, -d * math.sin(alpha), d * math.cos(alpha)), (alpha, 0.0, 0.0)
-
-
-def visual_xml(items):
-    lines = []
-    for name, shape, xyz, rpy, color in items:
-        lines.append(
-            f'    <visual name="{name}">\n'
-            f'      <origin xyz="{" ".join(fmt(v) for v in xyz)}" rpy="{" ".join(fmt(v) for v in rpy)}"/>\n'
-            f"      <geometry>{shape}</geometry>\n"
-            f'      <material name="{name}_color"><color rgba="{color}"/></material>\n'
-            f"    </visual>\n"
-        )
-    return "".join(lines)
 
 
 def link_visuals(i):

@@ -17,6 +17,8 @@ checks the URDF against them.
 import math
 import pathlib
 
+from urdf_text import fmt, rx_apply, visual_xml as visuals_xml
+
 PEDESTAL_M = 0.6718
 # j: d, a, alpha, mass, r (DH frame), principal inertia about the COM (DH frame axes)
 DH = [
@@ -47,19 +49,6 @@ DRIVES = [
     (33e-6, 71.923, 82.6e-6, 9.26e-3, -14.5e-3),
     (33e-6, 76.686, 36.7e-6, 3.96e-3, -10.5e-3),
 ]
-
-
-def fmt(x):
-    if abs(x) < 1e-15:
-        return "0"
-    # Shortest form for decimal data (0.4318 - 0.3638 prints as 0.068), full precision for angles.
-    r = round(x, 12)
-    return repr(r) if abs(r - x) < 1e-16 else repr(x)
-
-
-def rx_apply(alpha, v):
-    c, s = math.cos(alpha), math.sin(alpha)
-    return (v[0], c * v[1] - s * v[2], s * v[1] + c * v[2])
 
 
 def c_of(i):
@@ -108,16 +97,7 @@ VISUALS = {
 
 
 def visual_xml(link):
-    out = []
-    for name, shape, xyz, rpy, color in VISUALS.get(link, []):
-        out.append(
-            f'    <visual name="{name}">\n'
-            f'      <origin xyz="{" ".join(fmt(v) for v in xyz)}" rpy="{" ".join(fmt(v) for v in rpy)}"/>\n'
-            f"      <geometry>{shape}</geometry>\n"
-            f'      <material name="{name}_color"><color rgba="{color}"/></material>\n'
-            f"    </visual>\n"
-        )
-    return "".join(out)
+    return visuals_xml(VISUALS.get(link, []))
 
 
 def main():

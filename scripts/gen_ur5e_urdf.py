@@ -24,6 +24,8 @@ axes those of DH frame i; the tool flange `tool0` is DH frame 6.
 import math
 import pathlib
 
+from urdf_text import fmt, rx_apply, visual_xml
+
 # i: d, a, alpha, mass [UR]; centre of mass in DH frame i [UR]
 DH = [
     (0.1625, 0.0, math.pi / 2, 3.761, (0.0, -0.02561, 0.00193)),
@@ -36,18 +38,6 @@ DH = [
 LIMIT_RAD = 2 * math.pi  # [UR-spec] +-360 degrees on every joint
 # [choice] cylinder radius per link, m
 RADIUS = [0.06, 0.06, 0.06, 0.045, 0.045, 0.045]
-
-
-def fmt(x):
-    if abs(x) < 1e-15:
-        return "0"
-    r = round(x, 12)
-    return repr(r) if abs(r - x) < 1e-16 else repr(x)
-
-
-def rx_apply(alpha, v):
-    c, s = math.cos(alpha), math.sin(alpha)
-    return (v[0], c * v[1] - s * v[2], s * v[1] + c * v[2])
 
 
 def cylinder_inertia(m, r, length, axis):
@@ -79,19 +69,6 @@ def visuals(i):
     elif abs(d) > 0:
         out.append((f"link{i + 1}_tube", f'<cylinder radius="{fmt(0.8 * r)}" length="{fmt(abs(d))}"/>', (0, 0, d / 2), (0, 0, 0), GREY))
     return out
-
-
-def visual_xml(items):
-    lines = []
-    for name, shape, xyz, rpy, color in items:
-        lines.append(
-            f'    <visual name="{name}">\n'
-            f'      <origin xyz="{" ".join(fmt(v) for v in xyz)}" rpy="{" ".join(fmt(v) for v in rpy)}"/>\n'
-            f"      <geometry>{shape}</geometry>\n"
-            f'      <material name="{name}_color"><color rgba="{color}"/></material>\n'
-            f"    </visual>\n"
-        )
-    return "".join(lines)
 
 
 def main():

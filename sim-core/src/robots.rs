@@ -28,39 +28,46 @@ pub const BUILTIN_ROBOTS: [&str; 3] = ["builtin:puma560", "builtin:ur5e", "built
 mod tests {
     use super::*;
     use crate::dynamics::{Workspace, forward_kinematics};
+    use crate::spatial::Iso;
     use glam::{DMat3, DVec3};
+    use std::f64::consts::FRAC_PI_2;
 
-    /// The UR5e URDF against a standard-DH product straight from the published table (an
-    /// independent route to the same frames): the flange at random joint angles, to 1e-12.
-    #[test]
-    fn ur5e_urdf_matches_its_dh_table() {
-        let d = [0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996];
-        let a = [0.0, -0.425, -0.3922, 0.0, 0.0, 0.0];
-        let alpha = [
-            std::f64::consts::FRAC_PI_2,
-            0.0,
-            0.0,
-            std::f64::consts::FRAC_PI_2,
-            -std::f64::consts::FRAC_PI_2,
-            0.0,
-        ];
-        let desc = crate::urdf::load_urdf_str(UR5E_URDF_TEXT, "ur5e.urdf").unwrap();
-        let model = crate::Model::from_description(&desc, &crate::ModelOptions::default()).unwrap();
-        assert_eq!(model.dof(), 6);
-        assert!((model.moving_mass_kg() - (3.761 + 8.058 + 2.846 + 1.37 + 1.3 + 0.365)).abs() < 1e-12);
-        let flange = model.links.iter().position(|l| l.name == "tool0").unwrap();
-        let mut ws = Workspace::new(&model);
+    fn shipped(text: &str) -> crate::Model {
+        let desc = crate::urdf::load_urdf_str(text, "shipped.urdf").unwrap();
+        crate::Model::from_description(&desc, &crate::ModelOptions::default()).unwrap()
+    }
+
+    fn rot_x(alpha: f64) -> Iso {
+        Iso::new(DMat3::from_rotation_x(alpha), DVec3::ZERO)
+    }
+
+    fn rot_z(q: f64) -> Iso {
+        Iso::new(DMat3::from_rotation_z(q), DVec3::ZERO)
+    }
+
+    fn shift(x: f64, z: f64) -> Iso {
+        Iso::new(DMat3::IDENTITY, DVec3::new(x, 0.0, z))
+    }
+
+    /// The URDF link `flange` against `table(q)`, a product straight from a published table (an
+    /// independent route to the same frame), at 100 random joint angles within the limits (and
+    /// within +-3 rad), to 1e-12.
+    fn flange_matches(model: &crate::Model, flange: &str, table: impl Fn(&[f64]) -> Iso) {
+        let flange = model.links.iter().position(|l| l.name == flange).unwrap();
+        let mut ws = Workspace::new(model);
         let mut rng = crate::rng::SplitMix64::new(5);
         for _ in 0..100 {
-            let q: Vec<f64> = (0..6).map(|_| 6.0 * rng.next_f64() - 3.0).collect();
-            let mut t = crate::spatial::Iso::IDENTITY;
-            for i in 0..6 {
-                let rz = crate::spatial::Iso::new(DMat3::from_rotation_z(q[i]), DVec3::ZERO);
-                let c = crate::spatial::Iso::new(DMat3::from_rotation_x(alpha[i]), DVec3::new(a[i], 0.0, d[i]));
-                t = t.mul(&rz).mul(&c);
-            }
-            forward_kinematics(&model, &mut ws, &q);
-            let tool = crate::dynamics::link_pose(&model, &ws, flange);
+            let q: Vec<f64> = model
+                .joints
+                .iter()
+                .map(|j| {
+                    let (lo, hi) = (j.lower.max(-3.0), j.upper.min(3.0));
+                    lo + (hi - lo) * rng.next_f64()
+                })
+                .collect();
+            let t = table(&q);
+            forward_kinematics(model, &mut ws, &q);
+            let tool = crate::dynamics::link_pose(model, &ws, flange);
             assert!((tool.translation - t.translation).length() < 1e-12);
             assert!(
                 (tool.rotation - t.rotation)
@@ -70,51 +77,45 @@ mod tests {
                     .all(|e| *e < 1e-12)
             );
         }
+    }
+
+    /// The UR5e URDF against the standard-DH product of the published table; its mass is the
+    /// sum of the published masses.
+    #[test]
+    fn ur5e_urdf_matches_its_dh_table() {
+        let d = [0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996];
+        let a = [0.0, -0.425, -0.3922, 0.0, 0.0, 0.0];
+        let alpha = [FRAC_PI_2, 0.0, 0.0, FRAC_PI_2, -FRAC_PI_2, 0.0];
+        let model = shipped(UR5E_URDF_TEXT);
+        assert_eq!(model.dof(), 6);
+        assert!((model.moving_mass_kg() - (3.761 + 8.058 + 2.846 + 1.37 + 1.3 + 0.365)).abs() < 1e-12);
+        flange_matches(&model, "tool0", |q| {
+            (0..6).fold(Iso::IDENTITY, |t, i| {
+                t.mul(&rot_z(q[i])).mul(&shift(a[i], d[i]).mul(&rot_x(alpha[i])))
+            })
+        });
         assert!(builtin_urdf("builtin:nope").is_none());
     }
 
-    /// The Panda URDF against Craig's (modified) DH product straight from Franka's table, the
-    /// flange at random joint angles to 1e-12; its mass is the sum of the identified masses.
+    /// The Panda URDF against Craig's (modified) DH product of Franka's table and the 0.107 m
+    /// flange; its mass is the sum of the identified masses.
     #[test]
     fn panda_urdf_matches_its_modified_dh_table() {
-        use std::f64::consts::FRAC_PI_2;
         let a = [0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088];
         let d = [0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0];
         let alpha = [0.0, -FRAC_PI_2, FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, FRAC_PI_2, FRAC_PI_2];
-        let desc = crate::urdf::load_urdf_str(PANDA_URDF_TEXT, "panda.urdf").unwrap();
-        let model = crate::Model::from_description(&desc, &crate::ModelOptions::default()).unwrap();
+        let model = shipped(PANDA_URDF_TEXT);
         assert_eq!(model.dof(), 7);
         let mass: f64 = [4.970684, 0.646926, 3.228604, 3.587895, 1.225946, 1.666555, 0.735522]
             .iter()
             .sum();
         assert!((model.moving_mass_kg() - mass).abs() < 1e-12);
-        let flange = model.links.iter().position(|l| l.name == "panda_flange").unwrap();
-        let mut ws = Workspace::new(&model);
-        let mut rng = crate::rng::SplitMix64::new(6);
-        for _ in 0..100 {
-            let q: Vec<f64> = model
-                .joints
-                .iter()
-                .map(|j| j.lower + (j.upper - j.lower) * rng.next_f64())
-                .collect();
-            let mut t = crate::spatial::Iso::IDENTITY;
-            for i in 0..7 {
-                let rx = crate::spatial::Iso::new(DMat3::from_rotation_x(alpha[i]), DVec3::ZERO);
-                let tx = crate::spatial::Iso::new(DMat3::IDENTITY, DVec3::new(a[i], 0.0, d[i]));
-                let rz = crate::spatial::Iso::new(DMat3::from_rotation_z(q[i]), DVec3::ZERO);
-                t = t.mul(&rx).mul(&tx).mul(&rz);
-            }
-            t = t.mul(&crate::spatial::Iso::new(DMat3::IDENTITY, DVec3::new(0.0, 0.0, 0.107)));
-            forward_kinematics(&model, &mut ws, &q);
-            let tool = crate::dynamics::link_pose(&model, &ws, flange);
-            assert!((tool.translation - t.translation).length() < 1e-12);
-            assert!(
-                (tool.rotation - t.rotation)
-                    .abs()
-                    .to_cols_array()
-                    .iter()
-                    .all(|e| *e < 1e-12)
-            );
-        }
+        flange_matches(&model, "panda_flange", |q| {
+            (0..7)
+                .fold(Iso::IDENTITY, |t, i| {
+                    t.mul(&rot_x(alpha[i])).mul(&shift(a[i], d[i])).mul(&rot_z(q[i]))
+                })
+                .mul(&shift(0.0, 0.107))
+        });
     }
 }
