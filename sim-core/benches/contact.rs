@@ -1,6 +1,8 @@
 //! Contact query cost per physics step along the paper's paths: the crack wall (Task A) and the
 //! sinusoid (Task B), the tool ball in contact at a penetration of f_d / k_e, sweeping the whole
-//! path (flat parts, lips, slopes, bottom). `cargo bench -p sim-core --bench contact`.
+//! path (flat parts, lips, slopes, bottom); and a 200 000-triangle mesh workpiece (the door
+//! panel at 1.1 mm), in contact along a raster line, 3 mm above it (inside its bounding box, no
+//! contact) and 5 cm above it. `cargo bench -p sim-core --bench contact`.
 
 // Benchmark code: a shipped surface failing to build is a broken checkout, so expect() is right;
 // criterion_group! generates an undocumented function.
@@ -8,7 +10,12 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec3;
-use sim_core::contact::{ContactSet, Surface, SurfaceKind, paper_wall_placement};
+use std::sync::Arc;
+
+use sim_core::contact::{
+    ContactSet, NormalMode, Surface, SurfaceKind, SurfacePlacement, Workpiece, paper_wall_placement,
+};
+use sim_core::workpieces::{ShippedPart, samples, slab_mesh};
 
 const RADIUS_M: f64 = 0.005;
 
@@ -75,5 +82,53 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+fn bench_mesh(c: &mut Criterion) {
+    let part = ShippedPart::DoorPanel;
+    let (p, t) = slab_mesh(
+        &samples(-0.2, 0.2, 0.0011),
+        &samples(-0.15, 0.15, 0.0011),
+        0.002,
+        &|x, y| part.height(x, y),
+    );
+    let workpiece = Arc::new(Workpiece::from_triangles(&p, &t, NormalMode::Smooth).expect("the panel builds"));
+    let triangles = workpiece.triangle_count();
+    assert!(triangles >= 200_000, "{triangles} triangles");
+    let placement = SurfacePlacement {
+        origin_m: [0.55, 0.0, 0.3],
+        normal: [0.0, 0.0, 1.0],
+        path_direction: [1.0, 0.0, 0.0],
+        x_range_m: [f64::NAN; 2],
+        half_width_m: f64::NAN,
+    };
+    let surface = Surface::from_workpiece(workpiece, placement, RADIUS_M, "mesh").expect("placed");
+    // A raster line across the panel at y = 0.03; the ball's centre one radius above the top
+    // less the penetration, along the local z.
+    let line = |lift_m: f64| -> Vec<DVec3> {
+        (0..60_000)
+            .map(|i| {
+                let x = -0.19 + 0.38 * (i as f64 + 0.5) / 60_000.0;
+                let (top, normal) = surface.point_over(x, 0.03).expect("on the part");
+                surface.local_to_world(top + normal * (RADIUS_M + lift_m))
+            })
+            .collect()
+    };
+    let mut set = ContactSet::default();
+    for (name, lift) in [
+        ("in_contact_along_path", -5e-4),
+        ("near_free_space_3mm", 0.003),
+        ("free_space", 0.05),
+    ] {
+        let points = line(lift);
+        let mut k = 0;
+        c.bench_function(&format!("contact/mesh_{}k/{name}", triangles / 1000), |b| {
+            b.iter(|| {
+                k = (k + 1) % points.len();
+                surface.contacts(points[k], RADIUS_M, &mut set);
+                set.len()
+            })
+        });
+    }
+}
+
+criterion_group!(benches, bench, bench_mesh);
 criterion_main!(benches);

@@ -38,6 +38,7 @@ pub mod stability;
 pub mod trace;
 pub mod tuning;
 pub mod urdf;
+pub mod workpieces;
 
 pub use error::{DynamicsError, ModelError};
 pub use model::{Model, ModelOptions};

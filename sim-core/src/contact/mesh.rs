@@ -35,6 +35,18 @@ impl Surface {
     /// profiles, sharp at the crack's edges), plus sides and ends down to the part's thickness.
     /// `samples_per_m` sets the resolution of curved profiles.
     pub fn mesh(&self, samples_per_m: f64) -> SurfaceMesh {
+        if let Some(w) = self.workpiece() {
+            // One vertex per corner, so that the drawing shows the contact's own normals.
+            let (positions, triangles) = w.triangles();
+            let x = &self.world_from_surface;
+            let mut m = SurfaceMesh::default();
+            for (t, n) in triangles.iter().zip(w.corner_normals()) {
+                let [a, b, c] = [0, 1, 2]
+                    .map(|k| m.push_vertex(x.transform_point(positions[t[k] as usize]), x.transform_vector(n[k])));
+                m.triangles.push([a, b, c]);
+            }
+            return m;
+        }
         let profile = self.profile(samples_per_m);
         let hw = self.placement.half_width_m;
         let bottom = -self.thickness_m() + profile.iter().map(|p| p.1).fold(0.0, f64::min);

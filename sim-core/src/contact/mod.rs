@@ -24,11 +24,15 @@ mod mesh;
 mod sensor;
 mod sinusoid;
 mod surface;
+mod workpiece;
+mod workpiece_repair;
 
 pub use force::{ContactParams, ContactResult, Environment, StiffnessRegion, StiffnessSchedule};
 pub use mesh::SurfaceMesh;
 pub use sensor::{ForceSensor, SensorParams};
 pub use surface::{ContactSet, Surface, SurfaceContact, SurfaceKind, SurfacePlacement};
+pub use workpiece::{NormalMode, SurfaceHit, Workpiece};
+pub use workpiece_repair::{MAX_TRIANGLES, MeshRejected, RepairReport};
 
 /// Something wrong with an environment's parameters; names the field.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -104,3 +108,5 @@ pub fn check_reachable(
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod workpiece_tests;

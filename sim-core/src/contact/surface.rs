@@ -1,5 +1,8 @@
 //! The surface types, their placement in the world, and the contact query.
 
+use std::path::Path;
+use std::sync::Arc;
+
 use glam::{DMat3, DVec3};
 use parry3d_f64::math::Pose;
 use parry3d_f64::query::contact::contact_halfspace_support_map;
@@ -9,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use super::crack::Crack;
 use super::curved::CurvedSheet;
 use super::sinusoid::Sinusoid;
+use super::workpiece::{NormalMode, Workpiece};
 use super::{EnvironmentError, require};
 use crate::spatial::Iso;
 
@@ -46,6 +50,31 @@ pub enum SurfaceKind {
         /// Apex along local x, m.
         center_x_m: f64,
     },
+    /// The user's part: a triangle mesh file (STL, OBJ, COLLADA, PLY) whose own axes are the
+    /// surface frame's (its +z faces the tool), placed by the placement.
+    Mesh {
+        /// The file, relative to the scenario file.
+        file: String,
+        /// File units to metres (0.001 for a part drawn in millimetres).
+        #[serde(default = "unit_scale")]
+        scale: f64,
+        /// Which normal the contact force follows.
+        #[serde(default)]
+        normals: NormalMode,
+    },
+}
+
+fn unit_scale() -> f64 {
+    1.0
+}
+
+/// Marks an extent the scenario left out (a mesh's comes from its bounds).
+fn unset_range() -> [f64; 2] {
+    [f64::NAN, f64::NAN]
+}
+
+fn unset_width() -> f64 {
+    f64::NAN
 }
 
 /// Where a surface is and how far it extends.
@@ -58,9 +87,11 @@ pub struct SurfacePlacement {
     pub normal: [f64; 3],
     /// The direction of travel along the surface (local x); made orthogonal to the normal.
     pub path_direction: [f64; 3],
-    /// Extent along local x: [min, max], m.
+    /// Extent along local x: [min, max], m (a mesh: its bounds unless given).
+    #[serde(default = "unset_range")]
     pub x_range_m: [f64; 2],
-    /// Half the extent along local y, m.
+    /// Half the extent along local y, m (a mesh: its bounds unless given).
+    #[serde(default = "unset_width")]
     pub half_width_m: f64,
 }
 
@@ -121,6 +152,7 @@ enum Geometry {
     Crack(Crack),
     Sinusoid(Sinusoid),
     Curved(CurvedSheet),
+    Mesh(Arc<Workpiece>),
 }
 
 /// A validated, placed surface.
@@ -144,6 +176,84 @@ impl Surface {
         tool_radius_m: f64,
         prefix: &str,
     ) -> Result<Self, EnvironmentError> {
+        Self::new_in(kind, placement, tool_radius_m, prefix, Path::new("."))
+    }
+
+    /// [`Self::new`] with a mesh file's path resolved against `base_dir` (the scenario's folder).
+    pub fn new_in(
+        kind: SurfaceKind,
+        placement: SurfacePlacement,
+        tool_radius_m: f64,
+        prefix: &str,
+        base_dir: &Path,
+    ) -> Result<Self, EnvironmentError> {
+        let workpiece = match &kind {
+            SurfaceKind::Mesh { file, scale, normals } => {
+                let field = format!("{prefix}.surface.scale");
+                require(
+                    scale.is_finite() && *scale > 0.0,
+                    &field,
+                    *scale,
+                    "a positive scale (file units to m)",
+                )?;
+                let path = base_dir.join(file);
+                let w = Workpiece::cached(&path, *scale, *normals).map_err(|e| {
+                    EnvironmentError::new(
+                        format!("{prefix}.surface.file"),
+                        path.display(),
+                        format!("a usable triangle mesh: {e}"),
+                    )
+                })?;
+                Some(w)
+            }
+            _ => None,
+        };
+        Self::placed(kind, placement, tool_radius_m, prefix, workpiece)
+    }
+
+    /// A mesh surface from an already built workpiece (generated parts, tests).
+    pub fn from_workpiece(
+        workpiece: Arc<Workpiece>,
+        placement: SurfacePlacement,
+        tool_radius_m: f64,
+        prefix: &str,
+    ) -> Result<Self, EnvironmentError> {
+        let kind = SurfaceKind::Mesh {
+            file: "(generated)".into(),
+            scale: 1.0,
+            normals: workpiece.normals,
+        };
+        Self::placed(kind, placement, tool_radius_m, prefix, Some(workpiece))
+    }
+
+    fn placed(
+        kind: SurfaceKind,
+        mut placement: SurfacePlacement,
+        tool_radius_m: f64,
+        prefix: &str,
+        workpiece: Option<Arc<Workpiece>>,
+    ) -> Result<Self, EnvironmentError> {
+        if let Some(w) = &workpiece {
+            let (lo, hi) = w.bounds_m;
+            if placement.x_range_m.iter().all(|v| v.is_nan()) {
+                placement.x_range_m = [lo.x, hi.x];
+            }
+            if placement.half_width_m.is_nan() {
+                placement.half_width_m = lo.y.abs().max(hi.y.abs());
+            }
+        }
+        for (name, missing) in [
+            ("x_range_m", placement.x_range_m.iter().all(|v| v.is_nan())),
+            ("half_width_m", placement.half_width_m.is_nan()),
+        ] {
+            if missing {
+                return Err(EnvironmentError::new(
+                    format!("{prefix}.placement.{name}"),
+                    "(missing)",
+                    "the surface's extent (only a mesh surface takes it from its file)",
+                ));
+            }
+        }
         let field = |f: &str| format!("{prefix}.placement.{f}");
         let surface_prefix = format!("{prefix}.surface");
         let prefix = surface_prefix.as_str();
@@ -228,6 +338,16 @@ impl Surface {
             SurfaceKind::CurvedSheet { radius_m, center_x_m } => {
                 Geometry::Curved(CurvedSheet::new(*radius_m, *center_x_m, [x_min, x_max], prefix)?)
             }
+            SurfaceKind::Mesh { .. } => match workpiece {
+                Some(w) => Geometry::Mesh(w),
+                None => {
+                    return Err(EnvironmentError::new(
+                        format!("{prefix}.file"),
+                        "(not loaded)",
+                        "a mesh surface built through Surface::new_in or Surface::from_workpiece",
+                    ));
+                }
+            },
         };
         Ok(Self {
             kind,
@@ -281,6 +401,35 @@ impl Surface {
                     push_local(point, normal, depth);
                 }
             }
+            Geometry::Mesh(w) => {
+                if let Some((point, normal, depth)) = w.contact(c, radius_m) {
+                    push_local(point, normal, depth);
+                }
+            }
+        }
+    }
+
+    /// The workpiece, for a mesh surface.
+    pub fn workpiece(&self) -> Option<&Workpiece> {
+        match &self.geometry {
+            Geometry::Mesh(w) => Some(w),
+            _ => None,
+        }
+    }
+
+    /// The surface point over local (x, y), seen from above along local -z, and its unit
+    /// outward normal, local frame; None where a mesh has no material there.
+    pub fn point_over(&self, x: f64, y: f64) -> Option<(DVec3, DVec3)> {
+        match &self.geometry {
+            Geometry::Mesh(w) => w.top_at(x, y).map(|h| (h.point, h.normal)),
+            _ => {
+                let h = 1e-6;
+                let slope = (self.height_at(x + h) - self.height_at(x - h)) / (2.0 * h);
+                Some((
+                    DVec3::new(x, y, self.height_at(x)),
+                    DVec3::new(-slope, 0.0, 1.0).normalize(),
+                ))
+            }
         }
     }
 
@@ -291,6 +440,7 @@ impl Surface {
             Geometry::Crack(c) => c.height_at(local_x_m),
             Geometry::Sinusoid(s) => s.height_at(local_x_m),
             Geometry::Curved(s) => s.height_at(local_x_m),
+            Geometry::Mesh(w) => w.top_at(local_x_m, 0.0).map_or(0.0, |h| h.point.z),
         }
     }
 
@@ -298,7 +448,11 @@ impl Surface {
     pub fn surface_point_under(&self, p_world: DVec3) -> DVec3 {
         let w = &self.world_from_surface;
         let c = w.rotation.mul_transpose_vec3(p_world - w.translation);
-        w.transform_point(DVec3::new(c.x, c.y, self.height_at(c.x)))
+        let z = match &self.geometry {
+            Geometry::Mesh(m) => m.top_at(c.x, c.y).map_or(0.0, |h| h.point.z),
+            _ => self.height_at(c.x),
+        };
+        w.transform_point(DVec3::new(c.x, c.y, z))
     }
 
     /// World point at local (x, y, z).
@@ -329,7 +483,7 @@ impl Surface {
         match &self.geometry {
             Geometry::Flat(_) => vec![(x_min, 0.0), (x_max, 0.0)],
             Geometry::Crack(c) => c.profile([x_min, x_max]),
-            Geometry::Sinusoid(_) | Geometry::Curved(_) => {
+            Geometry::Sinusoid(_) | Geometry::Curved(_) | Geometry::Mesh(_) => {
                 let n = (((x_max - x_min) * samples_per_m).ceil() as usize).clamp(2, 100_000);
                 (0..=n)
                     .map(|i| {
@@ -347,7 +501,7 @@ impl Surface {
             SurfaceKind::Crack { thickness_m, .. } => *thickness_m,
             SurfaceKind::Sinusoid { amplitude_m, .. } => 2.0 * amplitude_m.abs() + 0.02,
             SurfaceKind::CurvedSheet { .. } => 0.002,
-            SurfaceKind::Flat => 0.02,
+            SurfaceKind::Flat | SurfaceKind::Mesh { .. } => 0.02,
         }
     }
 }

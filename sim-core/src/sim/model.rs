@@ -296,11 +296,12 @@ fn build_environment(
     tool: &ToolMount,
 ) -> Result<Environment, EnvironmentError> {
     let s = &loaded.scenario;
-    let surface = Surface::new(
+    let surface = Surface::new_in(
         s.environment.surface.clone(),
         s.environment.placement.clone(),
         s.robot.tool_radius_m,
         "environment",
+        &loaded.base_dir,
     )?;
     // Reach: the link offsets on the path from the tool to the base, plus each prismatic
     // joint's longest stroke; measured from the first moving joint on that path.
