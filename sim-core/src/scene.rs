@@ -135,11 +135,20 @@ impl Simulation {
         forward_kinematics(model, &mut ws, &self.data.state.q[..model.dof()]);
         let tip = ws.world_from_body[tool.body].transform_point(tool.ball_centre_in_body);
         let reaction = &self.data.last_reaction;
-        let force_axis = self.model.controller.frame.world_from_task.x_axis;
+        // The frame and desired force of the last control step (they move along a surface path).
+        let last = &self.data.last_control;
+        let (force_axis, force_desired_n) = if self.data.control_steps_done > 0 {
+            (last.world_from_task.x_axis, last.force_desired_n)
+        } else {
+            (
+                self.model.controller.frame.world_from_task.x_axis,
+                self.params.control.force_desired_n,
+            )
+        };
         let contact = reaction.contacts.iter().next().map(|c| SceneContact {
             point_world_m: c.point_world,
             force_measured_world_n: reaction.force_on_robot_world,
-            force_desired_world_n: -force_axis * self.params.control.force_desired_n,
+            force_desired_world_n: -force_axis * force_desired_n,
         });
         SceneFrame {
             time_s: self.data.state.time_s,

@@ -36,6 +36,13 @@ pub struct TraceRow {
     pub stiffness_n_per_m: f64,
     /// The task Jacobian's manipulability `sqrt(det(J J^T))`, m^3 (small near a singularity).
     pub manipulability_m3: f64,
+    /// The local surface normal, world frame: the contact's when touching, else the surface's
+    /// under the tool.
+    pub normal_world: [f64; 3],
+    /// The friction (tangential) part of the true contact force, N.
+    pub force_tangential_n: f64,
+    /// Distance of the ball centre from the intended path in the tangent plane, m.
+    pub path_distance_m: f64,
 }
 
 /// A run's rows, and the per-joint values of each row kept apart (any number of joints, no
@@ -103,7 +110,7 @@ impl Trace {
     /// CSV header (the columns [`Self::csv_row`] writes).
     pub fn csv_header(&self) -> String {
         let mut h = String::from(
-            "time_s,force_desired_n,force_n,force_true_n,in_contact,touching,tip_x_m,tip_y_m,tip_z_m,tip_force_axis_m,wall_depth_m,wall_estimate_m,path_desired_m,path_m,lateral_error_m,integral_n,stiffness_n_per_m,manipulability_m3",
+            "time_s,force_desired_n,force_n,force_true_n,in_contact,touching,tip_x_m,tip_y_m,tip_z_m,tip_force_axis_m,wall_depth_m,wall_estimate_m,path_desired_m,path_m,lateral_error_m,integral_n,stiffness_n_per_m,manipulability_m3,normal_x,normal_y,normal_z,force_tangential_n,path_distance_m",
         );
         for prefix in ["tau", "w_hat", "w_true", "q"] {
             for j in 0..self.dof {
@@ -118,7 +125,7 @@ impl Trace {
     pub fn csv_row(&self, k: usize) -> String {
         let r = &self.rows[k];
         let mut s = format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.time_s,
             r.force_desired_n,
             r.force_n,
@@ -136,7 +143,12 @@ impl Trace {
             r.lateral_error_m,
             r.integral_n,
             r.stiffness_n_per_m,
-            r.manipulability_m3
+            r.manipulability_m3,
+            r.normal_world[0],
+            r.normal_world[1],
+            r.normal_world[2],
+            r.force_tangential_n,
+            r.path_distance_m
         );
         let n = self.dof;
         for v in &self.joint_values[4 * n * k..4 * n * (k + 1)] {

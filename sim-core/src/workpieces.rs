@@ -76,7 +76,8 @@ pub enum ShippedPart {
     DoorPanel,
     /// A turbine-blade-like surface: 30 x 8 cm, twisted +-20 degrees along its length, cambered.
     TurbineBlade,
-    /// A 30 x 20 cm flat plate with a weld bead along x: 2 mm high, about 14 mm wide.
+    /// A 30 x 20 cm flat plate with a weld bead along x: 1.5 mm high, about 20 mm wide
+    /// (a Gaussian profile, sigma 6 mm: flanks up to 12 degrees).
     WeldPlate,
 }
 
@@ -135,8 +136,8 @@ impl ShippedPart {
                 y * twist.tan() + camber
             }
             Self::WeldPlate => {
-                let sigma = 0.004;
-                0.002 * (-(y / sigma).powi(2)).exp()
+                let sigma = 0.006;
+                0.0015 * (-(y / sigma).powi(2)).exp()
             }
         }
     }

@@ -8,6 +8,7 @@ pub mod render_cmd;
 pub mod run_cmd;
 mod scenario_cmd;
 mod sweep_cmd;
+mod workpiece_cmd;
 
 use std::io::Write;
 
@@ -61,6 +62,9 @@ enum Command {
     /// Create scenarios: `scenario new` writes one of the paper's tasks for any arm.
     #[command(subcommand)]
     Scenario(scenario_cmd::ScenarioCommand),
+    /// Generate the shipped workpieces, or check a mesh as a workpiece.
+    #[command(subcommand)]
+    Workpiece(workpiece_cmd::WorkpieceCommand),
     /// Open the desktop tuning GUI (the default without a command).
     Gui(crate::gui::GuiCommand),
     /// Simulate to a time and render the frame offscreen to a PNG (or time frames).
@@ -101,6 +105,7 @@ pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
         Command::Gui(cmd) => crate::gui::run(cmd, out),
         Command::Model(cmd) => model_cmd::run(cmd, out),
         Command::Scenario(cmd) => scenario_cmd::run(cmd, out),
+        Command::Workpiece(cmd) => workpiece_cmd::run(cmd, out),
         Command::Run {
             scenario,
             json,

@@ -417,6 +417,31 @@ impl Surface {
         }
     }
 
+    /// Where the line through local point `p` along local direction `dir` first meets the
+    /// surface, and the outward normal there, local frame. Analytic surfaces project only
+    /// straight down (-z); None otherwise, or where the line misses.
+    pub fn project(&self, p: DVec3, dir: DVec3) -> Option<(DVec3, DVec3)> {
+        let dir = dir.try_normalize()?;
+        match &self.geometry {
+            Geometry::Mesh(w) => {
+                let (lo, hi) = w.bounds_m;
+                let back = (hi - lo).length() + (p - lo).length();
+                w.cast(p - dir * back, dir).map(|h| (h.point, h.normal))
+            }
+            _ if dir.dot(DVec3::NEG_Z) > 1.0 - 1e-12 => self.point_over(p.x, p.y),
+            _ => None,
+        }
+    }
+
+    /// [`Self::project`] of the point above local (x, y) (over the whole part).
+    pub fn project_xy(&self, x: f64, y: f64, dir: DVec3) -> Option<(DVec3, DVec3)> {
+        let top = match &self.geometry {
+            Geometry::Mesh(w) => w.bounds_m.1.z + 1.0,
+            _ => 1.0,
+        };
+        self.project(DVec3::new(x, y, top), dir)
+    }
+
     /// The surface point over local (x, y), seen from above along local -z, and its unit
     /// outward normal, local frame; None where a mesh has no material there.
     pub fn point_over(&self, x: f64, y: f64) -> Option<(DVec3, DVec3)> {

@@ -49,7 +49,7 @@ pub struct Workpiece {
 pub struct SurfaceHit {
     /// The point, surface frame, m.
     pub point: DVec3,
-    /// The contact normal there (smooth or faceted as the workpiece says), unit.
+    /// The smooth (interpolated) normal there, unit, facing the side the part's normals face.
     pub normal: DVec3,
 }
 
@@ -211,7 +211,7 @@ impl Workpiece {
         let bary = location.barycentric_coordinates()?;
         Some(SurfaceHit {
             point,
-            normal: self.normal_at(tri, bary),
+            normal: self.smooth_normal(tri, bary),
         })
     }
 

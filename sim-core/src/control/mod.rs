@@ -21,6 +21,7 @@
 pub mod inner;
 pub mod outer;
 pub mod reference;
+pub mod surface_path;
 pub mod task_space;
 
 use glam::{DMat3, DVec3};
@@ -33,6 +34,7 @@ use crate::model::Model;
 pub use inner::InnerLoop;
 pub use outer::{AxisGains, ContactDetector, ContactDetectorParams, ForceLaw};
 pub use reference::{ForceProfile, PathPlan};
+pub use surface_path::{PathPattern, PathPoint, RasterAxis, SurfacePath, SurfacePathSpec, ToolAxis};
 pub use task_space::{
     DlsSolution, POSTURE_DAMPING_PER_S, POSTURE_STIFFNESS_PER_S2, TaskSpace, UnsupportedTaskSpace, orientation_error,
 };
@@ -188,6 +190,13 @@ pub struct ControlStep {
     pub w_hat: JointArray,
     /// The task Jacobian's manipulability `sqrt(det(J J^T))` at this step, m^3.
     pub manipulability: f64,
+    /// The task frame this step used (columns: force axis, lateral, path; it moves along a
+    /// surface path).
+    pub world_from_task: DMat3,
+    /// On a surface path: the reference's arc length (m) and ball centre (world, m).
+    pub on_path: Option<(f64, DVec3)>,
+    /// The desired force this step tracked (with any offset along the path), N.
+    pub force_desired_n: f64,
 }
 
 /// The constant part of a controller: the model it believes, where the tool is, the task and
@@ -200,6 +209,8 @@ pub struct Controller {
     pub tool: ToolMount,
     /// The task's geometry.
     pub frame: TaskFrame,
+    /// A path on the surface (its frame moves along it); None: the straight path of `frame`.
+    pub surface_path: Option<std::sync::Arc<SurfacePath>>,
     /// The task space (from the joint count).
     pub task_space: TaskSpace,
     /// Control period lambda, s.
@@ -276,7 +287,20 @@ impl ControllerState {
     }
 }
 
+/// The orientation the rotational impedance tracks: the pose, and its rate and acceleration.
+struct OrientationTarget {
+    orientation: DMat3,
+    omega: DVec3,
+    alpha: DVec3,
+}
+
 impl Controller {
+    /// Where the motion along the path comes to rest (a surface path's vertices; none for the
+    /// straight path).
+    pub fn stops(&self) -> &[f64] {
+        self.surface_path.as_deref().map_or(&[], |p| p.stops_m.as_slice())
+    }
+
     /// The controller's memory at rest at `q0`, before its first step.
     pub fn initial_state(&self, q0: &[f64], path: PathPlan) -> ControllerState {
         let mut ws = Workspace::new(&self.nominal);
@@ -344,6 +368,7 @@ impl Controller {
         qd: &JointArray,
         v_world: DVec3,
         omega: DVec3,
+        target: &OrientationTarget,
         jac: &crate::dynamics::FrameJacobian,
     ) -> Option<JointArray> {
         let (jdot_lin, jdot_ang) = frame_jdot_qdot(
@@ -361,8 +386,12 @@ impl Controller {
             // The pose frame_jdot_qdot left in the workspace (its own product of the joint
             // transforms; kept so that traces stay bit-identical to earlier versions).
             let r_now = st.ws.world_from_body[self.tool.body].rotation * self.tool.body_from_sensor;
-            let e_rot = orientation_error(&self.frame.orientation_world, &r_now);
-            let a_ang = (e_rot * rot_gains.k - omega * rot_gains.b) / rot_gains.m - jdot_ang;
+            let e_rot = orientation_error(&target.orientation, &r_now);
+            let a_ang = if self.surface_path.is_some() {
+                (e_rot * rot_gains.k + (target.omega - omega) * rot_gains.b) / rot_gains.m + target.alpha - jdot_ang
+            } else {
+                (e_rot * rot_gains.k - omega * rot_gains.b) / rot_gains.m - jdot_ang
+            };
             rhs[3..6].copy_from_slice(&a_ang.to_array());
         }
         let n = self.nominal.dof();
@@ -410,7 +439,12 @@ impl Controller {
         let jac = frame_jacobian(&self.nominal, &st.ws, self.tool.body, self.tool.ball_centre_in_body);
         let (tip_vel, omega) = jac.velocity(&qd, n);
         let frame = &self.frame;
-        let t = frame.world_from_task;
+        let g = &params.gains;
+        let stops = self.stops();
+        let (path_d, path_v, path_a) = st.path.motion(params.path_speed_m_per_s, time_s, stops);
+        // The reference: the fixed frame and straight path, or the surface path's point.
+        let reference = self.surface_path.as_deref().map(|p| (p, p.point_at(path_d)));
+        let t = reference.map_or(frame.world_from_task, |(_, r)| r.world_from_task);
         let x = t.mul_transpose_vec3(tip);
         let xd = t.mul_transpose_vec3(tip_vel);
         let force_world = world_from_sensor * force_sensor;
@@ -420,23 +454,51 @@ impl Controller {
         let in_contact = st.detector.update(&params.contact, f_e, dt);
 
         // Outer loop: desired task acceleration.
-        let g = &params.gains;
-        let (path_d, path_v, path_a) = st.path.at(params.path_speed_m_per_s, time_s);
+        let (wall_m, lateral_m, path_m, path_offset_n) = match reference {
+            Some((p, r)) => {
+                let c = t.mul_transpose_vec3(r.centre);
+                (c.x + p.wall_offset_m, c.y, c.z, p.force_offset_at(path_d))
+            }
+            None => (frame.wall_estimate_m, frame.lateral_m, path_d, 0.0),
+        };
+        let force_desired_n = params.force_desired_at(time_s) + path_offset_n;
         let v_force = params.law.force_acceleration(
             &g.force,
             in_contact,
-            params.force_desired_at(time_s),
+            force_desired_n,
             f_e,
-            frame.wall_estimate_m - x.x,
+            wall_m - x.x,
             -xd.x,
             &mut st.integral_sum_n,
         );
-        let v_lateral = outer::position_acceleration(&g.lateral, frame.lateral_m, 0.0, 0.0, x.y, xd.y);
-        let v_path = outer::position_acceleration(&g.path, path_d, path_v, path_a, x.z, xd.z);
-        let v_world = t * DVec3::new(v_force, v_lateral, v_path);
+        let v_lateral = outer::position_acceleration(&g.lateral, lateral_m, 0.0, 0.0, x.y, xd.y);
+        let v_world = match reference {
+            Some((_, r)) => {
+                let v_path = outer::position_acceleration(&g.path, path_m, path_v, path_a, x.z, xd.z);
+                // The reference turns with the surface: its acceleration has the curvature
+                // term (tangent_rate v^2) besides the tangent's a.
+                t * DVec3::new(v_force, v_lateral, v_path) + r.tangent_rate_per_m * (path_v * path_v)
+            }
+            None => {
+                let v_path = outer::position_acceleration(&g.path, path_d, path_v, path_a, x.z, xd.z);
+                t * DVec3::new(v_force, v_lateral, v_path)
+            }
+        };
+        let target = match reference {
+            Some((_, r)) => OrientationTarget {
+                orientation: r.orientation,
+                omega: r.omega_per_m * path_v,
+                alpha: r.omega_per_m * path_a,
+            },
+            None => OrientationTarget {
+                orientation: frame.orientation_world,
+                omega: DVec3::ZERO,
+                alpha: DVec3::ZERO,
+            },
+        };
 
         let qdd_cmd = self
-            .joint_acceleration(params, st, q, &qd, v_world, omega, &jac)
+            .joint_acceleration(params, st, q, &qd, v_world, omega, &target, &jac)
             .ok_or(ControlError::SingularJacobian { time_s })?;
 
         // Inner loop: torques.
@@ -466,13 +528,18 @@ impl Controller {
             tau,
             force_n: f_e,
             in_contact,
-            desired_task: DVec3::new(frame.wall_estimate_m, frame.lateral_m, path_d),
+            desired_task: DVec3::new(wall_m, lateral_m, path_d),
             integral_term_n: params.law.integral_term(st.integral_sum_n),
             w_hat,
             manipulability: st.manipulability,
+            world_from_task: t,
+            on_path: reference.map(|(_, r)| (path_d, r.centre)),
+            force_desired_n,
         })
     }
 }
 
+#[cfg(test)]
+mod surface_path_tests;
 #[cfg(test)]
 mod tests;

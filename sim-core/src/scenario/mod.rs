@@ -156,8 +156,13 @@ pub struct TaskSpec {
     /// How far inside the surface (along the force axis) the controller's wall estimate lies,
     /// relative to the true nominal surface, m (the paper: 0.03).
     pub wall_estimate_offset_m: f64,
-    /// The motion along the surface.
+    /// The motion along the surface: its speed and start (and, without a surface path, its
+    /// length along the placement's path direction).
     pub path: PathSpec,
+    /// A path drawn on the part (a polyline, points or a raster, projected onto the surface);
+    /// the task frame and the tool orientation follow the surface along it.
+    #[serde(default)]
+    pub surface_path: Option<crate::control::SurfacePathSpec>,
     /// A ramp or parabola added to the desired force (default: constant).
     #[serde(default)]
     pub force_profile: crate::control::ForceProfile,
@@ -171,8 +176,9 @@ pub struct PathSpec {
     pub start_time_s: f64,
     /// Speed, m/s.
     pub speed_m_per_s: f64,
-    /// Length, m.
-    pub length_m: f64,
+    /// Length, m (the straight path's; a surface path has its own).
+    #[serde(default)]
+    pub length_m: Option<f64>,
 }
 
 /// Physics settings.
@@ -391,7 +397,22 @@ fn validate(l: &LoadedScenario) -> Result<(), ScenarioError> {
     )?;
     non_negative(s.task.path.start_time_s, "task.path.start_time_s", "time in s")?;
     non_negative(s.task.path.speed_m_per_s, "task.path.speed_m_per_s", "speed in m/s")?;
-    non_negative(s.task.path.length_m, "task.path.length_m", "length in m")?;
+    match (s.task.path.length_m, &s.task.surface_path) {
+        (Some(length), None) => non_negative(length, "task.path.length_m", "length in m")?,
+        (None, None) => {
+            return Err(l.invalid(
+                "task.path",
+                "length_m is missing: the straight path needs its length (or give a task.surface_path)",
+            ));
+        }
+        (Some(_), Some(_)) => {
+            return Err(l.invalid(
+                "task.path.length_m",
+                "a surface path has its own length; remove task.path.length_m",
+            ));
+        }
+        (None, Some(_)) => {}
+    }
     match s.task.force_profile {
         crate::control::ForceProfile::Constant => {}
         crate::control::ForceProfile::Ramp {

@@ -161,7 +161,10 @@ impl Simulation {
         let old_speed = self.params.control.path_speed_m_per_s;
         let applied = tunable.set(&mut self.params, value)?;
         if tunable == Tunable::PathSpeed {
-            self.data.controller.path.reanchor(old_speed, self.data.state.time_s);
+            self.data
+                .controller
+                .path
+                .reanchor(old_speed, self.data.state.time_s, self.model.controller.stops());
         }
         Ok(applied)
     }
@@ -170,8 +173,9 @@ impl Simulation {
     pub fn metrics(&self) -> Metrics {
         let path = self.data.controller.path;
         let speed = self.params.control.path_speed_m_per_s;
+        let stops = self.model.controller.stops();
         compute(&self.data.trace, &self.model.loaded.scenario.metrics, |t| {
-            path.moving_at(speed, t)
+            path.moving_at(speed, t, stops)
         })
     }
 

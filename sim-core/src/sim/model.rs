@@ -7,7 +7,7 @@ use glam::{DMat3, DVec3};
 
 use super::params::Params;
 use crate::contact::{Environment, EnvironmentError, SensorParams, Surface, check_reachable};
-use crate::control::{ControlParams, Controller, PathPlan, TaskFrame, TaskSpace, ToolMount};
+use crate::control::{ControlParams, Controller, PathPlan, SurfacePath, TaskFrame, TaskSpace, ToolAxis, ToolMount};
 use crate::dynamics::{Workspace, forward_kinematics};
 use crate::linalg::{JointArray, MAX_DOF};
 use crate::model::{Model, ModelOptions};
@@ -64,33 +64,66 @@ impl SimModel {
         let n = nominal.dof();
         let task_space = TaskSpace::for_arm(n).map_err(|e| model_error(&loaded, "robot.urdf", e))?;
         let tool = build_tool(&loaded, &nominal)?;
-        let q0 = initial_pose(&loaded, &nominal, &tool)?;
+        check_joint_count(&loaded, &nominal)?;
 
         let env_err = |e: EnvironmentError| {
             loaded.invalid(&e.field, format!("{} is not valid: expected {}", e.value, e.expected))
         };
         let environment = build_environment(&loaded, &nominal, &tool).map_err(env_err)?;
         s.sensor.validate("sensor").map_err(env_err)?;
+        let surface_path = match &s.task.surface_path {
+            Some(spec) => Some(std::sync::Arc::new(
+                build_surface_path(&loaded, spec, &nominal, &tool, &environment).map_err(env_err)?,
+            )),
+            None => None,
+        };
+        let q0 = initial_pose(&loaded, &nominal, &tool, surface_path.as_deref())?;
 
-        // The task frame from the surface the controller is told about (its nominal plane).
-        let u = -environment.surface.nominal_normal_world();
-        let path_dir = environment.surface.path_direction_world();
-        let lateral = path_dir.cross(u);
-        let world_from_task = DMat3::from_cols(u, lateral, path_dir);
+        // The task frame from the surface the controller is told about (its nominal plane), or
+        // the surface path's frame at its start.
         let mut ws = Workspace::new(&nominal);
         forward_kinematics(&nominal, &mut ws, &q0);
         let tip0 = ws.world_from_body[tool.body].transform_point(tool.ball_centre_in_body);
-        let surface_origin = DVec3::from_array(s.environment.placement.origin_m);
-        let frame = TaskFrame {
-            world_from_task,
-            wall_estimate_m: u.dot(surface_origin) - s.robot.tool_radius_m + s.task.wall_estimate_offset_m,
-            lateral_m: lateral.dot(tip0),
-            orientation_world: ws.world_from_body[tool.body].rotation * tool.body_from_sensor,
-        };
-        let path = PathPlan {
-            start_m: path_dir.dot(tip0),
-            start_time_s: s.task.path.start_time_s,
-            length_m: s.task.path.length_m,
+        let orientation_world = ws.world_from_body[tool.body].rotation * tool.body_from_sensor;
+        let (frame, path) = match &surface_path {
+            None => {
+                let u = -environment.surface.nominal_normal_world();
+                let path_dir = environment.surface.path_direction_world();
+                let lateral = path_dir.cross(u);
+                let surface_origin = DVec3::from_array(s.environment.placement.origin_m);
+                let frame = TaskFrame {
+                    world_from_task: DMat3::from_cols(u, lateral, path_dir),
+                    wall_estimate_m: u.dot(surface_origin) - s.robot.tool_radius_m + s.task.wall_estimate_offset_m,
+                    lateral_m: lateral.dot(tip0),
+                    orientation_world,
+                };
+                let path = PathPlan {
+                    start_m: path_dir.dot(tip0),
+                    start_time_s: s.task.path.start_time_s,
+                    length_m: s.task.path.length_m.unwrap_or(0.0),
+                    acceleration_m_per_s2: f64::INFINITY,
+                    from_rest: true,
+                };
+                (frame, path)
+            }
+            Some(p) => {
+                let start = p.point_at(0.0);
+                let t = start.world_from_task;
+                let frame = TaskFrame {
+                    world_from_task: t,
+                    wall_estimate_m: t.x_axis.dot(start.centre) + p.wall_offset_m,
+                    lateral_m: t.y_axis.dot(start.centre),
+                    orientation_world,
+                };
+                let path = PathPlan {
+                    start_m: 0.0,
+                    start_time_s: s.task.path.start_time_s,
+                    length_m: p.length_m,
+                    acceleration_m_per_s2: p.acceleration_m_per_s2,
+                    from_rest: true,
+                };
+                (frame, path)
+            }
         };
         let dt_secs = 1.0 / s.controller.control_rate_hz;
         let substeps = (s.simulation.physics_rate_hz / s.controller.control_rate_hz).round() as u32;
@@ -116,6 +149,7 @@ impl SimModel {
                 nominal,
                 tool,
                 frame,
+                surface_path,
                 task_space,
                 dt_secs,
                 rate_filter,
@@ -236,38 +270,41 @@ fn build_tool(loaded: &LoadedScenario, nominal: &Model) -> Result<ToolMount, Sce
 }
 
 /// The initial joint angles: the scenario's, or IK to its start point; within the limits.
-fn initial_pose(loaded: &LoadedScenario, nominal: &Model, tool: &ToolMount) -> Result<JointArray, ScenarioError> {
+fn initial_pose(
+    loaded: &LoadedScenario,
+    nominal: &Model,
+    tool: &ToolMount,
+    surface_path: Option<&SurfacePath>,
+) -> Result<JointArray, ScenarioError> {
     let s = &loaded.scenario;
     let n = nominal.dof();
-    if s.robot.initial_q_rad.len() != n {
-        return Err(loaded.invalid(
-            "robot.initial_q_rad",
-            format!(
-                "{} angles given, the model has {n} moving joints ({})",
-                s.robot.initial_q_rad.len(),
-                nominal
-                    .joints
-                    .iter()
-                    .map(|j| j.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        ));
-    }
-    let q0 = match s.robot.initial_tip_m {
+    // On a surface path the tool starts over the path's start, turned to its orientation there
+    // (unless the scenario places the tip itself).
+    let path_start = surface_path.map(|p| {
+        let first = &p.samples[0];
+        let body = glam::DMat3::from_quat(first.orientation) * tool.body_from_sensor.transpose();
+        (first.centre + first.normal * APPROACH_CLEARANCE_M, body)
+    });
+    let tip = s.robot.initial_tip_m.map(DVec3::from_array).or(path_start.map(|p| p.0));
+    let q0 = match tip {
         Some(tip) => {
             let mut ws = Workspace::new(nominal);
             forward_kinematics(nominal, &mut ws, &s.robot.initial_q_rad);
-            let orientation = ws.world_from_body[tool.body].rotation;
+            let orientation = path_start.map_or(ws.world_from_body[tool.body].rotation, |p| p.1);
+            let field = if s.robot.initial_tip_m.is_some() {
+                "robot.initial_tip_m"
+            } else {
+                "task.surface_path"
+            };
             crate::ik::solve(
                 nominal,
                 tool.body,
                 tool.ball_centre_in_body,
-                DVec3::from_array(tip),
+                tip,
                 Some(orientation),
                 &s.robot.initial_q_rad,
             )
-            .map_err(|e| loaded.invalid("robot.initial_tip_m", e))?
+            .map_err(|e| loaded.invalid(field, format!("the arm cannot start over the path: {e}")))?
         }
         None => {
             let mut q = [0.0; MAX_DOF];
@@ -287,6 +324,57 @@ fn initial_pose(loaded: &LoadedScenario, nominal: &Model, tool: &ToolMount) -> R
         }
     }
     Ok(q0)
+}
+
+/// One initial angle per moving joint.
+fn check_joint_count(loaded: &LoadedScenario, nominal: &Model) -> Result<(), ScenarioError> {
+    let s = &loaded.scenario;
+    let n = nominal.dof();
+    if s.robot.initial_q_rad.len() != n {
+        return Err(loaded.invalid(
+            "robot.initial_q_rad",
+            format!(
+                "{} angles given, the model has {n} moving joints ({})",
+                s.robot.initial_q_rad.len(),
+                nominal
+                    .joints
+                    .iter()
+                    .map(|j| j.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// How far above the surface (along its normal) the ball starts on a surface path, m.
+pub const APPROACH_CLEARANCE_M: f64 = 0.005;
+
+/// The surface path, projected on the surface, with the tool orientation of the scenario's
+/// seed pose as its start.
+fn build_surface_path(
+    loaded: &LoadedScenario,
+    spec: &crate::control::SurfacePathSpec,
+    nominal: &Model,
+    tool: &ToolMount,
+    environment: &Environment,
+) -> Result<SurfacePath, EnvironmentError> {
+    let s = &loaded.scenario;
+    let mut ws = Workspace::new(nominal);
+    forward_kinematics(nominal, &mut ws, &s.robot.initial_q_rad);
+    let offset = DVec3::from_array(s.robot.tool_offset_m);
+    SurfacePath::build(
+        spec,
+        &environment.surface,
+        s.robot.tool_radius_m,
+        s.task.wall_estimate_offset_m,
+        ToolAxis {
+            start_orientation: ws.world_from_body[tool.body].rotation * tool.body_from_sensor,
+            // The tool offset is given in the tool link's (the sensor's) axes.
+            axis_in_sensor: offset.try_normalize().unwrap_or(DVec3::Z),
+        },
+    )
 }
 
 /// The surface where the arm can reach it, with its contact law.

@@ -338,13 +338,13 @@ pub fn settled_along_path(
     for k in 1..stops {
         let segment_m = length / (stops - 1) as f64;
         let now = d.control_steps_done as f64 / rate;
-        d.controller.path.reanchor(0.0, now);
+        d.controller.path.reanchor(0.0, now, model.controller.stops());
         let steps = (segment_m / speed * rate).round() as u64;
         for _ in 0..steps {
             step(model, &moving, &mut d)?;
         }
         let now = d.control_steps_done as f64 / rate;
-        d.controller.path.reanchor(speed, now);
+        d.controller.path.reanchor(speed, now, model.controller.stops());
         for _ in 0..(STAND_S * rate).round() as u64 {
             step(model, &standing, &mut d)?;
         }

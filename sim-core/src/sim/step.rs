@@ -118,12 +118,35 @@ pub(crate) fn step_with(
         w_true[i] = tau_applied[i] - alpha * (data.state.qd[i] - qd_before[i]) / control_dt;
     }
     let frame = &model.controller.frame;
-    let u = frame.world_from_task.x_axis;
-    let surface_point = environment.surface.surface_point_under(centre);
-    let local_x = environment.surface.world_to_local(centre).x;
+    let task = control.world_from_task;
+    let u = task.x_axis;
+    let surface = &environment.surface;
+    let surface_point = surface.surface_point_under(centre);
+    let local = surface.world_to_local(centre);
+    let normal_world = match reaction.contacts.iter().next() {
+        Some(c) => c.normal_world,
+        None => surface
+            .point_over(local.x, local.y)
+            .map_or(surface.nominal_normal_world(), |(_, n)| {
+                surface.world_from_surface.transform_vector(n)
+            }),
+    };
+    let force = reaction.force_on_robot_world;
+    let force_tangential_n = (force - normal_world * force.dot(normal_world)).length();
+    let (path_m, lateral_error_m, path_distance_m) = match (control.on_path, &model.controller.surface_path) {
+        (Some((s_d, c_d)), Some(p)) => (
+            s_d + task.z_axis.dot(centre - c_d),
+            task.y_axis.dot(c_d - centre),
+            p.distance_from_path(centre, s_d),
+        ),
+        _ => {
+            let lateral = control.desired_task.y - frame.world_from_task.y_axis.dot(centre);
+            (frame.world_from_task.z_axis.dot(centre), lateral, lateral.abs())
+        }
+    };
     let row = TraceRow {
         time_s: t,
-        force_desired_n: params.control.force_desired_at(t),
+        force_desired_n: control.force_desired_n,
         force_n: control.force_n,
         force_true_n: reaction.normal_force_n,
         in_contact: control.in_contact,
@@ -131,13 +154,16 @@ pub(crate) fn step_with(
         tip_m: centre.to_array(),
         tip_force_axis_m: u.dot(centre),
         wall_depth_m: u.dot(surface_point) - environment.tool_radius_m,
-        wall_estimate_m: frame.wall_estimate_m,
+        wall_estimate_m: control.desired_task.x,
         path_desired_m: control.desired_task.z,
-        path_m: frame.world_from_task.z_axis.dot(centre),
-        lateral_error_m: control.desired_task.y - frame.world_from_task.y_axis.dot(centre),
+        path_m,
+        lateral_error_m,
         integral_n: control.integral_term_n,
-        stiffness_n_per_m: params.stiffness.stiffness_at(t, local_x),
+        stiffness_n_per_m: params.stiffness.stiffness_at(t, local.x),
         manipulability_m3: control.manipulability,
+        normal_world: normal_world.to_array(),
+        force_tangential_n,
+        path_distance_m,
     };
     data.trace
         .push(row, &control.tau, &control.w_hat, &w_true, &data.state.q);
