@@ -14,3 +14,4 @@ mod gui_window;
 mod paper_reproduction;
 mod real_arms;
 mod render_offscreen;
+mod workpieces;
