@@ -172,7 +172,7 @@ fn the_cli_reports_what_a_mesh_needed_and_refuses_an_unusable_one() {
     std::fs::write(dir.join("empty.stl"), "solid x\nendsolid x\n").unwrap();
     let text = std::fs::read_to_string(asset("scenarios/puma-grind-weld-plate.toml"))
         .unwrap()
-        .replace("../workpieces/weld-plate.stl", "empty.stl");
+        .replace("builtin:weld-plate", "empty.stl");
     std::fs::write(dir.join("bad.toml"), text).unwrap();
     let out = std::process::Command::new(forcelab_bin())
         .arg("run")

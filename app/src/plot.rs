@@ -25,7 +25,7 @@ const POSITION_SERIES: [Series; 3] = [
     ("tip", MEASURED, |r| r.tip_force_axis_m),
 ];
 
-fn plot_err(path: &Path) -> impl Fn(String) -> anyhow::Error + '_ {
+pub(crate) fn plot_err(path: &Path) -> impl Fn(String) -> anyhow::Error + '_ {
     move |e| anyhow!("cannot draw {}: {e}", path.display())
 }
 
@@ -243,7 +243,7 @@ pub struct Cell {
     pub diverged: bool,
 }
 
-fn colour(t: f64) -> RGBColor {
+pub(crate) fn colour(t: f64) -> RGBColor {
     // A perceptual blue-to-yellow ramp (approximately viridis), t in [0, 1].
     let stops = [
         (68.0, 1.0, 84.0),

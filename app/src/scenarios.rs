@@ -51,6 +51,42 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "ur5e-sinusoid",
         include_str!("../../assets/scenarios/ur5e-sinusoid.toml"),
     ),
+    (
+        "panda-crack-integral",
+        include_str!("../../assets/scenarios/panda-crack-integral.toml"),
+    ),
+    (
+        "panda-crack-no-integral",
+        include_str!("../../assets/scenarios/panda-crack-no-integral.toml"),
+    ),
+    (
+        "panda-sinusoid",
+        include_str!("../../assets/scenarios/panda-sinusoid.toml"),
+    ),
+    (
+        "puma-polish-door-panel",
+        include_str!("../../assets/scenarios/puma-polish-door-panel.toml"),
+    ),
+    (
+        "puma-polish-turbine-blade",
+        include_str!("../../assets/scenarios/puma-polish-turbine-blade.toml"),
+    ),
+    (
+        "puma-grind-weld-plate",
+        include_str!("../../assets/scenarios/puma-grind-weld-plate.toml"),
+    ),
+    (
+        "panda-polish-door-panel",
+        include_str!("../../assets/scenarios/panda-polish-door-panel.toml"),
+    ),
+    (
+        "panda-polish-turbine-blade",
+        include_str!("../../assets/scenarios/panda-polish-turbine-blade.toml"),
+    ),
+    (
+        "panda-grind-weld-plate",
+        include_str!("../../assets/scenarios/panda-grind-weld-plate.toml"),
+    ),
 ];
 
 /// Loads a scenario file, or a shipped one by `builtin:NAME`.

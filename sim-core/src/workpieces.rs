@@ -70,7 +70,7 @@ pub fn samples(from: f64, to: f64, spacing_m: f64) -> Vec<f64> {
 }
 
 /// The parts shipped in `assets/workpieces/`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum ShippedPart {
     /// A car-door-like panel: a bicubic Bezier patch, 40 x 30 cm, 2.6 cm crown.
     DoorPanel,

@@ -1,5 +1,6 @@
 //! `forcelab figures`: runs the paper's scenarios and writes fig2.png ... fig8.png in the
-//! paper's layout, plus report.md with each figure's metrics next to the paper's claims.
+//! paper's layout, the force-over-part pictures of the polishing scenarios (part-*.png), plus
+//! report.md with each figure's metrics next to the paper's claims.
 
 use std::io::Write;
 use std::path::Path;
@@ -61,6 +62,42 @@ const FIGURES: &[(&str, &str, &str, &str)] = &[
         "puma-curved-sheet-limit-cycle",
         "experiment",
         "not the reproduction: a sharp drive friction makes the force hunt while the arm stands",
+    ),
+    (
+        "part-puma-door-panel",
+        "puma-polish-door-panel",
+        "part",
+        "(no paper figure) force over the part: within 5 % RMS of f_d while moving",
+    ),
+    (
+        "part-puma-turbine-blade",
+        "puma-polish-turbine-blade",
+        "part",
+        "(no paper figure) force over the part: within 5 % RMS of f_d while moving",
+    ),
+    (
+        "part-puma-weld-plate",
+        "puma-grind-weld-plate",
+        "part",
+        "(no paper figure) force over the part: within 5 % RMS of f_d while moving",
+    ),
+    (
+        "part-panda-door-panel",
+        "panda-polish-door-panel",
+        "part",
+        "(no paper figure) force over the part: within 5 % RMS of f_d while moving",
+    ),
+    (
+        "part-panda-turbine-blade",
+        "panda-polish-turbine-blade",
+        "part",
+        "(no paper figure) force over the part: within 5 % RMS of f_d while moving",
+    ),
+    (
+        "part-panda-weld-plate",
+        "panda-grind-weld-plate",
+        "part",
+        "(no paper figure) force over the part: within 5 % RMS of f_d while moving",
     ),
 ];
 
@@ -143,15 +180,21 @@ pub fn run(dir: &Path, out: &mut impl Write) -> anyhow::Result<()> {
             "force" => "contact force",
             "position" => "tip against the wall",
             "position_time" => "position along the force axis",
+            "part" => "force over the part",
             _ => "force and position",
         };
-        let title = format!("{} ({}): {what}", fig.replace("fig", "Fig. "), name);
+        let title = if *kind == "part" {
+            format!("{name}: {what}")
+        } else {
+            format!("{} ({}): {what}", fig.replace("fig", "Fig. "), name)
+        };
         let path = dir.join(format!("{fig}.png"));
         let rows = &d.sim.data.trace.rows;
         match *kind {
             "force" => crate::plot::force_figure(rows, &title, &path)?,
             "position" => crate::plot::position_figure(rows, &title, &path)?,
             "position_time" => crate::plot::position_time_figure(rows, &title, &path)?,
+            "part" => crate::plot_part::force_over_part(&d.sim, &title, &path)?,
             _ => crate::plot::run_plot(rows, &format!("{} ({name})", fig.replace("fig", "Fig. ")), &path)?,
         }
         let m = &d.metrics;

@@ -53,7 +53,9 @@ pub enum SurfaceKind {
     /// The user's part: a triangle mesh file (STL, OBJ, COLLADA, PLY) whose own axes are the
     /// surface frame's (its +z faces the tool), placed by the placement.
     Mesh {
-        /// The file, relative to the scenario file.
+        /// The file, relative to the scenario file; `builtin:NAME` for a part the project
+        /// generates (door-panel, turbine-blade, weld-plate: the meshes of
+        /// `assets/workpieces/NAME.stl`).
         file: String,
         /// File units to metres (0.001 for a part drawn in millimetres).
         #[serde(default = "unit_scale")]
@@ -196,11 +198,25 @@ impl Surface {
                     *scale,
                     "a positive scale (file units to m)",
                 )?;
-                let path = base_dir.join(file);
-                let w = Workpiece::cached(&path, *scale, *normals).map_err(|e| {
+                let file_field = format!("{prefix}.surface.file");
+                let w = if let Some(name) = file.strip_prefix("builtin:") {
+                    Workpiece::builtin(name, *scale, *normals).ok_or_else(|| {
+                        EnvironmentError::new(
+                            &file_field,
+                            file,
+                            format!(
+                                "a mesh file, or builtin:NAME with NAME one of {}",
+                                crate::workpieces::ShippedPart::ALL.map(|p| p.name()).join(", ")
+                            ),
+                        )
+                    })?
+                } else {
+                    Workpiece::cached(&base_dir.join(file), *scale, *normals)
+                }
+                .map_err(|e| {
                     EnvironmentError::new(
-                        format!("{prefix}.surface.file"),
-                        path.display(),
+                        &file_field,
+                        base_dir.join(file).display(),
                         format!("a usable triangle mesh: {e}"),
                     )
                 })?;

@@ -134,6 +134,29 @@ impl Workpiece {
         Ok(loaded)
     }
 
+    /// A part the project generates (`builtin:NAME`, [`crate::workpieces::ShippedPart`]),
+    /// scaled, through a process-wide cache; None when no part has that name.
+    pub fn builtin(name: &str, scale: f64, normals: NormalMode) -> Option<Result<Arc<Self>, MeshRejected>> {
+        use std::collections::HashMap;
+        use std::sync::{Mutex, OnceLock};
+        type Key = (crate::workpieces::ShippedPart, u64, NormalMode);
+        static CACHE: OnceLock<Mutex<HashMap<Key, Arc<Workpiece>>>> = OnceLock::new();
+        let part = crate::workpieces::ShippedPart::from_name(name)?;
+        let key = (part, scale.to_bits(), normals);
+        let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+        // A poisoned lock only means another thread panicked mid-insert; the map is still valid.
+        if let Some(found) = cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+            return Some(Ok(found.clone()));
+        }
+        let (p, t) = part.mesh();
+        let p: Vec<DVec3> = p.iter().map(|v| *v * scale).collect();
+        Some(Self::from_triangles(&p, &t, normals).map(|w| {
+            let w = Arc::new(w);
+            cache.lock().unwrap_or_else(|e| e.into_inner()).insert(key, w.clone());
+            w
+        }))
+    }
+
     /// Number of triangles after repair.
     pub fn triangle_count(&self) -> usize {
         self.mesh.num_triangles()
