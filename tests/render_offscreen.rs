@@ -53,6 +53,7 @@ fn render(
     let view = SceneView {
         frame,
         tip_path_world_m: path,
+        tip_path_force_n: &[],
         ghost_world_from_body: None,
     };
     off.capture(&view, camera, W, H).unwrap()
@@ -159,6 +160,7 @@ fn the_ghost_arm_is_drawn_translucent() {
         let view = SceneView {
             frame: &frame,
             tip_path_world_m: &[],
+            tip_path_force_n: &[],
             ghost_world_from_body: ghost,
         };
         off.capture(&view, &camera, W, H).unwrap()

@@ -7,6 +7,7 @@ use sim_core::scene::SceneFrame;
 /// The tip's recent path, sampled at a fixed rate.
 pub struct TipPath {
     points: std::collections::VecDeque<DVec3>,
+    forces: std::collections::VecDeque<f64>,
     period_s: f64,
     next_s: f64,
     keep: usize,
@@ -17,6 +18,7 @@ impl TipPath {
     pub fn new(seconds: f64, rate_hz: f64) -> Self {
         Self {
             points: Default::default(),
+            forces: Default::default(),
             period_s: 1.0 / rate_hz,
             next_s: 0.0,
             keep: (seconds.max(0.0) * rate_hz).ceil() as usize + 1,
@@ -35,9 +37,16 @@ impl TipPath {
         }
         self.next_s = frame.time_s + self.period_s;
         self.points.push_back(frame.tip_world_m);
+        self.forces.push_back(frame.force_n);
         while self.points.len() > self.keep {
             self.points.pop_front();
+            self.forces.pop_front();
         }
+    }
+
+    /// The contact force at each point, N (0 where not touching), oldest first.
+    pub fn forces(&mut self) -> &[f64] {
+        self.forces.make_contiguous()
     }
 
     /// The points, oldest first.

@@ -38,7 +38,13 @@ pub struct SceneStatic {
     pub surface: SurfaceMesh,
     /// Radius of the tool's ball tip, m.
     pub tool_radius_m: f64,
+    /// The intended path of the ball's centre on the part (a surface path; empty for the
+    /// straight path), world frame, m, at most [`PLANNED_PATH_POINTS`] points.
+    pub planned_path_world: Vec<DVec3>,
 }
+
+/// The most points [`SceneStatic::planned_path_world`] keeps.
+pub const PLANNED_PATH_POINTS: usize = 4000;
 
 /// The contact of one frame, world frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -63,6 +69,10 @@ pub struct SceneFrame {
     pub tip_world_m: DVec3,
     /// The contact, when touching.
     pub contact: Option<SceneContact>,
+    /// The true normal contact force, N (0 when not touching).
+    pub force_n: f64,
+    /// The desired force, N.
+    pub force_desired_n: f64,
 }
 
 /// Radius of the dot drawn at the contact point, m (the renderer's and the recording's).
@@ -80,9 +90,20 @@ pub const SURFACE_SAMPLES_PER_M: f64 = 2000.0;
 impl SimModel {
     /// The constant part of the scene (tessellates the surface: call it once per scene).
     pub fn scene_static(&self) -> SceneStatic {
+        let planned_path_world = self.controller.surface_path.as_ref().map_or_else(Vec::new, |p| {
+            let stride = p.samples.len().div_ceil(PLANNED_PATH_POINTS).max(1);
+            let mut points: Vec<DVec3> = p.samples.iter().step_by(stride).map(|s| s.centre).collect();
+            if let Some(last) = p.samples.last()
+                && points.last() != Some(&last.centre)
+            {
+                points.push(last.centre);
+            }
+            points
+        });
         SceneStatic {
             surface: self.environment.surface.mesh(SURFACE_SAMPLES_PER_M),
             tool_radius_m: self.environment.tool_radius_m,
+            planned_path_world,
             ..arm_scene(&self.plant.model)
         }
     }
@@ -105,6 +126,7 @@ pub fn arm_scene(model: &Model) -> SceneStatic {
         bodies: model.body_count(),
         surface: SurfaceMesh::default(),
         tool_radius_m: 0.0,
+        planned_path_world: Vec::new(),
     }
 }
 
@@ -117,6 +139,8 @@ pub fn arm_frame(model: &Model, q: &[f64]) -> SceneFrame {
         world_from_body: ws.world_from_body.clone(),
         tip_world_m: ws.world_from_body.last().map_or(DVec3::ZERO, |x| x.translation),
         contact: None,
+        force_n: 0.0,
+        force_desired_n: 0.0,
     }
 }
 
@@ -155,6 +179,8 @@ impl Simulation {
             world_from_body: ws.world_from_body.clone(),
             tip_world_m: tip,
             contact,
+            force_n: reaction.normal_force_n,
+            force_desired_n,
         }
     }
 }

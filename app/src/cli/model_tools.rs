@@ -90,6 +90,7 @@ pub(super) fn render(
     let view = crate::render::SceneView {
         frame: &frame,
         tip_path_world_m: &[],
+        tip_path_force_n: &[],
         ghost_world_from_body: None,
     };
     let image = offscreen.capture(&view, &camera, w, h)?;

@@ -104,9 +104,16 @@ pub fn run(cmd: RenderCommand, out: &mut impl Write) -> anyhow::Result<()> {
     offscreen.renderer.set_scene(&scene, &frame);
     let (w, h) = cmd.size;
     let points = path.points().to_vec();
+    // On a path over a part the trail shows the force (as the GUI does).
+    let forces = if scene.planned_path_world.is_empty() {
+        Vec::new()
+    } else {
+        path.forces().to_vec()
+    };
     let view = SceneView {
         frame: &frame,
         tip_path_world_m: &points,
+        tip_path_force_n: &forces,
         ghost_world_from_body: ghost_frame.as_ref().map(|g| g.world_from_body.as_slice()),
     };
     if let Some(png) = &cmd.out {

@@ -58,6 +58,7 @@ struct FrameLogger {
     times_s: Vec<f64>,
     next: usize,
     path: crate::tip_path::TipPath,
+    force_trail: bool,
     spent_s: f64,
 }
 
@@ -80,7 +81,16 @@ impl FrameLogger {
                 .map(|k| duration * f64::from(k) / f64::from(count))
                 .collect(),
             next: 0,
-            path: crate::tip_path::TipPath::new(TIP_PATH_SECONDS, VISUAL_RATE_HZ),
+            // On a path over a part the whole trail stays, coloured by the force (as the GUI).
+            path: crate::tip_path::TipPath::new(
+                if scene.planned_path_world.is_empty() {
+                    TIP_PATH_SECONDS
+                } else {
+                    duration
+                },
+                VISUAL_RATE_HZ,
+            ),
+            force_trail: !scene.planned_path_world.is_empty(),
             spent_s: 0.0,
         })
     }
@@ -103,9 +113,15 @@ impl FrameLogger {
         let t0 = Instant::now();
         let (w, h) = self.size;
         let points = self.path.points().to_vec();
+        let forces = if self.force_trail {
+            self.path.forces().to_vec()
+        } else {
+            Vec::new()
+        };
         let view = crate::render::SceneView {
             frame: &frame,
             tip_path_world_m: &points,
+            tip_path_force_n: &forces,
             ghost_world_from_body: None,
         };
         let mut image = self.offscreen.capture(&view, &self.camera, w, h)?;

@@ -163,12 +163,20 @@ impl ForceLabApp {
             None => live,
         };
         let until = frame.time_s;
-        let tip_path_world_m = run
+        // On a path over a part the whole trail stays, coloured by the force (the force over
+        // the part); otherwise the last two seconds fade out behind the tool.
+        let whole_trail = !self.scene.planned_path_world.is_empty();
+        let trail: Vec<&sim_core::scene::SceneFrame> = run
             .history
             .iter()
-            .filter(|f| f.time_s <= until + 1e-9 && f.time_s >= until - 2.0)
-            .map(|f| f.tip_world_m)
+            .filter(|f| f.time_s <= until + 1e-9 && (whole_trail || f.time_s >= until - 2.0))
             .collect();
+        let tip_path_world_m = trail.iter().map(|f| f.tip_world_m).collect();
+        let tip_path_force_n = if whole_trail {
+            trail.iter().map(|f| f.force_n).collect()
+        } else {
+            Vec::new()
+        };
         let ghost_run = self
             .session
             .compare
@@ -183,6 +191,7 @@ impl ForceLabApp {
             scene_generation: self.scene_generation,
             frame,
             tip_path_world_m,
+            tip_path_force_n,
             ghost,
             camera: self.camera,
             arrow_m_per_n: self.gains.arrow_m_per_n,

@@ -49,6 +49,8 @@ pub struct ViewportFrame {
     pub frame: SceneFrame,
     /// Tip path.
     pub tip_path_world_m: Vec<DVec3>,
+    /// The contact force along it, N.
+    pub tip_path_force_n: Vec<f64>,
     /// Ghost arm poses.
     pub ghost: Option<Vec<Iso>>,
     /// Camera.
@@ -80,6 +82,7 @@ impl egui_wgpu::CallbackTrait for ViewportFrame {
         let view = SceneView {
             frame: &self.frame,
             tip_path_world_m: &self.tip_path_world_m,
+            tip_path_force_n: &self.tip_path_force_n,
             ghost_world_from_body: self.ghost.as_deref(),
         };
         let (w, h) = self.size_px;

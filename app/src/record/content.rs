@@ -192,6 +192,13 @@ pub(super) fn log_static_scene(rec: &rerun::RecordingStream, setup: &Setup) -> a
             .with_triangle_indices(mesh.triangles.iter().map(|t| rerun::datatypes::UVec3D::from(*t)))
             .with_albedo_factor(rerun::datatypes::Rgba32::from_unmultiplied_rgba(150, 170, 190, 255)),
     )?;
+    if scene.planned_path_world.len() >= 2 {
+        rec.log_static(
+            "world/planned_path",
+            &rerun::LineStrips3D::new([scene.planned_path_world.iter().map(|p| f32s(*p)).collect::<Vec<_>>()])
+                .with_colors([rerun::Color::from_rgb(240, 240, 240)]),
+        )?;
+    }
     Ok(())
 }
 

@@ -24,6 +24,7 @@ pub(crate) struct SceneLayout {
     surface: MeshRange,
     unit_sphere: MeshRange,
     grid: Vec<LineVertex>,
+    planned_path: Vec<LineVertex>,
     tool_radius_m: f32,
 }
 
@@ -101,6 +102,15 @@ impl SceneLayout {
             surface,
             unit_sphere,
             grid: super::geometry::floor_grid(centre.x.round(), centre.y.round(), lo.z - 1e-3, half, 0.1),
+            planned_path: stat
+                .planned_path_world
+                .windows(2)
+                .flatten()
+                .map(|p| LineVertex {
+                    position: p.as_vec3().to_array(),
+                    colour: super::PLANNED_PATH_RGBA,
+                })
+                .collect(),
             tool_radius_m: stat.tool_radius_m as f32,
         };
         (layout, all)
@@ -196,12 +206,25 @@ impl DrawList {
         if options.grid {
             self.line_data.extend_from_slice(&scene.grid);
         }
+        if options.path {
+            self.line_data.extend_from_slice(&scene.planned_path);
+        }
         if options.path && view.tip_path_world_m.len() >= 2 {
             let n = view.tip_path_world_m.len();
+            let forces = (view.tip_path_force_n.len() == n).then_some(view.tip_path_force_n);
             for (k, w) in view.tip_path_world_m.windows(2).enumerate() {
-                // Older segments fade out.
-                let alpha = 0.25 + 0.75 * (k + 1) as f32 / (n - 1) as f32;
-                let colour = [PATH_RGB[0], PATH_RGB[1], PATH_RGB[2], alpha];
+                let colour = match forces {
+                    // In contact: the force's colour (as the force-over-part figures).
+                    Some(f) if f[k + 1] > 0.0 => {
+                        let [r, g, b] = super::force_rgb(f[k + 1], view.frame.force_desired_n);
+                        [r, g, b, 1.0]
+                    }
+                    // Older segments fade out.
+                    _ => {
+                        let alpha = 0.25 + 0.75 * (k + 1) as f32 / (n - 1) as f32;
+                        [PATH_RGB[0], PATH_RGB[1], PATH_RGB[2], alpha]
+                    }
+                };
                 for p in w {
                     self.line_data.push(LineVertex {
                         position: p.as_vec3().to_array(),
@@ -239,6 +262,7 @@ mod tests {
         let view = SceneView {
             frame: &frame,
             tip_path_world_m: &path,
+            tip_path_force_n: &[],
             ghost_world_from_body: Some(&frame.world_from_body),
         };
         let mut list = DrawList::default();
@@ -268,6 +292,7 @@ mod tests {
                 ..frame.clone()
             },
             tip_path_world_m: &[],
+            tip_path_force_n: &[],
             ghost_world_from_body: None,
         };
         list.build(&layout, &free, &options);

@@ -46,6 +46,29 @@ pub const DESIRED_RGBA: [f32; 4] = [0.80, 0.03, 0.03, 1.0];
 pub const CONTACT_RGBA: [f32; 4] = [1.0, 0.65, 0.0, 1.0];
 /// Tip path colour, linear RGB.
 pub const PATH_RGB: [f32; 3] = [0.0, 0.35, 0.9];
+/// Colour of the intended path on the part (linear RGBA).
+pub const PLANNED_PATH_RGBA: [f32; 4] = [0.95, 0.95, 0.95, 0.9];
+/// The force colour map spans f_d times (1 -+ this).
+pub const FORCE_COLOUR_SPAN: f64 = 0.25;
+
+/// Linear RGB of a contact force on the trail: the viridis ramp from 25 % below f_d (dark
+/// blue) through f_d (teal) to 25 % above (yellow), as the force-over-part figures.
+pub fn force_rgb(force_n: f64, force_desired_n: f64) -> [f32; 3] {
+    const STOPS: [[f32; 3]; 5] = [
+        [0.267, 0.005, 0.329],
+        [0.231, 0.322, 0.545],
+        [0.129, 0.569, 0.549],
+        [0.369, 0.788, 0.384],
+        [0.992, 0.906, 0.145],
+    ];
+    let span = 2.0 * FORCE_COLOUR_SPAN * force_desired_n.abs().max(1e-9);
+    let t = ((force_n - force_desired_n * (1.0 - FORCE_COLOUR_SPAN)) / span).clamp(0.0, 1.0) as f32 * 4.0;
+    let i = (t.floor() as usize).min(3);
+    let f = t - i as f32;
+    // sRGB stops to linear (the renderer works in linear light).
+    let lin = |c: f32| c.powf(2.2);
+    [0, 1, 2].map(|k| lin(STOPS[i][k] + (STOPS[i + 1][k] - STOPS[i][k]) * f))
+}
 
 /// Default force-arrow scale, metres of arrow per newton (20 N draws 20 cm).
 pub const ARROW_M_PER_N: f32 = 0.01;
@@ -98,6 +121,9 @@ pub struct SceneView<'a> {
     pub frame: &'a SceneFrame,
     /// The tip's recent positions, oldest first, world frame, m.
     pub tip_path_world_m: &'a [DVec3],
+    /// The contact force at each of those positions, N (empty: the path fades instead of
+    /// showing the force).
+    pub tip_path_force_n: &'a [f64],
     /// Body poses of a second arm drawn translucent (a comparison run).
     pub ghost_world_from_body: Option<&'a [Iso]>,
 }

@@ -178,7 +178,8 @@ fn degenerate_duplicate_and_open_meshes_are_repaired_with_warnings() {
 fn unusable_meshes_are_errors_that_say_what_is_wrong() {
     let tri = [[0u32, 1, 2]];
     let ok = [DVec3::ZERO, DVec3::X * 0.1, DVec3::Y * 0.1];
-    let cases: Vec<(Vec<DVec3>, Vec<[u32; 3]>, &str)> = vec![
+    type Case = (Vec<DVec3>, Vec<[u32; 3]>, &'static str);
+    let cases: Vec<Case> = vec![
         (vec![], vec![], "no triangles"),
         (
             vec![DVec3::ZERO, DVec3::new(f64::NAN, 0.0, 0.0), DVec3::Y],

@@ -263,7 +263,8 @@ impl SurfacePathSpec {
             ));
         }
         for (i, w) in self.force_offset_along_path.windows(2).enumerate() {
-            if !(w[1][0] > w[0][0]) {
+            // (Written so that a NaN arc length fails too.)
+            if w[1][0].partial_cmp(&w[0][0]) != Some(std::cmp::Ordering::Greater) {
                 return Err(invalid(
                     &format!("force_offset_along_path[{}]", i + 1),
                     w[1][0],
