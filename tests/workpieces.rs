@@ -186,3 +186,45 @@ fn the_cli_reports_what_a_mesh_needed_and_refuses_an_unusable_one() {
         "{err}"
     );
 }
+
+/// `scenario new --workpiece`: the user's part placed where the task's table would be, with a
+/// raster over it, checked by simulation when generated; the written file runs.
+#[test]
+fn scenario_new_puts_the_users_part_under_the_arm() {
+    let dir = scratch_dir("scenario-new-workpiece");
+    std::fs::copy(asset("ur5e.urdf"), dir.join("ur5e.urdf")).unwrap();
+    std::fs::copy(asset("workpieces/door-panel.stl"), dir.join("part.stl")).unwrap();
+    let out = std::process::Command::new(forcelab_bin())
+        .current_dir(&dir)
+        .args([
+            "scenario",
+            "new",
+            "--urdf",
+            "ur5e.urdf",
+            "--task",
+            "flat",
+            "--workpiece",
+            "part.stl",
+            "--out",
+            "polish.toml",
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("checked when generated"), "{text}");
+    let scenario = std::fs::read_to_string(dir.join("polish.toml")).unwrap();
+    for want in [
+        "kind = \"mesh\"",
+        "file = \"part.stl\"",
+        "[task.surface_path]",
+        "kind = \"raster\"",
+    ] {
+        assert!(scenario.contains(want), "{want} missing:\n{scenario}");
+    }
+    let mut sim = Simulation::new(scenario::load_file(&dir.join("polish.toml")).unwrap()).unwrap();
+    sim.run().unwrap();
+    let m = sim.metrics();
+    assert!(m.rms_error_moving_n.unwrap() < 0.05 * m.force_desired_n, "{m:?}");
+    assert_eq!(m.contact_losses, 0);
+}

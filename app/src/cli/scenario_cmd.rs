@@ -29,6 +29,13 @@ pub enum ScenarioCommand {
         /// Where a ROS package's files are (`package://NAME/...` URIs); repeat for several.
         #[arg(long = "package-path", value_name = "NAME=DIR")]
         package_paths: Vec<String>,
+        /// The user's part (STL, OBJ, COLLADA) as the surface: placed where the task's surface
+        /// would be, with a raster over its middle.
+        #[arg(long)]
+        workpiece: Option<PathBuf>,
+        /// The workpiece file's units in metres (0.001 for millimetres).
+        #[arg(long, default_value_t = 1.0, requires = "workpiece")]
+        workpiece_scale: f64,
         /// The scenario file to write.
         #[arg(long)]
         out: PathBuf,
@@ -43,6 +50,8 @@ pub fn run(cmd: ScenarioCommand, out: &mut impl Write) -> anyhow::Result<()> {
         tool_link,
         force_desired,
         package_paths,
+        workpiece,
+        workpiece_scale,
         out: path,
     } = cmd;
     if !(force_desired.is_finite() && force_desired > 0.0) {
@@ -59,11 +68,20 @@ pub fn run(cmd: ScenarioCommand, out: &mut impl Write) -> anyhow::Result<()> {
         .iter()
         .map(|(name, dir)| Ok((name.clone(), PathBuf::from(relative_to(dir, scenario_dir)?))))
         .collect::<anyhow::Result<Vec<_>>>()?;
+    let workpiece = match workpiece {
+        Some(file) => Some(sim_core::scenario::generate::WorkpieceOption {
+            in_scenario: relative_to(&file, scenario_dir)?,
+            path: file,
+            scale: workpiece_scale,
+        }),
+        None => None,
+    };
     let options = NewScenarioOptions {
         task,
         tool_link,
         force_desired_n: force_desired,
         package_paths,
+        workpiece,
     };
     let generated = match new_scenario(&urdf, &urdf_in_scenario, &options) {
         Ok(g) => g,

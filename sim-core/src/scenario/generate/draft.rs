@@ -328,6 +328,7 @@ pub(super) fn finish(
         ));
     }
     let metrics = sim.metrics();
+    let duration = sim.model.loaded.scenario.duration_s;
     let Some(rms) = metrics.rms_error_moving_n else {
         return Err(GenerateError::with_draft(
             "the generated run never touches the surface while moving".to_string(),
@@ -335,7 +336,7 @@ pub(super) fn finish(
         ));
     };
     let check = format!(
-        "checked when generated: the 6-s run tracks f_d = {force_desired_n} N with an RMS error of {rms:.2} N while moving, {} contact losses",
+        "checked when generated: the {duration:.0}-s run tracks f_d = {force_desired_n} N with an RMS error of {rms:.2} N while moving, {} contact losses",
         metrics.contact_losses
     );
     t.insert_str(t.find("[robot]").unwrap_or(0), &format!("# {check}.\n\n"));

@@ -86,6 +86,8 @@ pub struct NewScenarioOptions {
     pub force_desired_n: f64,
     /// `NAME=DIR` package folders for the URDF's mesh URIs.
     pub package_paths: Vec<(String, PathBuf)>,
+    /// The user's part instead of the task's analytic surface.
+    pub workpiece: Option<WorkpieceOption>,
 }
 
 /// A generated scenario.
@@ -99,6 +101,9 @@ pub struct Generated {
 
 mod draft;
 mod placement;
+mod workpiece;
+
+pub use workpiece::WorkpieceOption;
 
 /// Generates the scenario for the URDF at `urdf_path`; `urdf_in_scenario` is how the scenario
 /// file names it (relative to where the scenario is written).
@@ -206,6 +211,10 @@ pub fn new_scenario(
         mass,
         task,
     });
+    let t = match &options.workpiece {
+        Some(w) => workpiece::apply(&t, w, &c, surface_point)?,
+        None => t,
+    };
     // The paper's inner loop first: TDE with Dbar = alpha I. Where its run diverges (an arm whose
     // joint inertias span too wide a range for one alpha: alpha below the lightest joint's bound
     // leaves the heavy joints far too slow), the nominal-model TDE, and the scenario says why.
