@@ -1,5 +1,5 @@
 //! Triangle meshes read from files (STL, COLLADA `.dae`, OBJ) through the mesh-loader crate
-//! (the loader urdf-viz uses), validated, given vertex normals where the file has none, and
+//! (the loader urdf-viz uses), and PLY through ply-rs-bw (the reader Rerun uses), validated, given vertex normals where the file has none, and
 //! cached by path (and length and modification time) for the whole process, so that the GUI, the offscreen renders and the Rerun
 //! recordings share one copy of each file.
 //!
@@ -93,58 +93,79 @@ pub fn read_mesh_file(path: &Path) -> Result<MeshFile, MeshFileError> {
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase)
         .unwrap_or_default();
-    if !matches!(ext.as_str(), "stl" | "dae" | "obj") {
+    if !matches!(ext.as_str(), "stl" | "dae" | "obj" | "ply") {
         return Err(fail(format!(
-            "unsupported mesh format '.{ext}'; ForceLab reads STL, COLLADA (.dae) and OBJ"
+            "unsupported mesh format '.{ext}'; ForceLab reads STL, COLLADA (.dae), OBJ and PLY"
         )));
     }
     let bytes = std::fs::read(path).map_err(|e| fail(format!("cannot read the file: {e}")))?;
+    if ext == "ply" {
+        let (positions, triangles) = read_ply(&bytes).map_err(|e| fail(format!("not a valid PLY file: {e}")))?;
+        return assemble(path, vec![(positions, Vec::new(), triangles, None)]);
+    }
     // mesh-loader detects the format from the extension and the bytes; STL colour parsing on.
     let loader = mesh_loader::Loader::default().stl_parse_color(true);
     let scene = loader
         .load_from_slice(&bytes, path)
         .map_err(|e| fail(format!("not a valid {} file: {e}", ext.to_uppercase())))?;
+    let raw = scene
+        .meshes
+        .iter()
+        .enumerate()
+        .map(|(k, mesh)| {
+            let rgba = scene
+                .materials
+                .get(k)
+                .and_then(|m| m.color.diffuse)
+                .or_else(|| mesh.colors[0].first().copied())
+                .filter(|c| c.iter().all(|v| v.is_finite()));
+            (mesh.vertices.clone(), mesh.normals.clone(), mesh.faces.clone(), rgba)
+        })
+        .collect();
+    assemble(path, raw)
+}
+
+/// One part as read: positions, normals (may be empty), triangles, colour.
+type RawPart = (Vec<[f32; 3]>, Vec<[f32; 3]>, Vec<[u32; 3]>, Option<[f32; 4]>);
+
+/// Validates the parts read from `path` and gives them normals where they have none.
+fn assemble(path: &Path, raw: Vec<RawPart>) -> Result<MeshFile, MeshFileError> {
+    let fail = |what: String| MeshFileError {
+        path: path.to_path_buf(),
+        what,
+    };
     let mut parts = Vec::new();
     let mut lo = [f32::INFINITY; 3];
     let mut hi = [f32::NEG_INFINITY; 3];
-    for (k, mesh) in scene.meshes.iter().enumerate() {
-        if mesh.faces.is_empty() {
+    for (k, (vertices, file_normals, faces, rgba)) in raw.into_iter().enumerate() {
+        if faces.is_empty() {
             continue;
         }
-        let n = mesh.vertices.len();
-        if let Some(v) = mesh.vertices.iter().position(|v| v.iter().any(|c| !c.is_finite())) {
-            return Err(fail(format!(
-                "part {k}: vertex {v} is not finite ({:?})",
-                mesh.vertices[v]
-            )));
+        let n = vertices.len();
+        if let Some(v) = vertices.iter().position(|v| v.iter().any(|c| !c.is_finite())) {
+            return Err(fail(format!("part {k}: vertex {v} is not finite ({:?})", vertices[v])));
         }
-        if let Some(f) = mesh.faces.iter().position(|f| f.iter().any(|&i| i as usize >= n)) {
+        if let Some(f) = faces.iter().position(|f| f.iter().any(|&i| i as usize >= n)) {
             return Err(fail(format!(
                 "part {k}: triangle {f} indexes vertex {:?}, but the part has {n} vertices",
-                mesh.faces[f]
+                faces[f]
             )));
         }
-        for v in &mesh.vertices {
+        for v in &vertices {
             for a in 0..3 {
                 lo[a] = lo[a].min(v[a]);
                 hi[a] = hi[a].max(v[a]);
             }
         }
-        let normals = if mesh.normals.len() == n && mesh.normals.iter().all(|v| v.iter().all(|c| c.is_finite())) {
-            mesh.normals.iter().map(|v| unit_or_z(*v)).collect()
+        let normals = if file_normals.len() == n && file_normals.iter().all(|v| v.iter().all(|c| c.is_finite())) {
+            file_normals.iter().map(|v| unit_or_z(*v)).collect()
         } else {
-            vertex_normals(&mesh.vertices, &mesh.faces)
+            vertex_normals(&vertices, &faces)
         };
-        let rgba = scene
-            .materials
-            .get(k)
-            .and_then(|m| m.color.diffuse)
-            .or_else(|| mesh.colors[0].first().copied())
-            .filter(|c| c.iter().all(|v| v.is_finite()));
         parts.push(MeshPart {
-            positions: mesh.vertices.clone(),
+            positions: vertices,
             normals,
-            triangles: mesh.faces.clone(),
+            triangles: faces,
             rgba,
         });
     }
@@ -156,6 +177,64 @@ pub fn read_mesh_file(path: &Path) -> Result<MeshFile, MeshFileError> {
         parts,
         bounds: (lo, hi),
     })
+}
+
+/// A PLY file's `vertex` positions (x, y, z) and its `face` polygons (`vertex_indices` or
+/// `vertex_index`) as a triangle fan each.
+/// Positions and triangles, as read.
+type Triangles = (Vec<[f32; 3]>, Vec<[u32; 3]>);
+
+fn read_ply(bytes: &[u8]) -> Result<Triangles, String> {
+    use ply_rs_bw::ply::Property;
+    let parser = ply_rs_bw::parser::Parser::<ply_rs_bw::ply::DefaultElement>::new();
+    let ply = parser
+        .read_ply(&mut std::io::Cursor::new(bytes))
+        .map_err(|e| e.to_string())?;
+    let scalar = |p: Option<&Property>| -> Option<f32> {
+        match p? {
+            Property::Float(v) => Some(*v),
+            Property::Double(v) => Some(*v as f32),
+            Property::Int(v) => Some(*v as f32),
+            Property::UInt(v) => Some(*v as f32),
+            Property::Short(v) => Some(f32::from(*v)),
+            Property::UShort(v) => Some(f32::from(*v)),
+            Property::Char(v) => Some(f32::from(*v)),
+            Property::UChar(v) => Some(f32::from(*v)),
+            _ => None,
+        }
+    };
+    let vertices = ply.payload.get("vertex").ok_or("no 'vertex' element")?;
+    let mut positions = Vec::with_capacity(vertices.len());
+    for (i, v) in vertices.iter().enumerate() {
+        let get = |k: &str| scalar(v.get(k)).ok_or_else(|| format!("vertex {i} has no numeric '{k}'"));
+        positions.push([get("x")?, get("y")?, get("z")?]);
+    }
+    let faces = ply
+        .payload
+        .get("face")
+        .ok_or("no 'face' element (a point cloud is not a workpiece)")?;
+    let mut triangles = Vec::with_capacity(faces.len());
+    for (i, f) in faces.iter().enumerate() {
+        let list = f.get("vertex_indices").or_else(|| f.get("vertex_index"));
+        let indices: Vec<i64> = match list {
+            Some(Property::ListInt(v)) => v.iter().map(|&x| i64::from(x)).collect(),
+            Some(Property::ListUInt(v)) => v.iter().map(|&x| i64::from(x)).collect(),
+            Some(Property::ListShort(v)) => v.iter().map(|&x| i64::from(x)).collect(),
+            Some(Property::ListUShort(v)) => v.iter().map(|&x| i64::from(x)).collect(),
+            Some(Property::ListChar(v)) => v.iter().map(|&x| i64::from(x)).collect(),
+            Some(Property::ListUChar(v)) => v.iter().map(|&x| i64::from(x)).collect(),
+            _ => return Err(format!("face {i} has no integer list 'vertex_indices'")),
+        };
+        if indices.len() < 3 || indices.iter().any(|&k| k < 0 || k > i64::from(u32::MAX)) {
+            return Err(format!(
+                "face {i} has indices {indices:?}: expected 3 or more vertex numbers"
+            ));
+        }
+        for k in 1..indices.len() - 1 {
+            triangles.push([indices[0] as u32, indices[k] as u32, indices[k + 1] as u32]);
+        }
+    }
+    Ok((positions, triangles))
 }
 
 /// Area-weighted vertex normals (the cross product's length is twice the face area).
@@ -236,19 +315,30 @@ mod tests {
     }
 
     #[test]
+    fn an_ascii_ply_quad_loads_as_two_triangles() {
+        let ply = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n";
+        let m = read_mesh_file(&write("quad.ply", ply)).unwrap();
+        assert_eq!(m.parts[0].triangles, vec![[0, 1, 2], [0, 2, 3]]);
+        assert_eq!(m.bounds, ([0.0; 3], [1.0, 1.0, 0.0]));
+        assert!(m.parts[0].normals.iter().all(|n| n[2] > 0.99));
+    }
+
+    #[test]
     fn bad_files_are_errors_naming_the_file() {
         let empty = write("empty.obj", "# nothing\n");
         assert!(read_mesh_file(&empty).unwrap_err().to_string().contains("no triangles"));
         let nan = write("nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n");
         let e = read_mesh_file(&nan).unwrap_err().to_string();
         assert!(e.contains("nan.obj"), "{e}");
-        let ply = write("part.ply", "ply\n");
-        assert!(
-            read_mesh_file(&ply)
-                .unwrap_err()
-                .to_string()
-                .contains("unsupported mesh format '.ply'")
-        );
+        let cloud = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n";
+        for (name, text, want) in [
+            ("part.ply", "ply\n", "not a valid PLY"),
+            ("cloud.ply", cloud, "no 'face' element"),
+            ("part.step", "ISO-10303-21;", "unsupported mesh format '.step'"),
+        ] {
+            let e = read_mesh_file(&write(name, text)).unwrap_err().to_string();
+            assert!(e.contains(want) && e.contains(name), "{e}");
+        }
         let missing = std::env::temp_dir().join("forcelab-no-such-mesh.stl");
         assert!(
             read_mesh_file(&missing)

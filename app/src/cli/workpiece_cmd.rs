@@ -7,18 +7,22 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Subcommand;
 use sim_core::contact::{NormalMode, Workpiece};
-use sim_core::workpieces::{ShippedPart, write_stl};
+use sim_core::workpieces::{ShippedPart, samples, slab_mesh, write_stl};
 
 #[derive(Debug, Subcommand)]
 pub enum WorkpieceCommand {
     /// Write a generated part as binary STL (door-panel, turbine-blade, weld-plate), or all
-    /// of them into a folder with `all`.
+    /// of them into a folder with `all`; `curved-sheet` is puma-curved-sheet's analytic sheet
+    /// (radius 1 m, apex at x = -0.125 m, 50 x 30 cm) tessellated at `--spacing`.
     Make {
-        /// The part's name, or `all`.
+        /// The part's name, `curved-sheet`, or `all`.
         name: String,
         /// Output file (a folder for `all`).
         #[arg(long)]
         out: PathBuf,
+        /// Grid spacing of `curved-sheet`, m.
+        #[arg(long, default_value_t = 0.005)]
+        spacing: f64,
     },
     /// Load a mesh as a workpiece: its size, and what the checks repaired.
     Inspect {
@@ -32,7 +36,27 @@ pub enum WorkpieceCommand {
 
 pub fn run(cmd: WorkpieceCommand, out: &mut impl Write) -> anyhow::Result<()> {
     match cmd {
-        WorkpieceCommand::Make { name, out: path } => {
+        WorkpieceCommand::Make {
+            name,
+            out: path,
+            spacing,
+        } if name == "curved-sheet" => {
+            if !(spacing.is_finite() && (1e-4..=0.1).contains(&spacing)) {
+                anyhow::bail!("--spacing {spacing}: expected 0.0001 to 0.1 m");
+            }
+            let (radius, apex) = (1.0_f64, -0.125);
+            let mesh = slab_mesh(
+                &samples(-0.25, 0.25, spacing),
+                &samples(-0.15, 0.15, spacing),
+                0.002,
+                &|x, _| (radius * radius - (x - apex).powi(2)).sqrt() - radius,
+            );
+            write_stl(&path, &mesh, "ForceLab curved sheet (generated)")
+                .with_context(|| format!("writing {}", path.display()))?;
+            writeln!(out, "{}: {} triangles", path.display(), mesh.1.len())?;
+            Ok(())
+        }
+        WorkpieceCommand::Make { name, out: path, .. } => {
             let parts: Vec<(ShippedPart, PathBuf)> = if name == "all" {
                 std::fs::create_dir_all(&path).with_context(|| format!("creating {}", path.display()))?;
                 ShippedPart::ALL

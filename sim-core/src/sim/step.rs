@@ -121,9 +121,15 @@ pub(crate) fn step_with(
     let task = control.world_from_task;
     let u = task.x_axis;
     let surface = &environment.surface;
-    let surface_point = surface.surface_point_under(centre);
     let local = surface.world_to_local(centre);
-    let normal_world = match reaction.contacts.iter().next() {
+    let contact = reaction.contacts.iter().next();
+    // A mesh answers "the surface under the tip" with a ray cast (microseconds); in contact the
+    // contact point is on the surface already.
+    let surface_point = match (contact, surface.workpiece()) {
+        (Some(c), Some(_)) => c.point_world,
+        _ => surface.surface_point_under(centre),
+    };
+    let normal_world = match contact {
         Some(c) => c.normal_world,
         None => surface
             .point_over(local.x, local.y)
