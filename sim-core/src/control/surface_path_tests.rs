@@ -254,3 +254,42 @@ fn a_path_off_the_part_is_an_error_naming_the_field() {
     let e = SurfacePath::build(&spec, &surface, 0.005, 0.0, down_tool()).unwrap_err();
     assert_eq!(e.field, "task.surface_path.pattern.step_over_m");
 }
+
+/// A force offset along the path is what the controller tracks: the trace's f_d follows it,
+/// and the measured force follows f_d.
+#[test]
+fn the_desired_force_follows_the_offset_along_the_path() {
+    let text = include_str!("../../../assets/scenarios/panda-polish-door-panel.toml").replace(
+        "acceleration_m_per_s2 = 0.05",
+        "acceleration_m_per_s2 = 0.05\nforce_offset_along_path = [[0.05, 0.0], [0.15, 10.0]]",
+    );
+    let loaded = crate::scenario::load_str(&text, "offset.toml", std::path::Path::new(".")).unwrap();
+    let mut sim = crate::sim::Simulation::new(loaded).unwrap();
+    let path = sim.model.controller.surface_path.clone().unwrap();
+    while sim.time_s() < 9.0 {
+        sim.step().unwrap();
+    }
+    let rows = &sim.data.trace.rows;
+    for r in rows.iter().filter(|r| r.time_s > 3.0) {
+        let want = 20.0 + path.force_offset_at(r.path_desired_m);
+        assert!(
+            (r.force_desired_n - want).abs() < 1e-12,
+            "{} vs {want}",
+            r.force_desired_n
+        );
+    }
+    // Past the ramp (s > 0.15 m, well into the first pass) the tool pushes 30 N.
+    let late: Vec<_> = rows
+        .iter()
+        .filter(|r| r.path_desired_m > 0.16 && r.time_s < 9.0)
+        .collect();
+    assert!(!late.is_empty());
+    for r in late {
+        assert!(
+            (r.force_n - 30.0).abs() < 1.5,
+            "{} N at s = {}",
+            r.force_n,
+            r.path_desired_m
+        );
+    }
+}
