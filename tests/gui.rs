@@ -7,7 +7,7 @@
 
 use egui::accesskit::Role;
 use egui_kittest::Harness;
-use egui_kittest::kittest::Queryable;
+use egui_kittest::kittest::{NodeT, Queryable};
 use forcelab::gui::app::{Automation, ForceLabApp};
 use forcelab::gui::session::Session;
 use forcelab_tests::assert_snapshot;
@@ -45,6 +45,25 @@ fn a_slider_moved_through_accesskit_reaches_the_controller_at_the_next_step() {
     // Slider moves set Params fields: the one model built at start is still the run's.
     assert_eq!(h.state().session.model_builds, 1);
     assert!(std::sync::Arc::ptr_eq(&h.state().session.model, &sim.model));
+}
+
+/// A scenario's gains above a slider's default range (the PUMA experiments' m = 50, k = 11844)
+/// are shown, not clamped into the run.
+#[test]
+fn showing_a_slider_never_changes_the_scenarios_value() {
+    let mut h = window("puma-polish-door-panel");
+    h.run_steps(3);
+    let g = &h.state().session.main.sim.params.control.gains.force;
+    assert_eq!((g.m, g.b, g.k), (50.0, 1571.0, 11844.0));
+    assert!(h.state().session.overrides.is_empty());
+    // And the sliders show them (egui draws a value outside the range at the range's end).
+    for (label, want) in [("force m (kg)", 50.0), ("force k (N/m)", 11844.0)] {
+        let shown = h
+            .get_by_role_and_label(Role::Slider, label)
+            .accesskit_node()
+            .numeric_value();
+        assert_eq!(shown, Some(want), "{label}");
+    }
 }
 
 #[test]

@@ -232,7 +232,11 @@ impl GainsPanel {
         let Some(mut v) = session.shown_value(t) else {
             return;
         };
+        // The slider's range widened to the value the scenario gives: egui clamps a value
+        // outside the range, which would quietly change the run (the PUMA experiments' m = 50
+        // and k = 11844 lie above the default ranges).
         let (lo, hi) = t.range();
+        let (lo, hi) = (lo.min(v), hi.max(v));
         let response = ui.add(
             egui::Slider::new(&mut v, lo..=hi)
                 .logarithmic(logarithmic)
