@@ -9,6 +9,7 @@ mod cli_render;
 mod cli_rerun;
 mod cli_run;
 mod cli_sweep;
+mod cli_tune;
 mod gui;
 mod gui_window;
 mod paper_reproduction;

@@ -15,3 +15,4 @@ pub mod record;
 pub mod render;
 pub mod scenarios;
 pub mod tip_path;
+pub mod tune;

@@ -8,6 +8,7 @@ pub mod render_cmd;
 pub mod run_cmd;
 mod scenario_cmd;
 mod sweep_cmd;
+mod tune_cmd;
 mod workpiece_cmd;
 
 use std::io::Write;
@@ -62,6 +63,9 @@ enum Command {
     /// Create scenarios: `scenario new` writes one of the paper's tasks for any arm.
     #[command(subcommand)]
     Scenario(scenario_cmd::ScenarioCommand),
+    /// Search gains (any run parameters) for the best objective within requirements and a
+    /// stability margin, optionally robust over scenario variations.
+    Tune(tune_cmd::TuneCommand),
     /// Generate the shipped workpieces, or check a mesh as a workpiece.
     #[command(subcommand)]
     Workpiece(workpiece_cmd::WorkpieceCommand),
@@ -131,6 +135,7 @@ pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
         ),
         Command::Render(cmd) => render_cmd::run(cmd, out),
         Command::Sweep(cmd) => sweep_cmd::run(cmd, out),
+        Command::Tune(cmd) => tune_cmd::run(cmd, out),
         Command::Figures { out: dir } => figures_cmd::run(&dir, out),
         Command::Stability { scenario, json, set } => run_cmd::stability(&scenario, &set, json, out),
     }

@@ -144,7 +144,7 @@ impl FrameLogger {
 
 /// Set by Ctrl-C; the run loop stops at the next control step and every output is still
 /// written and closed.
-fn interrupt_flag() -> Arc<AtomicBool> {
+pub(crate) fn interrupt_flag() -> Arc<AtomicBool> {
     static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
     FLAG.get_or_init(|| {
         let flag = Arc::new(AtomicBool::new(false));

@@ -247,6 +247,27 @@ impl PathAnalysis {
         }))
     }
 
+    /// The largest spectral radius of the discrete force-axis loop with integral gain `gamma`
+    /// (the parameters' other values) over every pose and stiffness: below 1 exactly when
+    /// `gamma` is below the bound of [`Self::gamma_bound`], found without its bisection, one
+    /// spectral radius per case (what a tuner's margin check needs: is gamma / margin still
+    /// stable, and by how much not).
+    pub fn spectral_radius_at_gamma(&self, model: &SimModel, params: &Params, stiffnesses: &[f64], gamma: f64) -> f64 {
+        let alpha = params.control.alpha();
+        let mut worst = 0.0_f64;
+        for (_, lin) in &self.poses {
+            let inner = lin.inner_model(alpha);
+            for &k in stiffnesses {
+                let fl = crate::stability::ForceLoop {
+                    gamma,
+                    ..Self::force_loop(model, params, inner, k)
+                };
+                worst = worst.max(fl.spectral_radius());
+            }
+        }
+        worst
+    }
+
     /// The force-axis model's summary over the parameters' stiffness schedule (the
     /// small-signal and bouncing parts empty: [`stability_summary`] adds them).
     pub fn summary(&self, model: &SimModel, params: &Params) -> StabilitySummary {

@@ -1,0 +1,543 @@
+//! `forcelab tune`: searches the named parameters for the best objective within the
+//! requirements and the stability margin (the problem is [`crate::tune`]), then writes the
+//! tuned scenario, a CSV of every evaluation and a PNG of the convergence.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use clap::Args;
+use plotters::prelude::*;
+
+use crate::tune::search::{self, Budget, Method, Outcome, Record};
+use crate::tune::{Aggregate, Evaluation, Objective, Problem, Requirement, TuneSpec, Vary};
+
+#[derive(Debug, Args)]
+pub struct TuneCommand {
+    /// Scenario TOML file, or builtin:NAME.
+    pub scenario: PathBuf,
+    /// A parameter to tune, NAME=LOW:HIGH[:log] (the names of `sweep --grid`); repeatable.
+    #[arg(long = "vary", value_name = "NAME=LOW:HIGH[:log]", required = true)]
+    pub vary: Vec<String>,
+    /// What to minimise: rms, max, overshoot, settling, steady, path, or a weighted sum
+    /// (`rms+0.02*overshoot`).
+    #[arg(long, default_value = "rms")]
+    pub objective: String,
+    /// A requirement every run must meet, METRIC<=VALUE or METRIC>=VALUE; repeatable.
+    #[arg(long = "require", value_name = "METRIC<=VALUE")]
+    pub require: Vec<String>,
+    /// gamma and alpha at most this fraction of their discrete bounds at every stiffness.
+    #[arg(long)]
+    pub margin: Option<f64>,
+    /// Stiffnesses the margin must also hold at, LOW:HIGH N/m (an environment not known exactly).
+    #[arg(long, value_name = "LOW:HIGH")]
+    pub stiffness_range: Option<String>,
+    /// A scenario variation for robust tuning, NAME=LOW:HIGH (stiffness, payload mass,
+    /// friction, wall offset, path speed: any `--set` name); repeatable.
+    #[arg(long = "robust", value_name = "NAME=LOW:HIGH")]
+    pub robust: Vec<String>,
+    /// Points drawn over the variations (the box's two extreme corners first).
+    #[arg(long, default_value_t = 6)]
+    pub robust_samples: usize,
+    /// How the variations' objectives combine: worst, or qNN (a percentile).
+    #[arg(long, default_value = "worst")]
+    pub aggregate: String,
+    /// swarm (argmin's particle swarm), nelder-mead, or gridN (every point of a grid of N
+    /// values per parameter).
+    #[arg(long, default_value = "swarm")]
+    pub method: String,
+    /// Most points to evaluate.
+    #[arg(long, default_value_t = 36)]
+    pub max_points: usize,
+    /// Particles of the swarm.
+    #[arg(long, default_value_t = 6)]
+    pub particles: usize,
+    /// Seed of the search.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// The tuned scenario to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Every evaluation as CSV.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Convergence and the objective over the two most influential parameters, PNG.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+fn range(text: &str, what: &str) -> anyhow::Result<(f64, f64)> {
+    let (a, b) = text
+        .split_once(':')
+        .with_context(|| format!("{what} {text}: expected LOW:HIGH"))?;
+    let num = |s: &str| {
+        s.parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .with_context(|| format!("{what} {text}: '{s}' is not a number"))
+    };
+    let (lo, hi) = (num(a)?, num(b)?);
+    if lo > hi {
+        bail!("{what} {text}: LOW must not exceed HIGH");
+    }
+    Ok((lo, hi))
+}
+
+/// Parses the command into the problem's spec.
+pub fn spec_of(cmd: &TuneCommand) -> anyhow::Result<TuneSpec> {
+    let robust = cmd
+        .robust
+        .iter()
+        .map(|r| {
+            let (name, text) = r
+                .split_once('=')
+                .with_context(|| format!("--robust {r}: expected NAME=LOW:HIGH"))?;
+            let (lo, hi) = range(text, "--robust")?;
+            Ok((name.to_string(), lo, hi))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let stiffness_range = match &cmd.stiffness_range {
+        Some(t) => {
+            let (lo, hi) = range(t, "--stiffness-range")?;
+            if lo <= 0.0 {
+                bail!("--stiffness-range {t}: stiffnesses must be positive");
+            }
+            Some((lo, hi))
+        }
+        None => None,
+    };
+    Ok(TuneSpec {
+        vary: cmd.vary.iter().map(|v| Vary::parse(v)).collect::<anyhow::Result<_>>()?,
+        objective: Objective::parse(&cmd.objective)?,
+        require: cmd
+            .require
+            .iter()
+            .map(|r| Requirement::parse(r))
+            .collect::<anyhow::Result<_>>()?,
+        margin: cmd.margin,
+        stiffness_range,
+        robust,
+        robust_samples: cmd.robust_samples.max(1),
+        aggregate: Aggregate::parse(&cmd.aggregate)?,
+    })
+}
+
+pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
+    let spec = spec_of(&cmd)?;
+    let method = Method::parse(&cmd.method)?;
+    if cmd.max_points < 2 {
+        bail!("--max-points {}: at least 2", cmd.max_points);
+    }
+    let loaded = crate::scenarios::load(&cmd.scenario)?;
+    for p in [Some(&cmd.out), cmd.csv.as_ref(), cmd.plot.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+    }
+    let problem = Problem::new(&loaded, spec)?;
+    let threads = cmd
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if threads == 0 {
+        bail!("--jobs 0: use at least one thread");
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the worker threads")?;
+    let t0 = Instant::now();
+    // The scenario's own values of the varied parameters, judged the same way.
+    let sim = crate::scenarios::build(&cmd.scenario, &[])?;
+    let own: Vec<f64> = problem
+        .spec
+        .vary
+        .iter()
+        .map(|v| {
+            sim_core::tuning::Tunable::from_name(&v.name)
+                .and_then(|t| t.value(&sim))
+                .with_context(|| format!("--vary {}: the scenario has no value for it", v.name))
+        })
+        .collect::<anyhow::Result<_>>()?;
+    let mut baseline = pool.install(|| problem.evaluate(&own));
+    if problem.spec.margin.is_some() {
+        baseline.margin_used = problem.margin_used(&own)?;
+    }
+    writeln!(
+        out,
+        "scenario's own values: {}: {}",
+        describe(&problem, &own),
+        verdict(&baseline)
+    )?;
+    let stop = interrupt_flag();
+    let terminal = std::io::stderr().is_terminal();
+    let bar = indicatif::ProgressBar::new(cmd.max_points as u64);
+    if !terminal {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let budget = Budget {
+        max_points: cmd.max_points,
+        particles: cmd.particles,
+        seed: cmd.seed,
+    };
+    let outcome = pool.install(|| {
+        search::run(&problem, method, budget, &stop, |points, best| {
+            bar.set_position(points as u64);
+            let best_text = best
+                .and_then(|b| b.objective)
+                .map_or("none yet".to_string(), |v| format!("{v:.4}"));
+            bar.set_message(format!("best {best_text}"));
+            if !terminal {
+                eprintln!("tune: {points} points, best {best_text}");
+            }
+        })
+    })?;
+    bar.finish_and_clear();
+    let wall = t0.elapsed().as_secs_f64();
+    let runs = outcome.records.len() * problem.runs_per_point();
+    writeln!(
+        out,
+        "{} points ({runs} runs, {} iterations) in {wall:.1} s{}",
+        outcome.records.len(),
+        outcome.iterations,
+        if outcome.stopped {
+            ", stopped by Ctrl-C: the best so far"
+        } else {
+            ""
+        }
+    )?;
+    if let Some(csv) = &cmd.csv {
+        write_csv(csv, &problem, &outcome.records)?;
+        writeln!(out, "wrote {}", csv.display())?;
+    }
+    if let Some(png) = &cmd.plot {
+        plot(png, &problem, &outcome.records)?;
+        writeln!(out, "wrote {}", png.display())?;
+    }
+    let Some(mut best) = outcome.best.map(|i| outcome.records[i].2.clone()) else {
+        let why = outcome
+            .records
+            .iter()
+            .map(|r| r.2.note.as_str())
+            .find(|n| !n.is_empty())
+            .unwrap_or("");
+        std::fs::remove_file(&cmd.out).ok();
+        bail!(
+            "no point of the {} evaluated meets the requirements{}: nothing tuned (e.g. {why})",
+            outcome.records.len(),
+            if problem.spec.margin.is_some() {
+                " within the margin"
+            } else {
+                ""
+            }
+        );
+    };
+    if problem.spec.margin.is_some() {
+        best.margin_used = problem.margin_used(&best.values)?;
+    }
+    let best = &best;
+    writeln!(out, "best: {}: {}", describe(&problem, &best.values), verdict(best))?;
+    if let (Some(b), Some(own_value)) = (best.objective, baseline.objective.filter(|_| baseline.acceptable())) {
+        writeln!(
+            out,
+            "{:.1} % {} than the scenario's own values ({own_value:.4} -> {b:.4})",
+            100.0 * (1.0 - b / own_value).abs(),
+            if b <= own_value { "lower" } else { "HIGHER" }
+        )?;
+    }
+    if problem.runs_per_point() > 1 {
+        // Point by point: the scenario's own values against the tuned ones.
+        let (a, b) = pool.install(|| (problem.sample_report(&own), problem.sample_report(&best.values)));
+        writeln!(
+            out,
+            "| sample | own: spectral radius, alpha/bound, RMS moving | tuned: spectral radius, alpha/bound, RMS moving |\n|---|---|---|"
+        )?;
+        let cell = |r: &crate::tune::SampleReport| {
+            format!(
+                "{:.4}{}, {:.0} %, {}",
+                r.spectral_radius,
+                if r.spectral_radius >= 1.0 { " (UNSTABLE)" } else { "" },
+                100.0 * r.alpha_of_bound,
+                match &r.rms_moving_n {
+                    Ok(v) => format!("{v:.4} N"),
+                    Err(e) => e.clone(),
+                }
+            )
+        };
+        for (x, y) in a?.iter().zip(b?.iter()) {
+            let what: Vec<String> = x.variations.iter().map(|(n, v)| format!("{n}={v:.6}")).collect();
+            writeln!(out, "| {} | {} | {} |", what.join(", "), cell(x), cell(y))?;
+        }
+    }
+    write_scenario(&cmd, &loaded, &problem, best, &baseline, &outcome)?;
+    writeln!(out, "wrote {}", cmd.out.display())?;
+    Ok(())
+}
+
+fn describe(problem: &Problem, values: &[f64]) -> String {
+    problem
+        .spec
+        .vary
+        .iter()
+        .zip(values)
+        .map(|(v, x)| format!("{}={x:.5}", v.name))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn verdict(e: &Evaluation) -> String {
+    let margin = if e.margin_used.0.is_nan() {
+        String::new()
+    } else {
+        format!(
+            " (gamma at {:.0} %, alpha at {:.0} % of their bounds)",
+            100.0 * e.margin_used.0,
+            100.0 * e.margin_used.1
+        )
+    };
+    match (e.acceptable(), e.objective) {
+        (true, Some(v)) => format!("objective {v:.4}{margin}"),
+        _ => format!("not acceptable: {}{margin}", e.note),
+    }
+}
+
+fn interrupt_flag() -> std::sync::Arc<AtomicBool> {
+    super::run_cmd::interrupt_flag()
+}
+
+fn write_csv(path: &Path, problem: &Problem, records: &[Record]) -> anyhow::Result<()> {
+    let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot create {}", path.display()))?;
+    let mut header = vec!["iteration".to_string(), "index".to_string()];
+    header.extend(problem.spec.vary.iter().map(|v| v.name.clone()));
+    header.extend(
+        [
+            "within_margin",
+            "gamma_of_bound",
+            "alpha_of_bound",
+            "feasible",
+            "objective",
+            "note",
+        ]
+        .map(String::from),
+    );
+    w.write_record(&header)?;
+    for (it, k, e) in records {
+        let mut row = vec![it.to_string(), k.to_string()];
+        row.extend(e.values.iter().map(|v| v.to_string()));
+        row.push(u8::from(e.within_margin).to_string());
+        row.push(e.margin_used.0.to_string());
+        row.push(e.margin_used.1.to_string());
+        row.push(u8::from(e.feasible).to_string());
+        row.push(e.objective.map_or(String::new(), |v| v.to_string()));
+        row.push(e.note.clone());
+        w.write_record(&row)?;
+    }
+    w.flush().with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+/// The tuned scenario: the file with the best values, and a comment block saying how.
+fn write_scenario(
+    cmd: &TuneCommand,
+    loaded: &sim_core::scenario::LoadedScenario,
+    problem: &Problem,
+    best: &Evaluation,
+    baseline: &Evaluation,
+    outcome: &Outcome,
+) -> anyhow::Result<()> {
+    let named: Vec<(String, f64)> = problem
+        .spec
+        .vary
+        .iter()
+        .zip(&best.values)
+        .map(|(v, x)| {
+            let path = sim_core::tuning::Tunable::from_name(&v.name).map_or(v.name.as_str(), |t| t.path());
+            (path.to_string(), *x)
+        })
+        .collect();
+    let tuned = sim_core::scenario::with_overrides(loaded, &named)
+        .with_context(|| format!("cannot write the tuned values into {}", loaded.source_name))?;
+    let spec = &problem.spec;
+    let mut head = format!(
+        "# Tuned by `forcelab tune` from {}.\n# Varied: {}.\n# Objective: {} ({}), minimised by {} with seed {}: {} points, {} runs.\n",
+        loaded.source_name,
+        spec.vary
+            .iter()
+            .map(|v| format!(
+                "{} in [{}, {}]{}",
+                v.name,
+                v.lo,
+                v.hi,
+                if v.log { " (log)" } else { "" }
+            ))
+            .collect::<Vec<_>>()
+            .join(", "),
+        spec.objective.text(),
+        match spec.aggregate {
+            Aggregate::Worst => "worst case over the samples".to_string(),
+            Aggregate::Quantile(q) => format!("quantile {q} over the samples"),
+        },
+        cmd.method,
+        cmd.seed,
+        outcome.records.len(),
+        outcome.records.len() * problem.runs_per_point(),
+    );
+    if !spec.require.is_empty() {
+        head += &format!(
+            "# Requirements (every run): {}.\n",
+            spec.require
+                .iter()
+                .map(Requirement::text)
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    if let Some(m) = spec.margin {
+        head += &format!(
+            "# Margin: gamma and alpha at most {:.0} % of their discrete bounds at every stiffness{}; the result uses gamma {:.0} %, alpha {:.0} %.\n",
+            100.0 * m,
+            spec.stiffness_range
+                .map_or(String::new(), |(lo, hi)| format!(" and over {lo}..{hi} N/m")),
+            100.0 * best.margin_used.0,
+            100.0 * best.margin_used.1
+        );
+    }
+    if !spec.robust.is_empty() {
+        head += &format!(
+            "# Robust over {} samples of {}.\n",
+            problem.runs_per_point(),
+            spec.robust
+                .iter()
+                .map(|(n, lo, hi)| format!("{n} in [{lo}, {hi}]"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    head += &format!(
+        "# Result: {} = {:.4}; the original values gave {}.\n# Tuned: {}.\n\n",
+        spec.objective.text(),
+        best.objective.unwrap_or(f64::NAN),
+        verdict(baseline),
+        describe(problem, &best.values)
+    );
+    crate::export::write_atomic(&cmd.out, format!("{head}{}", tuned.text).as_bytes())
+}
+
+/// Convergence (best objective against points evaluated) and the acceptable points over the
+/// two parameters whose values rank most with the objective (Spearman).
+fn plot(path: &Path, problem: &Problem, records: &[Record]) -> anyhow::Result<()> {
+    let err = |e: String| anyhow::anyhow!("cannot draw {}: {e}", path.display());
+    let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let (left, right) = root.split_horizontally(600);
+    let mut best = f64::INFINITY;
+    let curve: Vec<(f64, f64)> = records
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| {
+            if r.2.acceptable()
+                && let Some(v) = r.2.objective
+            {
+                best = best.min(v);
+            }
+            best.is_finite().then_some(((i + 1) as f64, best))
+        })
+        .collect();
+    let (ylo, yhi) = curve
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    let (ylo, yhi) = if ylo.is_finite() {
+        (ylo * 0.98, yhi * 1.02 + 1e-9)
+    } else {
+        (0.0, 1.0)
+    };
+    let mut chart = ChartBuilder::on(&left)
+        .caption("best acceptable objective", ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..(records.len().max(1) as f64), ylo..yhi)
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("points evaluated")
+        .y_desc(problem.spec.objective.text())
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .draw_series(LineSeries::new(curve, BLUE.stroke_width(2)))
+        .map_err(|e| err(e.to_string()))?;
+    let ok: Vec<&Evaluation> = records.iter().map(|r| &r.2).filter(|e| e.acceptable()).collect();
+    let d = problem.spec.vary.len();
+    let rank = |v: Vec<f64>| -> Vec<f64> {
+        let mut idx: Vec<usize> = (0..v.len()).collect();
+        idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+        let mut r = vec![0.0; v.len()];
+        for (k, &i) in idx.iter().enumerate() {
+            r[i] = k as f64;
+        }
+        r
+    };
+    let objective_rank = rank(ok.iter().filter_map(|e| e.objective).collect());
+    let mut influence: Vec<(usize, f64)> = (0..d)
+        .map(|k| {
+            let xr = rank(ok.iter().map(|e| e.values[k]).collect());
+            let n = xr.len() as f64;
+            let mean = (n - 1.0) / 2.0;
+            let cov: f64 = xr
+                .iter()
+                .zip(&objective_rank)
+                .map(|(a, b)| (a - mean) * (b - mean))
+                .sum();
+            let var: f64 = xr.iter().map(|a| (a - mean).powi(2)).sum();
+            (k, if var > 0.0 { (cov / var).abs() } else { 0.0 })
+        })
+        .collect();
+    influence.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let (kx, ky) = (influence[0].0, influence.get(1).map_or(influence[0].0, |p| p.0));
+    let (vx, vy) = (&problem.spec.vary[kx], &problem.spec.vary[ky]);
+    let (olo, ohi) = ok
+        .iter()
+        .filter_map(|e| e.objective)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let mut scatter = ChartBuilder::on(&right)
+        .caption("acceptable points (colour: objective, low = dark)", ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(vx.lo..vx.hi, vy.lo..vy.hi)
+        .map_err(|e| err(e.to_string()))?;
+    scatter
+        .configure_mesh()
+        .x_desc(vx.name.as_str())
+        .y_desc(vy.name.as_str())
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    scatter
+        .draw_series(records.iter().filter(|r| !r.2.acceptable()).map(|r| {
+            Cross::new(
+                (r.2.values[kx], r.2.values[ky]),
+                4,
+                RGBColor(200, 60, 60).stroke_width(1),
+            )
+        }))
+        .map_err(|e| err(e.to_string()))?;
+    scatter
+        .draw_series(ok.iter().filter_map(|e| {
+            let v = e.objective?;
+            let t = if ohi > olo { (v - olo) / (ohi - olo) } else { 0.0 };
+            Some(Circle::new(
+                (e.values[kx], e.values[ky]),
+                5,
+                crate::plot::colour(t).filled(),
+            ))
+        }))
+        .map_err(|e| err(e.to_string()))?;
+    root.present().map_err(|e| err(e.to_string()))?;
+    Ok(())
+}

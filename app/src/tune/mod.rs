@@ -1,0 +1,735 @@
+//! Gain tuning: a search over named parameters (the names of `sweep --grid` and `--set`) for
+//! the best value of an objective built from a run's metrics, subject to requirements on the
+//! metrics and to a stability margin checked analytically before a run is spent on a point,
+//! optionally robust over sampled scenario variations (worst case or a quantile).
+//!
+//! This module holds the problem (what a point is, how one is judged); [`search`] drives
+//! argmin's particle swarm or Nelder-Mead over it; `forcelab tune` (cli/tune_cmd.rs) is the
+//! command line.
+
+pub mod search;
+
+use std::sync::Arc;
+
+use anyhow::{Context, bail};
+use sim_core::scenario::LoadedScenario;
+use sim_core::sim::{PathAnalysis, SimModel, Simulation, apply_overrides};
+use sim_core::tuning::{Resolved, resolve};
+
+/// One varied parameter: its name and range (searched on a log scale when `log`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Vary {
+    /// Parameter name (a dotted scenario path or an alias).
+    pub name: String,
+    /// Lower end.
+    pub lo: f64,
+    /// Upper end.
+    pub hi: f64,
+    /// Search the logarithm.
+    pub log: bool,
+}
+
+impl Vary {
+    /// Parses `NAME=LOW:HIGH[:log]`.
+    pub fn parse(spec: &str) -> anyhow::Result<Self> {
+        let (name, range) = spec
+            .split_once('=')
+            .with_context(|| format!("--vary {spec}: expected NAME=LOW:HIGH[:log]"))?;
+        let parts: Vec<&str> = range.split(':').collect();
+        let log = match parts.get(2) {
+            None => false,
+            Some(&"log") => true,
+            Some(other) => bail!("--vary {spec}: '{other}' after the range: expected nothing or log"),
+        };
+        let number = |s: &str| -> anyhow::Result<f64> {
+            s.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .with_context(|| format!("--vary {spec}: '{s}' is not a number"))
+        };
+        let (Some(lo), Some(hi)) = (parts.first(), parts.get(1)) else {
+            bail!("--vary {spec}: expected NAME=LOW:HIGH[:log]");
+        };
+        let (lo, hi) = (number(lo)?, number(hi)?);
+        if lo >= hi {
+            bail!("--vary {spec}: LOW must be below HIGH");
+        }
+        if log && lo <= 0.0 {
+            bail!("--vary {spec}: a log range needs LOW > 0");
+        }
+        Ok(Self {
+            name: name.to_string(),
+            lo,
+            hi,
+            log,
+        })
+    }
+
+    /// The value at `u` in [0, 1] (clamped) of the range.
+    pub fn value(&self, u: f64) -> f64 {
+        let u = u.clamp(0.0, 1.0);
+        if self.log {
+            (self.lo.ln() + u * (self.hi.ln() - self.lo.ln())).exp()
+        } else {
+            self.lo + u * (self.hi - self.lo)
+        }
+    }
+
+    /// Where `value` lies in the range, 0..1.
+    pub fn unit(&self, value: f64) -> f64 {
+        if self.log {
+            (value.ln() - self.lo.ln()) / (self.hi.ln() - self.lo.ln())
+        } else {
+            (value - self.lo) / (self.hi - self.lo)
+        }
+    }
+}
+
+/// A metric of one run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Metric {
+    /// RMS force error while moving in contact, N.
+    Rms,
+    /// Largest |force error| while moving in contact, N.
+    Max,
+    /// Overshoot at the impact, %.
+    Overshoot,
+    /// Settling time after first contact, s.
+    Settling,
+    /// |steady-state error|, N.
+    Steady,
+    /// RMS distance of the ball from the intended path while moving, m.
+    Path,
+}
+
+impl Metric {
+    /// The names on the command line.
+    pub const NAMES: [(&'static str, Metric); 6] = [
+        ("rms", Metric::Rms),
+        ("max", Metric::Max),
+        ("overshoot", Metric::Overshoot),
+        ("settling", Metric::Settling),
+        ("steady", Metric::Steady),
+        ("path", Metric::Path),
+    ];
+
+    fn parse(name: &str) -> anyhow::Result<Self> {
+        Self::NAMES
+            .iter()
+            .find(|(n, _)| *n == name.trim())
+            .map(|(_, m)| *m)
+            .with_context(|| {
+                format!(
+                    "'{name}' is not a metric; expected one of {}",
+                    Self::NAMES.map(|(n, _)| n).join(", ")
+                )
+            })
+    }
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        Self::NAMES.iter().find(|(_, m)| *m == self).map_or("?", |(n, _)| n)
+    }
+}
+
+/// The metrics of one run the tuner reads.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunMetrics {
+    /// Per [`Metric`] in [`Metric::NAMES`] order (None: undefined, e.g. never moving in contact).
+    pub values: [Option<f64>; 6],
+}
+
+impl RunMetrics {
+    fn of(sim: &Simulation) -> Self {
+        let m = sim.metrics();
+        let stops = sim.model.controller.stops();
+        let speed = sim.params.control.path_speed_m_per_s;
+        let path = &sim.data.controller.path;
+        let moving: Vec<f64> = sim
+            .data
+            .trace
+            .rows
+            .iter()
+            .filter(|r| r.touching && path.moving_at(speed, r.time_s, stops))
+            .map(|r| r.path_distance_m)
+            .collect();
+        let path_rms =
+            (!moving.is_empty()).then(|| (moving.iter().map(|d| d * d).sum::<f64>() / moving.len() as f64).sqrt());
+        Self {
+            values: [
+                m.rms_error_moving_n,
+                m.max_abs_error_moving_n,
+                m.overshoot_percent,
+                m.settling_time_s,
+                Some(m.steady_state_error_n.abs()),
+                path_rms,
+            ],
+        }
+    }
+
+    /// One metric.
+    pub fn get(&self, metric: Metric) -> Option<f64> {
+        let k = Metric::NAMES.iter().position(|(_, m)| *m == metric)?;
+        self.values[k]
+    }
+}
+
+/// The objective: a weighted sum of metrics, e.g. `rms` or `rms+0.02*overshoot`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Objective(pub Vec<(f64, Metric)>);
+
+impl Objective {
+    /// Parses `TERM(+TERM)*` with `TERM = [WEIGHT*]METRIC`.
+    pub fn parse(text: &str) -> anyhow::Result<Self> {
+        let mut terms = Vec::new();
+        for term in text.split('+') {
+            let (w, name) = match term.split_once('*') {
+                Some((w, name)) => (
+                    w.trim()
+                        .parse::<f64>()
+                        .ok()
+                        .filter(|v| v.is_finite() && *v > 0.0)
+                        .with_context(|| format!("--objective {text}: '{w}' is not a positive weight"))?,
+                    name,
+                ),
+                None => (1.0, term),
+            };
+            terms.push((w, Metric::parse(name).with_context(|| format!("--objective {text}"))?));
+        }
+        Ok(Self(terms))
+    }
+
+    /// Its value for one run (None when a metric is undefined).
+    pub fn value(&self, m: &RunMetrics) -> Option<f64> {
+        self.0.iter().map(|(w, metric)| m.get(*metric).map(|v| w * v)).sum()
+    }
+
+    /// As written.
+    pub fn text(&self) -> String {
+        self.0
+            .iter()
+            .map(|(w, m)| {
+                if *w == 1.0 {
+                    m.name().to_string()
+                } else {
+                    format!("{w}*{}", m.name())
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("+")
+    }
+}
+
+/// A requirement on a metric of every run: `overshoot<=30`, `rms<=0.5`, `settling>=0.1`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Requirement {
+    /// The metric.
+    pub metric: Metric,
+    /// At most (true) or at least (false).
+    pub at_most: bool,
+    /// The bound.
+    pub value: f64,
+}
+
+impl Requirement {
+    /// Parses `METRIC<=VALUE` or `METRIC>=VALUE`.
+    pub fn parse(text: &str) -> anyhow::Result<Self> {
+        let (name, value, at_most) = if let Some((n, v)) = text.split_once("<=") {
+            (n, v, true)
+        } else if let Some((n, v)) = text.split_once(">=") {
+            (n, v, false)
+        } else {
+            bail!("--require {text}: expected METRIC<=VALUE or METRIC>=VALUE");
+        };
+        let value = value
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .with_context(|| format!("--require {text}: '{value}' is not a number"))?;
+        Ok(Self {
+            metric: Metric::parse(name).with_context(|| format!("--require {text}"))?,
+            at_most,
+            value,
+        })
+    }
+
+    /// How far a run misses it (0 when met; infinite when the metric is undefined).
+    fn violation(&self, m: &RunMetrics) -> f64 {
+        match m.get(self.metric) {
+            None => f64::INFINITY,
+            Some(v) if self.at_most => (v - self.value).max(0.0),
+            Some(v) => (self.value - v).max(0.0),
+        }
+    }
+
+    /// As written.
+    pub fn text(&self) -> String {
+        format!(
+            "{}{}{}",
+            self.metric.name(),
+            if self.at_most { "<=" } else { ">=" },
+            self.value
+        )
+    }
+}
+
+/// How the robust samples' objectives are combined.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Aggregate {
+    /// The worst sample.
+    Worst,
+    /// A quantile (0..1) of the samples.
+    Quantile(f64),
+}
+
+impl Aggregate {
+    /// Parses `worst` or `q90` (a percentile).
+    pub fn parse(text: &str) -> anyhow::Result<Self> {
+        if text == "worst" {
+            return Ok(Self::Worst);
+        }
+        let q = text
+            .strip_prefix('q')
+            .and_then(|p| p.parse::<f64>().ok())
+            .filter(|p| (1.0..=100.0).contains(p))
+            .with_context(|| format!("--aggregate {text}: expected worst or qNN (a percentile, 1-100)"))?;
+        Ok(Self::Quantile(q / 100.0))
+    }
+
+    fn apply(self, mut values: Vec<f64>) -> f64 {
+        values.sort_by(f64::total_cmp);
+        match self {
+            Self::Worst => values.last().copied().unwrap_or(f64::INFINITY),
+            Self::Quantile(q) => {
+                let k = ((values.len() as f64 - 1.0) * q).round() as usize;
+                values.get(k).copied().unwrap_or(f64::INFINITY)
+            }
+        }
+    }
+}
+
+/// What to search and how to judge a point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TuneSpec {
+    /// The varied parameters.
+    pub vary: Vec<Vary>,
+    /// Minimised.
+    pub objective: Objective,
+    /// Met by every run of a reported point.
+    pub require: Vec<Requirement>,
+    /// gamma and alpha at most this fraction of their discrete bounds (None: no margin).
+    pub margin: Option<f64>,
+    /// Stiffnesses beyond the scenario's the margin must hold at (LOW, HIGH), N/m.
+    pub stiffness_range: Option<(f64, f64)>,
+    /// Scenario variations (NAME, LOW, HIGH) sampled for a robust objective.
+    pub robust: Vec<(String, f64, f64)>,
+    /// Samples of the variations (each a deterministic low-discrepancy point, ends included).
+    pub robust_samples: usize,
+    /// How samples combine.
+    pub aggregate: Aggregate,
+}
+
+/// The judgement of one point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluation {
+    /// The parameter values, in `vary` order.
+    pub values: Vec<f64>,
+    /// Within the margin at every sample and stiffness (true without a margin).
+    pub within_margin: bool,
+    /// The worst gamma / bound and alpha / bound ratio over the samples (NaN where not
+    /// computed: the search checks gamma by stability at gamma / margin; reports fill it in
+    /// with [`Problem::margin_used`]).
+    pub margin_used: (f64, f64),
+    /// How far outside the margin (0 within): the spectral radius above 1 plus alpha's
+    /// fraction above the margin; ranks the refused points for the optimiser.
+    pub margin_excess: f64,
+    /// Every sample ran without diverging, bouncing or losing contact, and met the requirements.
+    pub feasible: bool,
+    /// The aggregated objective (None when no sample defines it).
+    pub objective: Option<f64>,
+    /// What the sampled runs measured (one per sample; None where the run was not made).
+    pub runs: Vec<Option<RunMetrics>>,
+    /// Why the point was refused, if it was.
+    pub note: String,
+}
+
+impl Evaluation {
+    /// The cost the optimiser sees: the objective when feasible, else a penalty above every
+    /// feasible value that still ranks near misses first.
+    pub fn cost(&self) -> f64 {
+        match (self.within_margin, self.feasible, self.objective) {
+            (true, true, Some(v)) => v,
+            (true, _, Some(v)) => 1e6 + v,
+            (true, _, None) => 2e6,
+            (false, ..) => 3e6 + 1e4 * self.margin_excess.min(1e2),
+        }
+    }
+
+    /// A point the tuner may report: within the margin and feasible.
+    pub fn acceptable(&self) -> bool {
+        self.within_margin && self.feasible && self.objective.is_some()
+    }
+}
+
+/// The built problem: the base scenario, one model per robust sample (built once), and the
+/// spec.
+pub struct Problem {
+    /// The spec.
+    pub spec: TuneSpec,
+    /// The scenario's file name.
+    pub source_name: String,
+    samples: Vec<Sample>,
+}
+
+struct Sample {
+    model: Arc<SimModel>,
+    /// Run-level variations of this sample (stiffness, path speed, ...).
+    live: Vec<(String, f64)>,
+    /// The arm linearised along the path at this sample's path speed (for the margin; the
+    /// gains, gamma and alpha enter only the bound computed from it). None when the path
+    /// speed is tuned: then each point needs its own.
+    analysis: Option<PathAnalysis>,
+    /// Model-level variations of this sample (a payload mass, ...), for reports.
+    model_level: Vec<(String, f64)>,
+}
+
+/// One sample in [`Problem::sample_report`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampleReport {
+    /// The sample's variations.
+    pub variations: Vec<(String, f64)>,
+    /// The discrete force-axis loop's worst spectral radius over poses and stiffnesses.
+    pub spectral_radius: f64,
+    /// alpha over its bound.
+    pub alpha_of_bound: f64,
+    /// The run's RMS force error while moving, or why it has none.
+    pub rms_moving_n: Result<f64, String>,
+}
+
+/// `count` points over the box `ranges`: the corners' extremes first (every range at its low
+/// and high end), then a Halton sequence (bases 2, 3, 5, ...), so that a small count still
+/// covers the ends.
+pub fn robust_points(ranges: &[(String, f64, f64)], count: usize) -> Vec<Vec<(String, f64)>> {
+    if ranges.is_empty() {
+        return vec![Vec::new()];
+    }
+    const PRIMES: [u32; 8] = [2, 3, 5, 7, 11, 13, 17, 19];
+    let halton = |mut i: u32, b: u32| {
+        let (mut f, mut r) = (1.0, 0.0);
+        while i > 0 {
+            f /= f64::from(b);
+            r += f * f64::from(i % b);
+            i /= b;
+        }
+        r
+    };
+    let mut units: Vec<Vec<f64>> = vec![vec![0.0; ranges.len()], vec![1.0; ranges.len()]];
+    let mut i = 1;
+    while units.len() < count.max(2) {
+        units.push((0..ranges.len()).map(|d| halton(i, PRIMES[d % PRIMES.len()])).collect());
+        i += 1;
+    }
+    units.truncate(count.max(1));
+    units
+        .into_iter()
+        .map(|u| {
+            ranges
+                .iter()
+                .zip(u)
+                .map(|((name, lo, hi), t)| (name.clone(), lo + t * (hi - lo)))
+                .collect()
+        })
+        .collect()
+}
+
+impl Problem {
+    /// Builds the samples' models (a model-level variation, e.g. a payload mass, gets its own).
+    pub fn new(base: &LoadedScenario, spec: TuneSpec) -> anyhow::Result<Self> {
+        if spec.vary.is_empty() {
+            bail!("nothing to tune: give at least one --vary NAME=LOW:HIGH");
+        }
+        if let Some(m) = spec.margin
+            && !(m > 0.0 && m <= 1.0)
+        {
+            bail!("--margin {m}: expected a fraction in (0, 1]");
+        }
+        for v in &spec.vary {
+            if !matches!(resolve(&v.name), Resolved::Param(_)) {
+                bail!(
+                    "--vary {}: the tuner varies run parameters (gains, gamma, alpha, f_d, k_e, sensor noise, path speed); '{}' would rebuild the scenario for every point",
+                    v.name,
+                    v.name
+                );
+            }
+        }
+        let mut samples = Vec::new();
+        for point in robust_points(&spec.robust, spec.robust_samples) {
+            let (live, model_level): (Vec<_>, Vec<_>) = point
+                .into_iter()
+                .partition(|(name, _)| matches!(resolve(name), Resolved::Param(_)));
+            let loaded = if model_level.is_empty() {
+                base.clone()
+            } else {
+                sim_core::scenario::with_overrides(base, &model_level)
+                    .with_context(|| format!("--robust {model_level:?}"))?
+            };
+            let model = Arc::new(SimModel::new(loaded).with_context(|| format!("--robust {model_level:?}"))?);
+            let speed_tuned = spec
+                .vary
+                .iter()
+                .any(|v| resolve(&v.name) == Resolved::Param(sim_core::tuning::Tunable::PathSpeed));
+            let analysis = if spec.margin.is_some() && !speed_tuned {
+                let mut params = model.scenario_params();
+                apply_overrides(&mut params, &live, &base.source_name)?;
+                Some(PathAnalysis::new(&model, &params))
+            } else {
+                None
+            };
+            samples.push(Sample {
+                model,
+                live,
+                analysis,
+                model_level,
+            });
+        }
+        Ok(Self {
+            spec,
+            source_name: base.source_name.clone(),
+            samples,
+        })
+    }
+
+    /// The stiffnesses the margin holds at: the scenario's (per sample) and the range's.
+    fn stiffnesses(&self, params: &sim_core::sim::Params) -> Vec<f64> {
+        let mut stiffnesses = params.stiffness_values();
+        if let Some((lo, hi)) = self.spec.stiffness_range {
+            stiffnesses.extend((0..5).map(|k| (lo.ln() + (hi.ln() - lo.ln()) * f64::from(k) / 4.0).exp()));
+        }
+        stiffnesses
+    }
+
+    /// gamma and alpha as fractions of their discrete bounds, the worst over the samples and
+    /// stiffnesses (a bisection per case: for reports, not for every point).
+    pub fn margin_used(&self, values: &[f64]) -> anyhow::Result<(f64, f64)> {
+        let named: Vec<(String, f64)> = self
+            .spec
+            .vary
+            .iter()
+            .map(|v| v.name.clone())
+            .zip(values.iter().copied())
+            .collect();
+        let (mut g, mut a) = (0.0_f64, 0.0_f64);
+        for s in &self.samples {
+            let mut params = s.model.scenario_params();
+            let all: Vec<(String, f64)> = s.live.iter().cloned().chain(named.iter().cloned()).collect();
+            apply_overrides(&mut params, &all, &self.source_name)?;
+            let analysis = PathAnalysis::new(&s.model, &params);
+            let gamma = params.control.gamma();
+            g = g.max(
+                match analysis.gamma_bound(&s.model, &params, &self.stiffnesses(&params)) {
+                    Some(b) if b.limit() > 0.0 => gamma / b.limit(),
+                    Some(_) => f64::INFINITY,
+                    None => 0.0,
+                },
+            );
+            if let Some(alpha) = params.control.alpha() {
+                let bound = analysis
+                    .poses
+                    .iter()
+                    .map(|(_, l)| l.alpha_bound)
+                    .fold(f64::INFINITY, f64::min);
+                a = a.max(alpha / bound);
+            }
+        }
+        Ok((g, a))
+    }
+
+    /// Every sample at these values, margin or not: the variations, the worst spectral radius of
+    /// the discrete force-axis loop at the point's own gamma (>= 1: unstable), alpha over its
+    /// bound, and the run's RMS error while moving or why it has none. For comparing gains
+    /// (the scenario's own against the tuned) point by point.
+    pub fn sample_report(&self, values: &[f64]) -> anyhow::Result<Vec<SampleReport>> {
+        use rayon::prelude::*;
+        let named: Vec<(String, f64)> = self
+            .spec
+            .vary
+            .iter()
+            .map(|v| v.name.clone())
+            .zip(values.iter().copied())
+            .collect();
+        self.samples
+            .par_iter()
+            .map(|s| {
+                let mut params = s.model.scenario_params();
+                let all: Vec<(String, f64)> = s.live.iter().cloned().chain(named.iter().cloned()).collect();
+                apply_overrides(&mut params, &all, &self.source_name)?;
+                let analysis = PathAnalysis::new(&s.model, &params);
+                let stiffnesses = self.stiffnesses(&params);
+                let rho = analysis.spectral_radius_at_gamma(&s.model, &params, &stiffnesses, params.control.gamma());
+                let alpha_ratio = params.control.alpha().map_or(0.0, |alpha| {
+                    alpha
+                        / analysis
+                            .poses
+                            .iter()
+                            .map(|(_, l)| l.alpha_bound)
+                            .fold(f64::INFINITY, f64::min)
+                });
+                let mut sim = Simulation::with_params(s.model.clone(), params);
+                let run = match sim.run() {
+                    Err(e) => Err(format!("diverged at {:.3} s", e.time_s)),
+                    Ok(()) if sim.metrics().contact_losses > 0 => {
+                        Err(format!("lost contact {} times", sim.metrics().contact_losses))
+                    }
+                    Ok(()) => sim
+                        .metrics()
+                        .rms_error_moving_n
+                        .ok_or_else(|| "never moved in contact".to_string()),
+                };
+                Ok(SampleReport {
+                    variations: [s.live.clone(), s.model_level.clone()].concat(),
+                    spectral_radius: rho,
+                    alpha_of_bound: alpha_ratio,
+                    rms_moving_n: run,
+                })
+            })
+            .collect()
+    }
+
+    /// How many runs one point costs.
+    pub fn runs_per_point(&self) -> usize {
+        self.samples.len()
+    }
+
+    /// The robust samples' variations.
+    pub fn sample_variations(&self) -> Vec<Vec<(String, f64)>> {
+        self.samples.iter().map(|s| s.live.clone()).collect()
+    }
+
+    /// The named values of a point given in the unit box.
+    pub fn values_of(&self, unit: &[f64]) -> Vec<f64> {
+        self.spec.vary.iter().zip(unit).map(|(v, u)| v.value(*u)).collect()
+    }
+
+    /// Judges the point with these parameter values: the margin first (analytically, at every
+    /// sample and stiffness), then the runs.
+    pub fn evaluate(&self, values: &[f64]) -> Evaluation {
+        let named: Vec<(String, f64)> = self
+            .spec
+            .vary
+            .iter()
+            .map(|v| v.name.clone())
+            .zip(values.iter().copied())
+            .collect();
+        let mut eval = Evaluation {
+            values: values.to_vec(),
+            within_margin: true,
+            margin_used: (f64::NAN, f64::NAN),
+            margin_excess: 0.0,
+            feasible: true,
+            objective: None,
+            runs: vec![None; self.samples.len()],
+            note: String::new(),
+        };
+        let mut params_per_sample = Vec::with_capacity(self.samples.len());
+        for s in &self.samples {
+            let mut params = s.model.scenario_params();
+            let all: Vec<(String, f64)> = s.live.iter().cloned().chain(named.iter().cloned()).collect();
+            if let Err(e) = apply_overrides(&mut params, &all, &self.source_name) {
+                eval.within_margin = false;
+                eval.feasible = false;
+                eval.note = e.to_string();
+                return eval;
+            }
+            params_per_sample.push(params);
+        }
+        if let Some(margin) = self.spec.margin {
+            // Within the margin: the loop still stable at gamma / margin (one spectral radius
+            // per pose and stiffness) and alpha at most margin times its bound.
+            let mut worst_rho = 0.0_f64;
+            let mut worst_alpha = 0.0_f64;
+            for (s, params) in self.samples.iter().zip(&params_per_sample) {
+                let stiffnesses = self.stiffnesses(params);
+                let own;
+                let analysis = match &s.analysis {
+                    Some(a) => a,
+                    None => {
+                        own = PathAnalysis::new(&s.model, params);
+                        &own
+                    }
+                };
+                let gamma = params.control.gamma();
+                worst_rho =
+                    worst_rho.max(analysis.spectral_radius_at_gamma(&s.model, params, &stiffnesses, gamma / margin));
+                if let Some(alpha) = params.control.alpha() {
+                    let bound = analysis
+                        .poses
+                        .iter()
+                        .map(|(_, l)| l.alpha_bound)
+                        .fold(f64::INFINITY, f64::min);
+                    worst_alpha = worst_alpha.max(alpha / bound);
+                }
+            }
+            eval.margin_used = (f64::NAN, worst_alpha);
+            eval.margin_excess = (worst_rho - 1.0).max(0.0) + (worst_alpha - margin).max(0.0);
+            if worst_rho >= 1.0 || worst_alpha > margin {
+                eval.within_margin = false;
+                eval.feasible = false;
+                eval.note = format!(
+                    "outside the margin: spectral radius {worst_rho:.4} at gamma / {margin} (must stay below 1 at every pose and stiffness), alpha at {:.0} % of its bound",
+                    100.0 * worst_alpha
+                );
+                return eval;
+            }
+        }
+        // The samples' runs in parallel, judged in order.
+        use rayon::prelude::*;
+        let finished: Vec<(Simulation, Result<(), sim_core::sim::SimError>)> = self
+            .samples
+            .par_iter()
+            .zip(params_per_sample)
+            .map(|(s, params)| {
+                let mut sim = Simulation::with_params(s.model.clone(), params);
+                let result = sim.run();
+                (sim, result)
+            })
+            .collect();
+        let mut objectives = Vec::with_capacity(self.samples.len());
+        for (k, (sim, result)) in finished.into_iter().enumerate() {
+            if let Err(e) = result {
+                eval.feasible = false;
+                eval.note = format!("sample {k} diverged: {}", e.what);
+                eval.runs[k] = Some(RunMetrics::of(&sim));
+                continue;
+            }
+            let metrics = RunMetrics::of(&sim);
+            if sim.metrics().contact_losses > 0 && eval.note.is_empty() {
+                eval.feasible = false;
+                eval.note = format!("sample {k} lost contact {} times", sim.metrics().contact_losses);
+            }
+            for r in &self.spec.require {
+                let miss = r.violation(&metrics);
+                if miss > 0.0 {
+                    eval.feasible = false;
+                    if eval.note.is_empty() {
+                        eval.note = format!("sample {k} misses {} ({})", r.text(), fmt_opt(metrics.get(r.metric)));
+                    }
+                }
+            }
+            if let Some(v) = self.spec.objective.value(&metrics) {
+                objectives.push(v);
+            }
+            eval.runs[k] = Some(metrics);
+        }
+        if objectives.len() == self.samples.len() {
+            eval.objective = Some(self.spec.aggregate.apply(objectives));
+        } else if eval.note.is_empty() {
+            eval.note = "a sample never moved in contact: the objective is undefined".into();
+        }
+        eval
+    }
+}
+
+fn fmt_opt(v: Option<f64>) -> String {
+    v.map_or_else(|| "undefined".into(), |v| format!("{v:.4}"))
+}
