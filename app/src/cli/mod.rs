@@ -94,6 +94,18 @@ enum Command {
     },
 }
 
+/// The worker threads of a sweep or a tuning: `jobs`, or every core.
+fn worker_pool(jobs: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
+    let threads = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if threads == 0 {
+        anyhow::bail!("--jobs 0: use at least one thread");
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| anyhow::anyhow!("cannot start the worker threads: {e}"))
+}
+
 /// Runs the parsed command.
 pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
     let Some(command) = cli.command else {

@@ -266,16 +266,8 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
     if let Some(p) = &cmd.plot {
         std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
     }
-    let threads = cmd
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if threads == 0 {
-        bail!("--jobs 0: use at least one thread");
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .context("cannot start the worker threads")?;
+    let pool = super::worker_pool(cmd.jobs)?;
+    let threads = pool.current_num_threads();
     let bar = indicatif::ProgressBar::new(indices.len() as u64);
     if !std::io::stdout().is_terminal() {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());

@@ -141,16 +141,7 @@ pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
         std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
     }
     let problem = Problem::new(&loaded, spec)?;
-    let threads = cmd
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if threads == 0 {
-        bail!("--jobs 0: use at least one thread");
-    }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .context("cannot start the worker threads")?;
+    let pool = super::worker_pool(cmd.jobs)?;
     let t0 = Instant::now();
     // The scenario's own values of the varied parameters, judged the same way.
     let sim = crate::scenarios::build(&cmd.scenario, &[])?;

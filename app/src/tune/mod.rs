@@ -500,6 +500,28 @@ impl Problem {
         })
     }
 
+    /// The point's values with their names.
+    fn named(&self, values: &[f64]) -> Vec<(String, f64)> {
+        self.spec
+            .vary
+            .iter()
+            .map(|v| v.name.clone())
+            .zip(values.iter().copied())
+            .collect()
+    }
+
+    /// A sample's parameters with its variations and the point's values set.
+    fn sample_params(
+        &self,
+        s: &Sample,
+        named: &[(String, f64)],
+    ) -> Result<sim_core::sim::Params, sim_core::scenario::ScenarioError> {
+        let mut params = s.model.scenario_params();
+        let all: Vec<(String, f64)> = s.live.iter().cloned().chain(named.iter().cloned()).collect();
+        apply_overrides(&mut params, &all, &self.source_name)?;
+        Ok(params)
+    }
+
     /// The stiffnesses the margin holds at: the scenario's (per sample) and the range's.
     fn stiffnesses(&self, params: &sim_core::sim::Params) -> Vec<f64> {
         let mut stiffnesses = params.stiffness_values();
@@ -512,18 +534,10 @@ impl Problem {
     /// gamma and alpha as fractions of their discrete bounds, the worst over the samples and
     /// stiffnesses (a bisection per case: for reports, not for every point).
     pub fn margin_used(&self, values: &[f64]) -> anyhow::Result<(f64, f64)> {
-        let named: Vec<(String, f64)> = self
-            .spec
-            .vary
-            .iter()
-            .map(|v| v.name.clone())
-            .zip(values.iter().copied())
-            .collect();
+        let named = self.named(values);
         let (mut g, mut a) = (0.0_f64, 0.0_f64);
         for s in &self.samples {
-            let mut params = s.model.scenario_params();
-            let all: Vec<(String, f64)> = s.live.iter().cloned().chain(named.iter().cloned()).collect();
-            apply_overrides(&mut params, &all, &self.source_name)?;
+            let params = self.sample_params(s, &named)?;
             let analysis = PathAnalysis::new(&s.model, &params);
             let gamma = params.control.gamma();
             g = g.max(
@@ -551,19 +565,11 @@ impl Problem {
     /// (the scenario's own against the tuned) point by point.
     pub fn sample_report(&self, values: &[f64]) -> anyhow::Result<Vec<SampleReport>> {
         use rayon::prelude::*;
-        let named: Vec<(String, f64)> = self
-            .spec
-            .vary
-            .iter()
-            .map(|v| v.name.clone())
-            .zip(values.iter().copied())
-            .collect();
+        let named = self.named(values);
         self.samples
             .par_iter()
             .map(|s| {
-                let mut params = s.model.scenario_params();
-                let all: Vec<(String, f64)> = s.live.iter().cloned().chain(named.iter().cloned()).collect();
-                apply_overrides(&mut params, &all, &self.source_name)?;
+                let params = self.sample_params(s, &named)?;
                 let analysis = PathAnalysis::new(&s.model, &params);
                 let stiffnesses = self.stiffnesses(&params);
                 let rho = analysis.spectral_radius_at_gamma(&s.model, &params, &stiffnesses, params.control.gamma());
@@ -614,13 +620,7 @@ impl Problem {
     /// Judges the point with these parameter values: the margin first (analytically, at every
     /// sample and stiffness), then the runs.
     pub fn evaluate(&self, values: &[f64]) -> Evaluation {
-        let named: Vec<(String, f64)> = self
-            .spec
-            .vary
-            .iter()
-            .map(|v| v.name.clone())
-            .zip(values.iter().copied())
-            .collect();
+        let named = self.named(values);
         let mut eval = Evaluation {
             values: values.to_vec(),
             within_margin: true,
@@ -633,15 +633,15 @@ impl Problem {
         };
         let mut params_per_sample = Vec::with_capacity(self.samples.len());
         for s in &self.samples {
-            let mut params = s.model.scenario_params();
-            let all: Vec<(String, f64)> = s.live.iter().cloned().chain(named.iter().cloned()).collect();
-            if let Err(e) = apply_overrides(&mut params, &all, &self.source_name) {
-                eval.within_margin = false;
-                eval.feasible = false;
-                eval.note = e.to_string();
-                return eval;
+            match self.sample_params(s, &named) {
+                Ok(params) => params_per_sample.push(params),
+                Err(e) => {
+                    eval.within_margin = false;
+                    eval.feasible = false;
+                    eval.note = e.to_string();
+                    return eval;
+                }
             }
-            params_per_sample.push(params);
         }
         if let Some(margin) = self.spec.margin {
             // Within the margin: the loop still stable at gamma / margin (one spectral radius
