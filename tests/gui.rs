@@ -232,3 +232,36 @@ fn a_dropped_urdf_becomes_a_generated_scenario_while_the_window_stays_live() {
     assert!(h.state().playback.pending.is_none());
     assert_eq!(h.state().session.main.sim.data.state.time_s, 0.0);
 }
+
+/// The Tune panel: tick gamma beside its slider, press Tune; the search runs on a thread while
+/// the window stays live; Apply moves the slider to the best point and keeps the untuned run as
+/// the branch overlay.
+#[test]
+fn the_tune_button_finds_gains_and_apply_moves_the_sliders() {
+    let mut h = window("paper-crack-integral");
+    h.run_steps(2);
+    h.get_by_label("tune controller.law.gamma").click();
+    h.run_steps(1);
+    h.state_mut().gains.tune.max_points = 12;
+    h.get_by_role_and_label(Role::Button, "Tune").click();
+    h.run_steps(1);
+    assert!(h.state().gains.tune.running(), "{:?}", h.state().gains.tune.error);
+    let t0 = std::time::Instant::now();
+    while h.state().gains.tune.running() {
+        assert!(t0.elapsed().as_secs() < 120, "the search did not finish");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.run_steps(1);
+    }
+    let result = h.state().gains.tune.result.clone().expect("a result");
+    assert_eq!(result.values.len(), 1);
+    let (t, gamma) = result.values[0];
+    assert_eq!(t, Tunable::Gamma);
+    assert!(result.points <= 12 && result.objective <= result.start_objective.unwrap());
+    h.get_by_role_and_label(Role::Button, "apply").click();
+    h.run_steps(3);
+    assert_eq!(Tunable::Gamma.value(&h.state().session.main.sim), Some(gamma));
+    assert!(
+        h.state().session.branch.is_some(),
+        "the untuned run stays as the overlay"
+    );
+}

@@ -124,6 +124,7 @@ pub fn spec_of(cmd: &TuneCommand) -> anyhow::Result<TuneSpec> {
         robust,
         robust_samples: cmd.robust_samples.max(1),
         aggregate: Aggregate::parse(&cmd.aggregate)?,
+        fixed: Vec::new(),
     })
 }
 

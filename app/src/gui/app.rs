@@ -251,6 +251,8 @@ impl ForceLabApp {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     self.gains_ui(ui);
                     ui.separator();
+                    self.gains.tune.tune_ui(ui, &mut self.session);
+                    ui.separator();
                     self.compare_ui(ui);
                     ui.separator();
                     self.export.export_ui(ui, &mut self.session);

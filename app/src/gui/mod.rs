@@ -15,6 +15,7 @@ pub mod panels;
 pub mod plots;
 pub mod session;
 pub mod stability_panel;
+pub mod tune_panel;
 pub mod viewport;
 
 use std::io::Write;

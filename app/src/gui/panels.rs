@@ -209,19 +209,22 @@ fn generate_for(urdf: &std::path::Path) -> Result<sim_core::scenario::LoadedScen
 pub struct GainsPanel {
     /// Force arrow scale, m per N.
     pub arrow_m_per_n: f32,
+    /// The Tune panel (its checkboxes sit beside the sliders).
+    pub tune: super::tune_panel::TunePanel,
 }
 
 impl Default for GainsPanel {
     fn default() -> Self {
         Self {
             arrow_m_per_n: crate::render::ARROW_M_PER_N,
+            tune: Default::default(),
         }
     }
 }
 
 impl GainsPanel {
     fn slider(
-        &self,
+        &mut self,
         ui: &mut egui::Ui,
         session: &mut Session,
         st: Option<&StabilitySummary>,
@@ -237,11 +240,16 @@ impl GainsPanel {
         // and k = 11844 lie above the default ranges).
         let (lo, hi) = t.range();
         let (lo, hi) = (lo.min(v), hi.max(v));
-        let response = ui.add(
-            egui::Slider::new(&mut v, lo..=hi)
-                .logarithmic(logarithmic)
-                .text(format!("{text} ({})", t.unit())),
-        );
+        let response = ui
+            .horizontal(|ui| {
+                self.tune.checkbox(ui, t);
+                ui.add(
+                    egui::Slider::new(&mut v, lo..=hi)
+                        .logarithmic(logarithmic)
+                        .text(format!("{text} ({})", t.unit())),
+                )
+            })
+            .inner;
         let tip = Self::tooltip(t, st);
         let response = response.on_hover_text(tip);
         if response.changed() {

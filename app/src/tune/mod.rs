@@ -328,6 +328,8 @@ pub struct TuneSpec {
     pub robust_samples: usize,
     /// How samples combine.
     pub aggregate: Aggregate,
+    /// Run parameters set on every run before the point's own (the GUI's current sliders).
+    pub fixed: Vec<(String, f64)>,
 }
 
 /// The judgement of one point.
@@ -465,9 +467,10 @@ impl Problem {
         }
         let mut samples = Vec::new();
         for point in robust_points(&spec.robust, spec.robust_samples) {
-            let (live, model_level): (Vec<_>, Vec<_>) = point
+            let (sampled, model_level): (Vec<_>, Vec<_>) = point
                 .into_iter()
                 .partition(|(name, _)| matches!(resolve(name), Resolved::Param(_)));
+            let live: Vec<(String, f64)> = spec.fixed.iter().cloned().chain(sampled).collect();
             let loaded = if model_level.is_empty() {
                 base.clone()
             } else {
