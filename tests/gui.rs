@@ -234,8 +234,8 @@ fn a_dropped_urdf_becomes_a_generated_scenario_while_the_window_stays_live() {
 }
 
 /// The Tune panel: tick gamma beside its slider, press Tune; the search runs on a thread while
-/// the window stays live; Apply moves the slider to the best point and keeps the untuned run as
-/// the branch overlay.
+/// the window stays live; when it finishes the slider moves to the best point and the untuned
+/// run stays as the branch overlay.
 #[test]
 fn the_tune_button_finds_gains_and_apply_moves_the_sliders() {
     let mut h = window("paper-crack-integral");
@@ -257,7 +257,7 @@ fn the_tune_button_finds_gains_and_apply_moves_the_sliders() {
     let (t, gamma) = result.values[0];
     assert_eq!(t, Tunable::Gamma);
     assert!(result.points <= 12 && result.objective <= result.start_objective.unwrap());
-    h.get_by_role_and_label(Role::Button, "apply").click();
+    // The sliders moved when the search finished.
     h.run_steps(3);
     assert_eq!(Tunable::Gamma.value(&h.state().session.main.sim), Some(gamma));
     assert!(

@@ -1,7 +1,7 @@
 //! The Tune panel: the parameters ticked beside their sliders, an objective and a margin; Tune
 //! runs [`crate::tune`]'s Nelder-Mead on a thread (the window stays live) with its progress and
-//! a small convergence plot; Apply moves the sliders to the best point and keeps the untuned run
-//! as the branch overlay, so the two are drawn together.
+//! a small convergence plot; when it finishes (or on "apply best so far") the sliders move to the
+//! best point and the untuned run stays as the branch overlay, so the two are drawn together.
 
 use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -60,6 +60,8 @@ pub struct TunePanel {
     pub result: Option<TuneResult>,
     /// The last failure.
     pub error: Option<String>,
+    /// "apply best so far" was pressed while the search ran (the end does not apply again).
+    applied_during_run: bool,
 }
 
 impl Default for TunePanel {
@@ -72,6 +74,7 @@ impl Default for TunePanel {
             job: None,
             result: None,
             error: None,
+            applied_during_run: false,
         }
     }
 }
@@ -181,6 +184,7 @@ impl TunePanel {
             let _ = tx.send(result.map_err(|e| format!("{e:#}")));
         });
         self.error = None;
+        self.applied_during_run = false;
         self.job = Some(Job {
             tunables,
             stop,
@@ -197,10 +201,14 @@ impl TunePanel {
         }
     }
 
-    fn poll(&mut self) {
+    /// Collects a finished search; its best point goes onto the sliders at once.
+    fn poll(&mut self, session: &mut Session) {
         let Some(job) = &self.job else { return };
         match job.done.try_recv() {
             Ok(Ok(r)) => {
+                if !self.applied_during_run {
+                    Self::apply(&r.values, session);
+                }
                 self.result = Some(r);
                 self.job = None;
             }
@@ -218,7 +226,7 @@ impl TunePanel {
 
     /// The panel.
     pub fn tune_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
-        self.poll();
+        self.poll(session);
         ui.heading("Tune");
         if self.selected.is_empty() {
             ui.label("tick the parameters to tune beside their sliders");
@@ -258,6 +266,7 @@ impl TunePanel {
                     && let Some(values) = best
                 {
                     Self::apply(&values, session);
+                    self.applied_during_run = true;
                 }
             }
         });
@@ -293,11 +302,13 @@ impl TunePanel {
                 if r.stopped { ", stopped" } else { "" }
             ));
             for (t, v) in &r.values {
-                ui.label(format!("  {} = {v:.5}", t.path()));
+                ui.label(format!(
+                    "  {} = {v:.5} (on the slider; the old run is the branch)",
+                    t.path()
+                ));
             }
-            if ui.button("apply").clicked() {
+            if ui.button("apply again").clicked() {
                 Self::apply(&r.values, session);
-                self.result = None;
             }
         }
         if let Some(e) = &self.error {
