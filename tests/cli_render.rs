@@ -103,3 +103,27 @@ fn no_adapter_names_the_backends_tried() {
     );
     assert!(stderr.contains("mesa-vulkan-drivers"), "{stderr}");
 }
+
+/// Without a desktop session (no XDG_RUNTIME_DIR) the graphics stack's own complaint does not
+/// reach the user: "error:" on stderr is ForceLab's alone.
+#[test]
+fn no_runtime_dir_means_no_stray_error_lines() {
+    let dir = forcelab_tests::scratch_dir("render-no-xdg");
+    let out = std::process::Command::new(forcelab_tests::forcelab_bin())
+        .env_remove("XDG_RUNTIME_DIR")
+        .args([
+            "render",
+            "builtin:paper-crack-integral",
+            "--time",
+            "0.5",
+            "--size",
+            "160x90",
+            "--out",
+        ])
+        .arg(dir.join("frame.png"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(!err.contains("error:"), "{err}");
+}

@@ -7,24 +7,63 @@ use std::path::Path;
 use anyhow::Context;
 use sim_core::sim::Simulation;
 
-/// Writes the trace as CSV.
+/// Writes the trace as CSV (atomically).
 pub fn write_csv(sim: &Simulation, path: &Path) -> anyhow::Result<()> {
-    let file = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut w = std::io::BufWriter::new(file);
-    let trace = &sim.data.trace;
-    writeln!(w, "{}", trace.csv_header()).with_context(|| format!("writing {}", path.display()))?;
-    for k in 0..trace.rows.len() {
-        writeln!(w, "{}", trace.csv_row(k)).with_context(|| format!("writing {}", path.display()))?;
-    }
-    w.flush().with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
+    with_atomic(path, |tmp| {
+        let file = std::fs::File::create(tmp).with_context(|| format!("cannot create {}", path.display()))?;
+        let mut w = std::io::BufWriter::new(file);
+        let trace = &sim.data.trace;
+        writeln!(w, "{}", trace.csv_header()).with_context(|| format!("writing {}", path.display()))?;
+        for k in 0..trace.rows.len() {
+            writeln!(w, "{}", trace.csv_row(k)).with_context(|| format!("writing {}", path.display()))?;
+        }
+        w.flush().with_context(|| format!("writing {}", path.display()))?;
+        Ok(())
+    })
 }
 
-/// Writes an image as PNG, naming the file on error.
+/// Writes an image as PNG (atomically), naming the file on error.
 pub fn save_png(image: &image::RgbaImage, path: &Path) -> anyhow::Result<()> {
-    image
-        .save_with_format(path, image::ImageFormat::Png)
-        .with_context(|| format!("cannot write {}", path.display()))
+    with_atomic(path, |tmp| {
+        image
+            .save_with_format(tmp, image::ImageFormat::Png)
+            .with_context(|| format!("cannot write {}", path.display()))
+    })
+}
+
+/// The temporary name beside `path` that [`with_atomic`] writes first: hidden, with the
+/// process id, keeping the extension (image writers choose the format by it).
+fn temporary_beside(path: &Path) -> anyhow::Result<std::path::PathBuf> {
+    let name = path
+        .file_name()
+        .with_context(|| format!("{}: not a file name", path.display()))?;
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    Ok(path.with_file_name(format!(".{}.tmp-{}{ext}", name.to_string_lossy(), std::process::id())))
+}
+
+/// Runs `write` on a temporary file beside `path`, then renames it onto `path`: an error, a
+/// crash or Ctrl-C never leaves a half-written file under the final name (the temporary one is
+/// removed on an error).
+pub fn with_atomic(path: &Path, write: impl FnOnce(&Path) -> anyhow::Result<()>) -> anyhow::Result<()> {
+    let tmp = temporary_beside(path)?;
+    let result = write(&tmp)
+        .and_then(|()| std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display())));
+    if result.is_err() {
+        // Best effort: the temporary file is ours; the error that matters is the write's.
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Fails now if `path` could not be written later (its folder missing or read-only), without
+/// leaving anything under its name: outputs that cannot be created fail before a run.
+pub fn check_writable(path: &Path) -> anyhow::Result<()> {
+    let tmp = temporary_beside(path)?;
+    std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", path.display()))?;
+    std::fs::remove_file(&tmp).with_context(|| format!("cannot create {}", path.display()))
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file beside it, flushed, then renamed, so
@@ -58,4 +97,33 @@ pub fn stats_ms(mut frames_ms: Vec<f64>) -> (f64, f64, f64, f64) {
     let mean = frames_ms.iter().sum::<f64>() / n as f64;
     let at = |q: f64| frames_ms[((q * (n - 1) as f64).round() as usize).min(n - 1)];
     (mean, at(0.5), at(0.95), frames_ms[n - 1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A write that fails leaves nothing: neither the final name nor the temporary one; one
+    /// that succeeds leaves only the final file.
+    #[test]
+    fn atomic_writes_leave_whole_files_or_nothing() {
+        let dir = std::env::temp_dir().join(format!("forcelab-atomic-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("trace.csv");
+        let e = with_atomic(&path, |tmp| {
+            std::fs::write(tmp, "half a row,")?;
+            anyhow::bail!("interrupted")
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("interrupted"));
+        let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+        assert!(left.is_empty(), "{left:?}");
+        write_atomic(&path, b"a,b\n1,2\n").unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "a,b\n1,2\n");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        check_writable(&dir.join("later.png")).unwrap();
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "the check leaves nothing");
+        assert!(check_writable(&dir.join("no-such-folder").join("x.csv")).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

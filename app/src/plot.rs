@@ -157,78 +157,94 @@ where
 
 /// `forcelab run --plot`: force on top, position below.
 pub fn run_plot(rows: &[TraceRow], name: &str, path: &Path) -> anyhow::Result<()> {
-    let err = plot_err(path);
-    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let areas = root.split_evenly((2, 1));
-    force_panel(&areas[0], rows, &format!("{name}: contact force")).map_err(&err)?;
-    position_panel(&areas[1], rows, &format!("{name}: position along the force axis")).map_err(&err)?;
-    root.present()
-        .map_err(|e| err(e.to_string()))
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
+    // Drawn under a temporary name, renamed when complete (crate::export::with_atomic).
+    let final_path = path;
+    crate::export::with_atomic(final_path, |path| {
+        let err = plot_err(final_path);
+        let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let areas = root.split_evenly((2, 1));
+        force_panel(&areas[0], rows, &format!("{name}: contact force")).map_err(&err)?;
+        position_panel(&areas[1], rows, &format!("{name}: position along the force axis")).map_err(&err)?;
+        root.present()
+            .map_err(|e| err(e.to_string()))
+            .with_context(|| format!("writing {}", final_path.display()))?;
+        Ok(())
+    })
 }
 
 /// A force-only figure (the paper's Figs. 2, 3, 5, 7, 8).
 pub fn force_figure(rows: &[TraceRow], title: &str, path: &Path) -> anyhow::Result<()> {
-    let err = plot_err(path);
-    let root = BitMapBackend::new(path, (SIZE.0, SIZE.1 / 2 + 80)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    force_panel(&root, rows, title).map_err(&err)?;
-    root.present().map_err(|e| err(e.to_string()))?;
-    Ok(())
+    // Drawn under a temporary name, renamed when complete (crate::export::with_atomic).
+    let final_path = path;
+    crate::export::with_atomic(final_path, |path| {
+        let err = plot_err(final_path);
+        let root = BitMapBackend::new(path, (SIZE.0, SIZE.1 / 2 + 80)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        force_panel(&root, rows, title).map_err(&err)?;
+        root.present().map_err(|e| err(e.to_string()))?;
+        Ok(())
+    })
 }
 
 /// The force-axis position against time (the layout of the paper's Fig. 6): the tip, the real
 /// wall and the estimate.
 pub fn position_time_figure(rows: &[TraceRow], title: &str, path: &Path) -> anyhow::Result<()> {
-    let err = plot_err(path);
-    let root = BitMapBackend::new(path, (SIZE.0, SIZE.1 / 2 + 80)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    position_panel(&root, rows, title).map_err(&err)?;
-    root.present().map_err(|e| err(e.to_string()))?;
-    Ok(())
+    // Drawn under a temporary name, renamed when complete (crate::export::with_atomic).
+    let final_path = path;
+    crate::export::with_atomic(final_path, |path| {
+        let err = plot_err(final_path);
+        let root = BitMapBackend::new(path, (SIZE.0, SIZE.1 / 2 + 80)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        position_panel(&root, rows, title).map_err(&err)?;
+        root.present().map_err(|e| err(e.to_string()))?;
+        Ok(())
+    })
 }
 
 /// The paper's Fig. 4: the path coordinate (vertical) against the force
 /// axis (horizontal), with the real wall's profile and the estimate.
 pub fn position_figure(rows: &[TraceRow], title: &str, path: &Path) -> anyhow::Result<()> {
-    let err = plot_err(path);
-    let root = BitMapBackend::new(path, (SIZE.0, SIZE.1)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let (xlo, xhi) = range(
-        rows.iter()
-            .flat_map(|r| [r.tip_force_axis_m, r.wall_depth_m, r.wall_estimate_m]),
-        0.1,
-    );
-    let (ylo, yhi) = range(rows.iter().map(|r| r.tip_m[2]), 0.05);
-    let mut chart = chart_on(
-        &root,
-        title,
-        xlo..xhi,
-        ylo..yhi,
-        ("x: along the force axis (m)", "z (m)"),
-    )
-    .map_err(&err)?;
-    for (label, color, f) in POSITION_SERIES {
+    // Drawn under a temporary name, renamed when complete (crate::export::with_atomic).
+    let final_path = path;
+    crate::export::with_atomic(final_path, |path| {
+        let err = plot_err(final_path);
+        let root = BitMapBackend::new(path, (SIZE.0, SIZE.1)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let (xlo, xhi) = range(
+            rows.iter()
+                .flat_map(|r| [r.tip_force_axis_m, r.wall_depth_m, r.wall_estimate_m]),
+            0.1,
+        );
+        let (ylo, yhi) = range(rows.iter().map(|r| r.tip_m[2]), 0.05);
+        let mut chart = chart_on(
+            &root,
+            title,
+            xlo..xhi,
+            ylo..yhi,
+            ("x: along the force axis (m)", "z (m)"),
+        )
+        .map_err(&err)?;
+        for (label, color, f) in POSITION_SERIES {
+            chart
+                .draw_series(LineSeries::new(
+                    rows.iter().map(|r| (f(r), r.tip_m[2])),
+                    color.stroke_width(2),
+                ))
+                .map_err(|e| err(e.to_string()))?
+                .label(label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+        }
         chart
-            .draw_series(LineSeries::new(
-                rows.iter().map(|r| (f(r), r.tip_m[2])),
-                color.stroke_width(2),
-            ))
-            .map_err(|e| err(e.to_string()))?
-            .label(label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-    }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    root.present().map_err(|e| err(e.to_string()))?;
-    Ok(())
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        root.present().map_err(|e| err(e.to_string()))?;
+        Ok(())
+    })
 }
 
 /// One cell of a heat map.
@@ -271,97 +287,101 @@ pub fn heat_map(
     boundaries: &[(&str, Vec<(f64, f64)>)],
     path: &Path,
 ) -> anyhow::Result<()> {
-    let err = plot_err(path);
-    let xs: Vec<f64> = dedup_sorted(cells.iter().map(|c| c.x));
-    let ys: Vec<f64> = dedup_sorted(cells.iter().map(|c| c.y));
-    let step = |v: &[f64]| if v.len() > 1 { v[1] - v[0] } else { 1.0 };
-    let (dx, dy) = (step(&xs), step(&ys));
-    let x_range = (xs[0] - dx / 2.0)..(xs[xs.len() - 1] + dx / 2.0);
-    let y_range = (ys[0] - dy / 2.0)..(ys[ys.len() - 1] + dy / 2.0);
-    let (vlo, vhi) = range(cells.iter().filter_map(|c| c.value), 0.0);
-    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let (main, legend) = root.split_horizontally(SIZE.0 - 130);
-    let mut chart = ChartBuilder::on(&main)
-        .caption(format!("{metric} over {x_name} and {y_name}"), ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(70)
-        .build_cartesian_2d(x_range.clone(), y_range.clone())
-        .map_err(|e| err(e.to_string()))?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc(x_name)
-        .y_desc(y_name)
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    chart
-        .draw_series(cells.iter().map(|c| {
-            let fill = match (c.diverged, c.value) {
-                (true, _) | (_, None) => RGBColor(70, 70, 70),
-                (false, Some(v)) => colour(if vhi > vlo { (v - vlo) / (vhi - vlo) } else { 0.5 }),
-            };
-            Rectangle::new(
-                [(c.x - dx / 2.0, c.y - dy / 2.0), (c.x + dx / 2.0, c.y + dy / 2.0)],
-                fill.filled(),
-            )
-        }))
-        .map_err(|e| err(e.to_string()))?;
-    chart
-        .draw_series(
-            cells
-                .iter()
-                .filter(|c| c.diverged)
-                .map(|c| Cross::new((c.x, c.y), 4, WHITE.stroke_width(1))),
-        )
-        .map_err(|e| err(e.to_string()))?;
-    let colours = [RED, RGBColor(255, 140, 0)];
-    for (i, (label, line)) in boundaries.iter().enumerate().filter(|(_, (_, l))| !l.is_empty()) {
-        let colour = colours[i % colours.len()];
+    // Drawn under a temporary name, renamed when complete (crate::export::with_atomic).
+    let final_path = path;
+    crate::export::with_atomic(final_path, |path| {
+        let err = plot_err(final_path);
+        let xs: Vec<f64> = dedup_sorted(cells.iter().map(|c| c.x));
+        let ys: Vec<f64> = dedup_sorted(cells.iter().map(|c| c.y));
+        let step = |v: &[f64]| if v.len() > 1 { v[1] - v[0] } else { 1.0 };
+        let (dx, dy) = (step(&xs), step(&ys));
+        let x_range = (xs[0] - dx / 2.0)..(xs[xs.len() - 1] + dx / 2.0);
+        let y_range = (ys[0] - dy / 2.0)..(ys[ys.len() - 1] + dy / 2.0);
+        let (vlo, vhi) = range(cells.iter().filter_map(|c| c.value), 0.0);
+        let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let (main, legend) = root.split_horizontally(SIZE.0 - 130);
+        let mut chart = ChartBuilder::on(&main)
+            .caption(format!("{metric} over {x_name} and {y_name}"), ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x_range.clone(), y_range.clone())
+            .map_err(|e| err(e.to_string()))?;
         chart
-            .draw_series(LineSeries::new(
-                line.iter()
-                    .copied()
-                    .filter(|(x, y)| x_range.contains(x) && y_range.contains(y)),
-                colour.stroke_width(3),
-            ))
-            .map_err(|e| err(e.to_string()))?
-            .label(*label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
-    }
-    if boundaries.iter().any(|(_, l)| !l.is_empty()) {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(x_name)
+            .y_desc(y_name)
             .draw()
             .map_err(|e| err(e.to_string()))?;
-    }
-    // Colour bar.
-    let mut bar = ChartBuilder::on(&legend)
-        .margin(20)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..1.0, vlo..vhi.max(vlo + 1e-12))
+        chart
+            .draw_series(cells.iter().map(|c| {
+                let fill = match (c.diverged, c.value) {
+                    (true, _) | (_, None) => RGBColor(70, 70, 70),
+                    (false, Some(v)) => colour(if vhi > vlo { (v - vlo) / (vhi - vlo) } else { 0.5 }),
+                };
+                Rectangle::new(
+                    [(c.x - dx / 2.0, c.y - dy / 2.0), (c.x + dx / 2.0, c.y + dy / 2.0)],
+                    fill.filled(),
+                )
+            }))
+            .map_err(|e| err(e.to_string()))?;
+        chart
+            .draw_series(
+                cells
+                    .iter()
+                    .filter(|c| c.diverged)
+                    .map(|c| Cross::new((c.x, c.y), 4, WHITE.stroke_width(1))),
+            )
+            .map_err(|e| err(e.to_string()))?;
+        let colours = [RED, RGBColor(255, 140, 0)];
+        for (i, (label, line)) in boundaries.iter().enumerate().filter(|(_, (_, l))| !l.is_empty()) {
+            let colour = colours[i % colours.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    line.iter()
+                        .copied()
+                        .filter(|(x, y)| x_range.contains(x) && y_range.contains(y)),
+                    colour.stroke_width(3),
+                ))
+                .map_err(|e| err(e.to_string()))?
+                .label(*label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
+        }
+        if boundaries.iter().any(|(_, l)| !l.is_empty()) {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(|e| err(e.to_string()))?;
+        }
+        // Colour bar.
+        let mut bar = ChartBuilder::on(&legend)
+            .margin(20)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..1.0, vlo..vhi.max(vlo + 1e-12))
+            .map_err(|e| err(e.to_string()))?;
+        bar.configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_label_style(("sans-serif", 14))
+            .axis_desc_style(("sans-serif", 14))
+            .y_desc(metric)
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        let n = 100;
+        bar.draw_series((0..n).map(|i| {
+            let a = vlo + (vhi - vlo) * i as f64 / n as f64;
+            let b = vlo + (vhi - vlo) * (i + 1) as f64 / n as f64;
+            Rectangle::new([(0.0, a), (1.0, b)], colour(i as f64 / n as f64).filled())
+        }))
         .map_err(|e| err(e.to_string()))?;
-    bar.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .y_label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 14))
-        .y_desc(metric)
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    let n = 100;
-    bar.draw_series((0..n).map(|i| {
-        let a = vlo + (vhi - vlo) * i as f64 / n as f64;
-        let b = vlo + (vhi - vlo) * (i + 1) as f64 / n as f64;
-        Rectangle::new([(0.0, a), (1.0, b)], colour(i as f64 / n as f64).filled())
-    }))
-    .map_err(|e| err(e.to_string()))?;
-    root.present().map_err(|e| err(e.to_string()))?;
-    Ok(())
+        root.present().map_err(|e| err(e.to_string()))?;
+        Ok(())
+    })
 }
 
 fn dedup_sorted(values: impl Iterator<Item = f64>) -> Vec<f64> {

@@ -14,88 +14,92 @@ const FORCE_SPAN: f64 = 0.25;
 
 /// Writes the force-over-part figure of a finished run on a mesh workpiece.
 pub fn force_over_part(sim: &Simulation, title: &str, path: &Path) -> anyhow::Result<()> {
-    let err = plot_err(path);
-    let surface = &sim.model.environment.surface;
-    let Some(part) = surface.workpiece() else {
-        anyhow::bail!("{title}: the surface is not a mesh workpiece");
-    };
-    let (lo, hi) = part.bounds_m;
-    let pad = 0.02 * (hi - lo).max_element();
-    let f_d = sim.params.control.force_desired_n;
-    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let (main, legend) = root.split_horizontally(SIZE.0 - 130);
-    let mut chart = ChartBuilder::on(&main)
-        .caption(title, ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
-        .build_cartesian_2d((lo.x - pad)..(hi.x + pad), (lo.y - pad)..(hi.y + pad))
-        .map_err(|e| err(e.to_string()))?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("part x (m)")
-        .y_desc("part y (m)")
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    // The part's upward faces, grey by height (lighter higher).
-    let (positions, triangles) = part.triangles();
-    let span_z = (hi.z - lo.z).max(1e-9);
-    chart
-        .draw_series(triangles.iter().filter_map(|t| {
-            let [a, b, c] = t.map(|i| positions[i as usize]);
-            if (b - a).cross(c - a).z <= 0.0 {
-                return None;
-            }
-            let shade = (120.0 + 125.0 * ((a.z + b.z + c.z) / 3.0 - lo.z) / span_z) as u8;
-            Some(Polygon::new(
-                vec![(a.x, a.y), (b.x, b.y), (c.x, c.y)],
-                RGBColor(shade, shade, shade).filled(),
-            ))
+    // Drawn under a temporary name, renamed when complete (crate::export::with_atomic).
+    let final_path = path;
+    crate::export::with_atomic(final_path, |path| {
+        let err = plot_err(final_path);
+        let surface = &sim.model.environment.surface;
+        let Some(part) = surface.workpiece() else {
+            anyhow::bail!("{title}: the surface is not a mesh workpiece");
+        };
+        let (lo, hi) = part.bounds_m;
+        let pad = 0.02 * (hi - lo).max_element();
+        let f_d = sim.params.control.force_desired_n;
+        let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let (main, legend) = root.split_horizontally(SIZE.0 - 130);
+        let mut chart = ChartBuilder::on(&main)
+            .caption(title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d((lo.x - pad)..(hi.x + pad), (lo.y - pad)..(hi.y + pad))
+            .map_err(|e| err(e.to_string()))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("part x (m)")
+            .y_desc("part y (m)")
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        // The part's upward faces, grey by height (lighter higher).
+        let (positions, triangles) = part.triangles();
+        let span_z = (hi.z - lo.z).max(1e-9);
+        chart
+            .draw_series(triangles.iter().filter_map(|t| {
+                let [a, b, c] = t.map(|i| positions[i as usize]);
+                if (b - a).cross(c - a).z <= 0.0 {
+                    return None;
+                }
+                let shade = (120.0 + 125.0 * ((a.z + b.z + c.z) / 3.0 - lo.z) / span_z) as u8;
+                Some(Polygon::new(
+                    vec![(a.x, a.y), (b.x, b.y), (c.x, c.y)],
+                    RGBColor(shade, shade, shade).filled(),
+                ))
+            }))
+            .map_err(|e| err(e.to_string()))?;
+        // The ball's path while touching, coloured by the true normal force.
+        let points: Vec<((f64, f64), f64)> = sim
+            .data
+            .trace
+            .rows
+            .iter()
+            .filter(|r| r.touching)
+            .map(|r| {
+                let local = surface.world_to_local(glam::DVec3::from_array(r.tip_m));
+                ((local.x, local.y), r.force_true_n)
+            })
+            .collect();
+        let t_of = |f: f64| ((f - f_d * (1.0 - FORCE_SPAN)) / (2.0 * FORCE_SPAN * f_d)).clamp(0.0, 1.0);
+        chart
+            .draw_series(
+                points
+                    .windows(2)
+                    .map(|w| PathElement::new(vec![w[0].0, w[1].0], colour(t_of(w[1].1)).stroke_width(3))),
+            )
+            .map_err(|e| err(e.to_string()))?;
+        let (flo, fhi) = (f_d * (1.0 - FORCE_SPAN), f_d * (1.0 + FORCE_SPAN));
+        let mut bar = ChartBuilder::on(&legend)
+            .margin(20)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..1.0, flo..fhi)
+            .map_err(|e| err(e.to_string()))?;
+        bar.configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_label_style(("sans-serif", 14))
+            .axis_desc_style(("sans-serif", 14))
+            .y_desc("contact force (N)")
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        let n = 100;
+        bar.draw_series((0..n).map(|i| {
+            let a = flo + (fhi - flo) * i as f64 / n as f64;
+            let b = flo + (fhi - flo) * (i + 1) as f64 / n as f64;
+            Rectangle::new([(0.0, a), (1.0, b)], colour(i as f64 / n as f64).filled())
         }))
         .map_err(|e| err(e.to_string()))?;
-    // The ball's path while touching, coloured by the true normal force.
-    let points: Vec<((f64, f64), f64)> = sim
-        .data
-        .trace
-        .rows
-        .iter()
-        .filter(|r| r.touching)
-        .map(|r| {
-            let local = surface.world_to_local(glam::DVec3::from_array(r.tip_m));
-            ((local.x, local.y), r.force_true_n)
-        })
-        .collect();
-    let t_of = |f: f64| ((f - f_d * (1.0 - FORCE_SPAN)) / (2.0 * FORCE_SPAN * f_d)).clamp(0.0, 1.0);
-    chart
-        .draw_series(
-            points
-                .windows(2)
-                .map(|w| PathElement::new(vec![w[0].0, w[1].0], colour(t_of(w[1].1)).stroke_width(3))),
-        )
-        .map_err(|e| err(e.to_string()))?;
-    let (flo, fhi) = (f_d * (1.0 - FORCE_SPAN), f_d * (1.0 + FORCE_SPAN));
-    let mut bar = ChartBuilder::on(&legend)
-        .margin(20)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..1.0, flo..fhi)
-        .map_err(|e| err(e.to_string()))?;
-    bar.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .y_label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 14))
-        .y_desc("contact force (N)")
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    let n = 100;
-    bar.draw_series((0..n).map(|i| {
-        let a = flo + (fhi - flo) * i as f64 / n as f64;
-        let b = flo + (fhi - flo) * (i + 1) as f64 / n as f64;
-        Rectangle::new([(0.0, a), (1.0, b)], colour(i as f64 / n as f64).filled())
-    }))
-    .map_err(|e| err(e.to_string()))?;
-    root.present().map_err(|e| err(e.to_string()))?;
-    Ok(())
+        root.present().map_err(|e| err(e.to_string()))?;
+        Ok(())
+    })
 }

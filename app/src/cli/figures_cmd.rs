@@ -222,7 +222,7 @@ pub fn run(dir: &Path, out: &mut impl Write) -> anyhow::Result<()> {
         ));
     }
     let report_path = dir.join("report.md");
-    std::fs::write(&report_path, report).with_context(|| format!("cannot write {}", report_path.display()))?;
+    crate::export::write_atomic(&report_path, report.as_bytes())?;
     writeln!(
         out,
         "wrote {} ({} scenarios in {:.2} s)",

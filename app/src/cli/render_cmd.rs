@@ -82,7 +82,7 @@ pub fn run(cmd: RenderCommand, out: &mut impl Write) -> anyhow::Result<()> {
         bail!("nothing to do: give --out FILE.png, --bench-frames N, or both");
     }
     if let Some(p) = &cmd.out {
-        std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+        crate::export::check_writable(p)?;
     }
     let mut path = TipPath::new(cmd.path_seconds, sim_core::scene::VISUAL_RATE_HZ);
     advance(&mut sim, cmd.time, &mut path)?;

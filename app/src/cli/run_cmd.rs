@@ -170,7 +170,7 @@ pub fn run(
     let mut sim = build(path, set)?;
     // Outputs that cannot be created fail before the run, not after it.
     for p in [outputs.csv, outputs.plot].into_iter().flatten() {
-        std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+        crate::export::check_writable(p)?;
     }
     let mut recorder = outputs
         .rrd

@@ -259,13 +259,13 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
     let total: usize = axes.iter().map(|a| a.values.len()).product();
     let (shard_i, shard_n) = cmd.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((1, 1));
     let indices: Vec<usize> = (0..total).filter(|k| k % shard_n == shard_i - 1).collect();
-    // Fail on an unwritable output before running anything.
-    let mut file = csv::Writer::from_writer(
-        std::fs::File::create(&out_path).with_context(|| format!("cannot create {}", out_path.display()))?,
-    );
+    // Fail on an unwritable output before running anything; the files are written whole at
+    // the end (crate::export: a temporary name, then a rename).
+    crate::export::check_writable(&out_path)?;
     if let Some(p) = &cmd.plot {
-        std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+        crate::export::check_writable(p)?;
     }
+    let mut file = csv::Writer::from_writer(Vec::new());
     let pool = super::worker_pool(cmd.jobs)?;
     let threads = pool.current_num_threads();
     let bar = indicatif::ProgressBar::new(indices.len() as u64);
@@ -290,7 +290,8 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
     for r in &rows {
         file.write_record(csv_record(r)).with_context(writing)?;
     }
-    file.flush().with_context(writing)?;
+    let bytes = file.into_inner().map_err(|e| anyhow::anyhow!("{}: {e}", writing()))?;
+    crate::export::write_atomic(&out_path, &bytes)?;
     let busy: f64 = rows.iter().filter_map(|r| r.metrics[8]).sum();
     let count = |s: &str| rows.iter().filter(|r| r.status == s).count();
     writeln!(
@@ -429,9 +430,7 @@ fn merge(out_path: &Path, shards: &[PathBuf], out: &mut impl Write) -> anyhow::R
     if let Some((k, _)) = rows.iter().enumerate().find(|(k, r)| *k != r.0) {
         bail!("grid point {k} is missing from the shards (is a shard absent?)");
     }
-    let mut f = csv::Writer::from_writer(
-        std::fs::File::create(out_path).with_context(|| format!("cannot create {}", out_path.display()))?,
-    );
+    let mut f = csv::Writer::from_writer(Vec::new());
     let writing = || format!("writing {}", out_path.display());
     if let Some(h) = &header {
         f.write_record(h).with_context(writing)?;
@@ -439,7 +438,8 @@ fn merge(out_path: &Path, shards: &[PathBuf], out: &mut impl Write) -> anyhow::R
     for (_, record) in &rows {
         f.write_record(record).with_context(writing)?;
     }
-    f.flush().with_context(writing)?;
+    let bytes = f.into_inner().map_err(|e| anyhow::anyhow!("{}: {e}", writing()))?;
+    crate::export::write_atomic(out_path, &bytes)?;
     writeln!(
         out,
         "merged {} rows from {} shards into {}",

@@ -139,7 +139,7 @@ pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
         .into_iter()
         .flatten()
     {
-        std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+        crate::export::check_writable(p)?;
     }
     let problem = Problem::new(&loaded, spec)?;
     let pool = super::worker_pool(cmd.jobs)?;
@@ -218,7 +218,6 @@ pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
             .map(|r| r.2.note.as_str())
             .find(|n| !n.is_empty())
             .unwrap_or("");
-        std::fs::remove_file(&cmd.out).ok();
         bail!(
             "no point of the {} evaluated meets the requirements{}: nothing tuned (e.g. {why})",
             outcome.records.len(),
@@ -303,7 +302,7 @@ fn interrupt_flag() -> std::sync::Arc<AtomicBool> {
 }
 
 fn write_csv(path: &Path, problem: &Problem, records: &[Record]) -> anyhow::Result<()> {
-    let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot create {}", path.display()))?;
+    let mut w = csv::Writer::from_writer(Vec::new());
     let mut header = vec!["iteration".to_string(), "index".to_string()];
     header.extend(problem.spec.vary.iter().map(|v| v.name.clone()));
     header.extend(
@@ -329,7 +328,10 @@ fn write_csv(path: &Path, problem: &Problem, records: &[Record]) -> anyhow::Resu
         row.push(e.note.clone());
         w.write_record(&row)?;
     }
-    w.flush().with_context(|| format!("writing {}", path.display()))?;
+    let bytes = w
+        .into_inner()
+        .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
+    crate::export::write_atomic(path, &bytes)?;
     Ok(())
 }
 
@@ -423,113 +425,117 @@ fn write_scenario(
 /// Convergence (best objective against points evaluated) and the acceptable points over the
 /// two parameters whose values rank most with the objective (Spearman).
 fn plot(path: &Path, problem: &Problem, records: &[Record]) -> anyhow::Result<()> {
-    let err = |e: String| anyhow::anyhow!("cannot draw {}: {e}", path.display());
-    let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-    let (left, right) = root.split_horizontally(600);
-    let mut best = f64::INFINITY;
-    let curve: Vec<(f64, f64)> = records
-        .iter()
-        .enumerate()
-        .filter_map(|(i, r)| {
-            if r.2.acceptable()
-                && let Some(v) = r.2.objective
-            {
-                best = best.min(v);
+    // Drawn under a temporary name, renamed when complete (crate::export::with_atomic).
+    let final_path = path;
+    crate::export::with_atomic(final_path, |path| {
+        let err = |e: String| anyhow::anyhow!("cannot draw {}: {e}", final_path.display());
+        let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let (left, right) = root.split_horizontally(600);
+        let mut best = f64::INFINITY;
+        let curve: Vec<(f64, f64)> = records
+            .iter()
+            .enumerate()
+            .filter_map(|(i, r)| {
+                if r.2.acceptable()
+                    && let Some(v) = r.2.objective
+                {
+                    best = best.min(v);
+                }
+                best.is_finite().then_some(((i + 1) as f64, best))
+            })
+            .collect();
+        let (ylo, yhi) = curve
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        let (ylo, yhi) = if ylo.is_finite() {
+            (ylo * 0.98, yhi * 1.02 + 1e-9)
+        } else {
+            (0.0, 1.0)
+        };
+        let mut chart = ChartBuilder::on(&left)
+            .caption("best acceptable objective", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..(records.len().max(1) as f64), ylo..yhi)
+            .map_err(|e| err(e.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc("points evaluated")
+            .y_desc(problem.spec.objective.text())
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        chart
+            .draw_series(LineSeries::new(curve, BLUE.stroke_width(2)))
+            .map_err(|e| err(e.to_string()))?;
+        let ok: Vec<&Evaluation> = records.iter().map(|r| &r.2).filter(|e| e.acceptable()).collect();
+        let d = problem.spec.vary.len();
+        let rank = |v: Vec<f64>| -> Vec<f64> {
+            let mut idx: Vec<usize> = (0..v.len()).collect();
+            idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+            let mut r = vec![0.0; v.len()];
+            for (k, &i) in idx.iter().enumerate() {
+                r[i] = k as f64;
             }
-            best.is_finite().then_some(((i + 1) as f64, best))
-        })
-        .collect();
-    let (ylo, yhi) = curve
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
-    let (ylo, yhi) = if ylo.is_finite() {
-        (ylo * 0.98, yhi * 1.02 + 1e-9)
-    } else {
-        (0.0, 1.0)
-    };
-    let mut chart = ChartBuilder::on(&left)
-        .caption("best acceptable objective", ("sans-serif", 20))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..(records.len().max(1) as f64), ylo..yhi)
-        .map_err(|e| err(e.to_string()))?;
-    chart
-        .configure_mesh()
-        .x_desc("points evaluated")
-        .y_desc(problem.spec.objective.text())
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    chart
-        .draw_series(LineSeries::new(curve, BLUE.stroke_width(2)))
-        .map_err(|e| err(e.to_string()))?;
-    let ok: Vec<&Evaluation> = records.iter().map(|r| &r.2).filter(|e| e.acceptable()).collect();
-    let d = problem.spec.vary.len();
-    let rank = |v: Vec<f64>| -> Vec<f64> {
-        let mut idx: Vec<usize> = (0..v.len()).collect();
-        idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
-        let mut r = vec![0.0; v.len()];
-        for (k, &i) in idx.iter().enumerate() {
-            r[i] = k as f64;
-        }
-        r
-    };
-    let objective_rank = rank(ok.iter().filter_map(|e| e.objective).collect());
-    let mut influence: Vec<(usize, f64)> = (0..d)
-        .map(|k| {
-            let xr = rank(ok.iter().map(|e| e.values[k]).collect());
-            let n = xr.len() as f64;
-            let mean = (n - 1.0) / 2.0;
-            let cov: f64 = xr
-                .iter()
-                .zip(&objective_rank)
-                .map(|(a, b)| (a - mean) * (b - mean))
-                .sum();
-            let var: f64 = xr.iter().map(|a| (a - mean).powi(2)).sum();
-            (k, if var > 0.0 { (cov / var).abs() } else { 0.0 })
-        })
-        .collect();
-    influence.sort_by(|a, b| b.1.total_cmp(&a.1));
-    let (kx, ky) = (influence[0].0, influence.get(1).map_or(influence[0].0, |p| p.0));
-    let (vx, vy) = (&problem.spec.vary[kx], &problem.spec.vary[ky]);
-    let (olo, ohi) = ok
-        .iter()
-        .filter_map(|e| e.objective)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-    let mut scatter = ChartBuilder::on(&right)
-        .caption("acceptable points (colour: objective, low = dark)", ("sans-serif", 20))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(vx.lo..vx.hi, vy.lo..vy.hi)
-        .map_err(|e| err(e.to_string()))?;
-    scatter
-        .configure_mesh()
-        .x_desc(vx.name.as_str())
-        .y_desc(vy.name.as_str())
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    scatter
-        .draw_series(records.iter().filter(|r| !r.2.acceptable()).map(|r| {
-            Cross::new(
-                (r.2.values[kx], r.2.values[ky]),
-                4,
-                RGBColor(200, 60, 60).stroke_width(1),
-            )
-        }))
-        .map_err(|e| err(e.to_string()))?;
-    scatter
-        .draw_series(ok.iter().filter_map(|e| {
-            let v = e.objective?;
-            let t = if ohi > olo { (v - olo) / (ohi - olo) } else { 0.0 };
-            Some(Circle::new(
-                (e.values[kx], e.values[ky]),
-                5,
-                crate::plot::colour(t).filled(),
-            ))
-        }))
-        .map_err(|e| err(e.to_string()))?;
-    root.present().map_err(|e| err(e.to_string()))?;
-    Ok(())
+            r
+        };
+        let objective_rank = rank(ok.iter().filter_map(|e| e.objective).collect());
+        let mut influence: Vec<(usize, f64)> = (0..d)
+            .map(|k| {
+                let xr = rank(ok.iter().map(|e| e.values[k]).collect());
+                let n = xr.len() as f64;
+                let mean = (n - 1.0) / 2.0;
+                let cov: f64 = xr
+                    .iter()
+                    .zip(&objective_rank)
+                    .map(|(a, b)| (a - mean) * (b - mean))
+                    .sum();
+                let var: f64 = xr.iter().map(|a| (a - mean).powi(2)).sum();
+                (k, if var > 0.0 { (cov / var).abs() } else { 0.0 })
+            })
+            .collect();
+        influence.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let (kx, ky) = (influence[0].0, influence.get(1).map_or(influence[0].0, |p| p.0));
+        let (vx, vy) = (&problem.spec.vary[kx], &problem.spec.vary[ky]);
+        let (olo, ohi) = ok
+            .iter()
+            .filter_map(|e| e.objective)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        let mut scatter = ChartBuilder::on(&right)
+            .caption("acceptable points (colour: objective, low = dark)", ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(vx.lo..vx.hi, vy.lo..vy.hi)
+            .map_err(|e| err(e.to_string()))?;
+        scatter
+            .configure_mesh()
+            .x_desc(vx.name.as_str())
+            .y_desc(vy.name.as_str())
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        scatter
+            .draw_series(records.iter().filter(|r| !r.2.acceptable()).map(|r| {
+                Cross::new(
+                    (r.2.values[kx], r.2.values[ky]),
+                    4,
+                    RGBColor(200, 60, 60).stroke_width(1),
+                )
+            }))
+            .map_err(|e| err(e.to_string()))?;
+        scatter
+            .draw_series(ok.iter().filter_map(|e| {
+                let v = e.objective?;
+                let t = if ohi > olo { (v - olo) / (ohi - olo) } else { 0.0 };
+                Some(Circle::new(
+                    (e.values[kx], e.values[ky]),
+                    5,
+                    crate::plot::colour(t).filled(),
+                ))
+            }))
+            .map_err(|e| err(e.to_string()))?;
+        root.present().map_err(|e| err(e.to_string()))?;
+        Ok(())
+    })
 }

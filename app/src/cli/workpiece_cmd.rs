@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Subcommand;
 use sim_core::contact::{NormalMode, Workpiece};
-use sim_core::workpieces::{ShippedPart, samples, slab_mesh, write_stl};
+use sim_core::workpieces::{ShippedPart, samples, slab_mesh, stl_bytes};
 
 #[derive(Debug, Subcommand)]
 pub enum WorkpieceCommand {
@@ -51,8 +51,7 @@ pub fn run(cmd: WorkpieceCommand, out: &mut impl Write) -> anyhow::Result<()> {
                 0.002,
                 &|x, _| (radius * radius - (x - apex).powi(2)).sqrt() - radius,
             );
-            write_stl(&path, &mesh, "ForceLab curved sheet (generated)")
-                .with_context(|| format!("writing {}", path.display()))?;
+            crate::export::write_atomic(&path, &stl_bytes(&mesh, "ForceLab curved sheet (generated)"))?;
             writeln!(out, "{}: {} triangles", path.display(), mesh.1.len())?;
             Ok(())
         }
@@ -74,8 +73,10 @@ pub fn run(cmd: WorkpieceCommand, out: &mut impl Write) -> anyhow::Result<()> {
             };
             for (part, file) in parts {
                 let mesh = part.mesh();
-                write_stl(&file, &mesh, &format!("ForceLab {} (generated)", part.name()))
-                    .with_context(|| format!("writing {}", file.display()))?;
+                crate::export::write_atomic(
+                    &file,
+                    &stl_bytes(&mesh, &format!("ForceLab {} (generated)", part.name())),
+                )?;
                 writeln!(out, "{}: {} triangles", file.display(), mesh.1.len())?;
             }
             Ok(())

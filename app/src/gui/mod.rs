@@ -22,7 +22,7 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 
 /// Arguments of `forcelab gui`.
 #[derive(Debug, Default, clap::Args)]
@@ -118,7 +118,7 @@ pub fn run(cmd: GuiCommand, out: &mut impl Write) -> anyhow::Result<()> {
         window_size: cmd.size,
     };
     if let Some(p) = &cmd.screenshot {
-        std::fs::File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+        crate::export::check_writable(p)?;
     }
     let mut wgpu_options = egui_wgpu::WgpuConfiguration::default();
     if cmd.bench_frames.is_some() {
