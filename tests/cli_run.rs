@@ -227,3 +227,32 @@ fn run_set_equals_an_edited_scenario_file() {
         assert!(!bad.success && bad.stderr.contains(want), "--set {arg}: {}", bad.stderr);
     }
 }
+
+/// A run far larger than usual (3e8 physics steps: 0.3 s at 1 GHz) is refused with the
+/// estimate and the option that allows it, instead of running for minutes without a word.
+#[test]
+fn a_huge_run_is_refused_with_its_size_unless_allowed() {
+    let dir = forcelab_tests::scratch_dir("huge-run");
+    let text = std::fs::read_to_string(forcelab_tests::asset("scenarios/paper-crack-integral.toml"))
+        .unwrap()
+        .replace("duration_s = 6.0", "duration_s = 0.3")
+        .replace("physics_rate_hz = 10000.0", "physics_rate_hz = 1000000000.0");
+    std::fs::write(dir.join("huge.toml"), text).unwrap();
+    let out = std::process::Command::new(forcelab_tests::forcelab_bin())
+        .arg("run")
+        .arg(dir.join("huge.toml"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("3.000e8 physics steps") && err.contains("--allow-large"),
+        "{err}"
+    );
+    // The option is global and a normal run is unaffected by it.
+    let ok = std::process::Command::new(forcelab_tests::forcelab_bin())
+        .args(["run", "builtin:sweep-flat-wall", "--allow-large"])
+        .output()
+        .unwrap();
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+}

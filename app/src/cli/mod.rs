@@ -22,6 +22,10 @@ pub struct Cli {
     /// Without a command, the GUI opens on the default scenario.
     #[command(subcommand)]
     command: Option<Command>,
+    /// Run scenarios and sweeps larger than the stated limits (50 million physics steps a
+    /// run, 100 000 points a sweep or tuning) instead of refusing them.
+    #[arg(long, global = true)]
+    allow_large: bool,
 }
 
 #[derive(Debug, Subcommand)]
@@ -108,6 +112,7 @@ fn worker_pool(jobs: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
 
 /// Runs the parsed command.
 pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
+    crate::scenarios::set_allow_large(cli.allow_large);
     let Some(command) = cli.command else {
         return crate::gui::run(
             crate::gui::GuiCommand {

@@ -190,7 +190,25 @@ pub fn run(
     };
     let interrupted = interrupt_flag();
     let t0 = Instant::now();
+    // A run expected to take more than about 2 s shows its progress on stderr (indicatif draws
+    // only to a terminal; --json output on stdout is untouched).
+    let total_steps = sim.model.control_steps_total;
+    let expected_s = (total_steps * u64::from(sim.model.substeps)) as f64 * 1e-6;
+    let bar = if expected_s > 2.0 {
+        indicatif::ProgressBar::new(total_steps)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {percent:>3}% simulated, {elapsed} elapsed, about {eta} left",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
     let result: anyhow::Result<()> = loop {
+        if sim.control_steps_done() % 1000 == 0 {
+            bar.set_position(sim.control_steps_done());
+        }
         if let Some(r) = recorder.as_mut() {
             r.frame(&sim);
             if let Err(e) = r.stream_series(&sim) {
@@ -215,6 +233,7 @@ pub fn run(
             break Err(e.into());
         }
     };
+    bar.finish_and_clear();
     let frames_s = frames.as_ref().map(|f| f.spent_s);
     let frames_logged = frames.as_ref().map(|f| f.next);
     let wall_s = t0.elapsed().as_secs_f64() - frames_s.unwrap_or(0.0);

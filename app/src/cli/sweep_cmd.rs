@@ -131,6 +131,9 @@ struct Row {
     message: String,
 }
 
+/// The most grid points a sweep runs without `--allow-large`.
+pub const MAX_GRID_POINTS: usize = 100_000;
+
 /// How the grid's runs are built: on one shared model when every axis is a run parameter (a
 /// [`Params`] field), else each from its own rebuilt scenario.
 enum Plan {
@@ -257,6 +260,12 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
         bail!("--plot needs two --grid parameters (x and y of the map)");
     }
     let total: usize = axes.iter().map(|a| a.values.len()).product();
+    if total > MAX_GRID_POINTS && !crate::scenarios::allow_large() {
+        bail!(
+            "the grid has {total} points, more than the {MAX_GRID_POINTS} a sweep runs without --allow-large (shard it with --shard I/N, or pass --allow-large)"
+        );
+    }
+    crate::scenarios::check_size(&Simulation::with_overrides(&base, &[])?)?;
     let (shard_i, shard_n) = cmd.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((1, 1));
     let indices: Vec<usize> = (0..total).filter(|k| k % shard_n == shard_i - 1).collect();
     // Fail on an unwritable output before running anything; the files are written whole at

@@ -141,7 +141,16 @@ pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
     {
         crate::export::check_writable(p)?;
     }
+    crate::scenarios::check_size(&sim_core::sim::Simulation::with_overrides(&loaded, &[])?)?;
     let problem = Problem::new(&loaded, spec)?;
+    let runs = cmd.max_points.saturating_mul(problem.runs_per_point());
+    if runs > 100_000 && !crate::scenarios::allow_large() {
+        bail!(
+            "{} points x {} samples = {runs} runs, more than the 100000 a tuning runs without --allow-large",
+            cmd.max_points,
+            problem.runs_per_point()
+        );
+    }
     let pool = super::worker_pool(cmd.jobs)?;
     let t0 = Instant::now();
     // The scenario's own values of the varied parameters, judged the same way.
