@@ -10,6 +10,7 @@ mod cli_rerun;
 mod cli_run;
 mod cli_sweep;
 mod cli_tune;
+mod fuzz;
 mod gui;
 mod gui_window;
 mod paper_reproduction;

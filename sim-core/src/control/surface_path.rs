@@ -340,14 +340,16 @@ impl SurfacePath {
         let mut stops_m = Vec::new();
         let mut s = 0.0;
         for (i, seg) in vertices.windows(2).enumerate() {
-            let steps = (((seg[1] - seg[0]).length() / spec.sample_spacing_m).ceil() as usize).max(1);
-            if samples.len() + steps + 1 > MAX_PATH_SAMPLES {
+            // Checked as a float first: a huge pattern would overflow the count.
+            let steps_f = ((seg[1] - seg[0]).length() / spec.sample_spacing_m).ceil().max(1.0);
+            if !(steps_f.is_finite() && samples.len() as f64 + steps_f + 1.0 <= MAX_PATH_SAMPLES as f64) {
                 return Err(invalid(
                     "sample_spacing_m",
                     spec.sample_spacing_m,
                     format!("a path of at most {MAX_PATH_SAMPLES} samples"),
                 ));
             }
+            let steps = steps_f as usize;
             let first = samples.len();
             let mut prev: Option<DVec3> = None;
             for k in 0..=steps {

@@ -363,6 +363,18 @@ fn validate(l: &LoadedScenario) -> Result<(), ScenarioError> {
         "robot.initial_q_rad",
         "every angle must be a finite number of radians".into(),
     )?;
+    check(
+        s.robot.tool_offset_m.iter().all(|v| v.is_finite() && v.abs() <= 10.0),
+        "robot.tool_offset_m",
+        format!("{:?}: expected finite offsets of at most 10 m", s.robot.tool_offset_m),
+    )?;
+    if let Some(tip) = s.robot.initial_tip_m {
+        check(
+            tip.iter().all(|v| v.is_finite() && v.abs() <= 100.0),
+            "robot.initial_tip_m",
+            format!("{tip:?}: expected a finite point within 100 m"),
+        )?;
+    }
     for (name, angle) in &s.robot.locked_joints {
         check(
             angle.is_finite(),
@@ -372,6 +384,11 @@ fn validate(l: &LoadedScenario) -> Result<(), ScenarioError> {
     }
     if let Some(p) = &s.plant.payload {
         non_negative(p.mass_kg, "plant.payload.mass_kg", "mass in kg")?;
+        check(
+            p.com_m.iter().all(|v| v.is_finite() && v.abs() <= 10.0),
+            "plant.payload.com_m",
+            format!("{:?}: expected a finite centre of mass within 10 m", p.com_m),
+        )?;
         check(
             p.inertia_kg_m2.iter().all(|i| i.is_finite() && *i >= 0.0),
             "plant.payload.inertia_kg_m2",

@@ -54,6 +54,15 @@ pub fn load_urdf_file_with(
         &ResolveOptions::for_file(path, package_paths),
     )
 }
+/// The largest offset an `<origin>` may have, m (no arm is a kilometre long: a larger one is a
+/// unit error or garbage).
+pub const MAX_OFFSET_M: f64 = 1e3;
+/// The largest angle an `<origin>`'s rpy may have, rad.
+pub const MAX_ANGLE_RAD: f64 = 1e3;
+/// The heaviest link, kg.
+pub const MAX_MASS_KG: f64 = 1e6;
+/// The largest inertia tensor entry, kg m^2.
+pub const MAX_INERTIA_KG_M2: f64 = 1e6;
 
 struct Ctx<'a> {
     source_name: &'a str,
@@ -65,6 +74,26 @@ struct Ctx<'a> {
 impl Ctx<'_> {
     fn line(&self, node: roxmltree::Node<'_, '_>) -> u32 {
         self.doc.text_pos_at(node.range().start).row
+    }
+
+    /// A pose from an `<origin>`, refused when a number in it is not finite or absurdly large.
+    fn origin(&self, line: u32, what: &str, o: &urdf_rs::Pose) -> Result<Iso, ModelError> {
+        let (xyz, rpy) = (*o.xyz, *o.rpy);
+        if xyz.iter().chain(rpy.iter()).any(|v| !v.is_finite()) {
+            return Err(self.invalid(
+                line,
+                format!("{what}: origin xyz {xyz:?} rpy {rpy:?} has a non-finite number"),
+            ));
+        }
+        if xyz.iter().any(|v| v.abs() > MAX_OFFSET_M) || rpy.iter().any(|v| v.abs() > MAX_ANGLE_RAD) {
+            return Err(self.invalid(
+                line,
+                format!(
+                    "{what}: origin xyz {xyz:?} rpy {rpy:?}: expected offsets within {MAX_OFFSET_M} m and angles within {MAX_ANGLE_RAD} rad (is a unit wrong?)"
+                ),
+            ));
+        }
+        Ok(Iso::from_xyz_rpy(xyz, rpy))
     }
 
     fn invalid(&self, line: u32, what: impl Into<String>) -> ModelError {
@@ -237,7 +266,7 @@ pub fn load_urdf_str_with(
             kind,
             parent,
             child,
-            parent_from_joint: Iso::from_xyz_rpy(*joint.origin.xyz, *joint.origin.rpy),
+            parent_from_joint: ctx.origin(line, &format!("joint '{}'", joint.name), &joint.origin)?,
             mimic: None,
             line,
         });
@@ -278,16 +307,29 @@ fn read_inertial(
         DVec3::new(i.inertia.ixy, i.inertia.iyy, i.inertia.iyz),
         DVec3::new(i.inertia.ixz, i.inertia.iyz, i.inertia.izz),
     );
-    if !m.is_finite() || m < 0.0 {
+    if !m.is_finite() || !(0.0..=MAX_MASS_KG).contains(&m) {
         return Err(ctx.invalid(
             line,
-            format!("link '{}': mass {m} kg, expected a finite value >= 0", link.name),
+            format!(
+                "link '{}': mass {m} kg, expected a finite value from 0 to {MAX_MASS_KG} kg",
+                link.name
+            ),
         ));
     }
-    if tensor.to_cols_array().iter().any(|v| !v.is_finite()) {
-        return Err(ctx.invalid(line, format!("link '{}': inertia has a non-finite entry", link.name)));
+    if tensor
+        .to_cols_array()
+        .iter()
+        .any(|v| !v.is_finite() || v.abs() > MAX_INERTIA_KG_M2)
+    {
+        return Err(ctx.invalid(
+            line,
+            format!(
+                "link '{}': inertia has an entry that is not finite or exceeds {MAX_INERTIA_KG_M2} kg m^2",
+                link.name
+            ),
+        ));
     }
-    let origin = Iso::from_xyz_rpy(*i.origin.xyz, *i.origin.rpy);
+    let origin = ctx.origin(line, &format!("link '{}', inertial", link.name), &i.origin)?;
     // The URDF inertia is about the COM in the inertial frame; express it in the link frame.
     Ok(Some(
         RigidInertia {
@@ -376,9 +418,21 @@ fn read_visual(
             .map(|c| rgba_f32(&c.rgba))
             .or_else(|| materials.get(m.name.as_str()).copied())
     });
+    let link_from_visual = ctx.origin(line, &format!("link '{}', visual '{name}'", link.name), &v.origin)?;
+    if let Some(c) = urdf_rgba
+        && c.iter().any(|x| !x.is_finite())
+    {
+        return Err(ctx.invalid(
+            line,
+            format!(
+                "link '{}', visual '{name}': colour {c:?} has a non-finite number",
+                link.name
+            ),
+        ));
+    }
     Ok(Visual {
         name,
-        link_from_visual: Iso::from_xyz_rpy(*v.origin.xyz, *v.origin.rpy),
+        link_from_visual,
         shape,
         rgba: urdf_rgba.unwrap_or([0.6, 0.6, 0.6, 1.0]),
         rgba_from_urdf: urdf_rgba.is_some(),
@@ -475,11 +529,26 @@ fn read_extensions(
                     motor_coulomb_neg_n_m: ctx.attr_f64(ext, "motor_coulomb_neg", &what)?,
                 };
                 let checks = [
-                    (drive.motor_inertia_kg_m2 >= 0.0, "motor_inertia must be >= 0"),
-                    (drive.gear_ratio != 0.0, "gear_ratio must not be 0"),
-                    (drive.motor_viscous_n_m_s_per_rad >= 0.0, "motor_viscous must be >= 0"),
-                    (drive.motor_coulomb_pos_n_m >= 0.0, "motor_coulomb_pos must be >= 0"),
-                    (drive.motor_coulomb_neg_n_m <= 0.0, "motor_coulomb_neg must be <= 0"),
+                    (
+                        (0.0..=1.0).contains(&drive.motor_inertia_kg_m2),
+                        "motor_inertia must be from 0 to 1 kg m^2 (a motor's rotor, not the arm)",
+                    ),
+                    (
+                        drive.gear_ratio != 0.0 && drive.gear_ratio.abs() <= 1e4,
+                        "gear_ratio must be non-zero and at most 10000 in size",
+                    ),
+                    (
+                        (0.0..=1e3).contains(&drive.motor_viscous_n_m_s_per_rad),
+                        "motor_viscous must be from 0 to 1000 N m s/rad",
+                    ),
+                    (
+                        (0.0..=1e4).contains(&drive.motor_coulomb_pos_n_m),
+                        "motor_coulomb_pos must be from 0 to 10000 N m",
+                    ),
+                    (
+                        (-1e4..=0.0).contains(&drive.motor_coulomb_neg_n_m),
+                        "motor_coulomb_neg must be from -10000 to 0 N m",
+                    ),
                 ];
                 if let Some((_, msg)) = checks.iter().find(|(ok, _)| !ok) {
                     return Err(ctx.invalid(line, format!("{what}: {msg}")));
