@@ -259,6 +259,39 @@ pub struct Cell {
     pub diverged: bool,
 }
 
+/// A vertical bar of [`colour`] from `lo` (bottom) to `hi`, labelled `label`.
+pub(crate) fn colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    lo: f64,
+    hi: f64,
+    label: &str,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let mut bar = ChartBuilder::on(area)
+        .margin(20)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..1.0, lo..hi)
+        .map_err(|e| e.to_string())?;
+    bar.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 14))
+        .y_desc(label)
+        .draw()
+        .map_err(|e| e.to_string())?;
+    let n = 100;
+    bar.draw_series((0..n).map(|i| {
+        let a = lo + (hi - lo) * i as f64 / n as f64;
+        let b = lo + (hi - lo) * (i + 1) as f64 / n as f64;
+        Rectangle::new([(0.0, a), (1.0, b)], colour(i as f64 / n as f64).filled())
+    }))
+    .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
 pub(crate) fn colour(t: f64) -> RGBColor {
     // A perceptual blue-to-yellow ramp (approximately viridis), t in [0, 1].
     let stops = [
@@ -358,27 +391,7 @@ pub fn heat_map(
                 .draw()
                 .map_err(|e| err(e.to_string()))?;
         }
-        // Colour bar.
-        let mut bar = ChartBuilder::on(&legend)
-            .margin(20)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0.0..1.0, vlo..vhi.max(vlo + 1e-12))
-            .map_err(|e| err(e.to_string()))?;
-        bar.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .y_label_style(("sans-serif", 14))
-            .axis_desc_style(("sans-serif", 14))
-            .y_desc(metric)
-            .draw()
-            .map_err(|e| err(e.to_string()))?;
-        let n = 100;
-        bar.draw_series((0..n).map(|i| {
-            let a = vlo + (vhi - vlo) * i as f64 / n as f64;
-            let b = vlo + (vhi - vlo) * (i + 1) as f64 / n as f64;
-            Rectangle::new([(0.0, a), (1.0, b)], colour(i as f64 / n as f64).filled())
-        }))
-        .map_err(|e| err(e.to_string()))?;
+        colour_bar(&legend, vlo, vhi.max(vlo + 1e-12), metric).map_err(&err)?;
         root.present().map_err(|e| err(e.to_string()))?;
         Ok(())
     })

@@ -79,26 +79,7 @@ pub fn force_over_part(sim: &Simulation, title: &str, path: &Path) -> anyhow::Re
             )
             .map_err(|e| err(e.to_string()))?;
         let (flo, fhi) = (f_d * (1.0 - FORCE_SPAN), f_d * (1.0 + FORCE_SPAN));
-        let mut bar = ChartBuilder::on(&legend)
-            .margin(20)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0.0..1.0, flo..fhi)
-            .map_err(|e| err(e.to_string()))?;
-        bar.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .y_label_style(("sans-serif", 14))
-            .axis_desc_style(("sans-serif", 14))
-            .y_desc("contact force (N)")
-            .draw()
-            .map_err(|e| err(e.to_string()))?;
-        let n = 100;
-        bar.draw_series((0..n).map(|i| {
-            let a = flo + (fhi - flo) * i as f64 / n as f64;
-            let b = flo + (fhi - flo) * (i + 1) as f64 / n as f64;
-            Rectangle::new([(0.0, a), (1.0, b)], colour(i as f64 / n as f64).filled())
-        }))
-        .map_err(|e| err(e.to_string()))?;
+        crate::plot::colour_bar(&legend, flo, fhi, "contact force (N)").map_err(&err)?;
         root.present().map_err(|e| err(e.to_string()))?;
         Ok(())
     })

@@ -2,6 +2,7 @@
 //! line and what was expected).
 
 use super::*;
+use crate::description::JointKind;
 use crate::description::JointType;
 
 /// A valid two-joint arm with a fixed tool frame; each bad-input test breaks one thing.
