@@ -1,8 +1,8 @@
 //! Property (fuzz) tests of every input ForceLab reads, built by mutating the shipped files:
 //! scenario TOML (a value replaced by NaN, an infinity, zero, a negative, a huge or tiny
 //! number, a string, an array or a boolean; a line removed; a line duplicated), URDF numbers
-//! and lines, triangle soups and mesh file bytes, `--set` names and values, and the tuner's
-//! specs. Each case must end in a clear error (naming the file and the field or line) or in a
+//! and lines, triangle soups and mesh file bytes, `--set` names and values, `--grid` specs,
+//! `--states` files, and the tuner's specs. Each case must end in a clear error (naming the file and the field or line) or in a
 //! valid model whose first control steps are finite; never a panic or a hang.
 //!
 //! A bounded number of cases per CI run (PROPTEST_CASES, 24 per property by default: seconds);
@@ -289,6 +289,57 @@ proptest! {
             }
         }));
         prop_assert!(result.is_ok(), "panicked on --set {name}={value}");
+    }
+
+    #[test]
+    fn sweep_grids_parse_or_say_why(
+        name in "[a-z.]{0,12}",
+        a in prop_oneof![Just("nan".to_string()), Just("-1e308".to_string()), Just("1e308".to_string()), Just("x".to_string()), any::<f64>().prop_map(|v| v.to_string())],
+        b in prop_oneof![Just("inf".to_string()), Just("1e308".to_string()), any::<f64>().prop_map(|v| v.to_string())],
+        step in prop_oneof![Just("1e-300".to_string()), Just("0".to_string()), Just("-1".to_string()), any::<f64>().prop_map(|v| v.to_string())],
+    ) {
+        let spec = format!("{name}={a}:{b}:{step}");
+        let result = catch_unwind(|| match forcelab::cli::parse_grid(&spec) {
+            Ok((_, values)) => assert!(values.len() <= 1_000_000 && values.iter().all(|v| v.is_finite()), "{spec}"),
+            Err(e) => assert!(e.to_string().contains("--grid"), "{e}"),
+        });
+        prop_assert!(result.is_ok(), "panicked on --grid {spec}");
+    }
+
+    #[test]
+    fn states_files_are_read_or_refused_by_state_and_field(
+        states in proptest::collection::vec(
+            (
+                proptest::collection::vec(prop_oneof![Just(1e300), Just(-1e300), -4.0..4.0f64], 0..5),
+                proptest::option::of(proptest::collection::vec(-10.0..10.0f64, 3..4)),
+            ),
+            0..3,
+        ),
+        junk in proptest::option::of("[\\[\\]{}:,a-z0-9\"]{0,20}"),
+    ) {
+        let text = match &junk {
+            Some(j) => j.clone(),
+            None => {
+                let items: Vec<String> = states
+                    .iter()
+                    .map(|(q, qd)| match qd {
+                        Some(qd) => format!("{{\"q\": {q:?}, \"qd\": {qd:?}}}"),
+                        None => format!("{{\"q\": {q:?}}}"),
+                    })
+                    .collect();
+                format!("[{}]", items.join(","))
+            }
+        };
+        let path = std::path::Path::new("fuzz-states.json");
+        let result = catch_unwind(|| match forcelab::cli::parse_states(&text, path, 3) {
+            Ok(states) => {
+                for (q, qd, qdd) in states {
+                    assert!(q.iter().chain(&qd).chain(&qdd).all(|v| v.is_finite() && v.abs() <= 1e6));
+                }
+            }
+            Err(e) => assert!(format!("{e:#}").contains("fuzz-states.json"), "{e:#}"),
+        });
+        prop_assert!(result.is_ok(), "panicked on states {text}");
     }
 
     #[test]

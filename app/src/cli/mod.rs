@@ -3,11 +3,13 @@
 
 mod figures_cmd;
 mod model_cmd;
+pub use model_cmd::parse_states;
 mod model_tools;
 pub mod render_cmd;
 pub mod run_cmd;
 mod scenario_cmd;
 mod sweep_cmd;
+pub use sweep_cmd::parse_grid;
 mod tune_cmd;
 mod workpiece_cmd;
 

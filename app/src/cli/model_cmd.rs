@@ -468,7 +468,19 @@ fn state_from_args(q: &str, qd: Option<&str>, qdd: Option<&str>, dof: usize) -> 
 
 fn read_states(path: &Path, dof: usize) -> anyhow::Result<Vec<JointState>> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read states file {}", path.display()))?;
-    let raw: Vec<StateIn> = serde_json::from_str(&text).with_context(|| {
+    parse_states(&text, path, dof).map(|states| {
+        states
+            .into_iter()
+            .map(|(q, qd, qdd)| JointState { q, qd, qdd })
+            .collect()
+    })
+}
+
+/// The states of a `--states` file: (q, qd, qdd) each of `dof` values, finite and of a size a
+/// joint can have (|q| <= 1000 rad, |qd| <= 1e4 rad/s, |qdd| <= 1e6 rad/s^2); errors name the
+/// file, the state and the field.
+pub fn parse_states(text: &str, path: &Path, dof: usize) -> anyhow::Result<Vec<(Vec<f64>, Vec<f64>, Vec<f64>)>> {
+    let raw: Vec<StateIn> = serde_json::from_str(text).with_context(|| {
         format!(
             "{}: expected a JSON list of {{\"q\": [..], \"qd\": [..], \"qdd\": [..]}}",
             path.display()
@@ -480,7 +492,7 @@ fn read_states(path: &Path, dof: usize) -> anyhow::Result<Vec<JointState>> {
     raw.into_iter()
         .enumerate()
         .map(|(k, s)| {
-            let check = |field: &str, v: Option<Vec<f64>>| -> anyhow::Result<Vec<f64>> {
+            let check = |field: &str, v: Option<Vec<f64>>, limit: f64| -> anyhow::Result<Vec<f64>> {
                 let v = v.unwrap_or_else(|| vec![0.0; dof]);
                 if v.len() != dof {
                     bail!(
@@ -489,13 +501,19 @@ fn read_states(path: &Path, dof: usize) -> anyhow::Result<Vec<JointState>> {
                         v.len()
                     );
                 }
+                if let Some(bad) = v.iter().find(|x| !(x.is_finite() && x.abs() <= limit)) {
+                    bail!(
+                        "{}: state {k}: \"{field}\" value {bad}: expected a finite number of at most {limit:e} in size",
+                        path.display()
+                    );
+                }
                 Ok(v)
             };
-            Ok(JointState {
-                q: check("q", Some(s.q))?,
-                qd: check("qd", s.qd)?,
-                qdd: check("qdd", s.qdd)?,
-            })
+            Ok((
+                check("q", Some(s.q), 1e3)?,
+                check("qd", s.qd, 1e4)?,
+                check("qdd", s.qdd, 1e6)?,
+            ))
         })
         .collect()
 }

@@ -62,6 +62,11 @@ struct Axis {
     values: Vec<f64>,
 }
 
+/// `--grid NAME=START:STOP:STEP` as (name, values), for the fuzz tests.
+pub fn parse_grid(spec: &str) -> anyhow::Result<(String, Vec<f64>)> {
+    parse_axis(spec).map(|a| (a.name, a.values))
+}
+
 fn parse_axis(spec: &str) -> anyhow::Result<Axis> {
     let Some((name, range)) = spec.split_once('=') else {
         bail!("--grid {spec:?}: expected NAME=START:STOP:STEP");
@@ -87,10 +92,12 @@ fn parse_axis(spec: &str) -> anyhow::Result<Axis> {
     if stop < start {
         bail!("--grid {spec:?}: the range is reversed (STOP {stop} < START {start})");
     }
-    let count = ((stop - start) / step + 1e-9).floor() as usize + 1;
-    if count > 1_000_000 {
-        bail!("--grid {spec:?}: {count} values is too many");
+    // Counted as a float first: a huge range would overflow an integer count.
+    let count_f = ((stop - start) / step + 1e-9).floor() + 1.0;
+    if !(count_f.is_finite() && count_f <= 1e6) {
+        bail!("--grid {spec:?}: {count_f} values is too many (at most 1000000)");
     }
+    let count = count_f as usize;
     // Values from the index, not by accumulation, so they are exact multiples of the step.
     let values = (0..count).map(|i| start + step * i as f64).collect();
     Ok(Axis {
