@@ -476,10 +476,13 @@ fn read_states(path: &Path, dof: usize) -> anyhow::Result<Vec<JointState>> {
     })
 }
 
+/// One state's (q, qd, qdd).
+pub type StateValues = (Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// The states of a `--states` file: (q, qd, qdd) each of `dof` values, finite and of a size a
 /// joint can have (|q| <= 1000 rad, |qd| <= 1e4 rad/s, |qdd| <= 1e6 rad/s^2); errors name the
 /// file, the state and the field.
-pub fn parse_states(text: &str, path: &Path, dof: usize) -> anyhow::Result<Vec<(Vec<f64>, Vec<f64>, Vec<f64>)>> {
+pub fn parse_states(text: &str, path: &Path, dof: usize) -> anyhow::Result<Vec<StateValues>> {
     let raw: Vec<StateIn> = serde_json::from_str(text).with_context(|| {
         format!(
             "{}: expected a JSON list of {{\"q\": [..], \"qd\": [..], \"qdd\": [..]}}",
