@@ -52,13 +52,25 @@ pub struct RenderCommand {
 /// says when.
 pub fn advance(sim: &mut Simulation, time_s: f64, path: &mut TipPath) -> anyhow::Result<()> {
     path.push(&sim.scene_frame());
+    let bar = crate::cli::run_cmd::progress_bar(sim, time_s);
+    let interrupted = crate::cli::run_cmd::interrupt_flag();
     while sim.data.state.time_s + 0.5 * sim.model.controller.dt_secs < time_s && !sim.finished() {
+        if interrupted.load(std::sync::atomic::Ordering::SeqCst) {
+            anyhow::bail!(
+                "interrupted (Ctrl-C) at t = {:.4} s, before the frame",
+                sim.data.state.time_s
+            );
+        }
         sim.step()
             .with_context(|| format!("scenario {}", sim.model.loaded.source_name))?;
+        if sim.control_steps_done().is_multiple_of(1000) {
+            bar.set_position(sim.control_steps_done());
+        }
         if path.due(sim.data.state.time_s) {
             path.push(&sim.scene_frame());
         }
     }
+    bar.finish_and_clear();
     Ok(())
 }
 

@@ -142,6 +142,26 @@ impl FrameLogger {
     }
 }
 
+/// A progress bar over the control steps up to `until_s`, shown on stderr when that much
+/// simulation is expected to take more than about 2 s (at 1 us a physics step); indicatif draws
+/// only to a terminal, and `--json` output on stdout is untouched.
+pub(crate) fn progress_bar(sim: &Simulation, until_s: f64) -> indicatif::ProgressBar {
+    let m = &sim.model;
+    let total_steps = ((until_s * m.control_rate_hz()).round() as u64).min(m.control_steps_total);
+    let expected_s = (total_steps * u64::from(m.substeps)) as f64 * 1e-6;
+    if expected_s <= 2.0 {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(total_steps);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {percent:>3}% simulated, {elapsed} elapsed, about {eta} left",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
 /// Set by Ctrl-C; the run loop stops at the next control step and every output is still
 /// written and closed.
 pub(crate) fn interrupt_flag() -> Arc<AtomicBool> {
@@ -190,23 +210,9 @@ pub fn run(
     };
     let interrupted = interrupt_flag();
     let t0 = Instant::now();
-    // A run expected to take more than about 2 s shows its progress on stderr (indicatif draws
-    // only to a terminal; --json output on stdout is untouched).
-    let total_steps = sim.model.control_steps_total;
-    let expected_s = (total_steps * u64::from(sim.model.substeps)) as f64 * 1e-6;
-    let bar = if expected_s > 2.0 {
-        indicatif::ProgressBar::new(total_steps)
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {percent:>3}% simulated, {elapsed} elapsed, about {eta} left",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = progress_bar(&sim, sim.model.loaded.scenario.duration_s);
     let result: anyhow::Result<()> = loop {
-        if sim.control_steps_done() % 1000 == 0 {
+        if sim.control_steps_done().is_multiple_of(1000) {
             bar.set_position(sim.control_steps_done());
         }
         if let Some(r) = recorder.as_mut() {
