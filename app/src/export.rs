@@ -48,9 +48,13 @@ fn temporary_beside(path: &Path) -> anyhow::Result<std::path::PathBuf> {
 /// crash or Ctrl-C never leaves a half-written file under the final name (the temporary one is
 /// removed on an error).
 pub fn with_atomic(path: &Path, write: impl FnOnce(&Path) -> anyhow::Result<()>) -> anyhow::Result<()> {
-    let tmp = temporary_beside(path)?;
+    if special(path) {
+        return write(path);
+    }
+    let target = resolved(path);
+    let tmp = temporary_beside(&target)?;
     let result = write(&tmp)
-        .and_then(|()| std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display())));
+        .and_then(|()| std::fs::rename(&tmp, &target).with_context(|| format!("cannot write {}", path.display())));
     if result.is_err() {
         // Best effort: the temporary file is ours; the error that matters is the write's.
         let _ = std::fs::remove_file(&tmp);
@@ -61,7 +65,14 @@ pub fn with_atomic(path: &Path, write: impl FnOnce(&Path) -> anyhow::Result<()>)
 /// Fails now if `path` could not be written later (its folder missing or read-only), without
 /// leaving anything under its name: outputs that cannot be created fail before a run.
 pub fn check_writable(path: &Path) -> anyhow::Result<()> {
-    let tmp = temporary_beside(path)?;
+    if special(path) {
+        return std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map(drop)
+            .with_context(|| format!("cannot create {}", path.display()));
+    }
+    let tmp = temporary_beside(&resolved(path))?;
     std::fs::File::create(&tmp).with_context(|| format!("cannot create {}", path.display()))?;
     std::fs::remove_file(&tmp).with_context(|| format!("cannot create {}", path.display()))
 }
@@ -69,22 +80,27 @@ pub fn check_writable(path: &Path) -> anyhow::Result<()> {
 /// Writes `bytes` to `path` atomically: a temporary file beside it, flushed, then renamed, so
 /// that an error or a crash never leaves a half-written file under the final name.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let name = path
-        .file_name()
-        .with_context(|| format!("{}: not a file name", path.display()))?;
-    let tmp = path.with_file_name(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
-    let result = (|| -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        // Best effort: the temporary file is ours; the error that matters is the write's.
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e).with_context(|| format!("cannot write {}", path.display()));
+    with_atomic(path, |tmp| {
+        let mut f = std::fs::File::create(tmp).with_context(|| format!("cannot create {}", path.display()))?;
+        f.write_all(bytes)
+            .and_then(|()| f.sync_all().or_else(|e| if special(tmp) { Ok(()) } else { Err(e) }))
+            .with_context(|| format!("cannot write {}", path.display()))
+    })
+}
+
+/// Whether `path` is something other than a regular file (a device such as /dev/null or
+/// /dev/full, a pipe, a terminal): written in place, never replaced by a rename.
+fn special(path: &Path) -> bool {
+    std::fs::metadata(path).is_ok_and(|m| !m.file_type().is_file() && !m.is_dir())
+}
+
+/// Where an atomic write of `path` lands: the file a symbolic link points to (renaming onto
+/// the link would replace the link).
+fn resolved(path: &Path) -> std::path::PathBuf {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => path.canonicalize().unwrap_or_else(|_| path.to_path_buf()),
+        _ => path.to_path_buf(),
     }
-    Ok(())
 }
 
 /// Frame-time statistics of `frames` timings, ms.
@@ -124,6 +140,39 @@ mod tests {
         check_writable(&dir.join("later.png")).unwrap();
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1, "the check leaves nothing");
         assert!(check_writable(&dir.join("no-such-folder").join("x.csv")).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A device is written in place, never replaced: /dev/null stays a device, and /dev/full's
+    /// "no space" is the write's error (a rename onto /dev/full once replaced the device node).
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn devices_are_written_in_place() {
+        use std::os::unix::fs::FileTypeExt;
+        write_atomic(Path::new("/dev/null"), b"x").unwrap();
+        with_atomic(Path::new("/dev/null"), |p| Ok(std::fs::write(p, "y")?)).unwrap();
+        check_writable(Path::new("/dev/null")).unwrap();
+        assert!(std::fs::metadata("/dev/null").unwrap().file_type().is_char_device());
+        let e = write_atomic(Path::new("/dev/full"), b"x").unwrap_err();
+        assert!(format!("{e:#}").contains("No space left on device"), "{e:#}");
+        assert!(std::fs::metadata("/dev/full").unwrap().file_type().is_char_device());
+    }
+
+    /// Through a symbolic link the file it points to is replaced, and the link stays.
+    #[test]
+    fn a_link_keeps_pointing_at_the_new_file() {
+        let dir = std::env::temp_dir().join(format!("forcelab-atomic-link-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("real.csv"), "old").unwrap();
+        std::os::unix::fs::symlink(dir.join("real.csv"), dir.join("link.csv")).unwrap();
+        write_atomic(&dir.join("link.csv"), b"new").unwrap();
+        assert!(
+            std::fs::symlink_metadata(dir.join("link.csv"))
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert_eq!(std::fs::read_to_string(dir.join("real.csv")).unwrap(), "new");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
