@@ -52,9 +52,8 @@ pub struct MeshFileError {
     pub what: String,
 }
 
-/// Cache key: the canonical path with the file's length and modification time, so that an
-/// edited file is read again.
-type Key = (PathBuf, u64, Option<std::time::SystemTime>);
+/// Cache key of a file ([`file_key`]).
+pub(crate) type Key = (PathBuf, u64, Option<std::time::SystemTime>);
 type Cache = Mutex<HashMap<Key, Arc<MeshFile>>>;
 
 fn cache() -> &'static Cache {
@@ -62,24 +61,39 @@ fn cache() -> &'static Cache {
     CACHE.get_or_init(|| Mutex::new(HashMap::new()))
 }
 
-/// Loads `path` (or returns the copy loaded before in this process).
-pub fn load_mesh_file(path: &Path) -> Result<Arc<MeshFile>, MeshFileError> {
+/// A file's identity for a cache: its canonical path, length and modification time, so that an
+/// edited file is read again.
+pub(crate) fn file_key(path: &Path) -> Key {
     let meta = std::fs::metadata(path).ok();
-    let key = (
+    (
         path.canonicalize().unwrap_or_else(|_| path.to_path_buf()),
         meta.as_ref().map_or(0, |m| m.len()),
         meta.and_then(|m| m.modified().ok()),
-    );
+    )
+}
+
+/// The value under `key` in a process-wide `cache`, made by `make` the first time (a failure is
+/// not cached).
+pub(crate) fn cached<K: std::hash::Hash + Eq, V, E>(
+    cache: &Mutex<HashMap<K, Arc<V>>>,
+    key: K,
+    make: impl FnOnce() -> Result<V, E>,
+) -> Result<Arc<V>, E> {
     // A poisoned lock only means another thread panicked mid-insert; the map is still valid.
-    if let Some(found) = cache().lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+    if let Some(found) = cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
         return Ok(found.clone());
     }
-    let loaded = Arc::new(read_mesh_file(path)?);
-    cache()
+    let made = Arc::new(make()?);
+    cache
         .lock()
         .unwrap_or_else(|e| e.into_inner())
-        .insert(key, loaded.clone());
-    Ok(loaded)
+        .insert(key, made.clone());
+    Ok(made)
+}
+
+/// Loads `path` (or returns the copy loaded before in this process).
+pub fn load_mesh_file(path: &Path) -> Result<Arc<MeshFile>, MeshFileError> {
+    cached(cache(), file_key(path), || read_mesh_file(path))
 }
 
 /// Reads and validates a mesh file without the cache.

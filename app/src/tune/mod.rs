@@ -281,15 +281,12 @@ impl Problem {
                 let rho = analysis.spectral_radius_at_gamma(&s.model, &params, &stiffnesses, params.control.gamma());
                 let alpha_ratio = alpha_of_bound(&analysis, &params);
                 let mut sim = Simulation::with_params(s.model.clone(), params);
-                let run = match sim.run() {
+                let result = sim.run();
+                let m = sim.metrics();
+                let run = match result {
                     Err(e) => Err(format!("diverged at {:.3} s", e.time_s)),
-                    Ok(()) if sim.metrics().contact_losses > 0 => {
-                        Err(format!("lost contact {} times", sim.metrics().contact_losses))
-                    }
-                    Ok(()) => sim
-                        .metrics()
-                        .rms_error_moving_n
-                        .ok_or_else(|| "never moved in contact".to_string()),
+                    Ok(()) if m.contact_losses > 0 => Err(format!("lost contact {} times", m.contact_losses)),
+                    Ok(()) => m.rms_error_moving_n.ok_or_else(|| "never moved in contact".to_string()),
                 };
                 Ok(SampleReport {
                     variations: [s.live.clone(), s.model_level.clone()].concat(),
@@ -395,9 +392,9 @@ impl Problem {
                 continue;
             }
             let metrics = RunMetrics::of(&sim);
-            if sim.metrics().contact_losses > 0 && eval.note.is_empty() {
+            if metrics.contact_losses > 0 && eval.note.is_empty() {
                 eval.feasible = false;
-                eval.note = format!("sample {k} lost contact {} times", sim.metrics().contact_losses);
+                eval.note = format!("sample {k} lost contact {} times", metrics.contact_losses);
             }
             for r in &self.spec.require {
                 let miss = r.violation(&metrics);

@@ -128,16 +128,6 @@ pub fn run(
         iteration: Mutex::new(0),
     };
     let mut argmin_problem = ArgminProblem::new(cost);
-    let count = |p: &ArgminProblem<Cost<'_>>| {
-        p.problem
-            .as_ref()
-            .map_or(0, |c| c.records.lock().unwrap_or_else(|e| e.into_inner()).len())
-    };
-    let best_of = |p: &ArgminProblem<Cost<'_>>| -> Option<Evaluation> {
-        let c = p.problem.as_ref()?;
-        let records = c.records.lock().unwrap_or_else(|e| e.into_inner());
-        best_index(&records).map(|i| records[i].2.clone())
-    };
     let mut iterations = 0;
     let mut stopped = false;
     match method {
@@ -172,23 +162,17 @@ pub fn run(
         Method::Swarm => {
             let mut solver = ParticleSwarm::new((vec![0.0; d], vec![1.0; d]), budget.particles.max(2))
                 .with_rng_generator(rand::rngs::StdRng::seed_from_u64(budget.seed));
-            let state = PopulationState::new();
-            let (mut state, _) = solver
-                .init(&mut argmin_problem, state)
-                .map_err(|e| anyhow::anyhow!("the swarm could not start: {e}"))?;
-            progress(count(&argmin_problem), best_of(&argmin_problem).as_ref());
-            while count(&argmin_problem) + budget.particles <= budget.max_points {
-                if stop.load(Ordering::SeqCst) {
-                    stopped = true;
-                    break;
-                }
-                let (next, _) = solver
-                    .next_iter(&mut argmin_problem, state)
-                    .map_err(|e| anyhow::anyhow!("the swarm failed: {e}"))?;
-                state = next;
-                iterations += 1;
-                progress(count(&argmin_problem), best_of(&argmin_problem).as_ref());
-            }
+            let room = budget.particles;
+            (iterations, stopped) = iterate(
+                &mut solver,
+                PopulationState::new(),
+                &mut argmin_problem,
+                room,
+                budget,
+                stop,
+                &mut progress,
+                "the swarm",
+            )?;
         }
         Method::NelderMead => {
             // The initial simplex: the box's centre and a step of a quarter of the box along
@@ -202,22 +186,17 @@ pub fn run(
             }
             let mut solver: NelderMead<Vec<f64>, f64> = NelderMead::new(simplex);
             let state: IterState<Vec<f64>, (), (), (), (), f64> = IterState::new();
-            let (mut state, _) = solver
-                .init(&mut argmin_problem, state)
-                .map_err(|e| anyhow::anyhow!("Nelder-Mead could not start: {e}"))?;
-            progress(count(&argmin_problem), best_of(&argmin_problem).as_ref());
-            while count(&argmin_problem) + d < budget.max_points {
-                if stop.load(Ordering::SeqCst) {
-                    stopped = true;
-                    break;
-                }
-                let (next, _) = solver
-                    .next_iter(&mut argmin_problem, state)
-                    .map_err(|e| anyhow::anyhow!("Nelder-Mead failed: {e}"))?;
-                state = next;
-                iterations += 1;
-                progress(count(&argmin_problem), best_of(&argmin_problem).as_ref());
-            }
+            // Nelder-Mead stops one point earlier than its d evaluations an iteration would fill.
+            (iterations, stopped) = iterate(
+                &mut solver,
+                state,
+                &mut argmin_problem,
+                d + 1,
+                budget,
+                stop,
+                &mut progress,
+                "Nelder-Mead",
+            )?;
         }
     }
     let records = argmin_problem
@@ -230,6 +209,56 @@ pub fn run(
         stopped,
         iterations,
     })
+}
+
+/// Evaluations recorded so far.
+fn count(p: &ArgminProblem<Cost<'_>>) -> usize {
+    p.problem
+        .as_ref()
+        .map_or(0, |c| c.records.lock().unwrap_or_else(|e| e.into_inner()).len())
+}
+
+/// The best acceptable evaluation so far.
+fn best_of(p: &ArgminProblem<Cost<'_>>) -> Option<Evaluation> {
+    let c = p.problem.as_ref()?;
+    let records = c.records.lock().unwrap_or_else(|e| e.into_inner());
+    best_index(&records).map(|i| records[i].2.clone())
+}
+
+/// Starts `solver` and steps it while an iteration of up to `room` more points fits the budget
+/// and `stop` is not set, reporting after each; returns (iterations, stopped).
+#[allow(clippy::too_many_arguments)]
+fn iterate<'a, S, I>(
+    solver: &mut S,
+    state: I,
+    problem: &mut ArgminProblem<Cost<'a>>,
+    room: usize,
+    budget: Budget,
+    stop: &AtomicBool,
+    progress: &mut impl FnMut(usize, Option<&Evaluation>),
+    name: &str,
+) -> anyhow::Result<(usize, bool)>
+where
+    S: Solver<Cost<'a>, I>,
+    I: State,
+{
+    let (mut state, _) = solver
+        .init(problem, state)
+        .map_err(|e| anyhow::anyhow!("{name} could not start: {e}"))?;
+    progress(count(problem), best_of(problem).as_ref());
+    let mut iterations = 0;
+    while count(problem) + room <= budget.max_points {
+        if stop.load(Ordering::SeqCst) {
+            return Ok((iterations, true));
+        }
+        let (next, _) = solver
+            .next_iter(problem, state)
+            .map_err(|e| anyhow::anyhow!("{name} failed: {e}"))?;
+        state = next;
+        iterations += 1;
+        progress(count(problem), best_of(problem).as_ref());
+    }
+    Ok((iterations, false))
 }
 
 /// The acceptable record with the lowest objective (the first of equals).

@@ -126,6 +126,8 @@ impl Metric {
 pub struct RunMetrics {
     /// Per [`Metric`] in [`Metric::NAMES`] order (None: undefined, e.g. never moving in contact).
     pub values: [Option<f64>; 6],
+    /// Contact losses after first contact.
+    pub contact_losses: usize,
 }
 
 impl RunMetrics {
@@ -145,6 +147,7 @@ impl RunMetrics {
         let path_rms =
             (!moving.is_empty()).then(|| (moving.iter().map(|d| d * d).sum::<f64>() / moving.len() as f64).sqrt());
         Self {
+            contact_losses: m.contact_losses,
             values: [
                 m.rms_error_moving_n,
                 m.max_abs_error_moving_n,

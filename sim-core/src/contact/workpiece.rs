@@ -9,8 +9,9 @@
 //! tessellation study that chose this over a signed-distance grid (same ripple at 1 and 5 mm,
 //! none of the grid's memory or its resolution limit) and the face-normal numbers beside it.
 
+use std::collections::HashMap;
 use std::path::Path;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use glam::DVec3;
 use parry3d_f64::query::{Ray, RayCast};
@@ -109,52 +110,29 @@ impl Workpiece {
     /// Loads through a process-wide cache keyed by file, scale and normal mode, so that the
     /// runs of a sweep share one BVH.
     pub fn cached(path: &Path, scale: f64, normals: NormalMode) -> Result<Arc<Self>, MeshRejected> {
-        use std::collections::HashMap;
-        use std::sync::{Mutex, OnceLock};
-        type Key = (std::path::PathBuf, u64, Option<std::time::SystemTime>, u64, NormalMode);
+        type Key = (crate::mesh_file::Key, u64, NormalMode);
         static CACHE: OnceLock<Mutex<HashMap<Key, Arc<Workpiece>>>> = OnceLock::new();
-        let meta = std::fs::metadata(path).ok();
-        let key = (
-            path.canonicalize().unwrap_or_else(|_| path.to_path_buf()),
-            meta.as_ref().map_or(0, |m| m.len()),
-            meta.and_then(|m| m.modified().ok()),
-            scale.to_bits(),
-            normals,
-        );
+        let key = (crate::mesh_file::file_key(path), scale.to_bits(), normals);
         let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
-        // A poisoned lock only means another thread panicked mid-insert; the map is still valid.
-        if let Some(found) = cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
-            return Ok(found.clone());
-        }
-        let loaded = Arc::new(Self::from_file(path, scale, normals)?);
-        cache
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .insert(key, loaded.clone());
-        Ok(loaded)
+        crate::mesh_file::cached(cache, key, || Self::from_file(path, scale, normals))
     }
 
     /// A part the project generates (`builtin:NAME`, [`crate::workpieces::ShippedPart`]),
     /// scaled, through a process-wide cache; None when no part has that name.
     pub fn builtin(name: &str, scale: f64, normals: NormalMode) -> Option<Result<Arc<Self>, MeshRejected>> {
-        use std::collections::HashMap;
-        use std::sync::{Mutex, OnceLock};
         type Key = (crate::workpieces::ShippedPart, u64, NormalMode);
         static CACHE: OnceLock<Mutex<HashMap<Key, Arc<Workpiece>>>> = OnceLock::new();
         let part = crate::workpieces::ShippedPart::from_name(name)?;
-        let key = (part, scale.to_bits(), normals);
         let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
-        // A poisoned lock only means another thread panicked mid-insert; the map is still valid.
-        if let Some(found) = cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
-            return Some(Ok(found.clone()));
-        }
-        let (p, t) = part.mesh();
-        let p: Vec<DVec3> = p.iter().map(|v| *v * scale).collect();
-        Some(Self::from_triangles(&p, &t, normals).map(|w| {
-            let w = Arc::new(w);
-            cache.lock().unwrap_or_else(|e| e.into_inner()).insert(key, w.clone());
-            w
-        }))
+        Some(crate::mesh_file::cached(
+            cache,
+            (part, scale.to_bits(), normals),
+            || {
+                let (p, t) = part.mesh();
+                let p: Vec<DVec3> = p.iter().map(|v| *v * scale).collect();
+                Self::from_triangles(&p, &t, normals)
+            },
+        ))
     }
 
     /// Number of triangles after repair.
