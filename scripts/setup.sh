@@ -3,12 +3,16 @@
 # fontconfig and freetype for plotters' text, a font, pkg-config; a software GPU for the
 # renderer's tests (Mesa's lavapipe Vulkan driver, and llvmpipe through EGL/GL as a second
 # backend); Xvfb and the X11 client libraries winit loads at run time, for the window test;
-# pip, when Python has none, for scripts/fetch-robots.sh.
+# pip, when Python has none, for scripts/fetch-robots.sh; Slurm (munge, slurmctld, slurmd and
+# the client commands) for the test of scripts/slurm/, which starts its own one-node cluster
+# on free localhost ports with its own slurm.conf (on a desktop with systemd, Debian's packages
+# also enable their services; the test does not use them).
 # Safe to run again.
 set -euo pipefail
 packages=(pkg-config libfontconfig1-dev libfreetype-dev fonts-dejavu-core
   mesa-vulkan-drivers libvulkan1 libegl1 libgl1-mesa-dri
-  xvfb xauth libx11-xcb1 libxkbcommon-x11-0 libxcursor1 libxrandr2 libxi6)
+  xvfb xauth libx11-xcb1 libxkbcommon-x11-0 libxcursor1 libxrandr2 libxi6
+  munge slurmctld slurmd slurm-client)
 # scripts/fetch-robots.sh downloads the robot descriptions with pip.
 python3 -m pip --version >/dev/null 2>&1 || packages+=(python3-pip)
 missing=()

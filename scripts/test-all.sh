@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # All tests on a fresh machine: install what the build needs, fetch the real robot description
 # packages the any-arm tests load and Pinocchio, their independent reference (into a cache
-# outside the clone), then every test of the workspace.
+# outside the clone), then every test of the workspace, the one-node Slurm cluster's included.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
@@ -9,4 +9,6 @@ FORCELAB_ROBOTS_DIR="$(scripts/fetch-robots.sh)"
 FORCELAB_PINOCCHIO_PYTHON="$(scripts/fetch-pinocchio.sh)"
 export FORCELAB_ROBOTS_DIR FORCELAB_PINOCCHIO_PYTHON
 export FORCELAB_REQUIRE_ROBOTS=1
+# The Slurm test (tests/cli_slurm.rs) fails instead of skipping when Slurm cannot start.
+export FORCELAB_REQUIRE_SLURM=1
 cargo test --workspace

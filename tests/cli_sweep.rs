@@ -8,7 +8,7 @@ use forcelab_tests::{forcelab, scratch_dir};
 const SCENARIO: &str = "assets/scenarios/sweep-flat-wall.toml";
 
 /// The CSV without the wall_s column (the only one that depends on the machine's load).
-fn without_timing(text: &str) -> Vec<String> {
+pub fn without_timing(text: &str) -> Vec<String> {
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     let col = header.iter().position(|h| *h == "wall_s").unwrap();
     text.lines()
@@ -89,7 +89,10 @@ fn sweep_is_deterministic_whatever_the_threads_and_shards() {
     );
     let missing = forcelab(&["sweep", "merge", &path("bad.csv"), &path("s1.csv"), &path("s3.csv")]);
     assert!(
-        !missing.success && missing.stderr.contains("is missing from the shards"),
+        !missing.success
+            && missing
+                .stderr
+                .contains("4 of the grid's 12 points are missing from the shards (points 1, 4, 7, 10)"),
         "{}",
         missing.stderr
     );
@@ -103,7 +106,7 @@ fn sweep_is_deterministic_whatever_the_threads_and_shards() {
         &path("s3.csv"),
     ]);
     assert!(
-        !twice.success && twice.stderr.contains("appears in more than one shard"),
+        !twice.success && twice.stderr.contains("grid point 0 appears twice"),
         "{}",
         twice.stderr
     );

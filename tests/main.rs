@@ -2,12 +2,14 @@
 //!
 //! Each module is one area: the CLI (`cli_*`), the paper's results (`paper_reproduction`), the
 //! offscreen renderer (`render_offscreen`), the GUI driven through egui_kittest (`gui`) and in a
-//! real window under Xvfb (`gui_window`). Filter by module: `cargo test -p forcelab-tests gui::`.
+//! real window under Xvfb (`gui_window`), the Slurm scripts on a one-node cluster started by
+//! the test (`cli_slurm`, with its harness `slurm_cluster`). Filter by module: `cargo test -p forcelab-tests gui::`.
 
 mod cli_model;
 mod cli_render;
 mod cli_rerun;
 mod cli_run;
+mod cli_slurm;
 mod cli_sweep;
 mod cli_tune;
 mod fuzz;
@@ -16,4 +18,5 @@ mod gui_window;
 mod paper_reproduction;
 mod real_arms;
 mod render_offscreen;
+mod slurm_cluster;
 mod workpieces;

@@ -41,7 +41,19 @@ fn temporary_beside(path: &Path) -> anyhow::Result<std::path::PathBuf> {
         .extension()
         .map(|e| format!(".{}", e.to_string_lossy()))
         .unwrap_or_default();
-    Ok(path.with_file_name(format!(".{}.tmp-{}{ext}", name.to_string_lossy(), std::process::id())))
+    // Unique to this process and call: two writers of one file (a shard re-run by the scheduler
+    // while the first attempt still ends, on another node of a shared file system with the same
+    // process id) never share a temporary file; the last rename wins, whole.
+    static CALLS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    Ok(path.with_file_name(format!(
+        ".{}.tmp-{}-{nanos:09}-{call}{ext}",
+        name.to_string_lossy(),
+        std::process::id()
+    )))
 }
 
 /// Runs `write` on a temporary file beside `path`, then renames it onto `path`: an error, a

@@ -9,6 +9,7 @@ pub mod render_cmd;
 pub mod run_cmd;
 mod scenario_cmd;
 mod sweep_cmd;
+mod sweep_merge;
 pub use sweep_cmd::parse_grid;
 mod tune_cmd;
 mod workpiece_cmd;

@@ -3,7 +3,7 @@
 //! grid (for Slurm array jobs or Kubernetes Indexed Jobs) and `sweep merge` joins the parts.
 
 use std::io::{IsTerminal, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -15,6 +15,8 @@ use sim_core::scenario::LoadedScenario;
 use sim_core::sim::{BOUNCING_WINDOW_MAX_S, SimModel, Simulation, apply_overrides, small_signal};
 use sim_core::stability::GammaBound;
 use sim_core::tuning::{Resolved, Tunable, resolve};
+
+use super::sweep_merge::{GRID_ID_COLUMN, GRID_POINTS_COLUMN};
 
 #[derive(Debug, Args)]
 #[command(args_conflicts_with_subcommands = true)]
@@ -52,6 +54,13 @@ enum SweepSub {
         /// The shards.
         #[arg(required = true)]
         shards: Vec<PathBuf>,
+        /// The number of shards the grid was split into: names each missing shard.
+        #[arg(long = "shards", value_name = "N")]
+        shard_count: Option<usize>,
+        /// Each shard's log, %a standing for its number (e.g. logs/shard-%a.out): a missing
+        /// shard's error shows the end of its log.
+        #[arg(long = "log", value_name = "PATTERN")]
+        log_pattern: Option<String>,
     },
 }
 
@@ -227,23 +236,71 @@ fn header(axes: &[Axis]) -> Vec<String> {
         .chain(axes.iter().map(|a| a.name.clone()))
         .chain(std::iter::once("status".to_string()))
         .chain(METRICS.iter().map(|m| (*m).to_string()))
-        .chain(std::iter::once("message".to_string()))
+        .chain(["message", GRID_ID_COLUMN, GRID_POINTS_COLUMN].map(String::from))
         .collect()
 }
 
+/// Which grid a row belongs to: every row carries it, so that a merge can refuse a shard of
+/// another grid, and a single-process sweep writes the same columns as a merged one.
+struct GridId {
+    /// FNV-1a (64 bits) of the forcelab version, the scenario's text and every axis's name
+    /// and values (their bits), in hex: stable across runs, machines and Rust versions.
+    hex: String,
+    points: usize,
+}
+
+impl GridId {
+    fn new(scenario_text: &str, axes: &[Axis]) -> Self {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut feed = |bytes: &[u8]| {
+            for b in bytes {
+                h ^= u64::from(*b);
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+            // A separator, so that ("ab", "c") and ("a", "bc") differ.
+            h ^= 0xff;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        };
+        feed(env!("CARGO_PKG_VERSION").as_bytes());
+        feed(scenario_text.as_bytes());
+        for a in axes {
+            feed(a.name.as_bytes());
+            for v in &a.values {
+                feed(&v.to_bits().to_le_bytes());
+            }
+        }
+        Self {
+            hex: format!("{h:016x}"),
+            points: axes.iter().map(|a| a.values.len()).product(),
+        }
+    }
+}
+
 /// One row's fields (the csv writer quotes the free-text message where it needs to).
-fn csv_record(r: &Row) -> Vec<String> {
+fn csv_record(r: &Row, grid: &GridId) -> Vec<String> {
     std::iter::once(r.index.to_string())
         .chain(r.params.iter().map(f64::to_string))
         .chain(std::iter::once(r.status.to_string()))
         .chain(r.metrics.iter().map(|m| m.map(|v| v.to_string()).unwrap_or_default()))
-        .chain(std::iter::once(r.message.clone()))
+        .chain([r.message.clone(), grid.hex.clone(), grid.points.to_string()])
         .collect()
 }
 
 pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
-    if let Some(SweepSub::Merge { out: merged, shards }) = cmd.merge {
-        return merge(&merged, &shards, out);
+    if let Some(SweepSub::Merge {
+        out: merged,
+        shards,
+        shard_count,
+        log_pattern,
+    }) = cmd.merge
+    {
+        let req = super::sweep_merge::MergeRequest {
+            out_path: &merged,
+            shards: &shards,
+            shard_count,
+            log_pattern: log_pattern.as_deref(),
+        };
+        return super::sweep_merge::merge(&req, out);
     }
     let Some(scenario_path) = cmd.scenario else {
         bail!("give a scenario: forcelab sweep SCENARIO --grid NAME=START:STOP:STEP --out results.csv");
@@ -302,9 +359,10 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     let writing = || format!("writing {}", out_path.display());
+    let grid = GridId::new(&base.text, &axes);
     file.write_record(header(&axes)).with_context(writing)?;
     for r in &rows {
-        file.write_record(csv_record(r)).with_context(writing)?;
+        file.write_record(csv_record(r, &grid)).with_context(writing)?;
     }
     let bytes = file.into_inner().map_err(|e| anyhow::anyhow!("{}: {e}", writing()))?;
     crate::export::write_atomic(&out_path, &bytes)?;
@@ -410,62 +468,6 @@ fn stability_boundaries(base: &LoadedScenario, axes: &[Axis]) -> Vec<(&'static s
     vec![(SMALL_SIGNAL_LABEL, line(|b| b.1)), (BOUNCING_LABEL, line(|b| b.2))]
 }
 
-fn merge(out_path: &Path, shards: &[PathBuf], out: &mut impl Write) -> anyhow::Result<()> {
-    let mut header: Option<csv::StringRecord> = None;
-    let mut rows: Vec<(usize, csv::StringRecord)> = Vec::new();
-    for s in shards {
-        let file = std::fs::File::open(s).with_context(|| format!("cannot read shard {}", s.display()))?;
-        let mut reader = csv::ReaderBuilder::new().has_headers(false).from_reader(file);
-        let mut records = reader.records();
-        let h = match records.next() {
-            None => bail!("{}: empty file, expected a sweep CSV", s.display()),
-            Some(h) => h.with_context(|| format!("{}: line 1", s.display()))?,
-        };
-        match &header {
-            None => header = Some(h),
-            Some(prev) if *prev != h => bail!(
-                "{}: its columns differ from the first shard's (different grids?)",
-                s.display()
-            ),
-            _ => {}
-        }
-        for record in records {
-            let record = record.with_context(|| format!("{}: not a sweep CSV", s.display()))?;
-            let line = record.position().map_or(0, csv::Position::line);
-            let index: usize = record
-                .get(0)
-                .and_then(|i| i.parse().ok())
-                .with_context(|| format!("{}:{line}: no grid index in the first column", s.display()))?;
-            rows.push((index, record));
-        }
-    }
-    rows.sort_by_key(|r| r.0);
-    if let Some(w) = rows.windows(2).find(|w| w[0].0 == w[1].0) {
-        bail!("grid point {} appears in more than one shard", w[0].0);
-    }
-    if let Some((k, _)) = rows.iter().enumerate().find(|(k, r)| *k != r.0) {
-        bail!("grid point {k} is missing from the shards (is a shard absent?)");
-    }
-    let mut f = csv::Writer::from_writer(Vec::new());
-    let writing = || format!("writing {}", out_path.display());
-    if let Some(h) = &header {
-        f.write_record(h).with_context(writing)?;
-    }
-    for (_, record) in &rows {
-        f.write_record(record).with_context(writing)?;
-    }
-    let bytes = f.into_inner().map_err(|e| anyhow::anyhow!("{}: {e}", writing()))?;
-    crate::export::write_atomic(out_path, &bytes)?;
-    writeln!(
-        out,
-        "merged {} rows from {} shards into {}",
-        rows.len(),
-        shards.len(),
-        out_path.display()
-    )?;
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -498,25 +500,33 @@ mod tests {
             message: message.into(),
         };
         let tricky = "the run stopped at t = 0.5 s: \"runaway\", at [0.6, 0.1]\nsecond line";
+        let grid = GridId::new("scenario text", &axes);
         let mut shards = Vec::new();
         for (i, r) in [row(1, tricky), row(0, "")].into_iter().enumerate() {
             let path = dir.join(format!("s{i}.csv"));
             let mut w = csv::Writer::from_path(&path).unwrap();
             w.write_record(header(&axes)).unwrap();
-            w.write_record(csv_record(&r)).unwrap();
+            w.write_record(csv_record(&r, &grid)).unwrap();
             w.flush().unwrap();
             shards.push(path);
         }
         let merged = dir.join("merged.csv");
         let mut out = Vec::new();
-        merge(&merged, &shards, &mut out).unwrap();
+        let req = super::super::sweep_merge::MergeRequest {
+            out_path: &merged,
+            shards: &shards,
+            shard_count: Some(2),
+            log_pattern: None,
+        };
+        super::super::sweep_merge::merge(&req, &mut out).unwrap();
         let mut reader = csv::Reader::from_path(&merged).unwrap();
-        assert_eq!(reader.headers().unwrap().len(), 3 + METRICS.len() + 1);
+        assert_eq!(reader.headers().unwrap().len(), 3 + METRICS.len() + 3);
         let records: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
         assert_eq!(records.len(), 2);
         assert_eq!(&records[0][0], "0");
         assert_eq!(&records[1][0], "1");
-        assert_eq!(records[1].iter().next_back(), Some(tricky));
+        assert_eq!(records[1].get(3 + METRICS.len()), Some(tricky));
+        assert_eq!(records[1].iter().next_back(), Some("2"), "the grid's number of points");
         assert_eq!(&records[1][1], "0.2");
         assert_eq!(&records[1][4], "", "a missing metric is an empty field");
         std::fs::remove_dir_all(&dir).ok();
