@@ -35,16 +35,14 @@ fn a_slider_moved_through_accesskit_reaches_the_controller_at_the_next_step() {
     h.get_by_role_and_label(Role::Slider, "gamma (per sample)")
         .set_value_accesskit(0.15);
     h.run_steps(2);
-    let sim = &h.state().session.main.sim;
+    let s = h.state().session();
+    let sim = &s.main.sim;
     assert_eq!(sim.params.control.gains.force.b, 250.0);
     assert_eq!(Tunable::Gamma.value(sim), Some(0.15));
-    assert_eq!(
-        h.state().session.overrides.get(&Tunable::Gain(Axis::Force, Gain::B)),
-        Some(&250.0)
-    );
+    assert_eq!(s.overrides.get(&Tunable::Gain(Axis::Force, Gain::B)), Some(&250.0));
     // Slider moves set Params fields: the one model built at start is still the run's.
-    assert_eq!(h.state().session.model_builds, 1);
-    assert!(std::sync::Arc::ptr_eq(&h.state().session.model, &sim.model));
+    assert_eq!(s.model_builds, 1);
+    assert!(std::sync::Arc::ptr_eq(&s.model, &sim.model));
 }
 
 /// A scenario's gains above a slider's default range (the PUMA experiments' m = 50, k = 11844)
@@ -53,9 +51,9 @@ fn a_slider_moved_through_accesskit_reaches_the_controller_at_the_next_step() {
 fn showing_a_slider_never_changes_the_scenarios_value() {
     let mut h = window("puma-polish-door-panel");
     h.run_steps(3);
-    let g = &h.state().session.main.sim.params.control.gains.force;
+    let g = h.state().session().main.sim.params.control.gains.force;
     assert_eq!((g.m, g.b, g.k), (50.0, 1571.0, 11844.0));
-    assert!(h.state().session.overrides.is_empty());
+    assert!(h.state().session().overrides.is_empty());
     // And the sliders show them (egui draws a value outside the range at the range's end).
     for (label, want) in [("force m (kg)", 50.0), ("force k (N/m)", 11844.0)] {
         let shown = h
@@ -74,8 +72,8 @@ fn the_scenario_picker_switches_scenarios() {
     h.run_steps(2);
     h.get_by_label("paper-sinusoid").click();
     h.run_steps(3);
-    assert_eq!(h.state().session.base.scenario.name, "paper-sinusoid");
-    assert_eq!(h.state().session.main.sim.data.state.time_s, 0.0);
+    assert_eq!(h.state().session().base.scenario.name, "paper-sinusoid");
+    assert_eq!(h.state().session().main.sim.data.state.time_s, 0.0);
 }
 
 #[test]
@@ -84,20 +82,20 @@ fn play_step_reset_buttons_and_keys() {
     h.run_steps(1);
     h.get_by_label("step").click();
     h.run_steps(2);
-    let t1 = h.state().session.main.sim.data.state.time_s;
+    let t1 = h.state().session().main.sim.data.state.time_s;
     assert!((t1 - 0.001).abs() < 1e-9, "one control step: {t1}");
     h.key_press(egui::Key::ArrowRight);
     h.run_steps(2);
-    assert!((h.state().session.main.sim.data.state.time_s - 0.002).abs() < 1e-9);
+    assert!((h.state().session().main.sim.data.state.time_s - 0.002).abs() < 1e-9);
     h.key_press(egui::Key::Space);
     h.run_steps(1);
-    assert!(h.state().session.playing);
+    assert!(h.state().session().playing);
     h.key_press(egui::Key::Space);
     h.run_steps(1);
-    assert!(!h.state().session.playing);
+    assert!(!h.state().session().playing);
     h.key_press(egui::Key::R);
     h.run_steps(2);
-    assert_eq!(h.state().session.main.sim.data.state.time_s, 0.0);
+    assert_eq!(h.state().session().main.sim.data.state.time_s, 0.0);
 }
 
 #[test]
@@ -152,29 +150,29 @@ fn the_window_with_its_3d_viewport_matches_its_snapshot() {
 fn export_buttons_write_the_recording_and_the_csv() {
     let dir = forcelab_tests::scratch_dir("gui-export");
     let mut h = window("paper-crack-integral");
-    h.state_mut().session.playing = true;
+    h.state().session().playing = true;
     for _ in 0..20 {
-        h.state_mut().session.advance(0.05, std::time::Duration::from_secs(5));
+        h.state().session().advance(0.05, std::time::Duration::from_secs(5));
     }
-    h.state_mut().session.playing = false;
+    h.state().session().playing = false;
     let rrd = dir.join("run.rrd");
     let csv = dir.join("run.csv");
     h.state_mut().export.rrd = rrd.to_string_lossy().into_owned();
     h.state_mut().export.csv = csv.to_string_lossy().into_owned();
     h.run_steps(1);
-    h.get_by_label("save .rrd").click();
-    h.get_by_label("save CSV").click();
+    h.get_by_label("save .rrd").click_accesskit();
+    h.get_by_label("save CSV").click_accesskit();
     h.run_steps(2);
-    let rows = h.state().session.main.sim.data.trace.rows.len();
+    let rows = h.state().session().main.sim.data.trace.rows.len();
     assert!(rows >= 999, "{rows}");
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), rows + 1, "header + one line per control step");
     let size = std::fs::metadata(&rrd).unwrap().len();
     assert!(size > 10_000, "{size} bytes");
     assert!(
-        h.state().session.messages.iter().any(|m| m.contains("wrote")),
+        h.state().session().messages.iter().any(|m| m.contains("wrote")),
         "{:?}",
-        h.state().session.messages
+        h.state().session().messages
     );
 }
 
@@ -186,13 +184,13 @@ fn the_controller_selector_switches_the_force_law() {
     h.run_steps(2);
     h.get_by_label("conventional impedance").click();
     h.run_steps(3);
-    let sim = &h.state().session.main.sim;
+    let s = h.state().session();
     assert!(matches!(
-        sim.params.control.law,
+        s.main.sim.params.control.law,
         sim_core::control::ForceLaw::Conventional
     ));
-    assert_eq!(sim.data.state.time_s, 0.0);
-    assert_eq!(h.state().session.base.scenario.name, "paper-crack-integral");
+    assert_eq!(s.main.sim.data.state.time_s, 0.0);
+    assert_eq!(s.base.scenario.name, "paper-crack-integral");
 }
 
 /// A URDF dropped on the window is turned into the paper's crack scenario for that arm on a
@@ -218,11 +216,11 @@ fn a_dropped_urdf_becomes_a_generated_scenario_while_the_window_stays_live() {
     assert!(h.state().playback.pending.is_some(), "no generation started");
     let t0 = std::time::Instant::now();
     let mut frames = 0;
-    while h.state().session.base.scenario.name != "puma560-crack" {
+    while h.state().session().base.scenario.name != "puma560-crack" {
         assert!(
             t0.elapsed() < std::time::Duration::from_secs(180),
             "no scenario after 180 s: {:?}",
-            h.state().session.messages
+            h.state().session().messages
         );
         h.run_steps(1);
         frames += 1;
@@ -230,7 +228,7 @@ fn a_dropped_urdf_becomes_a_generated_scenario_while_the_window_stays_live() {
     }
     assert!(frames > 3, "the window drew {frames} frames while generating");
     assert!(h.state().playback.pending.is_none());
-    assert_eq!(h.state().session.main.sim.data.state.time_s, 0.0);
+    assert_eq!(h.state().session().main.sim.data.state.time_s, 0.0);
 }
 
 /// The Tune panel: tick gamma beside its slider, press Tune; the search runs on a thread while
@@ -240,10 +238,10 @@ fn a_dropped_urdf_becomes_a_generated_scenario_while_the_window_stays_live() {
 fn the_tune_button_finds_gains_and_apply_moves_the_sliders() {
     let mut h = window("paper-crack-integral");
     h.run_steps(2);
-    h.get_by_label("tune controller.law.gamma").click();
+    h.get_by_label("tune controller.law.gamma").click_accesskit();
     h.run_steps(1);
     h.state_mut().gains.tune.max_points = 12;
-    h.get_by_role_and_label(Role::Button, "Tune").click();
+    h.get_by_role_and_label(Role::Button, "Tune").click_accesskit();
     h.run_steps(1);
     assert!(h.state().gains.tune.running(), "{:?}", h.state().gains.tune.error);
     let t0 = std::time::Instant::now();
@@ -259,9 +257,9 @@ fn the_tune_button_finds_gains_and_apply_moves_the_sliders() {
     assert!(result.points <= 12 && result.objective <= result.start_objective.unwrap());
     // The sliders moved when the search finished.
     h.run_steps(3);
-    assert_eq!(Tunable::Gamma.value(&h.state().session.main.sim), Some(gamma));
+    assert_eq!(Tunable::Gamma.value(&h.state().session().main.sim), Some(gamma));
     assert!(
-        h.state().session.branch.is_some(),
+        h.state().session().branch.is_some(),
         "the untuned run stays as the overlay"
     );
 }

@@ -15,6 +15,7 @@ mod cli_tune;
 mod fuzz;
 mod gui;
 mod gui_window;
+mod gui_workflow;
 mod paper_reproduction;
 mod real_arms;
 mod render_offscreen;

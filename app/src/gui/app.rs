@@ -15,10 +15,12 @@ use sim_core::tuning::Tunable;
 pub use super::automation::Automation;
 pub use super::export_panel::ExportState;
 use super::panels::{ComparePanel, GainsPanel, MetricsPanel, PlaybackPanel};
-use super::plots::{Series, plots_ui};
+use super::physics::{PhysicsThread, SharedSession, lock};
+use super::plots::{PlotsPanel, Series};
 use super::session::{Action, Law, Session};
 use super::stability_panel::StabilityPanel;
 use super::viewport::{ViewportFrame, viewport_ui};
+use super::workflow_panel::{Request, WorkflowPanel};
 use crate::render::camera::OrbitCamera;
 
 /// Wall time the simulation may take per frame.
@@ -26,8 +28,11 @@ pub const SIM_BUDGET: Duration = Duration::from_millis(8);
 
 /// The application.
 pub struct ForceLabApp {
-    /// The simulations.
-    pub session: Session,
+    /// The simulations, shared with the physics thread (see [`Self::session`]).
+    pub shared: SharedSession,
+    /// The thread that advances the session in wall-clock time (None: the frame does, within
+    /// [`SIM_BUDGET`]; the kittest harness runs so, for results that do not depend on timing).
+    physics: Option<PhysicsThread>,
     /// Camera of the viewport.
     pub camera: OrbitCamera,
     /// The playback bar (and the time cursor).
@@ -42,6 +47,10 @@ pub struct ForceLabApp {
     pub stability: StabilityPanel,
     /// Export panel.
     pub export: ExportState,
+    /// The plots.
+    pub plots: PlotsPanel,
+    /// Changes, undo, the session's files, the help overlay.
+    pub workflow: WorkflowPanel,
     scene: Arc<SceneStatic>,
     /// The session generation `scene` was read at (the renderer re-uploads on a change).
     scene_generation: u64,
@@ -55,6 +64,11 @@ pub struct ForceLabApp {
     pub(super) screenshot_done: Arc<std::sync::atomic::AtomicBool>,
     pub(super) frame_times_ms: Vec<f64>,
     pub(super) frames: u64,
+    pub(super) bench_phase: super::automation::BenchPhase,
+    pub(super) bench_warmup: u64,
+    pub(super) bench_floor: Option<super::automation::FrameStats>,
+    /// The full window's statistics, the simulated time and the physics' achieved speed.
+    pub(super) bench_full: Option<(super::automation::FrameStats, f64, f64)>,
     pub(super) stress_step: u64,
     ticked: bool,
     has_gpu: bool,
@@ -67,7 +81,7 @@ impl ForceLabApp {
     pub fn new(session: Session, automation: Automation, has_gpu: bool) -> Self {
         let scene = Arc::new(session.main.sim.scene_static());
         let name = session.base.scenario.name.clone();
-        let mut app = Self {
+        let app = Self {
             camera: crate::render::default_camera(&scene, &session.main.sim.scene_frame()),
             playback: PlaybackPanel::default(),
             gains: GainsPanel::default(),
@@ -79,6 +93,8 @@ impl ForceLabApp {
                 csv: format!("{name}.csv"),
                 png: format!("{name}.png"),
             },
+            plots: PlotsPanel::default(),
+            workflow: WorkflowPanel::new(&name),
             scene_name: session.base.scenario.name.clone(),
             scene,
             scene_generation: session.generation,
@@ -88,51 +104,60 @@ impl ForceLabApp {
             screenshot_done: Arc::new(std::sync::atomic::AtomicBool::new(false)),
             frame_times_ms: Vec::new(),
             frames: 0,
+            bench_phase: super::automation::BenchPhase::default(),
+            bench_warmup: 0,
+            bench_floor: None,
+            bench_full: None,
             stress_step: 0,
             ticked: false,
             has_gpu,
             bench_result: Arc::new(std::sync::Mutex::new(None)),
-            session,
+            shared: Arc::new(std::sync::Mutex::new(session)),
+            physics: None,
             automation,
         };
-        app.session.playing = app.automation.play;
+        app.session().playing = app.automation.play;
         app
     }
 
-    fn refresh_scene(&mut self) {
-        if self.session.generation != self.scene_generation {
-            self.scene = Arc::new(self.session.main.sim.scene_static());
-            self.scene_generation = self.session.generation;
-            if self.session.base.scenario.name != self.scene_name {
-                self.camera = crate::render::default_camera(&self.scene, &self.session.main.sim.scene_frame());
-                self.scene_name = self.session.base.scenario.name.clone();
+    /// The session, locked (the physics thread waits meanwhile: hold it briefly).
+    pub fn session(&self) -> std::sync::MutexGuard<'_, Session> {
+        lock(&self.shared)
+    }
+
+    /// Moves the simulation onto its own thread (the window does this; see [`super::physics`]).
+    pub fn start_physics_thread(&mut self, ctx: &egui::Context) -> std::io::Result<()> {
+        let ctx = ctx.clone();
+        self.physics = Some(PhysicsThread::spawn(Arc::clone(&self.shared), move || {
+            ctx.request_repaint()
+        })?);
+        Ok(())
+    }
+
+    fn refresh_scene(&mut self, s: &Session) {
+        if s.generation != self.scene_generation {
+            self.scene = Arc::new(s.main.sim.scene_static());
+            self.scene_generation = s.generation;
+            if s.base.scenario.name != self.scene_name {
+                self.camera = crate::render::default_camera(&self.scene, &s.main.sim.scene_frame());
+                self.scene_name = s.base.scenario.name.clone();
             }
             self.playback.cursor_s = None;
         }
     }
 
-    /// The playback bar.
-    pub fn playback_ui(&mut self, ui: &mut egui::Ui) {
-        self.playback.playback_ui(ui, &mut self.session);
-    }
-
     /// Gain and parameter sliders.
     pub fn gains_ui(&mut self, ui: &mut egui::Ui) {
+        let shared = Arc::clone(&self.shared);
+        self.gains_ui_with(ui, &mut lock(&shared));
+    }
+
+    fn gains_ui_with(&mut self, ui: &mut egui::Ui, s: &mut Session) {
         let summary = self.stability.latest.as_ref().map(|a| &a.summary);
-        self.gains.gains_ui(ui, &mut self.session, summary);
+        self.gains.gains_ui(ui, s, summary);
     }
 
-    /// Compare and branch.
-    pub fn compare_ui(&mut self, ui: &mut egui::Ui) {
-        self.compare.compare_ui(ui, &mut self.session);
-    }
-
-    /// Metrics of the main run.
-    pub fn metrics_ui(&mut self, ui: &mut egui::Ui) {
-        self.metrics.metrics_ui(ui, &self.session);
-    }
-
-    fn keyboard(&mut self, ctx: &egui::Context) {
+    fn keyboard(&mut self, ctx: &egui::Context, s: &mut Session) {
         if ctx.egui_wants_keyboard_input() {
             return;
         }
@@ -144,19 +169,22 @@ impl ForceLabApp {
             )
         });
         if space {
-            self.playback.toggle_play(&mut self.session);
+            self.playback.toggle_play(s);
         }
         if right {
-            self.session.playing = false;
-            self.session.queue(Action::Step);
+            s.playing = false;
+            s.queue(Action::Step);
         }
         if r {
-            self.session.queue(Action::Reset);
+            s.queue(Action::Reset);
+        }
+        if !self.workflow.help_open && ctx.input(|i| i.key_pressed(Key::Escape)) {
+            self.plots.layout.enlarged = None;
         }
     }
 
-    fn viewport_frame(&self) -> ViewportFrame {
-        let run = &self.session.main;
+    fn viewport_frame(&self, s: &Session) -> ViewportFrame {
+        let run = &s.main;
         let live = run.sim.scene_frame();
         let frame = match self.playback.cursor_s {
             Some(t) => run.frame_at(t).cloned().unwrap_or(live),
@@ -177,12 +205,7 @@ impl ForceLabApp {
         } else {
             Vec::new()
         };
-        let ghost_run = self
-            .session
-            .compare
-            .as_ref()
-            .map(|(_, r)| r)
-            .or(self.session.branch.as_ref());
+        let ghost_run = s.compare.as_ref().map(|(_, r)| r).or(s.branch.as_ref());
         let ghost = ghost_run
             .and_then(|r| r.frame_at(until))
             .map(|f| f.world_from_body.clone());
@@ -208,16 +231,45 @@ impl ForceLabApp {
         let dt = now.duration_since(self.last_frame).as_secs_f64();
         self.last_frame = now;
         self.frames += 1;
-        self.keyboard(ctx);
-        self.session.advance(dt, SIM_BUDGET);
-        self.refresh_scene();
-        self.stability
-            .update(ctx, &self.session.model, &self.session.main.sim.params);
-        self.automate(ctx, dt * 1e3);
-        if self.session.playing || self.automation.exit_after.is_some() || self.automation.bench_frames.is_some() {
+        let shared = Arc::clone(&self.shared);
+        let mut s = lock(&shared);
+        self.keyboard(ctx, &mut s);
+        if let Some(r) = self.workflow.shortcuts(ctx, &mut s) {
+            self.handle(r, &mut s);
+        }
+        if self.physics.is_none() {
+            s.advance(dt, SIM_BUDGET);
+        }
+        self.refresh_scene(&s);
+        self.stability.update(ctx, &s.model, &s.main.sim.params);
+        self.automate(ctx, dt * 1e3, &mut s);
+        let benchmarking = self.automation.bench_frames.is_some()
+            && matches!(
+                self.bench_phase,
+                super::automation::BenchPhase::Floor | super::automation::BenchPhase::Full
+            );
+        if s.playing || self.automation.exit_after.is_some() || benchmarking {
             ctx.request_repaint();
         }
         self.ticked = true;
+    }
+
+    /// Saves or opens a session (the outcome is a message).
+    pub fn handle(&mut self, request: Request, s: &mut Session) {
+        let message = match request {
+            Request::Save(path) => super::workflow_panel::save_session(s, &self.plots.layout, &path)
+                .map(|()| format!("saved the session to {}", path.display())),
+            Request::Open(path) => super::workflow_panel::open_session(&path).map(|(session, layout)| {
+                *s = session;
+                self.plots.layout = layout;
+                // Re-read the scene and frame the camera, whatever the generations say.
+                self.scene_generation = u64::MAX;
+                self.scene_name.clear();
+                self.refresh_scene(s);
+                format!("opened the session {}", path.display())
+            }),
+        };
+        s.messages.push(message.unwrap_or_else(|e| format!("{e:#}")));
     }
 
     /// The whole window.
@@ -227,6 +279,14 @@ impl ForceLabApp {
             self.tick(&ctx);
         }
         self.ticked = false;
+        if self.automation.bench_frames.is_some() && self.bench_phase == super::automation::BenchPhase::Floor {
+            // The floor of --bench-frames: what an empty eframe frame costs in this window.
+            egui::CentralPanel::default().show(ui, |_| {});
+            return;
+        }
+        let shared = Arc::clone(&self.shared);
+        let mut guard = lock(&shared);
+        let s: &mut Session = &mut guard;
 
         // Files dropped on the window: a scenario TOML or a URDF (the last one wins).
         let dropped = ctx.input(|i| {
@@ -239,52 +299,27 @@ impl ForceLabApp {
         if let Some(path) = dropped {
             let source = path.display().to_string();
             self.playback.open_path = source.clone();
-            self.playback.open(&ctx, &mut self.session, &source);
+            self.playback.open(&ctx, s, &source);
         }
-        egui::Panel::top("playback").show(ui, |ui| self.playback_ui(ui));
-        // Minimum sizes bring the panels back after the window was shrunk to a few pixels.
-        egui::Panel::left("controls")
-            .resizable(true)
-            .min_size(250.0)
-            .default_size(300.0)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| {
-                    self.gains_ui(ui);
-                    ui.separator();
-                    self.gains.tune.tune_ui(ui, &mut self.session);
-                    ui.separator();
-                    self.compare_ui(ui);
-                    ui.separator();
-                    self.export.export_ui(ui, &mut self.session);
-                });
-            });
-        egui::Panel::right("analysis")
-            .resizable(true)
-            .min_size(230.0)
-            .default_size(280.0)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| {
-                    self.metrics_ui(ui);
-                    ui.separator();
-                    let gamma = Tunable::Gamma.value(&self.session.main.sim);
-                    let k = Tunable::Stiffness.value(&self.session.main.sim).unwrap_or(1e4);
-                    self.stability.stability_ui(ui, gamma, k);
-                });
-            });
+        egui::Panel::top("playback").show(ui, |ui| self.playback.playback_ui(ui, s));
+        // The plots first: they span the window's width, under the side panels.
+        let plots_height = (ui.available_height() * 0.42).max(220.0);
         egui::Panel::bottom("plots")
             .resizable(true)
             .min_size(180.0)
-            .default_size(230.0)
+            .default_size(plots_height)
             .show(ui, |ui| {
+                // Fill the panel: its size is the content's, and the plots take what is left.
+                ui.set_min_height(ui.available_height());
                 let mut runs = vec![Series {
-                    rows: &self.session.main.sim.data.trace.rows,
+                    trace: &s.main.sim.data.trace,
                     suffix: "",
                     style: LineStyle::Solid,
                     dim: false,
                 }];
-                if let Some((kind, run)) = &self.session.compare {
+                if let Some((kind, run)) = &s.compare {
                     runs.push(Series {
-                        rows: &run.sim.data.trace.rows,
+                        trace: &run.sim.data.trace,
                         suffix: match kind {
                             Law::Conventional => " (conventional)",
                             Law::NoIntegral => " (no integral)",
@@ -294,19 +329,59 @@ impl ForceLabApp {
                         dim: true,
                     });
                 }
-                if let Some(run) = &self.session.branch {
+                if let Some(run) = &s.branch {
                     runs.push(Series {
-                        rows: &run.sim.data.trace.rows,
+                        trace: &run.sim.data.trace,
                         suffix: " (branch)",
                         style: LineStyle::dotted_dense(),
                         dim: true,
                     });
                 }
-                plots_ui(ui, &runs, self.playback.cursor_s);
+                let markers: Vec<(f64, String)> = s
+                    .log
+                    .changes
+                    .iter()
+                    .filter(|c| c.generation == s.generation)
+                    .map(|c| (c.time_s, format!("{} -> {}", c.name, c.to)))
+                    .collect();
+                self.plots.plots_ui(ui, &runs, self.playback.cursor_s, &markers);
+            });
+        // Minimum sizes bring the panels back after the window was shrunk to a few pixels.
+        egui::Panel::left("controls")
+            .resizable(true)
+            .min_size(250.0)
+            .default_size(300.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    self.gains_ui_with(ui, s);
+                    ui.separator();
+                    self.gains.tune.tune_ui(ui, s);
+                    ui.separator();
+                    self.compare.compare_ui(ui, s);
+                    ui.separator();
+                    if let Some(r) = self.workflow.workflow_ui(ui, s) {
+                        self.handle(r, s);
+                    }
+                    ui.separator();
+                    self.export.export_ui(ui, s);
+                });
+            });
+        egui::Panel::right("analysis")
+            .resizable(true)
+            .min_size(230.0)
+            .default_size(280.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    self.metrics.metrics_ui(ui, s);
+                    ui.separator();
+                    let gamma = Tunable::Gamma.value(&s.main.sim);
+                    let k = Tunable::Stiffness.value(&s.main.sim).unwrap_or(1e4);
+                    self.stability.stability_ui(ui, gamma, k);
+                });
             });
         egui::CentralPanel::default().show(ui, |ui| {
             if self.has_gpu {
-                let frame = self.viewport_frame();
+                let frame = self.viewport_frame(s);
                 let mut camera = self.camera;
                 viewport_ui(ui, &mut camera, frame);
                 self.camera = camera;
@@ -314,6 +389,7 @@ impl ForceLabApp {
                 ui.centered_and_justified(|ui| ui.label("no wgpu renderer: the 3-D view is unavailable"));
             }
         });
+        self.workflow.help_ui(&ctx);
     }
 }
 

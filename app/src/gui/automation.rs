@@ -6,6 +6,44 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use super::app::ForceLabApp;
+use super::session::Session;
+
+/// Where `--bench-frames` is: the floor (an empty eframe frame in the same window), the full
+/// window, then two seconds paused with nothing asking for a repaint.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum BenchPhase {
+    /// Timing empty frames.
+    #[default]
+    Floor,
+    /// Timing the full window.
+    Full,
+    /// Paused: counting the frames and the CPU time that nothing should cost.
+    Idle {
+        /// When the idle time began.
+        since: std::time::Instant,
+        /// The frame count then.
+        frames: u64,
+        /// The process's CPU seconds then.
+        cpu_s: f64,
+    },
+}
+
+/// Frame-time statistics (mean, median, p95, max ms), as `export::stats_ms` gives them.
+pub type FrameStats = (f64, f64, f64, f64);
+
+/// This process's CPU time (user + system, every thread), s; 0 where /proc is not there.
+fn process_cpu_s() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // The fields after the command name (in parentheses, which may hold spaces).
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    // utime and stime are fields 14 and 15 of the line (11 and 12 after the name), in clock
+    // ticks of 100 Hz on Linux.
+    (ticks(11) + ticks(12)) / 100.0
+}
 
 /// What to do without a user: exit after a while, take a screenshot, time frames.
 #[derive(Clone, Debug, Default)]
@@ -25,26 +63,10 @@ pub struct Automation {
 }
 
 impl ForceLabApp {
-    pub(super) fn automate(&mut self, ctx: &egui::Context, frame_ms: f64) {
+    pub(super) fn automate(&mut self, ctx: &egui::Context, frame_ms: f64, session: &mut Session) {
         let a = self.automation.clone();
         if let Some(n) = a.bench_frames {
-            // The first frames build pipelines and fonts: not counted.
-            if self.frames > 5 {
-                self.frame_times_ms.push(frame_ms);
-            }
-            if self.frame_times_ms.len() >= n as usize {
-                let (mean, median, p95, max) = crate::export::stats_ms(std::mem::take(&mut self.frame_times_ms));
-                let rows = self.session.main.sim.data.trace.rows.len();
-                let text = format!(
-                    "gui bench: {n} frames, {:.1} s of history ({rows} rows) plotted: mean {mean:.2} ms ({:.0} fps), median {median:.2} ms, p95 {p95:.2} ms, max {max:.2} ms per frame",
-                    self.session.main.sim.data.state.time_s,
-                    1000.0 / mean.max(1e-9)
-                );
-                if let Ok(mut slot) = self.bench_result.lock() {
-                    *slot = Some(text);
-                }
-                ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-            }
+            self.bench(ctx, frame_ms, n, session);
         }
         if a.stress_window {
             let t = self.started.elapsed().as_secs_f64();
@@ -75,6 +97,69 @@ impl ForceLabApp {
                 }
                 Some(_) if !self.screenshot_done.load(std::sync::atomic::Ordering::SeqCst) => {}
                 _ => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
+            }
+        }
+    }
+}
+
+impl ForceLabApp {
+    fn bench(&mut self, ctx: &egui::Context, frame_ms: f64, n: u32, session: &mut Session) {
+        let n = n as usize;
+        match self.bench_phase {
+            BenchPhase::Floor | BenchPhase::Full => {
+                // The first frames of each phase build pipelines, fonts and plot caches.
+                self.bench_warmup += 1;
+                if self.bench_warmup > 5 {
+                    self.frame_times_ms.push(frame_ms);
+                }
+                if self.frame_times_ms.len() < n {
+                    return;
+                }
+                let stats = crate::export::stats_ms(std::mem::take(&mut self.frame_times_ms));
+                self.bench_warmup = 0;
+                if self.bench_phase == BenchPhase::Floor {
+                    self.bench_floor = Some(stats);
+                    self.bench_phase = BenchPhase::Full;
+                    session.playing = true;
+                } else {
+                    self.bench_full = Some((stats, session.main.sim.time_s(), session.achieved_speed));
+                    session.playing = false;
+                    self.bench_phase = BenchPhase::Idle {
+                        since: std::time::Instant::now(),
+                        frames: self.frames,
+                        cpu_s: process_cpu_s(),
+                    };
+                    ctx.request_repaint_after(std::time::Duration::from_secs(2));
+                }
+            }
+            BenchPhase::Idle { since, frames, cpu_s } => {
+                if since.elapsed() < std::time::Duration::from_secs(2) {
+                    ctx.request_repaint_after(std::time::Duration::from_secs(2).saturating_sub(since.elapsed()));
+                    return;
+                }
+                let idle_frames = self.frames - frames;
+                let idle_cpu_ms = 1e3 * (process_cpu_s() - cpu_s);
+                let (Some(floor), Some((full, history_s, speed))) = (self.bench_floor, self.bench_full) else {
+                    return;
+                };
+                let rows = session.main.sim.data.trace.rows.len();
+                let text = format!(
+                    "gui bench: {n} frames each\n  floor (an empty eframe frame, same window and backend): mean {:.2} ms, median {:.2} ms, p95 {:.2} ms\n  full window, {history_s:.1} s of history ({rows} rows) plotted, playing (physics at {speed:.2}x): mean {:.2} ms ({:.0} fps), median {:.2} ms, p95 {:.2} ms, max {:.2} ms\n  ratio full / floor: {:.2} (mean), {:.2} (median)\n  paused: {idle_frames} frame(s) drawn and {idle_cpu_ms:.0} ms of CPU (every thread) in 2 s",
+                    floor.0,
+                    floor.1,
+                    floor.2,
+                    full.0,
+                    1000.0 / full.0.max(1e-9),
+                    full.1,
+                    full.2,
+                    full.3,
+                    full.0 / floor.0.max(1e-9),
+                    full.1 / floor.1.max(1e-9),
+                );
+                if let Ok(mut slot) = self.bench_result.lock() {
+                    *slot = Some(text);
+                }
+                ctx.send_viewport_cmd(egui::ViewportCommand::Close);
             }
         }
     }

@@ -1,22 +1,26 @@
 //! The desktop tuning GUI (`forcelab gui`, also `forcelab` alone): eframe on wgpu (winit
 //! underneath), the shared renderer in the central viewport through an egui_wgpu paint
-//! callback, the simulation advanced within a per-frame budget on the UI thread.
+//! callback, the simulation advanced on its own thread in wall-clock time.
 //!
 //! - [`session`]: the runs and the queue of pending actions (no UI types);
 //! - [`app`]: the window, its layout and frame loop; [`panels`]: the side panels, each a
 //!   struct with `*_ui(&mut self, ui, session)` (the export panel in `export_panel.rs`);
 //!   running without a user in `automation.rs`;
+//! - [`physics`]: the physics thread and its real-time clock;
 //! - [`viewport`], [`plots`], [`stability_panel`]: the 3-D view, the plots, the bounds.
 
 pub mod app;
 mod automation;
 mod export_panel;
 pub mod panels;
+pub mod physics;
 pub mod plots;
 pub mod session;
+pub mod session_log;
 pub mod stability_panel;
 pub mod tune_panel;
 pub mod viewport;
+pub mod workflow_panel;
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -50,6 +54,9 @@ pub struct GuiCommand {
     /// Window test: resize to a few pixels and back, minimise and restore (with --exit-after).
     #[arg(long, requires = "exit_after")]
     pub stress_window: bool,
+    /// Open a saved tuning session (instead of a scenario): its runs, values and layout.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["scenario", "set", "prefill"])]
+    pub session: Option<PathBuf>,
     /// Window size, WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720", value_parser = crate::args::parse_size)]
     pub size: (u32, u32),
@@ -108,9 +115,16 @@ pub fn run(cmd: GuiCommand, out: &mut impl Write) -> anyhow::Result<()> {
     {
         bail!("--exit-after {s}: expected seconds >= 0");
     }
-    let session = initial_session(&cmd)?;
+    let (session, layout) = match &cmd.session {
+        Some(path) => {
+            let (s, layout) = workflow_panel::open_session(path)?;
+            (s, Some(layout))
+        }
+        None => (initial_session(&cmd)?, None),
+    };
     let automation = app::Automation {
-        play: cmd.play || cmd.exit_after.is_some() || cmd.bench_frames.is_some(),
+        // --bench-frames starts playing after its floor frames (automation.rs).
+        play: cmd.play || cmd.exit_after.is_some(),
         exit_after: cmd.exit_after.map(Duration::from_secs_f64),
         screenshot: cmd.screenshot.clone(),
         bench_frames: cmd.bench_frames,
@@ -149,6 +163,11 @@ pub fn run(cmd: GuiCommand, out: &mut impl Write) -> anyhow::Result<()> {
             };
             let mut app = app::ForceLabApp::new(session, automation, has_gpu);
             app.bench_result = bench_slot;
+            if let Some(layout) = layout {
+                app.plots.layout = layout;
+            }
+            app.start_physics_thread(&cc.egui_ctx)
+                .map_err(|e| format!("cannot start the physics thread: {e}"))?;
             Ok(Box::new(app))
         }),
     )

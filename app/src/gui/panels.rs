@@ -91,7 +91,11 @@ impl PlaybackPanel {
                     .logarithmic(true)
                     .text("speed (x real time)"),
             );
-            if session.playing && session.achieved_speed + 1e-3 < 0.9 * session.speed {
+            ui.checkbox(&mut session.max_speed, "as fast as possible")
+                .on_hover_text("simulate as fast as the physics thread can, ignoring the speed");
+            if session.playing && session.max_speed {
+                ui.label(format!("running at {:.1}x", session.achieved_speed));
+            } else if session.playing && session.achieved_speed + 1e-3 < 0.9 * session.speed {
                 ui.colored_label(
                     Color32::from_rgb(200, 120, 0),
                     format!("running at {:.2}x (the physics cannot keep up)", session.achieved_speed),

@@ -1,44 +1,58 @@
-//! Live plots (egui_plot) with a shared time cursor: desired vs measured force, the force error
-//! with the integral term gamma S that counters it, tip position against the real and
-//! estimated wall. Long histories are decimated to a min/max
-//! pair per horizontal pixel bucket, so a minute at 1 kHz stays cheap and keeps its peaks.
+//! Live plots (egui_plot) with a shared time axis and cursor. Which signals are plotted is the
+//! user's choice (force, error and integral term, position against the real and estimated
+//! wall, joint torques, the TDE estimate against the true value, manipulability, joint
+//! positions); each plot's header is its legend (outside the data), where every line can be
+//! switched off; hovering shows the value of every line at the pointer's time, in every plot;
+//! double-click (or "enlarge") gives one plot the whole panel; parameter changes are marked.
+//! Long histories are decimated to a min/max pair per horizontal pixel bucket, so a minute at
+//! 1 kHz stays cheap and keeps its peaks.
 
-use egui::Color32;
-use egui_plot::{Legend, Line, LineStyle, Plot, PlotPoints, VLine};
-use sim_core::trace::TraceRow;
+use std::collections::BTreeSet;
 
-/// At most `2 * buckets` points of `value(row)` against time: each bucket keeps its minimum and
-/// maximum, in time order. Fewer rows than that are returned as they are.
-pub fn decimate(rows: &[TraceRow], buckets: usize, value: impl Fn(&TraceRow) -> f64) -> Vec<[f64; 2]> {
+use egui::{Color32, RichText};
+use egui_plot::{GridInput, GridMark, Line, LineStyle, Plot, PlotPoints, VLine};
+use serde::{Deserialize, Serialize};
+use sim_core::trace::{Trace, TraceRow};
+
+/// At most `2 * buckets` points of `value(k)` (row k) against time: each bucket keeps its
+/// minimum and maximum, in time order. Fewer rows than that are returned as they are.
+pub fn decimate(rows: &[TraceRow], buckets: usize, value: impl Fn(usize) -> f64) -> Vec<[f64; 2]> {
     let buckets = buckets.max(1);
     if rows.len() <= 2 * buckets {
-        return rows.iter().map(|r| [r.time_s, value(r)]).collect();
+        return rows.iter().enumerate().map(|(k, r)| [r.time_s, value(k)]).collect();
     }
     let mut out = Vec::with_capacity(2 * buckets);
     let per = rows.len().div_ceil(buckets);
-    for chunk in rows.chunks(per) {
-        let (mut lo, mut hi) = (&chunk[0], &chunk[0]);
-        for r in chunk {
-            if value(r) < value(lo) {
-                lo = r;
+    for start in (0..rows.len()).step_by(per) {
+        let end = (start + per).min(rows.len());
+        let (mut lo, mut hi) = (start, start);
+        let (mut vlo, mut vhi) = (value(start), value(start));
+        for k in start..end {
+            let v = value(k);
+            if v < vlo {
+                (lo, vlo) = (k, v);
             }
-            if value(r) > value(hi) {
-                hi = r;
+            if v > vhi {
+                (hi, vhi) = (k, v);
             }
         }
-        let (a, b) = if lo.time_s <= hi.time_s { (lo, hi) } else { (hi, lo) };
-        out.push([a.time_s, value(a)]);
-        if !std::ptr::eq(a, b) {
-            out.push([b.time_s, value(b)]);
+        let ((a, va), (b, vb)) = if lo <= hi {
+            ((lo, vlo), (hi, vhi))
+        } else {
+            ((hi, vhi), (lo, vlo))
+        };
+        out.push([rows[a].time_s, va]);
+        if a != b {
+            out.push([rows[b].time_s, vb]);
         }
     }
     out
 }
 
-/// One run to draw: its rows, a name suffix and a line style.
+/// One run to draw: its trace, a name suffix and a line style.
 pub struct Series<'a> {
     /// The trace.
-    pub rows: &'a [TraceRow],
+    pub trace: &'a Trace,
     /// Appended to every line's name ("" for the main run).
     pub suffix: &'a str,
     /// Solid, dashed or dotted.
@@ -57,8 +71,148 @@ const GREEN: Color32 = Color32::from_rgb(44, 160, 44);
 const GREY: Color32 = Color32::from_rgb(110, 110, 110);
 const ORANGE: Color32 = Color32::from_rgb(255, 127, 14);
 const PURPLE: Color32 = Color32::from_rgb(148, 103, 189);
+/// One colour per joint.
+const JOINTS: [Color32; 8] = [
+    Color32::from_rgb(31, 119, 180),
+    Color32::from_rgb(255, 127, 14),
+    Color32::from_rgb(44, 160, 44),
+    Color32::from_rgb(214, 39, 40),
+    Color32::from_rgb(148, 103, 189),
+    Color32::from_rgb(140, 86, 75),
+    Color32::from_rgb(227, 119, 194),
+    Color32::from_rgb(23, 190, 207),
+];
 
-/// A plotted line: its name, colour and the value it takes from a row.
+/// What a plot shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Signal {
+    /// Desired and measured force.
+    Force,
+    /// The force error and the integral term gamma S.
+    Error,
+    /// The tip along the force axis, the real and the estimated wall.
+    Position,
+    /// Joint torques.
+    Torques,
+    /// The TDE estimate of the unknown dynamics against the true value, per joint.
+    Tde,
+    /// Manipulability.
+    Manipulability,
+    /// Joint positions.
+    Joints,
+}
+
+impl Signal {
+    /// Every signal, in menu order.
+    pub const ALL: [Signal; 7] = [
+        Signal::Force,
+        Signal::Error,
+        Signal::Position,
+        Signal::Torques,
+        Signal::Tde,
+        Signal::Manipulability,
+        Signal::Joints,
+    ];
+
+    /// The plot's title.
+    pub fn title(self) -> &'static str {
+        match self {
+            Signal::Force => "force",
+            Signal::Error => "force error",
+            Signal::Position => "position",
+            Signal::Torques => "joint torques",
+            Signal::Tde => "TDE estimate vs true",
+            Signal::Manipulability => "manipulability",
+            Signal::Joints => "joint positions",
+        }
+    }
+
+    fn y_label(self) -> &'static str {
+        match self {
+            Signal::Force => "force (N)",
+            Signal::Error => "f_d - f, gamma S (N)",
+            Signal::Position => "along the force axis (m)",
+            Signal::Torques | Signal::Tde => "N m",
+            Signal::Manipulability => "m^3",
+            Signal::Joints => "rad (m for a slider)",
+        }
+    }
+
+    /// The lines of this plot for a trace of `dof` joints.
+    pub fn lines(self, dof: usize) -> Vec<PlotLine> {
+        let row = |name: &str, c: Color32, f: fn(&TraceRow) -> f64| PlotLine {
+            name: name.to_string(),
+            colour: c,
+            dashed: false,
+            main_only: false,
+            value: Box::new(move |t: &Trace, k: usize| f(&t.rows[k])),
+        };
+        let joint = |j: usize, prefix: &str, dashed: bool, pick: fn(&Trace, usize, usize) -> f64| PlotLine {
+            name: format!("{prefix}{}", j + 1),
+            colour: JOINTS[j % JOINTS.len()],
+            dashed,
+            main_only: false,
+            value: Box::new(move |t: &Trace, k: usize| pick(t, k, j)),
+        };
+        match self {
+            Signal::Force => vec![
+                PlotLine {
+                    dashed: true,
+                    ..row("desired", RED, |r| r.force_desired_n)
+                },
+                row("measured", BLUE, |r| r.force_n),
+            ],
+            Signal::Error => ERROR_PLOT_SERIES.iter().map(|(n, c, f)| row(n, *c, *f)).collect(),
+            Signal::Position => vec![
+                PlotLine {
+                    main_only: true,
+                    ..row("real wall", GREY, |r| r.wall_depth_m)
+                },
+                PlotLine {
+                    main_only: true,
+                    dashed: true,
+                    ..row("estimated wall", GREY, |r| r.wall_estimate_m)
+                },
+                row("tip", BLUE, |r| r.tip_force_axis_m),
+            ],
+            Signal::Torques => (0..dof)
+                .map(|j| joint(j, "tau", false, |t, k, j| t.joints(k).tau_n_m[j]))
+                .collect(),
+            Signal::Tde => (0..dof)
+                .flat_map(|j| {
+                    [
+                        joint(j, "w_hat", false, |t, k, j| t.joints(k).w_hat_n_m[j]),
+                        joint(j, "w_true", true, |t, k, j| t.joints(k).w_true_n_m[j]),
+                    ]
+                })
+                .collect(),
+            Signal::Manipulability => vec![row("manipulability", PURPLE, |r| r.manipulability_m3)],
+            Signal::Joints => (0..dof)
+                .map(|j| joint(j, "q", false, |t, k, j| t.joints(k).q_rad[j]))
+                .collect(),
+        }
+    }
+}
+
+/// The value a line takes at row k of a trace.
+pub type RowValue = Box<dyn Fn(&Trace, usize) -> f64>;
+
+/// A plotted line: its name, colour, style and the value it takes from row k of a trace.
+pub struct PlotLine {
+    /// Name (the legend's and the readout's).
+    pub name: String,
+    /// Colour.
+    pub colour: Color32,
+    /// Dashed (a reference: desired, estimated, true).
+    pub dashed: bool,
+    /// Drawn for the main run only (the walls).
+    pub main_only: bool,
+    /// The value at row k.
+    pub value: RowValue,
+}
+
+/// A line of the row fields: its name, colour and the value it takes from a row.
 pub type PlotSeries = (&'static str, Color32, fn(&TraceRow) -> f64);
 
 /// The lines of the error plot, both in N.
@@ -67,97 +221,269 @@ pub const ERROR_PLOT_SERIES: [PlotSeries; 2] = [
     ("integral gamma S", PURPLE, |r| r.integral_n),
 ];
 
-/// Draws the three plots side by side; `cursor_s` is the shared time cursor.
-pub fn plots_ui(ui: &mut egui::Ui, runs: &[Series<'_>], cursor_s: Option<f64>) {
-    let group = egui::Id::NULL.with("forcelab plots");
-    let width = ui.available_width() / 3.0 - 8.0;
-    let height = ui.available_height().max(80.0);
-    let buckets = (width.max(50.0) as usize).min(2000);
-    let cursor = |plot_ui: &mut egui_plot::PlotUi<'_>| {
-        if let Some(t) = cursor_s {
-            plot_ui.vline(VLine::new("cursor", t).color(ORANGE).width(1.5));
+/// What the plots panel shows: saved with a session.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlotLayout {
+    /// The plots, in order.
+    pub shown: Vec<Signal>,
+    /// The plot that has the whole panel (double-click), if any.
+    pub enlarged: Option<Signal>,
+    /// Lines switched off, as "plot title/line name".
+    pub hidden: BTreeSet<String>,
+}
+
+impl Default for PlotLayout {
+    fn default() -> Self {
+        Self {
+            shown: vec![Signal::Force, Signal::Error, Signal::Position],
+            enlarged: None,
+            hidden: BTreeSet::new(),
         }
+    }
+}
+
+/// The plots panel's state.
+#[derive(Default)]
+pub struct PlotsPanel {
+    /// What is shown.
+    pub layout: PlotLayout,
+    /// The time under the pointer in any plot (the last frame's), s.
+    pub hover_time_s: Option<f64>,
+    /// Each shown plot's readout line of the last frame (title, text).
+    pub readouts: Vec<(Signal, String)>,
+}
+
+/// Time-axis marks at 1, 2 and 5 times a power of ten, the labelled ones about 80 px apart.
+fn time_marks(input: GridInput) -> Vec<GridMark> {
+    let (lo, hi) = input.bounds;
+    // base_step_size is the data span of a few points; labels need about ten times that.
+    let nice = |min: f64| -> f64 {
+        let p = 10f64.powf(min.max(1e-9).log10().floor());
+        [1.0, 2.0, 5.0, 10.0]
+            .iter()
+            .map(|m| m * p)
+            .find(|s| *s >= min)
+            .unwrap_or(10.0 * p)
     };
-    ui.horizontal(|ui| {
-        let plot = |id: &str, y_label: &str| {
-            Plot::new(id)
-                .width(width)
-                .height(height)
-                .legend(Legend::default())
-                .link_cursor(group, [true, false])
-                .link_axis(group, [true, false])
-                .x_axis_label("time (s)")
-                .y_axis_label(y_label.to_string())
+    let major = nice(input.base_step_size * 10.0);
+    let minor = major / 5.0;
+    let mut marks = Vec::new();
+    let first = (lo / minor).floor() as i64;
+    let last = (hi / minor).ceil() as i64;
+    if last - first > 2000 {
+        return marks;
+    }
+    for i in first..=last {
+        let v = i as f64 * minor;
+        let step = if i.rem_euclid(5) == 0 { major } else { minor };
+        marks.push(GridMark {
+            value: v,
+            step_size: step,
+        });
+    }
+    marks
+}
+
+/// A time-axis label with as many decimals as its step needs (0.5 s steps: "1.5", not "2").
+fn time_label(value_s: f64, step_s: f64) -> String {
+    let decimals = (-step_s.log10().floor()).clamp(0.0, 6.0) as usize;
+    format!("{:.*}", decimals, value_s + 0.0)
+}
+
+/// The row at (or just before) `time_s`.
+fn row_at(rows: &[TraceRow], time_s: f64) -> Option<usize> {
+    if rows.is_empty() {
+        return None;
+    }
+    Some(rows.partition_point(|r| r.time_s <= time_s).saturating_sub(1))
+}
+
+impl PlotsPanel {
+    /// The plot chooser (a row of toggles).
+    pub fn signals_ui(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal_wrapped(|ui| {
+            ui.label("plots:");
+            for s in Signal::ALL {
+                let mut on = self.layout.shown.contains(&s);
+                if ui.checkbox(&mut on, s.title()).changed() {
+                    if on {
+                        self.layout.shown.push(s);
+                        self.layout.shown.sort();
+                    } else {
+                        self.layout.shown.retain(|x| *x != s);
+                        if self.layout.enlarged == Some(s) {
+                            self.layout.enlarged = None;
+                        }
+                    }
+                }
+            }
+        });
+    }
+
+    /// The plots: in a grid that fills the panel (one plot when enlarged). `cursor_s` is the
+    /// scrubber's time; `markers` the parameter changes of the current runs (time, label).
+    pub fn plots_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        runs: &[Series<'_>],
+        cursor_s: Option<f64>,
+        markers: &[(f64, String)],
+    ) {
+        self.signals_ui(ui);
+        let shown: Vec<Signal> = match self.layout.enlarged {
+            Some(s) if self.layout.shown.contains(&s) => vec![s],
+            _ => self.layout.shown.clone(),
         };
-        plot("force", "force (N)").show(ui, |p| {
-            for s in runs {
-                let name = |n: &str| format!("{n}{}", s.suffix);
-                p.line(
-                    Line::new(
-                        name("desired"),
-                        PlotPoints::new(decimate(s.rows, buckets, |r| r.force_desired_n)),
-                    )
-                    .color(colour(RED, s.dim))
-                    .style(LineStyle::dashed_loose()),
-                );
-                p.line(
-                    Line::new(
-                        name("measured"),
-                        PlotPoints::new(decimate(s.rows, buckets, |r| r.force_n)),
-                    )
-                    .color(colour(BLUE, s.dim))
-                    .style(s.style),
-                );
-            }
-            cursor(p);
-        });
-        plot("force error", "f_d - f, gamma S (N)").show(ui, |p| {
-            for s in runs {
-                for (name, base, value) in ERROR_PLOT_SERIES {
-                    p.line(
-                        Line::new(
-                            format!("{name}{}", s.suffix),
-                            PlotPoints::new(decimate(s.rows, buckets, value)),
-                        )
-                        .color(colour(base, s.dim))
-                        .style(s.style),
-                    );
+        if shown.is_empty() {
+            ui.weak("no plot chosen");
+            return;
+        }
+        let avail = ui.available_size();
+        let columns = if avail.x > 1500.0 {
+            4
+        } else if avail.x > 900.0 {
+            3
+        } else {
+            2
+        }
+        .min(shown.len());
+        let rows = shown.len().div_ceil(columns);
+        let spacing = ui.spacing().item_spacing;
+        let width = (avail.x - spacing.x * (columns as f32 - 1.0)) / columns as f32;
+        // Each plot's header (title and legend) and readout take about two lines.
+        let header = 2.0 * ui.text_style_height(&egui::TextStyle::Body) + 3.0 * spacing.y;
+        let height = ((avail.y - spacing.y * (rows as f32 - 1.0)) / rows as f32 - header).max(60.0);
+        let mut hover = None;
+        self.readouts.clear();
+        egui::Grid::new("plots grid")
+            .num_columns(columns)
+            .spacing(spacing)
+            .show(ui, |ui| {
+                for (i, signal) in shown.iter().enumerate() {
+                    ui.vertical(|ui| {
+                        ui.set_width(width);
+                        if let Some(t) = self.plot_ui(ui, *signal, runs, (width, height), cursor_s, markers) {
+                            hover = Some(t);
+                        }
+                    });
+                    if (i + 1) % columns == 0 {
+                        ui.end_row();
+                    }
+                }
+            });
+        self.hover_time_s = hover;
+    }
+
+    /// One plot with its header; returns the time under the pointer when it is hovered.
+    fn plot_ui(
+        &mut self,
+        ui: &mut egui::Ui,
+        signal: Signal,
+        runs: &[Series<'_>],
+        (width, height): (f32, f32),
+        cursor_s: Option<f64>,
+        markers: &[(f64, String)],
+    ) -> Option<f64> {
+        let dof = runs.first().map_or(0, |r| r.trace.dof);
+        let lines = signal.lines(dof);
+        let key = |l: &PlotLine| format!("{}/{}", signal.title(), l.name);
+        ui.horizontal_wrapped(|ui| {
+            ui.strong(signal.title());
+            for l in &lines {
+                let on = !self.layout.hidden.contains(&key(l));
+                let text = RichText::new(if l.dashed {
+                    format!("- - {}", l.name)
+                } else {
+                    format!("-- {}", l.name)
+                })
+                .color(if on { l.colour } else { GREY });
+                if ui
+                    .selectable_label(on, text)
+                    .on_hover_text("show or hide this line")
+                    .clicked()
+                    && !self.layout.hidden.remove(&key(l))
+                {
+                    self.layout.hidden.insert(key(l));
                 }
             }
-            cursor(p);
-        });
-        plot("position", "along the force axis (m)").show(ui, |p| {
-            for s in runs {
-                let name = |n: &str| format!("{n}{}", s.suffix);
-                if s.suffix.is_empty() {
-                    p.line(
-                        Line::new(
-                            "real wall",
-                            PlotPoints::new(decimate(s.rows, buckets, |r| r.wall_depth_m)),
-                        )
-                        .color(GREY),
-                    );
-                    p.line(
-                        Line::new(
-                            "estimated wall",
-                            PlotPoints::new(decimate(s.rows, buckets, |r| r.wall_estimate_m)),
-                        )
-                        .color(GREY)
-                        .style(LineStyle::dashed_loose()),
-                    );
-                }
-                p.line(
-                    Line::new(
-                        name("tip"),
-                        PlotPoints::new(decimate(s.rows, buckets, |r| r.tip_force_axis_m)),
-                    )
-                    .color(colour(BLUE, s.dim))
-                    .style(s.style),
-                );
+            let enlarged = self.layout.enlarged == Some(signal);
+            if ui
+                .small_button(if enlarged { "all plots" } else { "enlarge" })
+                .on_hover_text("or double-click the plot")
+                .clicked()
+            {
+                self.layout.enlarged = if enlarged { None } else { Some(signal) };
             }
-            cursor(p);
         });
-    });
+        // The readout: every line's value at the hovered time (or the scrubber's, or now).
+        let readout_t = self.hover_time_s.or(cursor_s);
+        let mut readout = String::new();
+        if let Some(t) = readout_t {
+            readout = format!("t = {t:.3} s:");
+            for s in runs {
+                let Some(k) = row_at(&s.trace.rows, t) else { continue };
+                for l in lines.iter().filter(|l| !self.layout.hidden.contains(&key(l))) {
+                    if l.main_only && !s.suffix.is_empty() {
+                        continue;
+                    }
+                    // Rounded first, so that a tiny negative value reads 0, not -0.0000.
+                    let v = ((l.value)(s.trace, k) * 1e4).round() / 1e4 + 0.0;
+                    readout.push_str(&format!("  {}{} {v:.4}", l.name, s.suffix));
+                }
+            }
+        }
+        ui.add(egui::Label::new(RichText::new(&readout).small()).truncate());
+        self.readouts.push((signal, readout));
+        let buckets = (width.max(50.0) as usize).min(2000);
+        let group = egui::Id::NULL.with("forcelab plots");
+        let response = Plot::new(signal.title())
+            .width(width)
+            .height(height)
+            .link_cursor(group, [true, false])
+            .link_axis(group, [true, false])
+            .x_grid_spacer(time_marks)
+            .x_axis_formatter(|mark, _| time_label(mark.value, mark.step_size))
+            .x_axis_label("time (s)")
+            .y_axis_label(signal.y_label())
+            .allow_double_click_reset(false)
+            .show(ui, |p| {
+                for s in runs {
+                    for l in lines.iter().filter(|l| !self.layout.hidden.contains(&key(l))) {
+                        if l.main_only && !s.suffix.is_empty() {
+                            continue;
+                        }
+                        let style = if l.dashed { LineStyle::dashed_loose() } else { s.style };
+                        let points = decimate(&s.trace.rows, buckets, |k| (l.value)(s.trace, k));
+                        p.line(
+                            Line::new(format!("{}{}", l.name, s.suffix), PlotPoints::new(points))
+                                .color(colour(l.colour, s.dim))
+                                .style(style),
+                        );
+                    }
+                }
+                for (t, label) in markers {
+                    p.vline(VLine::new(label.clone(), *t).color(GREY.gamma_multiply(0.6)).width(1.0));
+                }
+                if let Some(t) = cursor_s {
+                    p.vline(VLine::new("cursor", t).color(ORANGE).width(1.5));
+                }
+                if let Some(t) = self.hover_time_s {
+                    p.vline(VLine::new("pointer", t).color(GREY).width(1.0));
+                }
+                p.response()
+                    .hovered()
+                    .then(|| p.pointer_coordinate().map(|c| c.x))
+                    .flatten()
+            });
+        if response.response.double_clicked() {
+            self.layout.enlarged = if self.layout.enlarged == Some(signal) {
+                None
+            } else {
+                Some(signal)
+            };
+        }
+        response.inner
+    }
 }
 
 #[cfg(test)]
@@ -177,12 +503,12 @@ mod tests {
     #[test]
     fn decimation_bounds_points_keeps_peaks_and_order() {
         let r = rows(60_000);
-        let d = decimate(&r, 500, |r| r.force_n);
+        let d = decimate(&r, 500, |k| r[k].force_n);
         assert!(d.len() <= 1000, "{}", d.len());
         assert!(d.iter().any(|p| p[1] == 99.0), "the spike survives");
         assert!(d.windows(2).all(|w| w[0][0] <= w[1][0]), "time order");
         let small = rows(10);
-        assert_eq!(decimate(&small, 500, |r| r.force_n).len(), 10);
+        assert_eq!(decimate(&small, 500, |k| small[k].force_n).len(), 10);
     }
 
     #[test]
@@ -195,5 +521,44 @@ mod tests {
         };
         let values: Vec<(&str, f64)> = ERROR_PLOT_SERIES.iter().map(|(n, _, v)| (*n, v(&row))).collect();
         assert_eq!(values, [("error", 1.5), ("integral gamma S", 3.25)]);
+    }
+
+    #[test]
+    fn time_marks_are_one_two_five_steps_about_eighty_points_apart() {
+        // 60 s over 600 points: base_step_size (a few points) ~ 0.5 s.
+        let marks = time_marks(GridInput {
+            bounds: (0.0, 60.0),
+            base_step_size: 0.5,
+        });
+        let major: Vec<f64> = marks.iter().filter(|m| m.step_size == 5.0).map(|m| m.value).collect();
+        assert_eq!(
+            major,
+            [
+                0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0
+            ]
+        );
+    }
+
+    #[test]
+    fn time_labels_carry_the_decimals_of_their_step() {
+        assert_eq!(time_label(1.5, 0.5), "1.5");
+        assert_eq!(time_label(10.0, 5.0), "10");
+        assert_eq!(time_label(0.25, 0.05), "0.25");
+        assert_eq!(time_label(-0.0, 1.0), "0");
+    }
+
+    #[test]
+    fn every_signal_has_lines_for_a_six_joint_trace() {
+        let mut trace = Trace::new(6);
+        let v = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        trace.push(TraceRow::default(), &v, &v, &v, &v);
+        for s in Signal::ALL {
+            let lines = s.lines(6);
+            assert!(!lines.is_empty(), "{s:?}");
+            for l in &lines {
+                assert!((l.value)(&trace, 0).is_finite());
+            }
+        }
+        assert_eq!(Signal::Tde.lines(6).len(), 12, "estimate and true value per joint");
     }
 }

@@ -2,8 +2,9 @@
 //! the main run, an optional comparison run (a second controller in lockstep) and an optional
 //! branch (the main run's state copied at a moment, carrying on with the gains it had), their
 //! visual histories, and the queue of pending actions that the simulation applies at a control
-//! step boundary (as MuJoCo `simulate` does). It advances within a per-frame wall-time budget,
-//! so the window never waits for the physics.
+//! step boundary (as MuJoCo `simulate` does). The window's physics thread advances it in
+//! wall-clock time (`physics.rs`); without that thread (tests, prefill) [`Session::advance`]
+//! steps it within a per-frame wall-time budget.
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -16,6 +17,8 @@ use sim_core::scenario::{LoadedScenario, with_overrides};
 use sim_core::scene::SceneFrame;
 use sim_core::sim::{Params, SimModel, Simulation};
 use sim_core::tuning::{Applied, Tunable};
+
+use super::session_log::{ChangeKind, Recorded, ReplayEvent, Replayed, SessionLog};
 
 /// Visual history rate (poses kept for the scrubber and the tip path), Hz.
 pub const HISTORY_RATE_HZ: f64 = sim_core::scene::VISUAL_RATE_HZ;
@@ -142,6 +145,10 @@ pub enum Action {
     Branch,
     /// Drop the branch overlay.
     ClearBranch,
+    /// Undo the last parameter change.
+    Undo,
+    /// Redo the last undone change.
+    Redo,
 }
 
 /// Everything the GUI simulates.
@@ -166,6 +173,8 @@ pub struct Session {
     pub playing: bool,
     /// Simulated seconds per wall second (0.1..10).
     pub speed: f64,
+    /// As fast as possible (ignores `speed`).
+    pub max_speed: bool,
     /// What the last frame achieved, simulated seconds per wall second.
     pub achieved_speed: f64,
     /// Messages for the user (rejected values, restarts), newest last.
@@ -174,6 +183,8 @@ pub struct Session {
     pub generation: u64,
     /// Counts [`SimModel`] builds (a scenario load or a new control rate; never a slider move).
     pub model_builds: u64,
+    /// The changes made, undo and redo, and the replay log of the current runs.
+    pub log: SessionLog,
     pending: Vec<Action>,
 }
 
@@ -224,10 +235,12 @@ impl Session {
             branch_time_s: 0.0,
             playing: false,
             speed: 1.0,
+            max_speed: false,
             achieved_speed: 0.0,
             messages: Vec::new(),
             generation: 0,
             model_builds: 1,
+            log: SessionLog::default(),
             pending: Vec::new(),
         })
     }
@@ -311,6 +324,8 @@ impl Session {
         self.compare = compare;
         self.branch = None;
         self.generation += 1;
+        self.log.start_overrides = self.overrides.clone();
+        self.log.replay.clear();
         Ok(())
     }
 
@@ -348,22 +363,75 @@ impl Session {
         }
     }
 
+    /// Applies one action now (this must be a step boundary): [`Self::apply_pending`] and the
+    /// session file's replay.
+    pub(super) fn apply_now(&mut self, action: Action) -> anyhow::Result<()> {
+        self.apply(action)
+    }
+
+    fn replayed(&mut self, replayed: Replayed) {
+        let step = self.main.sim.control_steps_done();
+        self.log.replay.push(ReplayEvent { step, replayed });
+    }
+
+    /// Sets `t` to `v` and records the change as `kind`.
+    fn set_recorded(&mut self, t: Tunable, v: f64, kind: ChangeKind) -> anyhow::Result<()> {
+        let from = t.value(&self.main.sim);
+        self.set_value(t, v)?;
+        self.log.record(Recorded {
+            generation: self.generation,
+            time_s: self.main.sim.time_s(),
+            tunable: t,
+            from,
+            to: v,
+            kind,
+        });
+        Ok(())
+    }
+
     fn apply(&mut self, action: Action) -> anyhow::Result<()> {
         match action {
-            Action::Set(t, v) => {
-                let applied = self.main.sim.set(t, v)?;
-                self.overrides.insert(t, v);
-                if let Some((_, run)) = self.compare.as_mut()
-                    && t.applies_to(&run.sim.params)
-                    && t != Tunable::Gamma
-                {
-                    run.sim.set(t, v)?;
-                }
-                if applied == Applied::NeedsRestart {
-                    self.note(format!("{} changed: restarted from t = 0", t.path()));
-                    self.reset()?;
+            Action::Set(t, v) => self.set_recorded(t, v, ChangeKind::Set)?,
+            Action::Undo => {
+                if let Some((t, from, _)) = self.log.take_undo() {
+                    self.set_recorded(t, from, ChangeKind::Undo)?;
                 }
             }
+            Action::Redo => {
+                if let Some((t, _, to)) = self.log.take_redo() {
+                    self.set_recorded(t, to, ChangeKind::Redo)?;
+                }
+            }
+            other => self.apply_other(other)?,
+        }
+        Ok(())
+    }
+
+    /// Sets a parameter on the runs it applies to (a restart when it needs one).
+    fn set_value(&mut self, t: Tunable, v: f64) -> anyhow::Result<()> {
+        let applied = self.main.sim.set(t, v)?;
+        self.replayed(Replayed::Set {
+            name: t.path().to_string(),
+            value: v,
+        });
+        self.overrides.insert(t, v);
+        if let Some((_, run)) = self.compare.as_mut()
+            && t.applies_to(&run.sim.params)
+            && t != Tunable::Gamma
+        {
+            run.sim.set(t, v)?;
+        }
+        if applied == Applied::NeedsRestart {
+            self.note(format!("{} changed: restarted from t = 0", t.path()));
+            self.reset()?;
+        }
+        Ok(())
+    }
+
+    fn apply_other(&mut self, action: Action) -> anyhow::Result<()> {
+        match action {
+            // `apply` handles these before it calls here.
+            Action::Set(..) | Action::Undo | Action::Redo => {}
             Action::SetLaw(law) => {
                 let compare = self.compare.as_ref().map(|(k, _)| *k);
                 self.restart(law, compare)?;
@@ -375,6 +443,7 @@ impl Session {
             Action::Load(loaded) => self.load(*loaded)?,
             Action::Compare(kind) => self.restart(self.law, kind)?,
             Action::Branch => {
+                self.replayed(Replayed::Branch);
                 self.branch_time_s = self.main.sim.data.state.time_s;
                 let mut copy = Run::new(self.main.sim.clone());
                 copy.history = self.main.history.clone();
@@ -382,12 +451,16 @@ impl Session {
                 copy.error = self.main.error.clone();
                 self.branch = Some(copy);
             }
-            Action::ClearBranch => self.branch = None,
+            Action::ClearBranch => {
+                self.replayed(Replayed::ClearBranch);
+                self.branch = None;
+            }
         }
         Ok(())
     }
 
-    fn step_all(&mut self) {
+    /// One control step of every run (the main one, the comparison, the branch).
+    pub(super) fn step_all(&mut self) {
         self.main.step();
         if let Some((_, run)) = self.compare.as_mut() {
             run.step();
@@ -407,7 +480,11 @@ impl Session {
         }
         let start = Instant::now();
         let t0 = self.main.sim.data.state.time_s;
-        let target = t0 + wall_dt_s.clamp(0.0, 0.1) * self.speed.clamp(0.1, 10.0);
+        let target = if self.max_speed {
+            f64::INFINITY
+        } else {
+            t0 + wall_dt_s.clamp(0.0, 0.1) * self.speed.clamp(0.1, 10.0)
+        };
         let half_step = 0.5 * self.main.sim.model.controller.dt_secs;
         while self.main.sim.data.state.time_s + half_step < target && !self.main.done() {
             self.step_all();
@@ -424,174 +501,5 @@ impl Session {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use sim_core::tuning::{Axis, Gain};
-
-    fn session() -> Session {
-        let loaded = crate::scenarios::load(std::path::Path::new("builtin:paper-crack-integral")).unwrap();
-        Session::new(loaded).unwrap()
-    }
-
-    #[test]
-    fn queued_gains_reach_the_controller_only_at_the_step_boundary() {
-        let mut s = session();
-        let b = Tunable::Gain(Axis::Force, Gain::B);
-        s.queue(Action::Set(b, 250.0));
-        assert_eq!(b.value(&s.main.sim), Some(440.0), "not applied before the boundary");
-        assert_eq!(s.shown_value(b), Some(250.0), "the UI shows the queued value");
-        s.advance(0.0, Duration::from_millis(5));
-        assert_eq!(b.value(&s.main.sim), Some(250.0));
-        assert!(s.pending().is_empty());
-    }
-
-    #[test]
-    fn playing_advances_by_speed_and_budget_and_reset_replays_the_tuning() {
-        let mut s = session();
-        s.playing = true;
-        s.speed = 2.0;
-        s.advance(0.05, Duration::from_secs(5));
-        assert!(
-            (s.main.sim.data.state.time_s - 0.1).abs() < 1.5e-3,
-            "{}",
-            s.main.sim.data.state.time_s
-        );
-        assert!(s.main.history.len() >= 6);
-        s.queue(Action::Set(Tunable::Gamma, 0.1));
-        s.queue(Action::Reset);
-        s.advance(0.0, Duration::from_millis(1));
-        assert_eq!(s.main.sim.data.state.time_s, 0.0);
-        assert_eq!(
-            Tunable::Gamma.value(&s.main.sim),
-            Some(0.1),
-            "a reset keeps the tuned gamma"
-        );
-        // A tiny budget still makes progress but stops early.
-        s.advance(0.1, Duration::ZERO);
-        assert!(s.main.sim.data.state.time_s > 0.0 && s.main.sim.data.state.time_s < 0.1);
-    }
-
-    #[test]
-    fn compare_runs_in_lockstep_and_branch_keeps_the_old_gains() {
-        let mut s = session();
-        s.queue(Action::Compare(Some(Law::Conventional)));
-        s.playing = true;
-        s.advance(0.1, Duration::from_secs(5));
-        let (_, cmp) = s.compare.as_ref().unwrap();
-        assert_eq!(cmp.sim.data.state.time_s, s.main.sim.data.state.time_s);
-        assert!(matches!(
-            cmp.sim.params.control.law,
-            sim_core::control::ForceLaw::Conventional
-        ));
-        s.queue(Action::Branch);
-        s.queue(Action::Set(Tunable::Gamma, 0.0));
-        s.advance(0.1, Duration::from_secs(5));
-        let branch = s.branch.as_ref().unwrap();
-        assert_eq!(Tunable::Gamma.value(&branch.sim), Some(0.3));
-        assert_eq!(Tunable::Gamma.value(&s.main.sim), Some(0.0));
-        assert_eq!(branch.sim.data.state.time_s, s.main.sim.data.state.time_s);
-    }
-
-    /// Before Params, switching the force law loaded a re-serialised scenario and dropped
-    /// every tuned value; a slider move rebuilt nothing only by luck of the code path.
-    #[test]
-    fn switching_the_law_keeps_every_tuned_value_and_sliders_never_rebuild_the_model() {
-        let mut s = session();
-        let b = Tunable::Gain(Axis::Force, Gain::B);
-        let model = Arc::clone(&s.model);
-        for (t, v) in [
-            (b, 300.0),
-            (Tunable::Gamma, 0.25),
-            (Tunable::Stiffness, 6e4),
-            (Tunable::Alpha, 1.5),
-        ] {
-            s.queue(Action::Set(t, v));
-        }
-        s.playing = true;
-        s.advance(0.05, Duration::from_secs(5));
-        assert_eq!(s.model_builds, 1, "slider moves build no model");
-        assert!(
-            Arc::ptr_eq(&model, &s.main.sim.model),
-            "the run still uses the first model"
-        );
-        s.queue(Action::SetLaw(Law::Conventional));
-        s.advance(0.0, Duration::ZERO);
-        assert_eq!(s.law, Law::Conventional);
-        assert_eq!(s.main.sim.params.control.law, sim_core::control::ForceLaw::Conventional);
-        assert_eq!(b.value(&s.main.sim), Some(300.0));
-        assert_eq!(Tunable::Stiffness.value(&s.main.sim), Some(6e4));
-        assert_eq!(Tunable::Alpha.value(&s.main.sim), Some(1.5));
-        assert_eq!(s.main.sim.time_s(), 0.0, "a law switch starts again");
-        // Back to the integral: the tuned gamma returns, not the scenario's 0.3.
-        s.queue(Action::SetLaw(Law::Integral));
-        s.queue(Action::SetLaw(Law::NoIntegral));
-        s.queue(Action::SetLaw(Law::Integral));
-        s.advance(0.0, Duration::ZERO);
-        assert_eq!(Tunable::Gamma.value(&s.main.sim), Some(0.25));
-        assert_eq!(b.value(&s.main.sim), Some(300.0));
-        assert_eq!(s.model_builds, 1, "law switches build no model");
-        assert!(Arc::ptr_eq(&model, &s.main.sim.model));
-        // The control rate is the model's: changing it builds one, and keeps the tuned values.
-        s.queue(Action::Set(Tunable::ControlRate, 2000.0));
-        s.advance(0.0, Duration::ZERO);
-        assert_eq!(s.model_builds, 2);
-        assert_eq!(s.main.sim.model.controller.dt_secs, 1.0 / 2000.0);
-        assert_eq!(b.value(&s.main.sim), Some(300.0));
-    }
-
-    /// `gui --set` takes the names of `run --set`: a run parameter becomes a tuned value, a
-    /// model field rebuilds the scenario; the trace equals `Simulation::with_overrides`'.
-    #[test]
-    fn set_overrides_give_the_trace_of_run_set() {
-        let mut s = session();
-        let set = vec![
-            ("controller.gamma".to_string(), 0.2),
-            ("controller.gains.force.b".to_string(), 350.0),
-            ("task.path.start_time_s".to_string(), 0.5),
-        ];
-        s.set_overrides(&set).unwrap();
-        assert_eq!(s.overrides.get(&Tunable::Gamma), Some(&0.2));
-        assert_eq!(s.base.scenario.task.path.start_time_s, 0.5);
-        let mut run = Simulation::with_overrides(
-            &crate::scenarios::load(std::path::Path::new("builtin:paper-crack-integral")).unwrap(),
-            &set,
-        )
-        .unwrap();
-        s.playing = true;
-        while s.main.sim.time_s() < 0.8 {
-            s.advance(0.1, Duration::from_secs(5));
-        }
-        while run.time_s() < s.main.sim.time_s() {
-            run.step().unwrap();
-        }
-        assert_eq!(run.data.trace, s.main.sim.data.trace);
-        assert!(s.set_overrides(&[("controller.gamma".into(), -1.0)]).is_err());
-    }
-
-    #[test]
-    fn a_rejected_value_is_a_message_not_a_crash() {
-        let mut s = session();
-        s.queue(Action::Set(Tunable::Stiffness, -5.0));
-        s.advance(0.0, Duration::ZERO);
-        assert!(
-            s.messages.last().unwrap().contains("environment.stiffness"),
-            "{:?}",
-            s.messages
-        );
-    }
-
-    #[test]
-    fn divergence_stops_with_when_and_why() {
-        let mut s = session();
-        // gamma far beyond its bound makes the force loop unstable.
-        s.queue(Action::Set(Tunable::Gamma, 2.0));
-        s.queue(Action::Set(Tunable::Gain(Axis::Force, Gain::B), 10.0));
-        s.playing = true;
-        for _ in 0..200 {
-            s.advance(0.1, Duration::from_secs(5));
-        }
-        assert!(!s.playing);
-        let e = s.main.error.as_deref().unwrap_or("");
-        assert!(e.contains("t ="), "{e}");
-    }
-}
+#[path = "session_tests.rs"]
+mod tests;
