@@ -54,6 +54,9 @@ pub struct GuiCommand {
     /// Window test: resize to a few pixels and back, minimise and restore (with --exit-after).
     #[arg(long, requires = "exit_after")]
     pub stress_window: bool,
+    /// Playback speed, simulated seconds per wall second (0.1..10); 0: as fast as possible.
+    #[arg(long, value_name = "X")]
+    pub speed: Option<f64>,
     /// Open a saved tuning session (instead of a scenario): its runs, values and layout.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["scenario", "set", "prefill"])]
     pub session: Option<PathBuf>,
@@ -115,13 +118,19 @@ pub fn run(cmd: GuiCommand, out: &mut impl Write) -> anyhow::Result<()> {
     {
         bail!("--exit-after {s}: expected seconds >= 0");
     }
-    let (session, layout) = match &cmd.session {
+    let (mut session, layout) = match &cmd.session {
         Some(path) => {
             let (s, layout) = workflow_panel::open_session(path)?;
             (s, Some(layout))
         }
         None => (initial_session(&cmd)?, None),
     };
+    match cmd.speed {
+        None => {}
+        Some(0.0) => session.max_speed = true,
+        Some(x) if (0.1..=10.0).contains(&x) => session.speed = x,
+        Some(x) => bail!("--speed {x}: expected 0.1 to 10 (x real time), or 0 for as fast as possible"),
+    }
     let automation = app::Automation {
         // --bench-frames starts playing after its floor frames (automation.rs).
         play: cmd.play || cmd.exit_after.is_some(),
