@@ -316,6 +316,7 @@ impl ForceLabApp {
                     suffix: "",
                     style: LineStyle::Solid,
                     dim: false,
+                    run_id: 3 * s.generation,
                 }];
                 if let Some((kind, run)) = &s.compare {
                     runs.push(Series {
@@ -327,6 +328,7 @@ impl ForceLabApp {
                         },
                         style: LineStyle::dashed_dense(),
                         dim: true,
+                        run_id: 3 * s.generation + 1,
                     });
                 }
                 if let Some(run) = &s.branch {
@@ -335,6 +337,8 @@ impl ForceLabApp {
                         suffix: " (branch)",
                         style: LineStyle::dotted_dense(),
                         dim: true,
+                        // A new branch replaces the run at another time.
+                        run_id: 3 * (s.generation ^ s.branch_time_s.to_bits()) + 2,
                     });
                 }
                 let markers: Vec<(f64, String)> = s

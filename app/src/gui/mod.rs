@@ -11,6 +11,7 @@
 
 pub mod app;
 mod automation;
+mod decimation;
 mod export_panel;
 pub mod panels;
 pub mod physics;
@@ -96,10 +97,12 @@ pub fn initial_session(cmd: &GuiCommand) -> anyhow::Result<session::Session> {
             bail!("--prefill {secs}: expected seconds >= 0");
         }
         session.playing = true;
-        session.speed = 10.0;
+        // Simulated at 10x, then back to the speed the window plays at.
+        let speed = std::mem::replace(&mut session.speed, 10.0);
         while session.main.sim.data.state.time_s + 1e-9 < secs && !session.main.done() {
             session.advance(0.1, Duration::from_secs(3600));
         }
+        session.speed = speed;
         session.playing = false;
         if let Some(e) = &session.main.error {
             bail!("--prefill: {e}");

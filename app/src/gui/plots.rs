@@ -4,8 +4,8 @@
 //! positions); each plot's header is its legend (outside the data), where every line can be
 //! switched off; hovering shows the value of every line at the pointer's time, in every plot;
 //! double-click (or "enlarge") gives one plot the whole panel; parameter changes are marked.
-//! Long histories are decimated to a min/max pair per horizontal pixel bucket, so a minute at
-//! 1 kHz stays cheap and keeps its peaks.
+//! Long histories are decimated to min/max pairs of row chunks, extended incrementally as rows
+//! arrive (`decimation.rs`), so a frame's cost does not grow with the history and peaks stay.
 
 use std::collections::BTreeSet;
 
@@ -13,41 +13,6 @@ use egui::{Color32, RichText};
 use egui_plot::{GridInput, GridMark, Line, LineStyle, Plot, PlotPoints, VLine};
 use serde::{Deserialize, Serialize};
 use sim_core::trace::{Trace, TraceRow};
-
-/// At most `2 * buckets` points of `value(k)` (row k) against time: each bucket keeps its
-/// minimum and maximum, in time order. Fewer rows than that are returned as they are.
-pub fn decimate(rows: &[TraceRow], buckets: usize, value: impl Fn(usize) -> f64) -> Vec<[f64; 2]> {
-    let buckets = buckets.max(1);
-    if rows.len() <= 2 * buckets {
-        return rows.iter().enumerate().map(|(k, r)| [r.time_s, value(k)]).collect();
-    }
-    let mut out = Vec::with_capacity(2 * buckets);
-    let per = rows.len().div_ceil(buckets);
-    for start in (0..rows.len()).step_by(per) {
-        let end = (start + per).min(rows.len());
-        let (mut lo, mut hi) = (start, start);
-        let (mut vlo, mut vhi) = (value(start), value(start));
-        for k in start..end {
-            let v = value(k);
-            if v < vlo {
-                (lo, vlo) = (k, v);
-            }
-            if v > vhi {
-                (hi, vhi) = (k, v);
-            }
-        }
-        let ((a, va), (b, vb)) = if lo <= hi {
-            ((lo, vlo), (hi, vhi))
-        } else {
-            ((hi, vhi), (lo, vlo))
-        };
-        out.push([rows[a].time_s, va]);
-        if a != b {
-            out.push([rows[b].time_s, vb]);
-        }
-    }
-    out
-}
 
 /// One run to draw: its trace, a name suffix and a line style.
 pub struct Series<'a> {
@@ -59,6 +24,9 @@ pub struct Series<'a> {
     pub style: LineStyle,
     /// Dim colours (comparison and branch runs).
     pub dim: bool,
+    /// Which run this is (changes when the run is replaced: a reset, a new branch), so that
+    /// the decimation summaries kept for it are dropped.
+    pub run_id: u64,
 }
 
 fn colour(base: Color32, dim: bool) -> Color32 {
@@ -251,6 +219,8 @@ pub struct PlotsPanel {
     pub hover_time_s: Option<f64>,
     /// Each shown plot's readout line of the last frame (title, text).
     pub readouts: Vec<(Signal, String)>,
+    /// Decimation summaries by plot, line and run, extended as the runs grow.
+    caches: std::collections::HashMap<(Signal, String, u64), super::decimation::LineCache>,
 }
 
 /// Time-axis marks at 1, 2 and 5 times a power of ten, the labelled ones about 80 px apart.
@@ -372,6 +342,17 @@ impl PlotsPanel {
                 }
             });
         self.hover_time_s = hover;
+        // Summaries of lines not drawn this frame (hidden, another run) are dropped.
+        let keep: BTreeSet<(Signal, String, u64)> = shown
+            .iter()
+            .flat_map(|sig| {
+                let dof = runs.first().map_or(0, |r| r.trace.dof);
+                sig.lines(dof)
+                    .into_iter()
+                    .flat_map(move |l| runs.iter().map(move |r| (*sig, l.name.clone(), r.run_id)))
+            })
+            .collect();
+        self.caches.retain(|k, _| keep.contains(k));
     }
 
     /// One plot with its header; returns the time under the pointer when it is hovered.
@@ -453,7 +434,8 @@ impl PlotsPanel {
                             continue;
                         }
                         let style = if l.dashed { LineStyle::dashed_loose() } else { s.style };
-                        let points = decimate(&s.trace.rows, buckets, |k| (l.value)(s.trace, k));
+                        let cache = self.caches.entry((signal, l.name.clone(), s.run_id)).or_default();
+                        let points = cache.points(&s.trace.rows, buckets, |k| (l.value)(s.trace, k));
                         p.line(
                             Line::new(format!("{}{}", l.name, s.suffix), PlotPoints::new(points))
                                 .color(colour(l.colour, s.dim))
@@ -489,27 +471,6 @@ impl PlotsPanel {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn rows(n: usize) -> Vec<TraceRow> {
-        (0..n)
-            .map(|i| TraceRow {
-                time_s: i as f64 * 1e-3,
-                force_n: if i == 777 { 99.0 } else { (i as f64 * 0.01).sin() },
-                ..TraceRow::default()
-            })
-            .collect()
-    }
-
-    #[test]
-    fn decimation_bounds_points_keeps_peaks_and_order() {
-        let r = rows(60_000);
-        let d = decimate(&r, 500, |k| r[k].force_n);
-        assert!(d.len() <= 1000, "{}", d.len());
-        assert!(d.iter().any(|p| p[1] == 99.0), "the spike survives");
-        assert!(d.windows(2).all(|w| w[0][0] <= w[1][0]), "time order");
-        let small = rows(10);
-        assert_eq!(decimate(&small, 500, |k| small[k].force_n).len(), 10);
-    }
 
     #[test]
     fn the_error_plot_shows_the_integral_term() {
