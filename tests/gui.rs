@@ -71,7 +71,13 @@ fn the_scenario_picker_switches_scenarios() {
     h.get_by_role_and_label(Role::ComboBox, "scenario").click();
     h.run_steps(2);
     h.get_by_label("paper-sinusoid").click();
-    h.run_steps(3);
+    // The scenario is read and its model built on a thread; the window keeps drawing.
+    let t0 = std::time::Instant::now();
+    while h.state().session().base.scenario.name != "paper-sinusoid" {
+        assert!(t0.elapsed().as_secs() < 60, "{:?}", h.state().session().messages);
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.run_steps(1);
+    }
     assert_eq!(h.state().session().base.scenario.name, "paper-sinusoid");
     assert_eq!(h.state().session().main.sim.data.state.time_s, 0.0);
 }

@@ -11,6 +11,9 @@ use sim_core::tuning::{Axis, Gain, Tunable};
 
 use super::session::{Action, Law, Session};
 
+/// A scenario read and its model built, off the UI thread.
+pub type Loaded = (sim_core::scenario::LoadedScenario, sim_core::sim::SimModel);
+
 /// The playback bar: scenario picker and file, controller, play/pause/step/reset, speed, the
 /// time scrubber.
 #[derive(Default)]
@@ -19,11 +22,9 @@ pub struct PlaybackPanel {
     pub open_path: String,
     /// Time cursor while scrubbing (None: live).
     pub cursor_s: Option<f64>,
-    /// A URDF being turned into a scenario on a thread: what it is, and where the result comes.
-    pub pending: Option<(
-        String,
-        std::sync::mpsc::Receiver<Result<sim_core::scenario::LoadedScenario, String>>,
-    )>,
+    /// A scenario being loaded on a thread (its model built, or for a URDF the scenario
+    /// generated first): what it is, and where the result comes.
+    pub pending: Option<(String, std::sync::mpsc::Receiver<Result<Loaded, String>>)>,
 }
 
 impl PlaybackPanel {
@@ -36,7 +37,7 @@ impl PlaybackPanel {
                 .show_ui(ui, |ui| {
                     for (name, _) in crate::scenarios::BUILTIN {
                         if ui.selectable_label(*name == current, *name).clicked() {
-                            Self::load(session, &format!("builtin:{name}"));
+                            self.open(ui.ctx(), session, &format!("builtin:{name}"));
                         }
                     }
                 });
@@ -59,7 +60,7 @@ impl PlaybackPanel {
             self.poll_pending(session);
             if let Some((what, _)) = &self.pending {
                 ui.spinner();
-                ui.label(format!("generating a scenario for {what}"));
+                ui.label(format!("loading {what}"));
             }
             ui.separator();
             let law = session.law;
@@ -137,29 +138,34 @@ impl PlaybackPanel {
         self.cursor_s = None;
     }
 
-    fn load(session: &mut Session, source: &str) {
-        match crate::scenarios::load(std::path::Path::new(source)) {
-            Ok(loaded) => session.queue(Action::Load(Box::new(loaded))),
-            Err(e) => session.messages.push(format!("{e:#}")),
-        }
-    }
-
-    /// Opens a scenario file, or a URDF: then the paper's crack task is generated for that arm
-    /// on a thread (the placement search and the check run take seconds) and loaded when done;
-    /// the window stays responsive and shows a spinner meanwhile.
+    /// Opens a scenario (a file or builtin:NAME), or a URDF: then the paper's crack task is
+    /// generated for that arm (the placement search and the check run take seconds). Either way
+    /// the scenario is read and its model built on a thread, and swapped in when done, so the
+    /// window and the physics thread never wait for it; a spinner shows meanwhile.
     pub fn open(&mut self, ctx: &egui::Context, session: &mut Session, source: &str) {
+        if let Some((what, _)) = &self.pending {
+            session
+                .messages
+                .push(format!("still loading {what}: try again when it is done"));
+            return;
+        }
         let is_urdf = std::path::Path::new(source)
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
-        if !is_urdf {
-            Self::load(session, source);
-            return;
-        }
         let (tx, rx) = std::sync::mpsc::channel();
         let ctx = ctx.clone();
-        let urdf = std::path::PathBuf::from(source);
+        let path = std::path::PathBuf::from(source);
         std::thread::spawn(move || {
-            let result = generate_for(&urdf);
+            let loaded = if is_urdf {
+                generate_for(&path)
+            } else {
+                crate::scenarios::load(&path).map_err(|e| format!("{e:#}"))
+            };
+            let result = loaded.and_then(|l| {
+                let model =
+                    sim_core::sim::SimModel::new(l.clone()).map_err(|e| format!("building {}: {e}", l.source_name))?;
+                Ok((l, model))
+            });
             // The window may have closed meanwhile; nothing waits for the result then.
             let _ = tx.send(result);
             ctx.request_repaint();
@@ -167,12 +173,16 @@ impl PlaybackPanel {
         self.pending = Some((source.to_string(), rx));
     }
 
-    /// Takes a finished URDF scenario, if any.
+    /// Takes a finished scenario and its model, if any.
     fn poll_pending(&mut self, session: &mut Session) {
         let Some((_, rx)) = &self.pending else { return };
         match rx.try_recv() {
             Ok(Ok(loaded)) => {
-                session.queue(Action::Load(Box::new(loaded)));
+                let (loaded, model) = loaded;
+                session.queue(Action::LoadBuilt(
+                    Box::new(loaded),
+                    super::session::BuiltModel(std::sync::Arc::new(model)),
+                ));
                 self.pending = None;
             }
             Ok(Err(e)) => {
@@ -183,7 +193,7 @@ impl PlaybackPanel {
             Err(std::sync::mpsc::TryRecvError::Disconnected) => {
                 session
                     .messages
-                    .push("the scenario generation thread stopped without a result".to_string());
+                    .push("the scenario loading thread stopped without a result".to_string());
                 self.pending = None;
             }
         }

@@ -126,6 +126,16 @@ impl Law {
     }
 }
 
+/// A model built for a scenario being loaded (equal when it is the same model).
+#[derive(Clone, Debug)]
+pub struct BuiltModel(pub Arc<SimModel>);
+
+impl PartialEq for BuiltModel {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.0, &other.0)
+    }
+}
+
 /// An action queued by the UI; applied at the next step boundary.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Action {
@@ -139,6 +149,8 @@ pub enum Action {
     Step,
     /// Replace the scenario.
     Load(Box<LoadedScenario>),
+    /// Replace the scenario by one whose model was built off the UI and physics threads.
+    LoadBuilt(Box<LoadedScenario>, BuiltModel),
     /// Start (or stop) a comparison run, from t = 0 (with a reset).
     Compare(Option<Law>),
     /// Copy the main run now into the branch overlay (which keeps the current gains).
@@ -252,7 +264,7 @@ impl Session {
         let (live, model_level) = sim_core::tuning::split_overrides(overrides);
         if !model_level.is_empty() {
             let loaded = with_overrides(&self.base, &model_level)?;
-            self.load(loaded)?;
+            self.load(loaded, None)?;
         }
         for (name, value) in live {
             if let Some(t) = Tunable::from_name(&name) {
@@ -335,9 +347,12 @@ impl Session {
         self.restart(self.law, compare)
     }
 
-    /// Replaces the scenario: a new model, no tuned values.
-    fn load(&mut self, loaded: LoadedScenario) -> anyhow::Result<()> {
-        let model = Arc::new(build_model(&loaded, &BTreeMap::new())?);
+    /// Replaces the scenario: a new model (`model`, or built here), no tuned values.
+    fn load(&mut self, loaded: LoadedScenario, model: Option<Arc<SimModel>>) -> anyhow::Result<()> {
+        let model = match model {
+            Some(m) => m,
+            None => Arc::new(build_model(&loaded, &BTreeMap::new())?),
+        };
         self.model_builds += 1;
         let compare = self.compare.as_ref().map(|(k, _)| *k);
         let previous = (
@@ -440,7 +455,8 @@ impl Session {
             Action::Step => {
                 self.step_all();
             }
-            Action::Load(loaded) => self.load(*loaded)?,
+            Action::Load(loaded) => self.load(*loaded, None)?,
+            Action::LoadBuilt(loaded, model) => self.load(*loaded, Some(model.0))?,
             Action::Compare(kind) => self.restart(self.law, kind)?,
             Action::Branch => {
                 self.replayed(Replayed::Branch);
