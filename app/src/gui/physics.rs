@@ -84,15 +84,7 @@ impl RealTimeClock {
             });
             target = t + MAX_DEBT_S;
         }
-        let start = Instant::now();
-        let half_step = 0.5 * s.main.sim.model.controller.dt_secs;
-        while s.main.sim.time_s() + half_step < target && !s.main.done() {
-            s.step_all();
-            // Check the clock every few steps: a step takes microseconds.
-            if s.main.sim.control_steps_done().is_multiple_of(16) && start.elapsed() >= budget {
-                break;
-            }
-        }
+        let behind = s.step_toward(target, budget);
         let t_now = s.main.sim.time_s();
         self.samples.push_back((now, t_now));
         while self
@@ -108,10 +100,7 @@ impl RealTimeClock {
                 s.achieved_speed = (t_now - t0) / wall;
             }
         }
-        if s.main.done() {
-            s.playing = false;
-        }
-        t_now + half_step < target
+        behind
     }
 }
 
@@ -172,11 +161,7 @@ impl Drop for PhysicsThread {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn session() -> Session {
-        let loaded = crate::scenarios::load(std::path::Path::new("builtin:paper-crack-integral")).unwrap();
-        Session::new(loaded).unwrap()
-    }
+    use crate::gui::session::tests::session;
 
     /// Simulated time follows the wall clock given to it, whatever the spacing of the calls
     /// (a slow UI holding the lock for 200 ms), and stops at the end.
@@ -187,8 +172,9 @@ mod tests {
         let mut clock = RealTimeClock::default();
         let t0 = Instant::now();
         clock.advance(&mut s, t0, Duration::from_secs(5));
-        for (k, gap_ms) in [10u64, 200, 16, 100, 50].iter().enumerate() {
-            let now = t0 + Duration::from_millis([10, 210, 226, 326, 376][k]);
+        let mut now = t0;
+        for gap_ms in [10u64, 200, 16, 100, 50] {
+            now += Duration::from_millis(gap_ms);
             while clock.advance(&mut s, now, Duration::from_secs(5)) {}
             let want = now.duration_since(t0).as_secs_f64();
             assert!(

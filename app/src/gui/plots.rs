@@ -221,6 +221,8 @@ pub struct PlotsPanel {
     pub readouts: Vec<(Signal, String)>,
     /// Decimation summaries by plot, line and run, extended as the runs grow.
     caches: std::collections::HashMap<(Signal, String, u64), super::decimation::LineCache>,
+    /// The cache keys of the lines drawn this frame.
+    drawn: BTreeSet<(Signal, String, u64)>,
 }
 
 /// Time-axis marks at 1, 2 and 5 times a power of ten, the labelled ones about 80 px apart.
@@ -343,16 +345,8 @@ impl PlotsPanel {
             });
         self.hover_time_s = hover;
         // Summaries of lines not drawn this frame (hidden, another run) are dropped.
-        let keep: BTreeSet<(Signal, String, u64)> = shown
-            .iter()
-            .flat_map(|sig| {
-                let dof = runs.first().map_or(0, |r| r.trace.dof);
-                sig.lines(dof)
-                    .into_iter()
-                    .flat_map(move |l| runs.iter().map(move |r| (*sig, l.name.clone(), r.run_id)))
-            })
-            .collect();
-        self.caches.retain(|k, _| keep.contains(k));
+        let drawn = std::mem::take(&mut self.drawn);
+        self.caches.retain(|k, _| drawn.contains(k));
     }
 
     /// One plot with its header; returns the time under the pointer when it is hovered.
@@ -434,7 +428,9 @@ impl PlotsPanel {
                             continue;
                         }
                         let style = if l.dashed { LineStyle::dashed_loose() } else { s.style };
-                        let cache = self.caches.entry((signal, l.name.clone(), s.run_id)).or_default();
+                        let key = (signal, l.name.clone(), s.run_id);
+                        self.drawn.insert(key.clone());
+                        let cache = self.caches.entry(key).or_default();
                         let points = cache.points(&s.trace.rows, buckets, |k| (l.value)(s.trace, k));
                         p.line(
                             Line::new(format!("{}{}", l.name, s.suffix), PlotPoints::new(points))

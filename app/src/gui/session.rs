@@ -494,28 +494,36 @@ impl Session {
             self.achieved_speed = 0.0;
             return;
         }
-        let start = Instant::now();
         let t0 = self.main.sim.data.state.time_s;
         let target = if self.max_speed {
             f64::INFINITY
         } else {
             t0 + wall_dt_s.clamp(0.0, 0.1) * self.speed.clamp(0.1, 10.0)
         };
+        self.step_toward(target, budget);
+        self.achieved_speed = (self.main.sim.data.state.time_s - t0) / wall_dt_s.max(1e-6);
+    }
+
+    /// Steps every run until the main one reaches `target_s` (to the nearest control step),
+    /// ends, or `budget` of wall time is spent; stops playing at the end. Returns true when it
+    /// stopped short of the target (more work is due).
+    pub(super) fn step_toward(&mut self, target_s: f64, budget: Duration) -> bool {
+        let start = Instant::now();
         let half_step = 0.5 * self.main.sim.model.controller.dt_secs;
-        while self.main.sim.data.state.time_s + half_step < target && !self.main.done() {
+        while self.main.sim.time_s() + half_step < target_s && !self.main.done() {
             self.step_all();
             // Check the clock every few steps: a step takes microseconds.
             if self.main.sim.control_steps_done().is_multiple_of(16) && start.elapsed() >= budget {
                 break;
             }
         }
-        self.achieved_speed = (self.main.sim.data.state.time_s - t0) / wall_dt_s.max(1e-6);
         if self.main.done() {
             self.playing = false;
         }
+        self.main.sim.time_s() + half_step < target_s && !self.main.done()
     }
 }
 
 #[cfg(test)]
 #[path = "session_tests.rs"]
-mod tests;
+pub(super) mod tests;

@@ -3,7 +3,8 @@ use super::super::session_log::ChangeKind;
 use super::*;
 use sim_core::tuning::{Axis, Gain};
 
-fn session() -> Session {
+/// The crack scenario's session at t = 0 (also for the physics thread's tests).
+pub(crate) fn session() -> Session {
     let loaded = crate::scenarios::load(std::path::Path::new("builtin:paper-crack-integral")).unwrap();
     Session::new(loaded).unwrap()
 }
