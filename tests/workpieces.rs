@@ -134,6 +134,44 @@ fn the_polishing_scenarios_track_the_force_the_path_and_the_normal() {
 }
 
 /// The committed parts are what the generator writes (`forcelab workpiece make all`).
+/// A mesh run keeps a patch of nearby triangles between steps (sim_core::contact::MeshPatch):
+/// a rerun, and a branch cloned half way and continued beside the original, give bit-identical
+/// traces (the weld plate: its coarse bead has many edges where two faces are equally close).
+#[test]
+fn mesh_runs_and_their_branches_are_bit_identical() {
+    let bits = |sim: &Simulation| {
+        let t = &sim.data.trace;
+        (t.rows.iter())
+            .enumerate()
+            .flat_map(|(k, r)| {
+                [
+                    r.force_true_n.to_bits(),
+                    r.normal_world[0].to_bits(),
+                    r.tip_m[2].to_bits(),
+                    t.joints(k).tau_n_m[2].to_bits(),
+                ]
+            })
+            .collect::<Vec<_>>()
+    };
+    let mut loaded = load("puma-grind-weld-plate");
+    loaded.scenario.duration_s = 12.0;
+    let mut whole = Simulation::new(loaded.clone()).unwrap();
+    whole.run().unwrap();
+    let mut original = Simulation::new(loaded).unwrap();
+    while original.control_steps_done() < whole.control_steps_total() / 2 {
+        original.step().unwrap();
+    }
+    let mut branch = original.clone();
+    original.run().unwrap();
+    branch.run().unwrap();
+    assert!(
+        whole.metrics().rms_error_moving_n.is_some(),
+        "the run reaches the part and moves"
+    );
+    assert_eq!(bits(&whole), bits(&original));
+    assert_eq!(bits(&whole), bits(&branch));
+}
+
 #[test]
 fn the_shipped_parts_are_the_generators_output() {
     for part in ShippedPart::ALL {

@@ -13,7 +13,7 @@ use glam::DVec3;
 use std::sync::Arc;
 
 use sim_core::contact::{
-    ContactSet, NormalMode, Surface, SurfaceKind, SurfacePlacement, Workpiece, paper_wall_placement,
+    ContactSet, MeshPatch, NormalMode, Surface, SurfaceKind, SurfacePlacement, Workpiece, paper_wall_placement,
 };
 use sim_core::workpieces::{ShippedPart, samples, slab_mesh};
 
@@ -119,14 +119,27 @@ fn bench_mesh(c: &mut Criterion) {
         ("free_space", 0.05),
     ] {
         let points = line(lift);
+        // As a run queries (its patch of nearby triangles kept from one query to the next,
+        // sim_core::contact::MeshPatch), and each query on its own (parry's walk from the root).
         let mut k = 0;
+        let mut patch = MeshPatch::default();
         c.bench_function(&format!("contact/mesh_{}k/{name}", triangles / 1000), |b| {
             b.iter(|| {
                 k = (k + 1) % points.len();
-                surface.contacts(points[k], RADIUS_M, &mut set);
+                surface.contacts_in(points[k], RADIUS_M, &mut set, &mut patch);
                 set.len()
             })
         });
+        c.bench_function(
+            &format!("contact/mesh_{}k/{name}_whole_mesh_walk", triangles / 1000),
+            |b| {
+                b.iter(|| {
+                    k = (k + 1) % points.len();
+                    surface.contacts(points[k], RADIUS_M, &mut set);
+                    set.len()
+                })
+            },
+        );
     }
 }
 

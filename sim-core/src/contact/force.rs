@@ -6,6 +6,7 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+use super::mesh_patch::MeshPatch;
 use super::surface::{ContactSet, Surface};
 use super::{EnvironmentError, require};
 
@@ -225,9 +226,38 @@ impl Environment {
         center_world: DVec3,
         velocity_world: DVec3,
     ) -> ContactResult {
+        self.reaction_with(stiffness, t_s, center_world, velocity_world, None)
+    }
+
+    /// [`Self::reaction`] with a run's local patch of a mesh surface (the same reaction).
+    pub fn reaction_in(
+        &self,
+        stiffness: &StiffnessSchedule,
+        t_s: f64,
+        center_world: DVec3,
+        velocity_world: DVec3,
+        patch: &mut MeshPatch,
+    ) -> ContactResult {
+        self.reaction_with(stiffness, t_s, center_world, velocity_world, Some(patch))
+    }
+
+    fn reaction_with(
+        &self,
+        stiffness: &StiffnessSchedule,
+        t_s: f64,
+        center_world: DVec3,
+        velocity_world: DVec3,
+        patch: Option<&mut MeshPatch>,
+    ) -> ContactResult {
         let mut out = ContactResult::default();
-        self.surface
-            .contacts(center_world, self.tool_radius_m, &mut out.contacts);
+        match patch {
+            Some(patch) => self
+                .surface
+                .contacts_in(center_world, self.tool_radius_m, &mut out.contacts, patch),
+            None => self
+                .surface
+                .contacts(center_world, self.tool_radius_m, &mut out.contacts),
+        }
         for c in out.contacts.iter() {
             let k = stiffness.stiffness_at(t_s, c.local_x_m);
             // Penetration rate: the ball moving against the normal deepens the contact.

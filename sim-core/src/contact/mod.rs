@@ -21,6 +21,7 @@ mod crack;
 mod curved;
 mod force;
 mod mesh;
+mod mesh_patch;
 mod sensor;
 mod sinusoid;
 mod surface;
@@ -29,6 +30,7 @@ mod workpiece_repair;
 
 pub use force::{ContactParams, ContactResult, Environment, StiffnessRegion, StiffnessSchedule};
 pub use mesh::SurfaceMesh;
+pub use mesh_patch::{MeshPatch, PATCH_MARGIN_M};
 pub use sensor::{ForceSensor, SensorParams};
 pub use surface::{ContactSet, Surface, SurfaceContact, SurfaceKind, SurfacePlacement};
 pub use workpiece::{NormalMode, SurfaceHit, Workpiece};

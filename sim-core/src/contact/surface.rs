@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::crack::Crack;
 use super::curved::CurvedSheet;
+use super::mesh_patch::MeshPatch;
 use super::sinusoid::Sinusoid;
 use super::workpiece::{NormalMode, Workpiece};
 use super::{EnvironmentError, require};
@@ -375,6 +376,16 @@ impl Surface {
 
     /// Contacts of a ball (centre in the world, radius) with the surface; clears `out` first.
     pub fn contacts(&self, center_world: DVec3, radius_m: f64, out: &mut ContactSet) {
+        self.contacts_with(center_world, radius_m, out, None);
+    }
+
+    /// [`Self::contacts`] with a run's local patch of a mesh surface ([`MeshPatch`]: the same
+    /// contacts, cheaper from one physics step to the next); analytic surfaces ignore it.
+    pub fn contacts_in(&self, center_world: DVec3, radius_m: f64, out: &mut ContactSet, patch: &mut MeshPatch) {
+        self.contacts_with(center_world, radius_m, out, Some(patch));
+    }
+
+    fn contacts_with(&self, center_world: DVec3, radius_m: f64, out: &mut ContactSet, patch: Option<&mut MeshPatch>) {
         out.clear();
         let w = &self.world_from_surface;
         let c = w.rotation.mul_transpose_vec3(center_world - w.translation);
@@ -418,7 +429,11 @@ impl Surface {
                 }
             }
             Geometry::Mesh(w) => {
-                if let Some((point, normal, depth)) = w.contact(c, radius_m) {
+                let found = match patch {
+                    Some(patch) => w.contact_in(c, radius_m, patch),
+                    None => w.contact(c, radius_m),
+                };
+                if let Some((point, normal, depth)) = found {
                     push_local(point, normal, depth);
                 }
             }

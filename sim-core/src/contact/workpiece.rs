@@ -18,6 +18,7 @@ use parry3d_f64::query::{Ray, RayCast};
 use parry3d_f64::shape::{CompositeShapeRef, TriMesh};
 use serde::{Deserialize, Serialize};
 
+use super::mesh_patch::{MeshPatch, leaves_within};
 use super::workpiece_repair::{MeshRejected, RepairReport, corner_normals, repair};
 
 /// Which normal the contact force follows.
@@ -34,6 +35,9 @@ pub enum NormalMode {
 /// A checked, repaired triangle mesh in the surface frame (m), with its BVH.
 #[derive(Clone, Debug)]
 pub struct Workpiece {
+    /// Unique per built mesh (a clone keeps it: same triangles), so that a run's
+    /// [`MeshPatch`] knows which mesh it was gathered on.
+    id: u64,
     mesh: TriMesh,
     corner_normals: Vec<[DVec3; 3]>,
     face_normals: Vec<DVec3>,
@@ -80,7 +84,9 @@ impl Workpiece {
             });
         let mesh = TriMesh::new(r.positions, r.triangles)
             .map_err(|e| MeshRejected(format!("parry cannot build the mesh: {e:?}")))?;
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
         Ok(Self {
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             mesh,
             corner_normals,
             face_normals,
@@ -170,16 +176,36 @@ impl Workpiece {
     /// The contact of a ball (centre in the surface frame, radius): surface point, unit normal
     /// pushing the ball out, and depth (> 0). A centre more than the radius below the facets
     /// has sunk through: no contact (a thin sheet's other side).
-    #[inline]
+    /// Each call walks the BVH from its root (parry's closest point); a run's physics steps
+    /// use [`Self::contact_in`].
     pub fn contact(&self, centre: DVec3, radius_m: f64) -> Option<(DVec3, DVec3, f64)> {
+        self.contact_with(centre, radius_m, None)
+    }
+
+    /// [`Self::contact`] through a run's local patch of the mesh (same answer; see
+    /// [`MeshPatch`]).
+    pub fn contact_in(&self, centre: DVec3, radius_m: f64, patch: &mut MeshPatch) -> Option<(DVec3, DVec3, f64)> {
+        self.contact_with(centre, radius_m, Some(patch))
+    }
+
+    #[inline]
+    fn contact_with(&self, centre: DVec3, radius_m: f64, patch: Option<&mut MeshPatch>) -> Option<(DVec3, DVec3, f64)> {
         // Free space: farther than the radius from the bounding box needs no tree walk.
         let (lo, hi) = self.bounds_m;
         let outside = (lo - centre).max(centre - hi).max(DVec3::ZERO);
         if outside.length_squared() > radius_m * radius_m {
             return None;
         }
-        let (tri, proj, location) =
-            CompositeShapeRef(&self.mesh).project_local_point_and_get_location(centre, radius_m, false)?;
+        let (tri, proj, location) = match patch {
+            None => CompositeShapeRef(&self.mesh).project_local_point_and_get_location(centre, radius_m, false)?,
+            Some(patch) => patch.closest(
+                self.id,
+                centre,
+                radius_m,
+                |at, reach_m, found| leaves_within(self.mesh.bvh(), at, reach_m, found),
+                |i| self.mesh.triangle(i),
+            )?,
+        };
         let bary = location.barycentric_coordinates()?;
         let normal = self.normal_at(tri, bary);
         let offset = centre - proj.point;

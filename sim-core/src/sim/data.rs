@@ -3,7 +3,7 @@
 //! lockstep comparison clones this (and its [`super::Params`]), never the model.
 
 use super::model::SimModel;
-use crate::contact::{ContactResult, ForceSensor};
+use crate::contact::{ContactResult, ForceSensor, MeshPatch};
 use crate::control::{ControlStep, ControllerState};
 use crate::dynamics::Workspace;
 use crate::plant::PlantState;
@@ -30,6 +30,8 @@ pub struct SimData {
     pub last_reaction: ContactResult,
     /// The latest controller output.
     pub last_control: ControlStep,
+    /// The triangles of a mesh surface near the tool (empty on analytic surfaces).
+    pub(super) contact_patch: MeshPatch,
     /// Torques computed but not yet applied (the computation delay; empty without one).
     pub(super) tau_queue: std::collections::VecDeque<crate::linalg::JointArray>,
 }
@@ -55,6 +57,7 @@ impl SimData {
             },
             last_reaction: ContactResult::default(),
             last_control: ControlStep::default(),
+            contact_patch: MeshPatch::default(),
             tau_queue,
         }
     }

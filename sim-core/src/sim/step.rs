@@ -56,7 +56,7 @@ pub(crate) fn step_with(
     let environment = &model.environment;
     let (centre, vel, world_from_sensor) =
         tool_state(plant_model, &mut data.ws_tool, tool, &data.state.q, &data.state.qd);
-    let reaction = environment.reaction(&params.stiffness, t, centre, vel);
+    let reaction = environment.reaction_in(&params.stiffness, t, centre, vel, &mut data.contact_patch);
     let sensor = SensorParams {
         noise_std_n: params.sensor_noise_std_n,
         ..model.sensor
@@ -80,13 +80,14 @@ pub(crate) fn step_with(
         })?;
     let tau_applied = model.hardware.actuate(&mut data.tau_queue, &control.tau);
     let qd_before = data.state.qd;
+    let patch = &mut data.contact_patch;
     for k in 0..model.substeps {
         let t_sub = t + f64::from(k) / (rate * f64::from(model.substeps));
         let mut ext = |ws: &Workspace, _q: &[f64], qd: &[f64]| -> Option<ExternalForce> {
             let x = ws.world_from_body[tool.body];
             let c = x.transform_point(tool.ball_centre_in_body);
             let v = point_velocity(plant_model, ws, tool.body, c, qd);
-            let r = environment.reaction(&params.stiffness, t_sub, c, v);
+            let r = environment.reaction_in(&params.stiffness, t_sub, c, v, patch);
             r.in_contact().then_some(ExternalForce {
                 body: tool.body,
                 point_in_body: tool.ball_centre_in_body,
