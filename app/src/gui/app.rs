@@ -69,6 +69,8 @@ pub struct ForceLabApp {
     pub(super) bench_floor: Option<super::automation::FrameStats>,
     /// The full window's statistics, the simulated time and the physics' achieved speed.
     pub(super) bench_full: Option<(super::automation::FrameStats, f64, f64)>,
+    /// CPU time of the floor and full phases.
+    pub(super) bench_cpu: Vec<super::automation::PhaseCpu>,
     pub(super) stress_step: u64,
     ticked: bool,
     has_gpu: bool,
@@ -108,6 +110,7 @@ impl ForceLabApp {
             bench_warmup: 0,
             bench_floor: None,
             bench_full: None,
+            bench_cpu: Vec::new(),
             stress_step: 0,
             ticked: false,
             has_gpu,
@@ -383,7 +386,14 @@ impl ForceLabApp {
                     self.stability.stability_ui(ui, gamma, k);
                 });
             });
-        egui::CentralPanel::default().show(ui, |ui| {
+        // The viewport covers the central panel: no fill under it (on a software rasterizer
+        // every covered pixel costs).
+        let central = if self.has_gpu {
+            egui::CentralPanel::default().frame(egui::Frame::NONE)
+        } else {
+            egui::CentralPanel::default()
+        };
+        central.show(ui, |ui| {
             if self.has_gpu {
                 let frame = self.viewport_frame(s);
                 let mut camera = self.camera;

@@ -45,6 +45,44 @@ fn process_cpu_s() -> f64 {
     (ticks(11) + ticks(12)) / 100.0
 }
 
+/// This thread's CPU time, s (/proc/thread-self/schedstat: nanoseconds on a CPU); 0 where
+/// /proc is not there.
+fn thread_cpu_s() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse::<f64>().ok()))
+        .map_or(0.0, |ns| ns * 1e-9)
+}
+
+/// CPU time over a phase of `--bench-frames`: (the UI thread's, the whole process's) at its
+/// start, then per frame, ms.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseCpu {
+    start_s: (f64, f64),
+    /// The UI thread's CPU per frame (input, layout, tessellation, the draw calls), ms.
+    pub ui_ms_per_frame: f64,
+    /// Every thread's (the software rasterizer's threads and the physics included), ms.
+    pub process_ms_per_frame: f64,
+}
+
+impl PhaseCpu {
+    fn start() -> Self {
+        Self {
+            start_s: (thread_cpu_s(), process_cpu_s()),
+            ..Self::default()
+        }
+    }
+
+    fn finish(self, frames: usize) -> Self {
+        let per_frame = |now: f64, then: f64| 1e3 * (now - then) / frames.max(1) as f64;
+        Self {
+            ui_ms_per_frame: per_frame(thread_cpu_s(), self.start_s.0),
+            process_ms_per_frame: per_frame(process_cpu_s(), self.start_s.1),
+            ..self
+        }
+    }
+}
+
 /// What to do without a user: exit after a while, take a screenshot, time frames.
 #[derive(Clone, Debug, Default)]
 pub struct Automation {
@@ -109,11 +147,17 @@ impl ForceLabApp {
             BenchPhase::Floor | BenchPhase::Full => {
                 // The first frames of each phase build pipelines, fonts and plot caches.
                 self.bench_warmup += 1;
+                if self.bench_warmup == 5 {
+                    self.bench_cpu.push(PhaseCpu::start());
+                }
                 if self.bench_warmup > 5 {
                     self.frame_times_ms.push(frame_ms);
                 }
                 if self.frame_times_ms.len() < n {
                     return;
+                }
+                if let Some(cpu) = self.bench_cpu.last_mut() {
+                    *cpu = cpu.finish(n);
                 }
                 let stats = crate::export::stats_ms(std::mem::take(&mut self.frame_times_ms));
                 self.bench_warmup = 0;
@@ -143,8 +187,10 @@ impl ForceLabApp {
                     return;
                 };
                 let rows = session.main.sim.data.trace.rows.len();
+                let cpu = |i: usize| self.bench_cpu.get(i).copied().unwrap_or_default();
+                let (cpu_floor, cpu_full) = (cpu(0), cpu(1));
                 let text = format!(
-                    "gui bench: {n} frames each\n  floor (an empty eframe frame, same window and backend): mean {:.2} ms, median {:.2} ms, p95 {:.2} ms\n  full window, {history_s:.1} s of history ({rows} rows) plotted, playing (physics at {speed:.2}x): mean {:.2} ms ({:.0} fps), median {:.2} ms, p95 {:.2} ms, max {:.2} ms\n  ratio full / floor: {:.2} (mean), {:.2} (median)\n  paused: {idle_frames} frame(s) drawn and {idle_cpu_ms:.0} ms of CPU (every thread) in 2 s",
+                    "gui bench: {n} frames each\n  floor (an empty eframe frame, same window and backend): mean {:.2} ms, median {:.2} ms, p95 {:.2} ms\n  full window, {history_s:.1} s of history ({rows} rows) plotted, playing (physics at {speed:.2}x): mean {:.2} ms ({:.0} fps), median {:.2} ms, p95 {:.2} ms, max {:.2} ms\n  ratio full / floor: {:.2} (mean), {:.2} (median)\n  paused: {idle_frames} frame(s) drawn and {idle_cpu_ms:.0} ms of CPU (every thread) in 2 s\n  CPU per frame, the UI thread / every thread: floor {:.2} / {:.2} ms, full window {:.2} / {:.2} ms",
                     floor.0,
                     floor.1,
                     floor.2,
@@ -155,6 +201,10 @@ impl ForceLabApp {
                     full.3,
                     full.0 / floor.0.max(1e-9),
                     full.1 / floor.1.max(1e-9),
+                    cpu_floor.ui_ms_per_frame,
+                    cpu_floor.process_ms_per_frame,
+                    cpu_full.ui_ms_per_frame,
+                    cpu_full.process_ms_per_frame,
                 );
                 if let Ok(mut slot) = self.bench_result.lock() {
                     *slot = Some(text);

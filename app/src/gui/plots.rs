@@ -421,6 +421,9 @@ impl PlotsPanel {
             .x_axis_label("time (s)")
             .y_axis_label(signal.y_label())
             .allow_double_click_reset(false)
+            // The frame without a fill (drawn below): on a software rasterizer every filled
+            // pixel costs, and the light theme's plot fill is one grey step from the panel's.
+            .show_background(false)
             .show(ui, |p| {
                 for s in runs {
                     for l in lines.iter().filter(|l| !self.layout.hidden.contains(&key(l))) {
@@ -453,6 +456,12 @@ impl PlotsPanel {
                     .then(|| p.pointer_coordinate().map(|c| c.x))
                     .flatten()
             });
+        ui.painter().rect_stroke(
+            response.response.rect,
+            2,
+            ui.visuals().widgets.noninteractive.bg_stroke,
+            egui::StrokeKind::Inside,
+        );
         if response.response.double_clicked() {
             self.layout.enlarged = if self.layout.enlarged == Some(signal) {
                 None

@@ -22,13 +22,18 @@ pub struct ViewportResources {
 }
 
 impl ViewportResources {
-    /// Registers the renderer with egui's wgpu state.
+    /// Registers the renderer with egui's wgpu state. On a software adapter (lavapipe,
+    /// llvmpipe, WARP) the viewport renders without MSAA: a CPU rasterizer pays for every sample,
+    /// and 4x cost the window about 10 ms a frame at 1280x720 (BENCHMARKS.md, issue 19); a GPU
+    /// gets 4x. The offscreen renders (`forcelab render`, figures) keep 4x everywhere.
     pub fn install(render_state: &egui_wgpu::RenderState, msaa_samples: u32) {
-        let renderer = Renderer::new(
-            &render_state.device,
-            &render_state.queue,
-            crate::render::supported_sample_count(&render_state.adapter),
-        );
+        let software = render_state.adapter.get_info().device_type == wgpu::DeviceType::Cpu;
+        let samples = if software {
+            1
+        } else {
+            crate::render::supported_sample_count(&render_state.adapter)
+        };
+        let renderer = Renderer::new(&render_state.device, &render_state.queue, samples);
         let blit = BlitPipeline::new(&render_state.device, render_state.target_format, msaa_samples);
         render_state.renderer.write().callback_resources.insert(Self {
             renderer,
