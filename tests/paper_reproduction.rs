@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use forcelab_tests::asset;
-use sim_core::control::{ForceLaw, InnerLoop};
+use sim_core::control::{ForceLaw, InnerLoopSpec};
 use sim_core::scenario::{self, LoadedScenario};
 use sim_core::sim::Simulation;
 use sim_core::trace::TraceRow;
@@ -234,7 +234,7 @@ fn sharp_drive_friction_makes_the_curved_sheet_hunt_while_standing() {
 fn tde_beats_nominal_computed_torque_with_the_unknown_tool() {
     let tde = run(load("paper-crack-integral"));
     let mut ct_scenario = load("paper-crack-integral");
-    ct_scenario.scenario.controller.inner_loop = InnerLoop::ComputedTorque;
+    ct_scenario.scenario.controller.inner_loop = InnerLoopSpec::ComputedTorque;
     let ct = run(ct_scenario);
     let path_rms = |sim: &Simulation| {
         rms(&sim
@@ -274,7 +274,7 @@ fn nominal_model_plus_tde_tracks_like_tde() {
         };
         let tde = run(ideal(load(name))).metrics();
         let mut l = ideal(load(name));
-        l.scenario.controller.inner_loop = InnerLoop::NominalTde;
+        l.scenario.controller.inner_loop = InnerLoopSpec::NominalTde;
         let sim = run(l);
         let m = sim.metrics();
         let rms = m.rms_error_moving_n.unwrap();
@@ -511,4 +511,32 @@ fn integral_contrast(arm: &str) {
         sine_with <= 0.25 * sine_without,
         "{arm} sinusoid: {sine_with} vs {sine_without}"
     );
+}
+
+/// A scenario that leaves TDE's alpha out gets it from the arm at its start pose, by the rule
+/// `forcelab scenario new` writes down (alpha = m_eff / |J# u|^2, at most lambda_min(M(q0))):
+/// the shipped Panda crack was generated with alpha = 0.20947; the same file without it
+/// resolves to that value (the generator's pose and force axis, found again from the file's
+/// start point) and tracks as well. A run parameter like any other: `--set` still overrides it.
+#[test]
+fn a_left_out_alpha_is_derived_from_the_arm_at_its_start_pose() {
+    let path = asset("scenarios/panda-crack-integral.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("alpha = 0.20947"));
+    let auto_text = text.replace("alpha = 0.20947", "");
+    let auto = scenario::load_str(&auto_text, "panda-crack-auto.toml", path.parent().unwrap()).unwrap();
+    assert_eq!(auto.scenario.controller.inner_loop, InnerLoopSpec::Tde { alpha: None });
+    let derived = run(auto.clone());
+    let alpha = derived.params.control.alpha().unwrap();
+    // The generator evaluated the rule at the path's start on the surface, the file starts the
+    // tool 2.5 cm above it (measured: 0.2094865, 8e-5 relative).
+    assert!((alpha / 0.20947 - 1.0).abs() <= 2e-4, "derived alpha {alpha}");
+    let written = run(load("panda-crack-integral"));
+    let (a, b) = (
+        derived.metrics().rms_error_moving_n.unwrap(),
+        written.metrics().rms_error_moving_n.unwrap(),
+    );
+    assert!((a - b).abs() <= 0.02 * b, "moving RMS {a} (derived) vs {b} (written)");
+    let set = Simulation::with_overrides(&auto, &[("controller.inner_loop.alpha".into(), 0.1)]).unwrap();
+    assert_eq!(set.params.control.alpha(), Some(0.1));
 }

@@ -33,6 +33,10 @@ struct RunReport<'a> {
     frames_logged: Option<usize>,
     frames_s: Option<f64>,
     metrics: &'a Metrics,
+    /// TDE's alpha where the scenario left it out (derived from the arm at its start pose by
+    /// `sim_core::control::alpha_rule`), kg m^2.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    derived_alpha_kg_m2: Option<f64>,
     error: Option<String>,
 }
 
@@ -277,6 +281,15 @@ pub fn run(
         frames_logged,
         frames_s,
         metrics: &metrics,
+        derived_alpha_kg_m2: matches!(
+            sim.model.loaded.scenario.controller.inner_loop,
+            sim_core::control::InnerLoopSpec::Tde { alpha: None }
+        )
+        .then(|| sim.model.inner_loop)
+        .and_then(|inner| match inner {
+            sim_core::control::InnerLoop::Tde { alpha } => Some(alpha),
+            _ => None,
+        }),
         error: result.as_ref().err().map(|e| format!("{e:#}")),
     };
     if json {
@@ -314,6 +327,12 @@ fn print_report(r: &RunReport<'_>, out: &mut impl Write) -> anyhow::Result<()> {
     }
     if let (Some(n), Some(s)) = (r.frames_logged, r.frames_s) {
         writeln!(out, "frames: {n} rendered offscreen and logged in {s:.3} s")?;
+    }
+    if let Some(alpha) = r.derived_alpha_kg_m2 {
+        writeln!(
+            out,
+            "TDE alpha {alpha:.5} kg m^2: left out of the scenario, so m_eff / |J# u|^2 (at most lambda_min(M)) at the start pose"
+        )?;
     }
     writeln!(out, "desired force          {:.3} N", m.force_desired_n)?;
     writeln!(out, "first contact          {}", opt(m.first_contact_time_s, "s"))?;

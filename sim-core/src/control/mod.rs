@@ -31,7 +31,7 @@ use crate::dynamics::{Workspace, forward_kinematics, frame_jacobian, frame_jdot_
 use crate::linalg::{JointArray, MAX_DOF};
 use crate::model::Model;
 
-pub use inner::InnerLoop;
+pub use inner::{AlphaRule, InnerLoop, InnerLoopSpec, alpha_rule};
 pub use outer::{AxisGains, ContactDetector, ContactDetectorParams, ForceLaw};
 pub use reference::{ForceProfile, PathPlan};
 pub use surface_path::{PathPattern, PathPoint, RasterAxis, SurfacePath, SurfacePathSpec, ToolAxis};
@@ -74,8 +74,8 @@ pub struct TaskFrame {
 pub struct ControllerConfig {
     /// The force law.
     pub law: ForceLaw,
-    /// The inner loop.
-    pub inner_loop: InnerLoop,
+    /// The inner loop (TDE's alpha may be left out: [`alpha_rule`]).
+    pub inner_loop: InnerLoopSpec,
     /// Gains of the force, lateral and path axes.
     pub gains: TaskGains,
     /// Control rate, Hz.
@@ -106,17 +106,18 @@ pub struct ControlParams {
 }
 
 impl ControlParams {
-    /// The scenario's controller settings with its desired force (and its profile) and path
-    /// speed.
+    /// The scenario's controller settings with its inner loop resolved (TDE's alpha given or
+    /// by [`alpha_rule`]), its desired force (and its profile) and path speed.
     pub fn new(
         config: &ControllerConfig,
+        inner_loop: InnerLoop,
         force_desired_n: f64,
         force_profile: ForceProfile,
         path_speed_m_per_s: f64,
     ) -> Self {
         Self {
             law: config.law,
-            inner_loop: config.inner_loop,
+            inner_loop,
             gains: config.gains.clone(),
             contact: config.contact.clone(),
             force_desired_n,

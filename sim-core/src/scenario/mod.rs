@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::contact::{ContactParams, SensorParams, SurfaceKind, SurfacePlacement};
-use crate::control::{AxisGains, ControllerConfig, ForceLaw, InnerLoop};
+use crate::control::{AxisGains, ControllerConfig, ForceLaw, InnerLoopSpec};
 use crate::plant::Integrator;
 
 /// A whole scenario.
@@ -472,7 +472,7 @@ fn validate(l: &LoadedScenario) -> Result<(), ScenarioError> {
     if let ForceLaw::Proposed { gamma } = c.law {
         non_negative(gamma, "controller.law.gamma", "per-sample integral gain")?;
     }
-    if let InnerLoop::Tde { alpha } = c.inner_loop {
+    if let InnerLoopSpec::Tde { alpha: Some(alpha) } = c.inner_loop {
         positive(alpha, "controller.inner_loop.alpha", "inertia in kg m^2")?;
     }
     let d = &c.contact;

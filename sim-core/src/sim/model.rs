@@ -7,7 +7,9 @@ use glam::{DMat3, DVec3};
 
 use super::params::Params;
 use crate::contact::{Environment, EnvironmentError, SensorParams, Surface, check_reachable};
-use crate::control::{ControlParams, Controller, PathPlan, SurfacePath, TaskFrame, TaskSpace, ToolAxis, ToolMount};
+use crate::control::{
+    ControlParams, Controller, InnerLoop, PathPlan, SurfacePath, TaskFrame, TaskSpace, ToolAxis, ToolMount,
+};
 use crate::dynamics::{Workspace, forward_kinematics};
 use crate::linalg::{JointArray, MAX_DOF};
 use crate::model::{Model, ModelOptions};
@@ -50,6 +52,9 @@ pub struct SimModel {
     pub control_steps_total: u64,
     /// Encoders, computation delay and drive limits between the controller and the plant.
     pub hardware: super::hardware::Hardware,
+    /// The scenario's inner loop with TDE's alpha resolved (given, or by
+    /// [`crate::control::alpha_rule`] at the start pose when the scenario leaves it out).
+    pub inner_loop: InnerLoop,
 }
 
 fn model_error(loaded: &LoadedScenario, field: &str, e: impl std::fmt::Display) -> ScenarioError {
@@ -125,6 +130,22 @@ impl SimModel {
                 (frame, path)
             }
         };
+        let inner_loop = s.controller.inner_loop.resolve(|| {
+            crate::control::alpha_rule(
+                &nominal,
+                task_space,
+                &q0,
+                (tool.body, tool.ball_centre_in_body),
+                frame.world_from_task.x_axis,
+            )
+            .map(|rule| rule.alpha)
+            .map_err(|e| {
+                loaded.invalid(
+                    "controller.inner_loop.alpha",
+                    format!("left out, so derived from the arm at its start pose, but {e}"),
+                )
+            })
+        })?;
         let dt_secs = 1.0 / s.controller.control_rate_hz;
         let substeps = (s.simulation.physics_rate_hz / s.controller.control_rate_hz).round() as u32;
         let physics_dt_secs = dt_secs / f64::from(substeps);
@@ -164,6 +185,7 @@ impl SimModel {
             runaway_force_n,
             control_steps_total,
             hardware,
+            inner_loop,
             loaded,
         })
     }
@@ -189,6 +211,7 @@ impl SimModel {
         Params {
             control: ControlParams::new(
                 &s.controller,
+                self.inner_loop,
                 s.task.force_desired_n,
                 s.task.force_profile,
                 s.task.path.speed_m_per_s,

@@ -215,10 +215,13 @@ fn check_divergence(data: &SimData, model: &SimModel) -> Result<(), SimError> {
     }
     let f = data.last_reaction.normal_force_n;
     if f > model.runaway_force_n {
+        let at = data.trace.rows.last().map_or(String::new(), |r| {
+            let [x, y, z] = r.tip_m;
+            format!(" with the tip at ({x:.4}, {y:.4}, {z:.4}) m")
+        });
         return Err(stop(format!(
-            "runaway contact force {f:.1} N (limit {:.0} N) at the tip {:?}",
-            model.runaway_force_n,
-            data.trace.rows.last().map(|r| r.tip_m)
+            "runaway contact force {f:.1} N (limit {:.0} N){at}",
+            model.runaway_force_n
         )));
     }
     for (i, j) in joints.iter().enumerate() {

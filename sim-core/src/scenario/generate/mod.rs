@@ -25,9 +25,8 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 
-use crate::control::TaskSpace;
-use crate::dynamics::{Workspace, crba, forward_kinematics, frame_jacobian};
-use crate::linalg::MAX_DOF;
+use crate::control::{AlphaRule, TaskSpace, alpha_rule};
+use crate::dynamics::{Workspace, crba};
 use crate::model::{Model, ModelOptions};
 
 /// Points along the path at which the placement is checked by inverse kinematics.
@@ -167,28 +166,16 @@ pub fn new_scenario(
     let start_tip = c.start + c.normal * (gap + radius);
     let surface_point = c.start + c.path_dir * (0.5 * c.length_m);
     // The arm along the force axis at the start pose: effective inertia and |J# u|^2.
-    let mut ws = Workspace::new(&model);
     let task = TaskSpace::for_arm(n).map_err(|e| e.to_string())?;
-    forward_kinematics(&model, &mut ws, &q0[..n]);
-    let jac = frame_jacobian(&model, &ws, tool_body, tool_point);
     let u = -c.normal;
-    let mut rhs = [0.0; 6];
-    rhs[..3].copy_from_slice(&u.to_array());
-    let jinv_u = task.solve(&jac, n, &rhs).ok_or("the start pose is singular")?;
-    let jinv_u2: f64 = jinv_u[..n].iter().map(|v| v * v).sum();
+    let AlphaRule {
+        alpha,
+        m_eff_kg: m_eff,
+        lambda_min,
+        ..
+    } = alpha_rule(&model, task, &q0[..n], (tool_body, tool_point), u)?;
+    let mut ws = Workspace::new(&model);
     let m = crba(&model, &mut ws, &q0[..n]).clone();
-    let mut chol = m.clone();
-    chol.cholesky_in_place()
-        .map_err(|_| "the mass matrix at the start pose is not positive definite".to_string())?;
-    let mut jt_u = [0.0; MAX_DOF];
-    for i in 0..n {
-        jt_u[i] = jac.linear[i].dot(u);
-    }
-    let mut y = jt_u;
-    chol.cholesky_solve_in_place(&mut y[..n]);
-    let m_eff = 1.0 / (0..n).map(|i| jt_u[i] * y[i]).sum::<f64>();
-    let lambda_min = m.symmetric_eigenvalues().first().copied().unwrap_or(0.0);
-    let alpha = (m_eff / jinv_u2).min(lambda_min);
     let mass = (m_eff * 100.0).round() / 100.0;
     let mass = mass.max(0.01);
     let gamma_paper = if options.task == NewTask::Sinusoid { 0.2 } else { 0.3 };
