@@ -10,7 +10,12 @@
 //! - steady-state error: mean e over the last `steady_window_s` of the run;
 //! - moving in contact: steps where the path reference moves and the controller is in contact,
 //!   after the settling time (or 0.5 s after first contact if it never settles); RMS and max |e|;
-//! - contact losses: transitions of the controller's contact state from in to out.
+//! - contact losses: transitions of the controller's contact state from in to out;
+//! - separations: transitions of the true contact (the tool touching the surface) from in to
+//!   out after first contact. A tool that chatters (the SO-101 standing at the crack's middle
+//!   at 80 kN/m: the true force 0-56 N at about 30 Hz) can keep the controller's detector, which
+//!   reads the filtered measured force, in contact: contact losses 0, separations in the
+//!   hundreds.
 
 use serde::Serialize;
 
@@ -40,6 +45,8 @@ pub struct Metrics {
     pub max_abs_error_moving_percent: Option<f64>,
     /// Contact losses after first contact.
     pub contact_losses: usize,
+    /// Times the tool left the surface (true contact) after first contact.
+    pub separations: usize,
     /// Steps that counted as moving in contact.
     pub moving_samples: usize,
     /// The smallest manipulability `sqrt(det(J J^T))` of the task Jacobian over the run, m^3
@@ -109,6 +116,10 @@ pub fn compute(trace: &Trace, spec: &MetricsSpec, moving: impl Fn(f64) -> bool) 
         m.contact_losses = rows[ci..]
             .windows(2)
             .filter(|w| w[0].in_contact && !w[1].in_contact)
+            .count();
+        m.separations = rows[ci..]
+            .windows(2)
+            .filter(|w| w[0].touching && !w[1].touching)
             .count();
     }
     let t_end = rows.last().map_or(0.0, |r| r.time_s);
@@ -208,11 +219,29 @@ mod tests {
         assert_eq!(m.overshoot_percent, Some(0.0));
     }
 
+    /// The tool chatters (the true contact breaks every 10 ms for 2 ms between 1 and 2 s) while
+    /// the controller's detector, on the filtered force, stays in contact: no contact loss, a
+    /// hundred separations.
+    #[test]
+    fn chatter_the_detector_does_not_see_counts_as_separations() {
+        let mut tr = trace(3.0, |_| 20.0, |t| if t < 0.1 { 0.0 } else { 20.0 });
+        for r in &mut tr.rows {
+            let ms = (r.time_s * 1000.0).round() as i64;
+            if (1000..2000).contains(&ms) && ms % 10 < 2 {
+                r.touching = false;
+            }
+        }
+        let m = compute(&tr, &MetricsSpec::default(), |_| false);
+        assert_eq!(m.contact_losses, 0);
+        assert_eq!(m.separations, 100);
+    }
+
     #[test]
     fn a_lost_contact_is_counted_and_an_empty_trace_gives_defaults() {
         let force = |t: f64| if t < 0.1 || (1.0..1.01).contains(&t) { 0.0 } else { 20.0 };
         let m = compute(&trace(2.0, |_| 20.0, force), &MetricsSpec::default(), |_| false);
         assert_eq!(m.contact_losses, 1);
+        assert_eq!(m.separations, 1);
         assert_eq!(m.rms_error_moving_n, None);
         assert_eq!(
             compute(&Trace::default(), &MetricsSpec::default(), |_| true),

@@ -350,6 +350,11 @@ fn print_report(r: &RunReport<'_>, out: &mut impl Write) -> anyhow::Result<()> {
     writeln!(out, "contact losses         {}", m.contact_losses)?;
     writeln!(
         out,
+        "separations            {} (the tool leaving the surface)",
+        m.separations
+    )?;
+    writeln!(
+        out,
         "min manipulability     {}",
         m.min_manipulability_m3
             .map_or("-".to_string(), |w| format!("{w:.4} m^3"))

@@ -127,7 +127,7 @@ fn parse_shard(s: &str) -> anyhow::Result<(usize, usize)> {
 }
 
 /// The metric columns, in order.
-const METRICS: [&str; 9] = [
+const METRICS: [&str; 10] = [
     "first_contact_time_s",
     "impact_peak_n",
     "overshoot_percent",
@@ -136,6 +136,7 @@ const METRICS: [&str; 9] = [
     "rms_error_moving_n",
     "max_abs_error_moving_n",
     "contact_losses",
+    "separations",
     "wall_s",
 ];
 
@@ -143,7 +144,7 @@ struct Row {
     index: usize,
     params: Vec<f64>,
     status: &'static str,
-    metrics: [Option<f64>; 9],
+    metrics: [Option<f64>; METRICS.len()],
     message: String,
 }
 
@@ -187,7 +188,7 @@ fn run_point(plan: &Plan, axes: &[Axis], index: usize) -> Row {
         index,
         params,
         status: "stable",
-        metrics: [None; 9],
+        metrics: [None; METRICS.len()],
         message: String::new(),
     };
     let t0 = Instant::now();
@@ -216,6 +217,7 @@ fn run_point(plan: &Plan, axes: &[Axis], index: usize) -> Row {
         m.rms_error_moving_n,
         m.max_abs_error_moving_n,
         Some(m.contact_losses as f64),
+        Some(m.separations as f64),
         Some(t0.elapsed().as_secs_f64()),
     ];
     row
@@ -495,6 +497,7 @@ mod tests {
                 None,
                 None,
                 Some(3.0),
+                Some(7.0),
                 Some(0.01),
             ],
             message: message.into(),

@@ -436,6 +436,7 @@ impl MetricsPanel {
                 ("RMS error moving", opt(m.rms_error_moving_n, "N")),
                 ("max |error| moving", opt(m.max_abs_error_moving_n, "N")),
                 ("contact losses", m.contact_losses.to_string()),
+                ("separations", m.separations.to_string()),
                 ("min manipulability", opt(m.min_manipulability_m3, "m^3")),
             ] {
                 ui.label(k);
