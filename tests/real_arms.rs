@@ -413,15 +413,17 @@ fn metric(scenario: &str, set: &[&str], name: &str) -> f64 {
 /// that runs (the generator itself simulates it), and the paper's claims are checked on them:
 /// with the integral the RMS force error while moving along the crack is at most a quarter of
 /// the error without it, and on the flat table the force settles within 2 % of f_d. Where an
-/// arm does not meet a claim the test says which (docs/any-arm.md lists them): the Z1's and
-/// the SO-101's cracks (gamma cut to half the small-signal bound, or the nominal-model TDE),
-/// and no flat placement for the Kinova and the Z1.
+/// arm does not meet a claim the test says which (docs/any-arm.md lists them): the SO-101's
+/// crack is refused (with either inner loop the whole loop linearised standing at the crack's
+/// middle at 80 kN/m is unstable: simulated standing there the tool chatters, the true force
+/// 0-56 N), and no flat placement for the Z1 (its tool axis is its link's x, and the
+/// generator points the tool link's z into the table).
 #[test]
 fn generated_scenarios_track_force_on_real_arms() {
     let Some(dir) = robots_dir() else { return };
     let out = scratch_dir("real-arms-generated");
-    let crack_claim = ["ur5", "panda", "xarm7", "kinova"];
-    let flat_claim = ["ur5", "panda", "xarm7", "so101"];
+    let crack_claim = ["ur5", "panda", "xarm7", "kinova", "z1"];
+    let flat_claim = ["ur5", "panda", "xarm7", "kinova", "so101"];
     let mut report = Vec::new();
     for arm in &ARMS {
         let urdf = dir.join(arm.urdf);
@@ -438,10 +440,13 @@ fn generated_scenarios_track_force_on_real_arms() {
                 "--out",
                 toml_s,
             ]);
-            let claimed = if task == "crack" { &crack_claim } else { &flat_claim };
+            let claimed: &[&str] = if task == "crack" { &crack_claim } else { &flat_claim };
             if !run.success {
                 assert!(!claimed.contains(&arm.name), "{} {task}: {}", arm.name, run.stderr);
                 assert!(run.stderr.contains("cannot generate a scenario"), "{}", run.stderr);
+                if arm.name == "so101" && task == "crack" {
+                    assert!(run.stderr.contains("small-signal analysis"), "{}", run.stderr);
+                }
                 report.push(format!("{} {task}: not generated", arm.name));
                 continue;
             }

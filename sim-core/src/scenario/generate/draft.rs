@@ -265,6 +265,9 @@ pub(super) fn named(mut e: GenerateError, urdf_in_scenario: &str) -> GenerateErr
 /// paper's, or half the whole-loop small-signal bound when that is lower; the whole run must
 /// not diverge and must touch the surface while moving. Returns the text, gamma, the note on
 /// gamma and the line saying what the check measured.
+/// How long the check run goes on standing after the scenario's duration, s.
+const STANDING_CHECK_S: f64 = 2.0;
+
 pub(super) fn finish(
     draft: &str,
     inner_line: &str,
@@ -292,12 +295,17 @@ pub(super) fn finish(
                     gamma_paper,
                     format!("[paper]; the small-signal bound is {gamma_max:.4}"),
                 ),
-                Some(crate::stability::GammaBound::UnstableWithoutIntegral { stiffness_n_per_m }) => (
-                    gamma_paper,
-                    format!(
-                        "[paper]; the small-signal analysis finds the standing loop unstable at {stiffness_n_per_m:.0} N/m even without the integral, the simulation check decides"
-                    ),
-                ),
+                Some(crate::stability::GammaBound::UnstableWithoutIntegral { stiffness_n_per_m }) => {
+                    // A run that stands still long enough in contact would diverge (a 6-s check
+                    // run can end before it shows: the UR5's alpha I TDE ran away at 9.9 s
+                    // standing at the path's end); the caller tries the next inner loop.
+                    return Err(GenerateError::with_draft(
+                        format!(
+                            "the small-signal analysis (the whole loop linearised standing in contact along the path) finds the loop unstable at {stiffness_n_per_m:.0} N/m even without the integral"
+                        ),
+                        &probe_text,
+                    ));
+                }
                 None => (
                     gamma_paper,
                     format!(
@@ -317,8 +325,12 @@ pub(super) fn finish(
     let mut t = t.replace("gamma = GAMMA }", &format!("gamma = {gamma:.4} }}   # {gamma_note}"));
     // The check that matters: the whole run, simulated. A failure is an error that keeps the
     // draft for hand tuning.
-    let loaded = crate::scenario::load_str(&loadable(&t), "generated.toml", base_dir)
+    let mut loaded = crate::scenario::load_str(&loadable(&t), "generated.toml", base_dir)
         .map_err(|e| GenerateError::with_draft(format!("the generated scenario does not load: {e}"), &t))?;
+    // The check also stands in contact at the path's end for a while: a slow instability of the
+    // standing loop shows there (the file keeps its own duration).
+    let duration = loaded.scenario.duration_s;
+    loaded.scenario.duration_s += STANDING_CHECK_S;
     let mut sim = crate::sim::Simulation::new(loaded)
         .map_err(|e| GenerateError::with_draft(format!("the generated scenario does not build: {e}"), &t))?;
     if let Err(e) = sim.run() {
@@ -328,7 +340,6 @@ pub(super) fn finish(
         ));
     }
     let metrics = sim.metrics();
-    let duration = sim.model.loaded.scenario.duration_s;
     let Some(rms) = metrics.rms_error_moving_n else {
         return Err(GenerateError::with_draft(
             "the generated run never touches the surface while moving".to_string(),
@@ -336,8 +347,8 @@ pub(super) fn finish(
         ));
     };
     let check = format!(
-        "checked when generated: the {duration:.0}-s run tracks f_d = {force_desired_n} N with an RMS error of {rms:.2} N while moving, {} contact losses",
-        metrics.contact_losses
+        "checked when generated: the {duration:.0}-s run and {STANDING_CHECK_S:.0} s more standing at its end track f_d = {force_desired_n} N with an RMS error of {rms:.2} N while moving, {} contact losses, {} separations",
+        metrics.contact_losses, metrics.separations
     );
     t.insert_str(t.find("[robot]").unwrap_or(0), &format!("# {check}.\n\n"));
     Ok((t, gamma, gamma_note, check))

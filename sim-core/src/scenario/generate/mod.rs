@@ -202,9 +202,10 @@ pub fn new_scenario(
         Some(w) => workpiece::apply(&t, w, &c, surface_point)?,
         None => t,
     };
-    // The paper's inner loop first: TDE with Dbar = alpha I. Where its run diverges (an arm whose
-    // joint inertias span too wide a range for one alpha: alpha below the lightest joint's bound
-    // leaves the heavy joints far too slow), the nominal-model TDE, and the scenario says why.
+    // The paper's inner loop first: TDE with Dbar = alpha I. Where the whole-loop analysis finds
+    // it unstable standing in contact, or its run diverges (an arm whose joint inertias span too
+    // wide a range for one alpha: alpha below the lightest joint's bound leaves the heavy joints
+    // far too slow), the nominal-model TDE, and the scenario says why.
     let m_min = (0..n).map(|i| m.get(i, i)).fold(f64::INFINITY, f64::min);
     let m_max = (0..n).map(|i| m.get(i, i)).fold(0.0_f64, f64::max);
     let tde_line = format!(
@@ -220,7 +221,7 @@ pub fn new_scenario(
         Err(tde_error) => {
             let tde_error = draft::named(tde_error, urdf_in_scenario);
             let why = format!(
-                "TDE with alpha I ({alpha:.5}) diverges on this arm (joint inertias {m_min:.4} to {m_max:.3} kg m^2 at the start: {}); the nominal-model TDE is used",
+                "TDE with alpha I ({alpha:.5}) fails on this arm (joint inertias {m_min:.4} to {m_max:.3} kg m^2 at the start: {}); the nominal-model TDE is used",
                 tde_error.message
             );
             let line = format!(

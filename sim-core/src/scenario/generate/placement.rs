@@ -101,7 +101,11 @@ pub(super) struct Candidate {
     pub length_m: f64,
 }
 
-/// Inverse kinematics along the path; the smallest manipulability and the start pose, or why not.
+/// Inverse kinematics along the path; the smallest manipulability and the start pose, or why
+/// not. The tool's x axis is the path direction turned by `yaw_rad` about the tool's z (into
+/// the surface): the force controller holds whatever orientation the start pose has, so the
+/// turn about the normal is free.
+#[allow(clippy::too_many_arguments)] // the tool, the candidate, the seeds and the turn, spelled out
 fn check_path(
     model: &Model,
     tool_body: usize,
@@ -109,12 +113,14 @@ fn check_path(
     body_from_link_rotation: DMat3,
     c: &Candidate,
     seeds: &[JointArray],
+    yaw_rad: f64,
 ) -> Result<(f64, JointArray), String> {
     let n = model.dof();
     let task = TaskSpace::for_arm(n).map_err(|e| e.to_string())?;
-    // Tool z into the surface, x along the path (6+ joints); a position task ignores it.
+    // Tool z into the surface, x along the path turned by the yaw (6+ joints); a position task
+    // ignores it.
     let z = -c.normal;
-    let x = c.path_dir;
+    let x = glam::DQuat::from_axis_angle(z, yaw_rad) * c.path_dir;
     let link_orientation = DMat3::from_cols(x, z.cross(x), z);
     // The IK holds the body's frame; the tool link sits in it at `body_from_link`.
     let orientation = link_orientation * body_from_link_rotation.transpose();
@@ -171,6 +177,53 @@ fn check_path(
     Err(last_error)
 }
 
+/// How many poses [`sample_poses`] draws.
+const SAMPLED_POSES: usize = 4000;
+
+/// Poses drawn within the joint limits (a fixed seed), each with the tool point and the tool's z
+/// axis in the world.
+fn sample_poses(
+    model: &Model,
+    tool_body: usize,
+    tool_point: DVec3,
+    body_from_link_rotation: DMat3,
+) -> Vec<(JointArray, DVec3, DVec3)> {
+    let n = model.dof();
+    let mut rng = SplitMix64::new(20261218);
+    let mut ws = Workspace::new(model);
+    (0..SAMPLED_POSES)
+        .map(|_| {
+            let q: JointArray = std::array::from_fn(|i| {
+                model.joints.get(i).map_or(0.0, |j| {
+                    let (lo, hi) = (j.lower.max(-std::f64::consts::PI), j.upper.min(std::f64::consts::PI));
+                    lo + (hi - lo) * rng.next_f64()
+                })
+            });
+            forward_kinematics(model, &mut ws, &q[..n]);
+            let x = ws.world_from_body[tool_body];
+            let z = (x.rotation * body_from_link_rotation).z_axis;
+            (q, x.transform_point(tool_point), z)
+        })
+        .collect()
+}
+
+/// The sampled poses whose tool points into the candidate's surface (within 45 degrees), the
+/// 6 nearest its start first, then the plain seeds.
+fn nearest_seeds(sampled: &[(JointArray, DVec3, DVec3)], c: &Candidate, seeds: &[JointArray]) -> Vec<JointArray> {
+    let into = -c.normal;
+    let mut near: Vec<(f64, JointArray)> = sampled
+        .iter()
+        .filter(|(_, _, z)| z.dot(into) > std::f64::consts::FRAC_1_SQRT_2)
+        .map(|(q, p, _)| ((*p - c.start).length(), *q))
+        .collect();
+    near.sort_by(|a, b| a.0.total_cmp(&b.0));
+    near.into_iter()
+        .take(6)
+        .map(|(_, q)| q)
+        .chain(seeds.iter().copied())
+        .collect()
+}
+
 /// The best placement of `task` for the tool point on `tool_body` (the module's rule), or
 /// every candidate with the reason it failed.
 pub(super) fn find_placement(
@@ -206,41 +259,83 @@ pub(super) fn find_placement(
             })
         }));
     }
-    // Candidates: the paper's geometry at distances and heights scaled by the reach.
+    // Candidates: the paper's geometry at distances and heights scaled by the reach; the tool's
+    // x along the path first, then (only where no candidate works so) turned about the normal
+    // by a quarter, a half and three quarters of a turn (a wrist joint at its limit, e.g. the
+    // Kinova's joint 5).
     let mut best: Option<(f64, Candidate, JointArray)> = None;
     let mut reasons = Vec::new();
-    'lengths: for length in [0.22, 0.15, 0.10] {
-        for d in [0.55, 0.45, 0.65, 0.35] {
-            for h in [0.0, 0.15, -0.15, 0.3] {
-                let c = if task.is_wall() {
-                    // The wall at distance d R in front of the shoulder (+x), the path down it.
-                    Candidate {
-                        start: shoulder + DVec3::new(d * reach, 0.0, h * reach + 0.5 * length),
-                        path_dir: DVec3::NEG_Z,
-                        normal: DVec3::NEG_X,
-                        length_m: length,
-                    }
+    //
+    // The IK follows its seed's branch, and on arms whose limits leave one branch (the Z1's
+    // shoulder [0, 2.97] rad, the Kinova's) seeds drawn anywhere in the limits end on another;
+    // so after the plain pass, the seeds are also poses sampled within the limits whose tool
+    // already points into the surface (within 45 degrees), nearest each candidate first.
+    let sampled = sample_poses(model, tool_body, tool_point, body_from_link_rotation);
+    let passes = [(0.0, false), (0.0, true), (0.5, true), (1.0, true), (-0.5, true)];
+    'yaws: for (turn, (yaw, near_seeds)) in passes.into_iter().enumerate() {
+        let yaw_rad = yaw * std::f64::consts::PI;
+        if turn > 0 {
+            reasons.push(format!(
+                "with seeds sampled near each start, the tool's x turned by {:.0} deg about the normal:",
+                yaw * 180.0
+            ));
+        }
+        'lengths: for length in [0.22, 0.15, 0.10] {
+            for d in [0.55, 0.45, 0.65, 0.35] {
+                // With sampled seeds also higher tables (up to the shoulder's height): an arm on
+                // a tabletop whose shoulder cannot pitch below horizontal (the Z1).
+                let heights: &[f64] = if near_seeds {
+                    &[0.0, 0.15, -0.15, 0.3, 0.45, 0.6]
                 } else {
-                    // The table below the shoulder, the path along +x.
-                    Candidate {
-                        start: shoulder + DVec3::new(d * reach - 0.5 * length, 0.0, -0.3 * reach + h * reach),
-                        path_dir: DVec3::X,
-                        normal: DVec3::Z,
-                        length_m: length,
-                    }
+                    &[0.0, 0.15, -0.15, 0.3]
                 };
-                match check_path(model, tool_body, tool_point, body_from_link_rotation, &c, &seeds) {
-                    Ok((w, q0)) => {
-                        if best.as_ref().is_none_or(|b| w > b.0) {
-                            best = Some((w, c, q0));
+                for &h in heights {
+                    let c = if task.is_wall() {
+                        // The wall at distance d R in front of the shoulder (+x), the path down it.
+                        Candidate {
+                            start: shoulder + DVec3::new(d * reach, 0.0, h * reach + 0.5 * length),
+                            path_dir: DVec3::NEG_Z,
+                            normal: DVec3::NEG_X,
+                            length_m: length,
                         }
+                    } else {
+                        // The table below the shoulder, the path along +x.
+                        Candidate {
+                            start: shoulder + DVec3::new(d * reach - 0.5 * length, 0.0, -0.3 * reach + h * reach),
+                            path_dir: DVec3::X,
+                            normal: DVec3::Z,
+                            length_m: length,
+                        }
+                    };
+                    let candidate_seeds = if near_seeds {
+                        nearest_seeds(&sampled, &c, &seeds)
+                    } else {
+                        seeds.clone()
+                    };
+                    match check_path(
+                        model,
+                        tool_body,
+                        tool_point,
+                        body_from_link_rotation,
+                        &c,
+                        &candidate_seeds,
+                        yaw_rad,
+                    ) {
+                        Ok((w, q0)) => {
+                            if best.as_ref().is_none_or(|b| w > b.0) {
+                                best = Some((w, c, q0));
+                            }
+                        }
+                        Err(e) => reasons.push(format!("d = {d:.2} R, h = {h:+.2} R, path {length} m: {e}")),
                     }
-                    Err(e) => reasons.push(format!("d = {d:.2} R, h = {h:+.2} R, path {length} m: {e}")),
                 }
             }
+            if best.is_some() {
+                break 'lengths;
+            }
         }
-        if best.is_some() {
-            break 'lengths;
+        if best.is_some() || model.dof() < 6 {
+            break 'yaws;
         }
     }
 
