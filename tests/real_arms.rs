@@ -416,14 +416,14 @@ fn metric(scenario: &str, set: &[&str], name: &str) -> f64 {
 /// arm does not meet a claim the test says which (docs/any-arm.md lists them): the SO-101's
 /// crack is refused (with either inner loop the whole loop linearised standing at the crack's
 /// middle at 80 kN/m is unstable: simulated standing there the tool chatters, the true force
-/// 0-56 N), and no flat placement for the Z1 (its tool axis is its link's x, and the
-/// generator points the tool link's z into the table).
+/// 0-56 N). (The Kinova's and the Z1's tables need the placement search's retries: sampled IK
+/// seeds, the tool turned about the normal, higher tables, the Z1's probe along its roll axis.)
 #[test]
 fn generated_scenarios_track_force_on_real_arms() {
     let Some(dir) = robots_dir() else { return };
     let out = scratch_dir("real-arms-generated");
     let crack_claim = ["ur5", "panda", "xarm7", "kinova", "z1"];
-    let flat_claim = ["ur5", "panda", "xarm7", "kinova", "so101"];
+    let flat_claim = ["ur5", "panda", "xarm7", "kinova", "z1", "so101"];
     let mut report = Vec::new();
     for arm in &ARMS {
         let urdf = dir.join(arm.urdf);

@@ -116,8 +116,15 @@ pub(super) fn write_draft(d: &DraftInputs<'_>) -> String {
     let _ = writeln!(t, "tool_link = {tool_name:?}");
     let _ = writeln!(
         t,
-        "tool_offset_m = [{:.3}, {:.3}, {:.3}]   # a 2 cm probe along the tool link's z axis",
-        tool_offset.x, tool_offset.y, tool_offset.z
+        "tool_offset_m = [{:.3}, {:.3}, {:.3}]   # a 2 cm probe along the tool link's {}",
+        tool_offset.x,
+        tool_offset.y,
+        tool_offset.z,
+        if tool_offset.x == 0.0 && tool_offset.y == 0.0 {
+            "z axis"
+        } else {
+            "last joint's axis (its z finds no placement)"
+        }
     );
     let _ = writeln!(t, "tool_radius_m = {radius}\n");
     // Joint friction the controller does not know: a tenth of the paper's PUMA values (5 N m,

@@ -136,30 +136,56 @@ pub fn new_scenario(
     let Some(tool_body) = frame.body else {
         return Err(format!("link '{tool_name}' is fixed to the base").into());
     };
-    // The ball 2 cm beyond the tool frame along its z axis.
-    let tool_offset = DVec3::new(0.0, 0.0, 0.02);
-    let tool_point = frame.body_from_link.transform_point(tool_offset);
-    // Reach and shoulder, as the scenario check measures them.
-    let mut reach = tool_point.length();
-    let mut shoulder = DVec3::ZERO;
-    let mut k = Some(tool_body);
-    while let Some(b) = k {
-        let tj = &model.tree[b];
-        match tj.parent {
-            Some(_) => reach += tj.parent_from_joint.translation.length(),
-            None => shoulder = tj.parent_from_joint.translation,
-        }
-        k = tj.parent;
+    // The ball 2 cm beyond the tool frame along its approach axis: the tool link's z, or, where
+    // no placement is found so, the tool body's own joint axis in the tool link's frame when
+    // that is another axis (a roll joint along the link's x, as the Z1's last joint).
+    let joint_axis_in_link = frame.body_from_link.rotation.transpose() * model.tree[tool_body].axis;
+    let mut approaches = vec![DVec3::Z];
+    if !model.tree[tool_body].prismatic && joint_axis_in_link.z.abs() < 0.9 {
+        approaches.push(joint_axis_in_link.normalize());
     }
-    let (w_min, c, q0) = placement::find_placement(
-        &model,
-        tool_body,
-        tool_point,
-        frame.body_from_link.rotation,
-        options.task,
-        reach,
-        shoulder,
-    )?;
+    let mut placed = Err(String::new());
+    for (k, approach) in approaches.iter().enumerate() {
+        let tool_offset = *approach * 0.02;
+        let tool_point = frame.body_from_link.transform_point(tool_offset);
+        // The IK turns this frame's z into the surface: the link's frame turned so that its z
+        // is the approach axis.
+        let link_rotation =
+            frame.body_from_link.rotation * glam::DMat3::from_quat(glam::DQuat::from_rotation_arc(DVec3::Z, *approach));
+        // Reach and shoulder, as the scenario check measures them.
+        let mut reach = tool_point.length();
+        let mut shoulder = DVec3::ZERO;
+        let mut b = Some(tool_body);
+        while let Some(i) = b {
+            let tj = &model.tree[i];
+            match tj.parent {
+                Some(_) => reach += tj.parent_from_joint.translation.length(),
+                None => shoulder = tj.parent_from_joint.translation,
+            }
+            b = tj.parent;
+        }
+        match placement::find_placement(
+            &model,
+            tool_body,
+            tool_point,
+            link_rotation,
+            options.task,
+            reach,
+            shoulder,
+        ) {
+            Ok(found) => {
+                placed = Ok((found, tool_offset, tool_point));
+                break;
+            }
+            Err(e) if k == 0 => placed = Err(e),
+            Err(e) => {
+                placed = placed.map_err(|first| {
+                    format!("{first}\nand with the probe along the tool joint's axis {approach:.3} in the tool link's frame: {e}")
+                });
+            }
+        }
+    }
+    let ((w_min, c, q0), tool_offset, tool_point) = placed?;
     // Start 2 cm off the surface (plus the ball's radius) along the normal.
     let radius = 0.005;
     let gap = 0.02;
