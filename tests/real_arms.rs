@@ -409,20 +409,19 @@ fn metric(scenario: &str, set: &[&str], name: &str) -> f64 {
     line[name.len()..].split_whitespace().next().unwrap().parse().unwrap()
 }
 
-/// `forcelab scenario new` on arms the project has never seen: every arm gets a crack scenario
-/// that runs (the generator itself simulates it), and the paper's claims are checked on them:
-/// with the integral the RMS force error while moving along the crack is at most a quarter of
-/// the error without it, and on the flat table the force settles within 2 % of f_d. Where an
-/// arm does not meet a claim the test says which (docs/any-arm.md lists them): the SO-101's
-/// crack is refused (with either inner loop the whole loop linearised standing at the crack's
-/// middle at 80 kN/m is unstable: simulated standing there the tool chatters, the true force
-/// 0-56 N). (The Kinova's and the Z1's tables need the placement search's retries: sampled IK
-/// seeds, the tool turned about the normal, higher tables, the Z1's probe along its roll axis.)
+/// `forcelab scenario new` on arms the project has never seen: every arm gets a crack and a
+/// flat scenario that run (the generator itself simulates them), and the paper's claims hold
+/// on each: with the integral the RMS force error while moving along the crack is at most a
+/// quarter of the error without it, and on the flat table the force settles within 2 % of f_d.
+/// Several arms need the generator's fallbacks (docs/any-arm.md): the nominal-model TDE (UR5,
+/// Z1, Panda, xArm7, SO-101), 2 kHz control (the SO-101's crack: at 1 kHz the loop standing at
+/// the crack's middle at 80 kN/m chatters with either inner loop), the placement retries (the
+/// Kinova's and the Z1's tables).
 #[test]
 fn generated_scenarios_track_force_on_real_arms() {
     let Some(dir) = robots_dir() else { return };
     let out = scratch_dir("real-arms-generated");
-    let crack_claim = ["ur5", "panda", "xarm7", "kinova", "z1"];
+    let crack_claim = ["ur5", "panda", "xarm7", "kinova", "z1", "so101"];
     let flat_claim = ["ur5", "panda", "xarm7", "kinova", "z1", "so101"];
     let mut report = Vec::new();
     for arm in &ARMS {
@@ -444,9 +443,6 @@ fn generated_scenarios_track_force_on_real_arms() {
             if !run.success {
                 assert!(!claimed.contains(&arm.name), "{} {task}: {}", arm.name, run.stderr);
                 assert!(run.stderr.contains("cannot generate a scenario"), "{}", run.stderr);
-                if arm.name == "so101" && task == "crack" {
-                    assert!(run.stderr.contains("small-signal analysis"), "{}", run.stderr);
-                }
                 report.push(format!("{} {task}: not generated", arm.name));
                 continue;
             }

@@ -238,27 +238,46 @@ pub fn new_scenario(
         "inner_loop = {{ kind = \"tde\", alpha = {alpha:.5} }}   # alpha |J# u|^2 = m_eff ({m_eff:.3} kg), at most lambda_min(M(q0)) = {lambda_min:.4}"
     );
     let absolute = urdf_path.canonicalize().unwrap_or_else(|_| urdf_path.to_path_buf());
-    let first = draft::finish(&t, &tde_line, gamma_paper, &absolute, options.force_desired_n);
-    let (text, gamma, gamma_note, check, inner_note) = match first {
-        Ok(done) => {
-            let (a, b, c, d) = done;
-            (a, b, c, d, format!("TDE alpha {alpha:.5}"))
+    // Both inner loops at 1 kHz first; where neither is stable, the control rate doubles (to 2
+    // and 4 kHz, the physics at ten times it) with gamma per sample scaled down to keep the
+    // integral's rate per second: a light arm against a stiff wall (the SO-101's 0.39 kg
+    // against the crack's 80 kN/m) needs the faster loop.
+    let mut attempt = Err(GenerateError::from("no control rate tried"));
+    for rate in CONTROL_RATES_HZ {
+        let t_rate = at_control_rate(&t, rate);
+        let gamma_rate = gamma_paper * 1000.0 / rate;
+        let rate_note = if rate == CONTROL_RATES_HZ[0] {
+            String::new()
+        } else {
+            format!(" at {rate:.0} Hz (at 1000 Hz neither inner loop is stable)")
+        };
+        attempt = match draft::finish(&t_rate, &tde_line, gamma_rate, &absolute, options.force_desired_n) {
+            Ok((a, b, c, d)) => Ok((a, b, c, d, format!("TDE alpha {alpha:.5}{rate_note}"))),
+            Err(tde_error) => {
+                let tde_error = draft::named(tde_error, urdf_in_scenario);
+                let why = format!(
+                    "TDE with alpha I ({alpha:.5}) fails on this arm (joint inertias {m_min:.4} to {m_max:.3} kg m^2 at the start: {}); the nominal-model TDE is used{rate_note}",
+                    tde_error.message
+                );
+                let line = format!(
+                    "inner_loop = {{ kind = \"nominal_tde\" }}   # {}",
+                    why.replace('\n', " ")
+                );
+                draft::finish(&t_rate, &line, gamma_rate, &absolute, options.force_desired_n)
+                    .map(|(a, b, c, d)| (a, b, c, d, why))
+                    .map_err(|e| draft::named(e, urdf_in_scenario))
+            }
+        };
+        if let Ok((text, _, gamma_note, _, _)) = &mut attempt {
+            if rate != CONTROL_RATES_HZ[0] {
+                let scaled = format!("[paper] {gamma_paper} per sample at 1000 Hz, scaled to {rate:.0} Hz");
+                *text = text.replace("# [paper]", &format!("# {scaled}"));
+                *gamma_note = gamma_note.replace("[paper]", &scaled);
+            }
+            break;
         }
-        Err(tde_error) => {
-            let tde_error = draft::named(tde_error, urdf_in_scenario);
-            let why = format!(
-                "TDE with alpha I ({alpha:.5}) fails on this arm (joint inertias {m_min:.4} to {m_max:.3} kg m^2 at the start: {}); the nominal-model TDE is used",
-                tde_error.message
-            );
-            let line = format!(
-                "inner_loop = {{ kind = \"nominal_tde\" }}   # {}",
-                why.replace('\n', " ")
-            );
-            let (a, b, c, d) = draft::finish(&t, &line, gamma_paper, &absolute, options.force_desired_n)
-                .map_err(|e| draft::named(e, urdf_in_scenario))?;
-            (a, b, c, d, why)
-        }
-    };
+    }
+    let (text, gamma, gamma_note, check, inner_note) = attempt?;
     let summary = vec![
         format!(
             "tool link {tool_name} (body of joint '{}'), {n} joints",
@@ -283,6 +302,25 @@ pub fn new_scenario(
     ];
     let text = text.replace("URDF_PATH", &format!("{urdf_in_scenario:?}"));
     Ok(Generated { toml: text, summary })
+}
+
+/// The control rates `scenario new` tries, Hz (the first that gives a stable loop is kept).
+const CONTROL_RATES_HZ: [f64; 3] = [1000.0, 2000.0, 4000.0];
+
+/// The draft at another control rate (the physics at ten times it).
+fn at_control_rate(draft: &str, rate_hz: f64) -> String {
+    if rate_hz == 1000.0 {
+        return draft.to_string();
+    }
+    draft
+        .replace(
+            "control_rate_hz = 1000.0",
+            &format!("control_rate_hz = {rate_hz:.1}   # raised from 1000 Hz: see the inner loop's note"),
+        )
+        .replace(
+            "physics_rate_hz = 10000.0",
+            &format!("physics_rate_hz = {:.1}", 10.0 * rate_hz),
+        )
 }
 
 /// Why a scenario could not be generated, with the draft when there was one (the CLI writes
