@@ -11,7 +11,11 @@
 //!   heights scaled by the arm's reach; a placement is accepted when inverse kinematics reaches
 //!   every one of [`PATH_CHECKS`] points along the path within the joint limits (a 5 % margin)
 //!   at a manipulability above [`MIN_MANIPULABILITY_M3`]; the best (largest minimum
-//!   manipulability) wins. The path is shortened (0.22, 0.15, 0.10 m) for a small arm.
+//!   manipulability) wins. The path is shortened (0.22, 0.15, 0.10 m) for a small arm. Where
+//!   nothing is found, retries (each only after the ones before it fail, so an arm placed by
+//!   the first pass keeps its scenario): IK seeds sampled near each start with the tool pointing
+//!   into the surface, the tool turned about the normal, higher tables, and the probe along the
+//!   tool body's own joint axis instead of the tool link's z.
 //! - Gains: the paper's Section 4 impedance (M = I, B = diag(440, 40, 440), K = diag(300, 100,
 //!   300)) scaled by the arm's effective inertia along the force axis at the start pose,
 //!   m_eff: M = m_eff I, B and K times m_eff, so that the closed loop has the paper's
@@ -20,6 +24,9 @@
 //!   TDE bound's half, lambda_min(M(q0)).
 //! - gamma: the paper's 0.3 (crack, flat, curved) or 0.2 (sinusoid), or half the whole-loop
 //!   small-signal bound when that is lower (the bound is computed on the generated scenario).
+//! - Inner loop and rate: alpha I TDE, else the nominal-model TDE, where the whole-loop analysis
+//!   finds the loop unstable standing in contact or the check run (the scenario plus 2 s
+//!   standing) fails; both at 1 kHz, then at 2 and 4 kHz (gamma per sample scaled by 1000 / rate).
 
 use std::path::{Path, PathBuf};
 
