@@ -444,7 +444,11 @@ mod tests {
                 a[i][j]
             );
         }
-        assert!(spectral_radius_at(m, &p, &at, 0.0).unwrap() < 1.0);
+        // At gamma = 0 exactly the integral's sum is a constant state (eigenvalue 1, the
+        // estimate lands within rounding either side of it): the loop is judged at the gamma
+        // the bound's search starts from, as `gamma_edge` does.
+        let rho = spectral_radius_at(m, &p, &at, 1e-6).unwrap();
+        assert!(rho < 1.0, "spectral radius {rho}");
     }
 
     /// The bouncing boundary is the scenario's own: just below it the full run keeps contact,
