@@ -447,6 +447,15 @@ fn generated_scenarios_track_force_on_real_arms() {
                 continue;
             }
             assert!(run.stdout.contains("checked when generated"), "{}", run.stdout);
+            // A raised control rate is said on the law's line only (the other [paper] notes
+            // stay as written).
+            let text = std::fs::read_to_string(&toml).unwrap();
+            let scaled: Vec<&str> = text.lines().filter(|l| l.contains("scaled to")).collect();
+            assert!(
+                scaled.is_empty() || (scaled.len() == 1 && scaled[0].starts_with("law = ")),
+                "{}: {scaled:?}",
+                arm.name
+            );
             if task == "crack" {
                 let with = metric(toml_s, &[], "RMS error moving");
                 let without = metric(toml_s, &["controller.law.gamma=0"], "RMS error moving");

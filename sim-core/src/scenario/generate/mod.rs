@@ -278,7 +278,19 @@ pub fn new_scenario(
         if let Ok((text, _, gamma_note, _, _)) = &mut attempt {
             if rate != CONTROL_RATES_HZ[0] {
                 let scaled = format!("[paper] {gamma_paper} per sample at 1000 Hz, scaled to {rate:.0} Hz");
-                *text = text.replace("# [paper]", &format!("# {scaled}"));
+                // Only the law's line: the file's other `[paper]` comments stay as they are.
+                *text = text
+                    .lines()
+                    .map(|l| {
+                        if l.starts_with("law = ") {
+                            l.replace("# [paper]", &format!("# {scaled}"))
+                        } else {
+                            l.to_string()
+                        }
+                    })
+                    .collect::<Vec<_>>()
+                    .join("\n")
+                    + "\n";
                 *gamma_note = gamma_note.replace("[paper]", &scaled);
             }
             break;
