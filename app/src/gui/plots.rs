@@ -422,7 +422,7 @@ impl PlotsPanel {
             .y_axis_label(signal.y_label())
             .allow_double_click_reset(false)
             // The frame without a fill (drawn below): on a software rasterizer every filled
-            // pixel costs, and the light theme's plot fill is one grey step from the panel's.
+            // pixel costs, and the plot's own fill is only a shade off the panel's.
             .show_background(false)
             .show(ui, |p| {
                 for s in runs {
