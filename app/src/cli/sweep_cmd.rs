@@ -205,7 +205,10 @@ fn run_point(plan: &Plan, axes: &[Axis], index: usize) -> Row {
         row.message = e.to_string();
     }
     let m = sim.metrics();
-    if row.status == "stable" && m.contact_losses > 0 {
+    // The tool leaving the wall counts whether or not the controller's detector (on the
+    // filtered force) noticed: at the map's edge 11 runs bounced with overshoots over 100 %
+    // and no detector loss (docs/integral-gain.md).
+    if row.status == "stable" && (m.contact_losses > 0 || m.separations > 0) {
         row.status = "bouncing";
     }
     row.metrics = [
