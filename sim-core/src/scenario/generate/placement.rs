@@ -270,7 +270,8 @@ pub(super) fn find_placement(
     // shoulder [0, 2.97] rad, the Kinova's) seeds drawn anywhere in the limits end on another;
     // so after the plain pass, the seeds are also poses sampled within the limits whose tool
     // already points into the surface (within 45 degrees), nearest each candidate first.
-    let sampled = sample_poses(model, tool_body, tool_point, body_from_link_rotation);
+    // Drawn only when a retry needs them (an arm placed by the first pass never does).
+    let sampled = std::cell::OnceCell::new();
     let passes = [(0.0, false), (0.0, true), (0.5, true), (1.0, true), (-0.5, true)];
     'yaws: for (turn, (yaw, near_seeds)) in passes.into_iter().enumerate() {
         let yaw_rad = yaw * std::f64::consts::PI;
@@ -308,7 +309,9 @@ pub(super) fn find_placement(
                         }
                     };
                     let candidate_seeds = if near_seeds {
-                        nearest_seeds(&sampled, &c, &seeds)
+                        let sampled =
+                            sampled.get_or_init(|| sample_poses(model, tool_body, tool_point, body_from_link_rotation));
+                        nearest_seeds(sampled, &c, &seeds)
                     } else {
                         seeds.clone()
                     };
