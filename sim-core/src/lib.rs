@@ -36,6 +36,7 @@ pub mod sim;
 pub mod spatial;
 pub mod stability;
 pub mod trace;
+pub mod trig;
 pub mod tuning;
 pub mod urdf;
 pub mod workpieces;

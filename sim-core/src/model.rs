@@ -156,6 +156,9 @@ pub struct Model {
     /// The moving joint in front of each body, in body (depth-first) order.
     pub tree: Vec<TreeJoint>,
     /// Each body's inertia in its own frame (merged fixed/locked links and payloads included).
+    /// The constructors and [`Model::with_payload`] derive the axis-aligned chain's CRBA data
+    /// from it (as `TreeJoint`'s rotation terms from its placement): change a body through
+    /// them, not by editing this field of a built model.
     pub bodies: Vec<RigidInertia>,
     /// Name of each body's URDF link.
     pub body_names: Vec<String>,
@@ -174,6 +177,9 @@ pub struct Model {
     /// Whether every body is a serial chain's next link driven 1:1 by its own coordinate
     /// (`tree[b].parent == b - 1`, `coord == b`): the algorithms take their chain fast path.
     pub(crate) serial: bool,
+    /// The z-frame structure of a serial chain of revolute joints on coordinate axes, for the
+    /// fast CRBA (`None`: every other model, which takes the general pass).
+    pub(crate) z_chain: Option<crate::dynamics::ZChain>,
 }
 
 impl Model {
@@ -194,6 +200,13 @@ impl Model {
         self.serial
     }
 
+    /// Whether the mass matrix takes the axis-aligned chain pass (`dynamics/crba_z.rs`): a
+    /// serial chain of revolute joints, each axis and fixed joint rotation mapping coordinate
+    /// axes onto coordinate axes (to 1e-12). Every other model takes the general CRBA.
+    pub fn has_axis_aligned_chain(&self) -> bool {
+        self.z_chain.is_some()
+    }
+
     /// Builds the model: walks the tree from the root, merges fixed and locked joints into the
     /// moving body above them, and numbers the bodies depth-first in document order.
     pub fn from_description(desc: &RobotDescription, options: &ModelOptions) -> Result<Self, ModelError> {
@@ -212,6 +225,7 @@ impl Model {
             rotor_inertia_data: [0.0; MAX_DOF],
             locked_joints: locks.iter().map(|(n, v)| (n.to_string(), *v)).collect(),
             serial: true,
+            z_chain: None,
         };
         // The description joint of each body, to assign coordinates after the walk.
         let mut body_desc_joint: Vec<usize> = Vec::new();
@@ -324,6 +338,7 @@ impl Model {
         };
         let mut out = self.clone();
         out.bodies[body] = out.bodies[body].combined(&payload.transformed(&link.body_from_link));
+        out.z_chain = crate::dynamics::ZChain::of(&out);
         Ok(out)
     }
 
@@ -337,7 +352,7 @@ impl Model {
                 j.parent_from_joint.translation + j.axis_in_parent * q_b,
             );
         }
-        let (s, c) = q_b.sin_cos();
+        let (s, c) = crate::trig::sin_cos(q_b);
         Iso::new(
             j.parent_from_joint.rotation + j.rot_sin * s + j.rot_versine * (1.0 - c),
             j.parent_from_joint.translation,
@@ -487,6 +502,7 @@ fn assign_coordinates(
         .iter()
         .enumerate()
         .all(|(b, t)| t.coord == b && t.multiplier == 1.0 && t.offset == 0.0 && t.parent == b.checked_sub(1));
+    model.z_chain = crate::dynamics::ZChain::of(model);
     Ok(())
 }
 

@@ -60,6 +60,12 @@ pub(super) fn bench(model: &Model, iters: usize, out: &mut impl Write) -> anyhow
     writeln!(out, "crba_ns {crba_ns:.1}")?;
     writeln!(out, "forward_dynamics_ns {fd_ns:.1}")?;
     writeln!(out, "gravity_ns {gravity_ns:.1}")?;
+    let crba_pass = if model.has_axis_aligned_chain() {
+        "the axis-aligned chain pass (joint axes and fixed rotations on coordinate axes)"
+    } else {
+        "the general pass"
+    };
+    writeln!(out, "# CRBA: {crba_pass}")?;
     // Printed so the optimiser cannot drop the work; NaN would mean a failed solve.
     writeln!(
         out,

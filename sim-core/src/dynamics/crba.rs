@@ -4,6 +4,7 @@
 use glam::{DMat3, DVec3};
 
 use crate::dynamics::Workspace;
+use crate::dynamics::crba_z::{JointTrig, crba_z_pass};
 use crate::dynamics::fk::update_transforms;
 use crate::linalg::JointMatrix;
 use crate::model::Model;
@@ -11,8 +12,23 @@ use crate::spatial::{Iso, RigidInertia};
 
 /// Fills `ws.mass_matrix` with M(q) and returns it.
 pub fn crba<'w>(model: &Model, ws: &'w mut Workspace, q: &[f64]) -> &'w JointMatrix {
+    if let Some(chain) = &model.z_chain {
+        // The z-frame pass needs each joint's sine and cosine, not the transforms.
+        for (trig, q_i) in ws.joint_trig.iter_mut().zip(&q[..model.dof()]) {
+            let (s, c) = crate::trig::sin_cos(*q_i);
+            *trig = JointTrig::new(s, c);
+        }
+        crba_z_pass(model, chain, ws);
+        return &ws.mass_matrix;
+    }
+    crba_general(model, ws, q)
+}
+
+/// The general CRBA on any model (transforms, full rotations): what [`crba`] runs on a model
+/// that is not a z-axis chain, and the reference the z-frame pass is tested against.
+pub(crate) fn crba_general<'w>(model: &Model, ws: &'w mut Workspace, q: &[f64]) -> &'w JointMatrix {
     update_transforms(model, ws, q, false);
-    crba_pass(model, ws);
+    crba_general_pass(model, ws);
     &ws.mass_matrix
 }
 
@@ -73,12 +89,23 @@ impl Composite {
     }
 }
 
-/// CRBA on the transforms in `ws`. Composite inertias accumulate from the leaves to the root
+/// CRBA on the transforms in `ws` (and, for a z-axis chain, the joint rotations
+/// `ws.joint_trig` that the same kinematics pass left).
+///
+/// The general pass: Composite inertias accumulate from the leaves to the root
 /// over the parent array; column `b` is `F = Ic_b S_b` carried up the chain of `b`'s ancestors,
 /// each ancestor `a` giving `M[coord_b][coord_a] = S_a^T F` times both coupling multipliers
 /// (`M = G^T M_body G`). A serial chain without couplings writes every entry once; a tree or a
 /// coupled model clears the matrix and accumulates.
 pub(crate) fn crba_pass(model: &Model, ws: &mut Workspace) {
+    match &model.z_chain {
+        Some(chain) => crba_z_pass(model, chain, ws),
+        None => crba_general_pass(model, ws),
+    }
+}
+
+/// [`crba_pass`] without the z-frame specialisation.
+fn crba_general_pass(model: &Model, ws: &mut Workspace) {
     if model.serial {
         // The common chain lengths get a copy with n a constant (same arithmetic).
         match model.dof() {

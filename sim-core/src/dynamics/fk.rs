@@ -1,6 +1,7 @@
 //! Forward kinematics: `world_from_body` for every body, and the pose of any URDF link.
 
 use crate::dynamics::Workspace;
+use crate::dynamics::crba_z::{JointTrig, revolute_parent_from_body};
 use crate::model::Model;
 use crate::spatial::Iso;
 
@@ -41,9 +42,16 @@ pub(crate) fn update_transforms(model: &Model, ws: &mut Workspace, q: &[f64], wo
 fn transforms_chain(model: &Model, ws: &mut Workspace, n: usize, q: &[f64], world: bool) {
     let parent_from = &mut ws.parent_from_body[..n];
     let world_from = &mut ws.world_from_body[..n];
+    let trig = &mut ws.joint_trig[..n];
     let mut world_from_parent = Iso::IDENTITY;
     for i in 0..n {
-        let parent_from_body = model.parent_from_body(i, q[i]);
+        let parent_from_body = if model.tree[i].prismatic {
+            model.parent_from_body(i, q[i])
+        } else {
+            let (s, c) = crate::trig::sin_cos(q[i]);
+            trig[i] = JointTrig::new(s, c);
+            revolute_parent_from_body(model, i, s, c)
+        };
         parent_from[i] = parent_from_body;
         if world {
             world_from_parent = world_from_parent.mul(&parent_from_body);

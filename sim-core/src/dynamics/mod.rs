@@ -6,6 +6,7 @@
 //! torques in N m; gravity is `model.gravity_world`; external forces act ON the robot.
 
 mod crba;
+mod crba_z;
 mod fk;
 mod forward_dynamics;
 mod gravity;
@@ -20,6 +21,8 @@ pub use gravity::gravity_torque;
 pub use jacobian::{FrameJacobian, frame_jacobian, frame_jdot_qdot, point_velocity};
 pub use rnea::rnea;
 pub use workspace::{ExternalForce, Workspace};
+
+pub(crate) use crba_z::ZChain;
 
 #[cfg(test)]
 pub(crate) mod test_support;

@@ -35,6 +35,9 @@ pub struct Workspace {
     pub(crate) force: Vec<DVec3>,
     pub(crate) moment: Vec<DVec3>,
     pub(crate) composite: Vec<crate::dynamics::crba::Composite>,
+    /// Each chain joint's sine and cosine from the last kinematics pass (z-axis chains' CRBA).
+    pub(crate) joint_trig: Vec<crate::dynamics::crba_z::JointTrig>,
+    pub(crate) z_columns: Vec<crate::dynamics::crba_z::Column>,
     /// Subtree mass per body (gravity torque).
     pub(crate) subtree_mass: Vec<f64>,
     /// Joint torques of the last [`crate::dynamics::rnea`] or gravity call.
@@ -61,6 +64,8 @@ impl Workspace {
             force: vec![DVec3::ZERO; nb],
             moment: vec![DVec3::ZERO; nb],
             composite: vec![crate::dynamics::crba::Composite::ZERO; nb],
+            joint_trig: vec![crate::dynamics::crba_z::JointTrig::default(); nb],
+            z_columns: vec![crate::dynamics::crba_z::Column::default(); nb],
             subtree_mass: vec![0.0; nb],
             tau: [0.0; MAX_DOF],
             qdd: [0.0; MAX_DOF],

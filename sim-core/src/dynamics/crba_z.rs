@@ -1,0 +1,601 @@
+//! CRBA for the common arm: a serial chain of revolute joints whose fixed joint rotations map
+//! the coordinate axes onto coordinate axes (every DH-derived URDF, the PUMA's, and most arms'
+//! `rpy` in multiples of 90 degrees), with the joint axes along coordinate axes.
+//!
+//! Each body is re-expressed, once at model build, in a frame whose z axis is its joint axis
+//! (`Q_i`, a signed permutation), so that `parent_from_body = (P_i, t_i) Rz(q_i)` with `P_i` a
+//! signed permutation. Then a composite inertia moves to its parent by a rotation about z on the
+//! six entries of the symmetric inertia (8 products), an exchange of entries with sign changes
+//! (no arithmetic) and the parallel-axis shift; a column `F = Ic z` needs no products at all,
+//! and it moves up by a z rotation, an exchange and one cross product. Same algorithm (Walker
+//! and Orin's), about a third of the general pass's arithmetic: the general CRBA in `crba.rs`
+//! is the reference it is tested against, and the fallback for every other model.
+
+use glam::DVec3;
+
+use crate::dynamics::Workspace;
+use crate::model::Model;
+use crate::spatial::Iso;
+
+/// A rotation that maps the coordinate axes onto coordinate axes: row k of its matrix holds
+/// its one nonzero entry, `sign[k]`, in column `axis[k]`, so `(R v)[k] = sign[k] v[axis[k]]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct SignedPerm {
+    axis: [usize; 3],
+    sign: [f64; 3],
+}
+
+/// The 24 such rotations (determinant +1); index 0 is the identity.
+const PERMS: [SignedPerm; 24] = build_perms();
+
+const fn build_perms() -> [SignedPerm; 24] {
+    let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+    let parity = [1.0, -1.0, -1.0, 1.0, 1.0, -1.0];
+    let mut out = [SignedPerm {
+        axis: [0, 1, 2],
+        sign: [1.0; 3],
+    }; 24];
+    let (mut k, mut p) = (0, 0);
+    while p < 6 {
+        let mut bits = 0;
+        while bits < 8 {
+            let sign = [
+                if bits & 1 != 0 { -1.0 } else { 1.0 },
+                if bits & 2 != 0 { -1.0 } else { 1.0 },
+                if bits & 4 != 0 { -1.0 } else { 1.0 },
+            ];
+            if parity[p] * sign[0] * sign[1] * sign[2] > 0.0 {
+                out[k] = SignedPerm { axis: orders[p], sign };
+                k += 1;
+            }
+            bits += 1;
+        }
+        p += 1;
+    }
+    out
+}
+
+impl SignedPerm {
+    fn matrix(&self) -> glam::DMat3 {
+        let mut cols = [DVec3::ZERO; 3];
+        for k in 0..3 {
+            cols[self.axis[k]][k] = self.sign[k];
+        }
+        glam::DMat3::from_cols(cols[0], cols[1], cols[2])
+    }
+
+    /// The index in [`PERMS`] of the signed permutation within `tol` of `r`, if any.
+    fn index_near(r: &glam::DMat3, tol: f64) -> Option<u8> {
+        PERMS
+            .iter()
+            .position(|p| max_abs(&(p.matrix() - *r)) <= tol)
+            .map(|i| i as u8)
+    }
+}
+
+fn max_abs(m: &glam::DMat3) -> f64 {
+    m.to_cols_array().iter().fold(0.0, |a, e| a.max(e.abs()))
+}
+
+/// One body of a [`ZChain`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct ZJoint {
+    /// `P_i`: the parent z-frame from this joint's frame before its rotation (index into PERMS;
+    /// unused for the first body, whose parent is the base).
+    parent_perm: u8,
+    /// `t_i`: this body's origin in its parent's z-frame, m.
+    origin_in_parent: [f64; 3],
+    /// The body's own inertia in its z-frame (from `Model::bodies` when the chain was derived).
+    own: ZBody,
+}
+
+/// The structure [`crba_z_pass`] needs, derived once from the model's joint placements.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct ZChain {
+    joints: Vec<ZJoint>,
+}
+
+/// How far (in matrix entries) a placement may be from a signed permutation and still be one:
+/// an `rpy` of 1.5707963267948966 leaves cosines of 6e-17; a hand-rounded 1.5708 (4e-6) is not
+/// one, and that model takes the general pass.
+const SNAP_TOL: f64 = 1e-12;
+
+impl ZChain {
+    /// The chain's structure, or `None` when the model is not such a chain (a tree, a coupled
+    /// or prismatic joint, an oblique axis or placement): those take the general CRBA.
+    pub(crate) fn of(model: &Model) -> Option<Self> {
+        if !model.serial || model.tree.is_empty() {
+            return None;
+        }
+        let mut joints = Vec::with_capacity(model.tree.len());
+        // Q of the previous body (the base: identity).
+        let mut q_parent = glam::DMat3::IDENTITY;
+        for t in &model.tree {
+            if t.prismatic {
+                return None;
+            }
+            // Q with Q z = axis: the axis must be a coordinate axis.
+            let q_body = PERMS
+                .iter()
+                .map(SignedPerm::matrix)
+                .find(|m| (m.z_axis - t.axis).abs().max_element() <= SNAP_TOL)?;
+            let p = q_parent.transpose() * t.parent_from_joint.rotation * q_body;
+            let parent_perm = SignedPerm::index_near(&p, SNAP_TOL)?;
+            let body_to_z = SignedPerm::index_near(&q_body.transpose(), SNAP_TOL)?;
+            joints.push(ZJoint {
+                parent_perm,
+                origin_in_parent: (q_parent.transpose() * t.parent_from_joint.translation).to_array(),
+                own: z_frame_inertia(model, joints.len(), body_to_z),
+            });
+            q_parent = q_body;
+        }
+        Some(Self { joints })
+    }
+}
+
+/// A rigid body or composite in a z-frame: mass, first moment `h = m c`, and the symmetric
+/// rotational inertia about the frame origin as [xx, yy, zz, xy, xz, yz].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct ZBody {
+    mass_kg: f64,
+    h: [f64; 3],
+    i: [f64; 6],
+}
+
+/// Index into ZBody::i of entry (a, b).
+const fn sym(a: usize, b: usize) -> usize {
+    const IDX: [[usize; 3]; 3] = [[0, 3, 4], [3, 1, 5], [4, 5, 2]];
+    IDX[a][b]
+}
+
+#[inline(always)]
+fn perm_vec<const P: usize>(v: [f64; 3]) -> [f64; 3] {
+    let p = PERMS[P];
+    [
+        p.sign[0] * v[p.axis[0]],
+        p.sign[1] * v[p.axis[1]],
+        p.sign[2] * v[p.axis[2]],
+    ]
+}
+
+/// Entry (k, l) of `R I R^T` for the signed permutation P.
+#[inline(always)]
+fn perm_entry<const P: usize>(i: &[f64; 6], k: usize, l: usize) -> f64 {
+    let p = PERMS[P];
+    p.sign[k] * p.sign[l] * i[sym(p.axis[k], p.axis[l])]
+}
+
+#[inline(always)]
+fn perm_body<const P: usize>(b: ZBody) -> ZBody {
+    let i = &b.i;
+    ZBody {
+        mass_kg: b.mass_kg,
+        h: perm_vec::<P>(b.h),
+        i: [
+            perm_entry::<P>(i, 0, 0),
+            perm_entry::<P>(i, 1, 1),
+            perm_entry::<P>(i, 2, 2),
+            perm_entry::<P>(i, 0, 1),
+            perm_entry::<P>(i, 0, 2),
+            perm_entry::<P>(i, 1, 2),
+        ],
+    }
+}
+
+/// `f::<P>(arg)` for the signed permutation with run-time index `id`: each arm is a fixed
+/// exchange of registers, so the 24 copies cost no arithmetic.
+macro_rules! with_perm {
+    ($id:expr, $f:ident, $arg:expr) => {
+        match $id {
+            0 => $f::<0>($arg),
+            1 => $f::<1>($arg),
+            2 => $f::<2>($arg),
+            3 => $f::<3>($arg),
+            4 => $f::<4>($arg),
+            5 => $f::<5>($arg),
+            6 => $f::<6>($arg),
+            7 => $f::<7>($arg),
+            8 => $f::<8>($arg),
+            9 => $f::<9>($arg),
+            10 => $f::<10>($arg),
+            11 => $f::<11>($arg),
+            12 => $f::<12>($arg),
+            13 => $f::<13>($arg),
+            14 => $f::<14>($arg),
+            15 => $f::<15>($arg),
+            16 => $f::<16>($arg),
+            17 => $f::<17>($arg),
+            18 => $f::<18>($arg),
+            19 => $f::<19>($arg),
+            20 => $f::<20>($arg),
+            21 => $f::<21>($arg),
+            22 => $f::<22>($arg),
+            23 => $f::<23>($arg),
+            // ZChain::of stores only indices of PERMS (24 entries).
+            _ => unreachable!("signed permutation index out of range"),
+        }
+    };
+}
+
+/// A joint's rotation: (sin q, cos q, sin 2q, cos 2q).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct JointTrig {
+    s: f64,
+    c: f64,
+    s2: f64,
+    c2: f64,
+}
+
+impl JointTrig {
+    #[inline(always)]
+    pub(crate) fn new(sin: f64, cos: f64) -> Self {
+        Self {
+            s: sin,
+            c: cos,
+            s2: 2.0 * sin * cos,
+            c2: cos * cos - sin * sin,
+        }
+    }
+
+    #[inline(always)]
+    fn rotate(&self, v: [f64; 3]) -> [f64; 3] {
+        [self.c * v[0] - self.s * v[1], self.s * v[0] + self.c * v[1], v[2]]
+    }
+
+    /// `Rz b Rz^T`: the xx/yy/xy block turns by 2q about its mean, (xz, yz) by q.
+    #[inline(always)]
+    fn rotate_body(&self, b: &ZBody) -> ZBody {
+        let [xx, yy, zz, xy, xz, yz] = b.i;
+        let mean = 0.5 * (xx + yy);
+        let half_diff = 0.5 * (xx - yy);
+        let d = self.c2 * half_diff - self.s2 * xy;
+        let xy_r = self.s2 * half_diff + self.c2 * xy;
+        ZBody {
+            mass_kg: b.mass_kg,
+            h: self.rotate(b.h),
+            i: [
+                mean + d,
+                mean - d,
+                zz,
+                xy_r,
+                self.c * xz - self.s * yz,
+                self.s * xz + self.c * yz,
+            ],
+        }
+    }
+}
+
+/// Body `b`'s inertia in its z-frame (`body_to_z` = Q^T), from `model.bodies`.
+fn z_frame_inertia(model: &Model, b: usize, body_to_z: u8) -> ZBody {
+    let r = &model.bodies[b];
+    let i = r.inertia_about_origin();
+    let h = r.com * r.mass_kg;
+    let own = ZBody {
+        mass_kg: r.mass_kg,
+        h: h.to_array(),
+        i: [i.x_axis.x, i.y_axis.y, i.z_axis.z, i.y_axis.x, i.z_axis.x, i.z_axis.y],
+    };
+    with_perm!(body_to_z, perm_body, own)
+}
+
+/// The parallel-axis shift of a body whose origin lies at `p` in the new frame (axes already
+/// turned): `I' = I + (2 h.p + m |p|^2) 1 - (h p^T + p h^T + m p p^T)`, `h' = h + m p`.
+#[inline(always)]
+fn shifted(b: &ZBody, p: [f64; 3]) -> ZBody {
+    let m = b.mass_kg;
+    let h = b.h;
+    let mp = [m * p[0], m * p[1], m * p[2]];
+    // h + m p / 2 pairs both cross terms: h p^T + p h^T + m p p^T = g p^T + p g^T, g = h + m p / 2.
+    let g = [h[0] + 0.5 * mp[0], h[1] + 0.5 * mp[1], h[2] + 0.5 * mp[2]];
+    let diag = 2.0 * (g[0] * p[0] + g[1] * p[1] + g[2] * p[2]);
+    let i = b.i;
+    ZBody {
+        mass_kg: m,
+        h: [h[0] + mp[0], h[1] + mp[1], h[2] + mp[2]],
+        i: [
+            i[0] + diag - 2.0 * g[0] * p[0],
+            i[1] + diag - 2.0 * g[1] * p[1],
+            i[2] + diag - 2.0 * g[2] * p[2],
+            i[3] - (g[0] * p[1] + p[0] * g[1]),
+            i[4] - (g[0] * p[2] + p[0] * g[2]),
+            i[5] - (g[1] * p[2] + p[1] * g[2]),
+        ],
+    }
+}
+
+#[inline(always)]
+fn plus(a: &ZBody, b: &ZBody) -> ZBody {
+    let mut i = a.i;
+    for k in 0..6 {
+        i[k] += b.i[k];
+    }
+    ZBody {
+        mass_kg: a.mass_kg + b.mass_kg,
+        h: [a.h[0] + b.h[0], a.h[1] + b.h[1], a.h[2] + b.h[2]],
+        i,
+    }
+}
+
+/// Fills `ws.mass_matrix` from the joint rotations in `ws.joint_trig` (set by the kinematics
+/// pass, or by [`crate::dynamics::crba`]).
+///
+/// One sweep from the leaf to the root: at level k the composite of body k and the columns
+/// `F_i = Ic_i z` of bodies i >= k (all in z-frame k) move to frame k - 1 together, so each
+/// joint's rotation and exchange is dispatched once, and `M[i][k-1]` is each column's z moment
+/// there.
+pub(crate) fn crba_z_pass(model: &Model, chain: &ZChain, ws: &mut Workspace) {
+    let n = chain.joints.len();
+    let m = &mut ws.mass_matrix;
+    m.set_dim(n);
+    let joints = &chain.joints[..n];
+    let trig = &ws.joint_trig[..n];
+    let columns = &mut ws.z_columns[..n];
+    let mut c = joints[n - 1].own;
+    for k in (0..n).rev() {
+        // c is body k's composite in its z-frame: column k starts here, F = (z x h, I z).
+        columns[k] = Column {
+            force: [-c.h[1], c.h[0], 0.0],
+            moment: [c.i[sym(0, 2)], c.i[sym(1, 2)], c.i[2]],
+        };
+        m.set_known_dim(n, k, k, c.i[2] + model.armature[k]);
+        if k == 0 {
+            break;
+        }
+        if k == 1 {
+            // Into the first body's frame: only the columns' z moments are left to read, and
+            // the composite's zz for M[0][0].
+            let (t, j) = (trig[1], &joints[1]);
+            for (i, col) in columns[1..n].iter().enumerate() {
+                let v = with_perm!(j.parent_perm, z_moment_in_parent, (t, j.origin_in_parent, *col));
+                m.set_known_dim(n, 1 + i, 0, v);
+                m.set_known_dim(n, 0, 1 + i, v);
+            }
+            let level = Level {
+                trig: t,
+                origin: j.origin_in_parent,
+                composite: c,
+                columns: &mut [],
+            };
+            let (moved, _) = with_perm!(j.parent_perm, up_one_level, level);
+            m.set_known_dim(n, 0, 0, joints[0].own.i[2] + moved.i[2] + model.armature[0]);
+            break;
+        }
+        let level = Level {
+            trig: trig[k],
+            origin: joints[k].origin_in_parent,
+            composite: c,
+            columns: &mut columns[k..n],
+        };
+        let (moved, _) = with_perm!(joints[k].parent_perm, up_one_level, level);
+        for (i, col) in columns[k..n].iter().enumerate() {
+            m.set_known_dim(n, k + i, k - 1, col.moment[2]);
+            m.set_known_dim(n, k - 1, k + i, col.moment[2]);
+        }
+        c = plus(&joints[k - 1].own, &moved);
+    }
+}
+
+/// A column of the mass matrix as a spatial force (force, moment) in some z-frame.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Column {
+    force: [f64; 3],
+    moment: [f64; 3],
+}
+
+/// What moves from z-frame k to k - 1 at one level of the sweep.
+struct Level<'a> {
+    trig: JointTrig,
+    origin: [f64; 3],
+    composite: ZBody,
+    columns: &'a mut [Column],
+}
+
+/// The z moment of a column moved to the parent frame (the last level's only output).
+#[inline(always)]
+fn z_moment_in_parent<const P: usize>((t, p, col): (JointTrig, [f64; 3], Column)) -> f64 {
+    let f = perm_vec::<P>(t.rotate(col.force));
+    let mo = perm_vec::<P>(t.rotate(col.moment));
+    mo[2] + p[0] * f[1] - p[1] * f[0]
+}
+
+/// One level for the joint whose fixed rotation is the signed permutation P: returns the
+/// composite in the parent frame (its own body not yet added) and moves the columns in place.
+#[inline(always)]
+fn up_one_level<const P: usize>(level: Level<'_>) -> (ZBody, ()) {
+    let (t, p) = (level.trig, level.origin);
+    for col in level.columns.iter_mut() {
+        let f = perm_vec::<P>(t.rotate(col.force));
+        let mo = perm_vec::<P>(t.rotate(col.moment));
+        col.force = f;
+        col.moment = [
+            mo[0] + p[1] * f[2] - p[2] * f[1],
+            mo[1] + p[2] * f[0] - p[0] * f[2],
+            mo[2] + p[0] * f[1] - p[1] * f[0],
+        ];
+    }
+    (shifted(&perm_body::<P>(t.rotate_body(&level.composite)), p), ())
+}
+
+/// `parent_from_body` of chain body `b` from its joint's sine and cosine (the general
+/// rotation, as `Model::parent_from_body` builds it).
+#[inline(always)]
+pub(crate) fn revolute_parent_from_body(model: &Model, b: usize, sin: f64, cos: f64) -> Iso {
+    let j = &model.tree[b];
+    Iso::new(
+        j.parent_from_joint.rotation + j.rot_sin * sin + j.rot_versine * (1.0 - cos),
+        j.parent_from_joint.translation,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::crba::crba_general;
+    use crate::dynamics::test_support::{puma, random_states};
+    use crate::model::{ModelOptions, TreeJoint};
+    use crate::rng::SplitMix64;
+    use crate::spatial::RigidInertia;
+
+    #[test]
+    fn the_table_holds_the_24_rotations_once_each() {
+        for (k, p) in PERMS.iter().enumerate() {
+            let m = p.matrix();
+            assert!((m.determinant() - 1.0).abs() < 1e-15, "{k}");
+            assert!(max_abs(&(m * m.transpose() - glam::DMat3::IDENTITY)) < 1e-15);
+            for (l, o) in PERMS.iter().enumerate().skip(k + 1) {
+                assert!(p != o, "{k} and {l} repeat");
+            }
+        }
+        assert_eq!(PERMS[0].matrix(), glam::DMat3::IDENTITY);
+    }
+
+    /// The z-frame pass against the general pass (transforms, full rotations) on the PUMA: 6
+    /// joints and 3 (wrist locked), rotor inertia on and off.
+    #[test]
+    fn the_puma_takes_the_z_chain_and_agrees_with_the_general_crba() {
+        for rotor in [false, true] {
+            let full = puma(rotor);
+            assert!(full.z_chain.is_some(), "the PUMA's URDF is a z-axis chain");
+            let desc = crate::urdf::load_urdf_file(&crate::puma560::urdf_path()).unwrap();
+            let three = Model::from_description(
+                &desc,
+                &ModelOptions {
+                    rotor_inertia: rotor,
+                    locked_joints: (4..=6).map(|j| (format!("joint{j}"), 0.3 * j as f64)).collect(),
+                    ..ModelOptions::default()
+                },
+            )
+            .unwrap();
+            assert!(three.z_chain.is_some());
+            for model in [full, three] {
+                let n = model.dof();
+                let mut ws = Workspace::new(&model);
+                let mut wg = Workspace::new(&model);
+                for s in random_states(&model, 200, 31) {
+                    let fast = crate::dynamics::crba(&model, &mut ws, &s.q[..n]).clone();
+                    let general = crba_general(&model, &mut wg, &s.q[..n]).clone();
+                    assert_same(&fast, &general, n);
+                }
+            }
+        }
+    }
+
+    /// A payload changes a body: `with_payload` derives the chain's inertias again.
+    #[test]
+    fn a_payload_reaches_the_z_chain_pass() {
+        let model = puma(true);
+        let tool = RigidInertia {
+            mass_kg: 1.0,
+            com: DVec3::new(0.01, -0.02, 0.05),
+            inertia_about_com: glam::DMat3::from_diagonal(DVec3::new(2e-3, 3e-3, 1e-3)),
+        };
+        let loaded = model.with_payload("tool_flange", &tool).unwrap();
+        assert!(loaded.z_chain.is_some() && loaded.z_chain != model.z_chain);
+        let (mut ws, mut wg) = (Workspace::new(&loaded), Workspace::new(&loaded));
+        for s in random_states(&loaded, 50, 3) {
+            let fast = crate::dynamics::crba(&loaded, &mut ws, &s.q).clone();
+            let general = crba_general(&loaded, &mut wg, &s.q).clone();
+            assert_same(&fast, &general, 6);
+            let unloaded = crate::dynamics::crba(&model, &mut ws, &s.q).clone();
+            assert!((fast.get(0, 0) - unloaded.get(0, 0)).abs() > 1e-3);
+        }
+    }
+
+    fn assert_same(a: &crate::linalg::JointMatrix, b: &crate::linalg::JointMatrix, n: usize) {
+        let scale = (0..n).map(|i| b.get(i, i).abs()).fold(0.0, f64::max);
+        for r in 0..n {
+            for c in 0..n {
+                assert!(
+                    (a.get(r, c) - b.get(r, c)).abs() <= 1e-13 * scale,
+                    "M[{r}][{c}]: z chain {} general {}",
+                    a.get(r, c),
+                    b.get(r, c)
+                );
+            }
+        }
+    }
+
+    /// Random chains: every axis a coordinate axis (either sign), every placement one of the 24
+    /// rotations (with rounding noise as an `rpy` leaves), random offsets and inertias.
+    fn random_chain(rng: &mut SplitMix64, n: usize, oblique: bool) -> Model {
+        let mut model = puma(false);
+        let mut tree = Vec::new();
+        let mut bodies = Vec::new();
+        let mut u = || 2.0 * rng.next_f64() - 1.0;
+        for b in 0..n {
+            let axis_k = ((u() + 1.0) * 1.5) as usize % 3;
+            let mut axis = DVec3::ZERO;
+            axis[axis_k] = if u() < 0.0 { -1.0 } else { 1.0 };
+            let perm = ((u() + 1.0) * 12.0) as usize % 24;
+            let noise = glam::DMat3::from_cols_array(&[6e-17, 0.0, -3e-17, 0.0, 0.0, 6e-17, 0.0, 1e-17, 0.0]);
+            let mut rotation = PERMS[perm].matrix() + noise;
+            if oblique && b == n / 2 {
+                rotation = glam::DMat3::from_rotation_x(0.3) * rotation;
+            }
+            let origin = DVec3::new(u(), u(), u()) * 0.4;
+            tree.push(TreeJoint::new(
+                format!("j{b}"),
+                b.checked_sub(1),
+                Iso::new(rotation, origin),
+                axis,
+                false,
+                b,
+            ));
+            let a = glam::DMat3::from_cols(
+                DVec3::new(u(), u(), u()),
+                DVec3::new(u(), u(), u()),
+                DVec3::new(u(), u(), u()),
+            );
+            bodies.push(RigidInertia {
+                mass_kg: 1.0 + 4.0 * (u() + 1.0),
+                com: DVec3::new(u(), u(), u()) * 0.2,
+                inertia_about_com: a * a.transpose() * 0.1 + glam::DMat3::IDENTITY * 0.01,
+            });
+        }
+        model.tree = tree;
+        model.bodies = bodies;
+        model.joints.truncate(n.min(model.joints.len()));
+        while model.joints.len() < n {
+            let mut j = model.joints[0].clone();
+            j.name = format!("extra{}", model.joints.len());
+            model.joints.push(j);
+        }
+        model.armature = [0.0; crate::linalg::MAX_DOF];
+        for b in 0..n {
+            model.joints[b].body = b;
+            model.armature[b] = 0.1 * b as f64;
+        }
+        model.z_chain = ZChain::of(&model);
+        model
+    }
+
+    #[test]
+    fn chains_with_any_coordinate_axes_and_placements_agree_with_the_general_crba() {
+        let mut rng = SplitMix64::new(5);
+        for trial in 0..60 {
+            let n = [1, 2, 3, 5, 6, 7, 9, 12][trial % 8];
+            let model = random_chain(&mut rng, n, false);
+            assert!(model.z_chain.is_some(), "trial {trial}");
+            let mut ws = Workspace::new(&model);
+            let mut wg = Workspace::new(&model);
+            for _ in 0..20 {
+                let q: Vec<f64> = (0..n).map(|_| 6.0 * rng.next_f64() - 3.0).collect();
+                let fast = crate::dynamics::crba(&model, &mut ws, &q).clone();
+                let general = crba_general(&model, &mut wg, &q).clone();
+                assert_same(&fast, &general, n);
+            }
+        }
+    }
+
+    #[test]
+    #[allow(clippy::approx_constant)] // 1.5708: the hand-rounded rpy this test is about
+    fn an_oblique_placement_or_a_rounded_rpy_takes_the_general_pass() {
+        let mut rng = SplitMix64::new(9);
+        assert!(random_chain(&mut rng, 6, true).z_chain.is_none());
+        let mut model = puma(false);
+        let r = crate::spatial::Iso::from_xyz_rpy([0.0; 3], [1.5708, 0.0, 0.0]);
+        let t = &model.tree[1];
+        model.tree[1] = TreeJoint::new(t.name.clone(), t.parent, r, t.axis, false, 1);
+        assert!(ZChain::of(&model).is_none());
+    }
+}
