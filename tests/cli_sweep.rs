@@ -43,6 +43,15 @@ fn sweep_is_deterministic_whatever_the_threads_and_shards() {
     );
     assert!(one.success, "{}", one.stderr);
     assert!(one.stdout.contains("12 runs"), "{}", one.stdout);
+    // One thread: the runs' own wall times fill most of the sweep's, never more than all of it.
+    let efficiency: f64 = one
+        .stdout
+        .split("parallel efficiency ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no parallel efficiency in {}", one.stdout));
+    assert!(efficiency > 20.0 && efficiency <= 101.0, "{}", one.stdout);
     let two = forcelab(
         &[
             &["sweep", SCENARIO],

@@ -371,7 +371,9 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
     }
     let bytes = file.into_inner().map_err(|e| anyhow::anyhow!("{}: {e}", writing()))?;
     crate::export::write_atomic(&out_path, &bytes)?;
-    let busy: f64 = rows.iter().filter_map(|r| r.metrics[8]).sum();
+    // By name: a position went stale once when a metric was inserted before it.
+    let wall_column = METRICS.iter().position(|m| *m == "wall_s");
+    let busy: f64 = rows.iter().filter_map(|r| wall_column.and_then(|i| r.metrics[i])).sum();
     let count = |s: &str| rows.iter().filter(|r| r.status == s).count();
     writeln!(
         out,
