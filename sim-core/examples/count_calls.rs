@@ -26,7 +26,11 @@ fn main() {
         let mut sim = sim_core::sim::Simulation::new(loaded).expect("scenario builds");
         let t0 = std::time::Instant::now();
         sim.run().expect("the run succeeds");
-        println!("{name}: {:.1} ms, {} rows", t0.elapsed().as_secs_f64() * 1e3, sim.data.trace.rows.len());
+        println!(
+            "{name}: {:.1} ms, {} rows",
+            t0.elapsed().as_secs_f64() * 1e3,
+            sim.data.trace.rows.len()
+        );
         return;
     }
     let calls: usize = args.next().map_or(100_000, |s| s.parse().expect("a call count"));
