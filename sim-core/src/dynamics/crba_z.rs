@@ -8,8 +8,9 @@
 //! six entries of the symmetric inertia (8 products), an exchange of entries with sign changes
 //! (no arithmetic) and the parallel-axis shift; a column `F = Ic z` needs no products at all,
 //! and it moves up by a z rotation, an exchange and one cross product. Same algorithm (Walker
-//! and Orin's), about half the general call's instructions on the PUMA (BENCHMARKS.md); the general CRBA in `crba.rs`
-//! is the reference it is tested against, and the fallback for every other model.
+//! and Orin's), about half the general call's instructions on the PUMA (BENCHMARKS.md); the
+//! general CRBA in `crba.rs` is the reference it is tested against, and the fallback for every
+//! other model.
 
 use glam::DVec3;
 
