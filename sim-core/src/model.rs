@@ -353,8 +353,15 @@ impl Model {
             );
         }
         let (s, c) = crate::trig::sin_cos(q_b);
+        self.revolute_parent_from_body(b, s, c)
+    }
+
+    /// [`Self::parent_from_body`] of a revolute body `b` from its joint angle's sine and cosine.
+    #[inline(always)]
+    pub(crate) fn revolute_parent_from_body(&self, b: usize, sin: f64, cos: f64) -> Iso {
+        let j = &self.tree[b];
         Iso::new(
-            j.parent_from_joint.rotation + j.rot_sin * s + j.rot_versine * (1.0 - c),
+            j.parent_from_joint.rotation + j.rot_sin * sin + j.rot_versine * (1.0 - cos),
             j.parent_from_joint.translation,
         )
     }

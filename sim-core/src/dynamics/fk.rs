@@ -1,7 +1,7 @@
 //! Forward kinematics: `world_from_body` for every body, and the pose of any URDF link.
 
 use crate::dynamics::Workspace;
-use crate::dynamics::crba_z::{JointTrig, revolute_parent_from_body};
+use crate::dynamics::crba_z::JointTrig;
 use crate::model::Model;
 use crate::spatial::Iso;
 
@@ -50,7 +50,7 @@ fn transforms_chain(model: &Model, ws: &mut Workspace, n: usize, q: &[f64], worl
         } else {
             let (s, c) = crate::trig::sin_cos(q[i]);
             trig[i] = JointTrig::new(s, c);
-            revolute_parent_from_body(model, i, s, c)
+            model.revolute_parent_from_body(i, s, c)
         };
         parent_from[i] = parent_from_body;
         if world {
