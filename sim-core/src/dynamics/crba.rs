@@ -89,14 +89,8 @@ impl Composite {
     }
 }
 
-/// CRBA on the transforms in `ws` (and, for a z-axis chain, the joint rotations
+/// CRBA on the transforms in `ws` (and, for an axis-aligned chain, the joint rotations
 /// `ws.joint_trig` that the same kinematics pass left).
-///
-/// The general pass: Composite inertias accumulate from the leaves to the root
-/// over the parent array; column `b` is `F = Ic_b S_b` carried up the chain of `b`'s ancestors,
-/// each ancestor `a` giving `M[coord_b][coord_a] = S_a^T F` times both coupling multipliers
-/// (`M = G^T M_body G`). A serial chain without couplings writes every entry once; a tree or a
-/// coupled model clears the matrix and accumulates.
 pub(crate) fn crba_pass(model: &Model, ws: &mut Workspace) {
     match &model.z_chain {
         Some(chain) => crba_z_pass(model, chain, ws),
@@ -104,7 +98,11 @@ pub(crate) fn crba_pass(model: &Model, ws: &mut Workspace) {
     }
 }
 
-/// [`crba_pass`] without the z-frame specialisation.
+/// The general pass: composite inertias accumulate from the leaves to the root over the parent
+/// array; column `b` is `F = Ic_b S_b` carried up the chain of `b`'s ancestors, each ancestor
+/// `a` giving `M[coord_b][coord_a] = S_a^T F` times both coupling multipliers
+/// (`M = G^T M_body G`). A serial chain without couplings writes every entry once; a tree or a
+/// coupled model clears the matrix and accumulates.
 fn crba_general_pass(model: &Model, ws: &mut Workspace) {
     if model.serial {
         // The common chain lengths get a copy with n a constant (same arithmetic).

@@ -37,6 +37,7 @@ pub struct Workspace {
     pub(crate) composite: Vec<crate::dynamics::crba::Composite>,
     /// Each chain joint's sine and cosine from the last kinematics pass (z-axis chains' CRBA).
     pub(crate) joint_trig: Vec<crate::dynamics::crba_z::JointTrig>,
+    /// The mass matrix's columns as spatial forces while the axis-aligned pass carries them up.
     pub(crate) z_columns: Vec<crate::dynamics::crba_z::Column>,
     /// Subtree mass per body (gravity torque).
     pub(crate) subtree_mass: Vec<f64>,
