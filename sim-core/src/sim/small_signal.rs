@@ -33,6 +33,12 @@ pub const NUDGE_RAD_PER_S: f64 = 1e-4;
 pub const PROBE_S: f64 = 1.2;
 /// Bisection steps on gamma (the bracket shrinks by 2^-n).
 pub const BISECTION_STEPS: usize = 14;
+/// The smallest gamma a bound's search judges the loop at. The integral's pole sits about
+/// `gamma` below 1 per sample; the central-difference Jacobian moves eigenvalues by up to a few
+/// 1e-7, so at gamma = 1e-6 a loop that is stable (and stable at every gamma up to 0.2) was
+/// measured at a spectral radius of 1.0000001 and reported "unstable without the integral" (the
+/// flat table at alpha = 0.03, 0.25 m along the path); at 1e-4 the pole stands clear by 1e-4.
+pub const GAMMA_FLOOR: f64 = 1e-4;
 
 /// The loop's continuous state, in the order [`step_jacobian`] uses.
 /// With `elastic` joints the drive side's angles and rates come last.
@@ -186,14 +192,14 @@ fn edge(
     Ok(0.5 * (stable + beyond))
 }
 
-/// The boundary of `unstable` on gamma (None: unstable already near 0; infinite: stable up to
-/// 64 x twice the continuous bound `lambda b / m`, where the search starts).
+/// The boundary of `unstable` on gamma (None: unstable already at [`GAMMA_FLOOR`]; infinite:
+/// stable up to 64 x twice the continuous bound `lambda b / m`, where the search starts).
 fn gamma_edge(
     model: &SimModel,
     params: &Params,
     mut unstable: impl FnMut(f64) -> Result<bool, SimError>,
 ) -> Result<Option<f64>, SimError> {
-    let lo = 1e-6;
+    let lo = GAMMA_FLOOR;
     if unstable(lo)? {
         return Ok(None);
     }
@@ -541,8 +547,27 @@ mod tests {
         // At gamma = 0 exactly the integral's sum is a constant state (eigenvalue 1, the
         // estimate lands within rounding either side of it): the loop is judged at the gamma
         // the bound's search starts from, as `gamma_edge` does.
-        let rho = spectral_radius_at(m, &p, &at, 1e-6).unwrap();
+        let rho = spectral_radius_at(m, &p, &at, GAMMA_FLOOR).unwrap();
         assert!(rho < 1.0, "spectral radius {rho}");
+    }
+
+    /// A loop that is stable at every gamma from the floor up to its bound gets a bound at every
+    /// stop, not "unstable without the integral": the flat table at alpha = 0.03 read a spectral
+    /// radius of 1.0000001 at gamma = 1e-6 at the path's end (central-difference noise on the
+    /// integral's pole), 0.99989 at [`GAMMA_FLOOR`], and stays below 1 up to gamma = 0.2 there.
+    #[test]
+    fn a_stable_loop_is_not_judged_by_the_jacobians_rounding() {
+        let text = include_str!("../../../assets/scenarios/puma-flat-surface.toml");
+        let base = load_str(text, "puma-flat-surface.toml", std::path::Path::new(".")).unwrap();
+        let mut sim = Simulation::with_overrides(&base, &[]).unwrap();
+        sim.params.control.inner_loop = crate::control::InnerLoop::Tde { alpha: 0.03 };
+        let (m, p) = (&sim.model, &sim.params);
+        let cases = loop_cases(m, p, &[100_000.0], 3).unwrap();
+        assert_eq!(cases.len(), 3);
+        for c in &cases {
+            assert!(c.gamma_max.is_some_and(|g| g > 0.05), "{c:?}");
+            assert!(c.spectral_radius < 1.0, "{c:?}");
+        }
     }
 
     /// The bouncing boundary is the scenario's own: just below it the full run keeps contact,
