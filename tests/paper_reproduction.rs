@@ -184,15 +184,14 @@ fn force_swing(sim: &Simulation, t0: f64, t1: f64) -> f64 {
     f.iter().copied().fold(f64::MIN, f64::max) - f.iter().copied().fold(f64::MAX, f64::min)
 }
 
-/// Section 5's three numbers, for both experiments: "the initial overshoot is approximately
-/// 60 %" (asserted within 40-80 %), "the force settles to -20 N in approximately two seconds"
-/// and "during the motion the force is controlled to within 20 %". The curved sheet settles in
-/// 1.5-2.5 s; the flat table settles faster than the paper's arm (0.24 s: with K's force
-/// entry at zero and gamma = 0.001 nothing in the loop is slow on a stiff table;
-/// docs/paper-reproduction.md). Neither hunts while it stands.
+/// Section 5's three numbers, for both experiments, within report.md's tolerances: "the
+/// initial overshoot is approximately 60 %" (40-80 %), "the force settles to -20 N in
+/// approximately two seconds" (1-3 s, 5 % band) and "during the motion the force is controlled
+/// to within 20 %". Measured: table 58.8 %, 1.65 s, 15.9 %; sheet 50.2 %, 2.25 s, 11.2 %
+/// (docs/paper-reproduction.md). Neither hunts while it stands.
 #[test]
 fn experiments_show_the_papers_overshoot_settling_and_moving_error() {
-    for (name, settle_lo, settle_hi) in [("puma-flat-surface", 0.0, 2.5), ("puma-curved-sheet", 1.5, 2.5)] {
+    for (name, settle_lo, settle_hi) in [("puma-flat-surface", 1.0, 3.0), ("puma-curved-sheet", 1.0, 3.0)] {
         let sim = run(load(name));
         let m = sim.metrics();
         let overshoot = m.overshoot_percent.unwrap();
@@ -228,9 +227,9 @@ fn sharp_drive_friction_makes_the_curved_sheet_hunt_while_standing() {
     assert!(sliding < 3.0, "the force swings {sliding} N while sliding");
 }
 
-/// Stiction (a Stribeck rise of the drives' Coulomb level) is not what the paper's table lacks:
-/// the table still settles in well under a second, and the sheet hunts longer
-/// (docs/paper-reproduction.md, "Three more candidates").
+/// Stiction (a Stribeck rise of the drives' Coulomb level) does not give the table its slow
+/// settling: with it the table settles sooner (0.42 s against 1.65 s measured), while the sheet
+/// hunts longer (3.97 s against 2.25 s; docs/paper-reproduction.md, "Other candidates").
 #[test]
 fn stiction_slows_the_sheet_but_not_the_table() {
     let with_stiction = |name: &str| {
@@ -240,26 +239,40 @@ fn stiction_slows_the_sheet_but_not_the_table() {
         run(l).metrics()
     };
     let (table, sheet) = (with_stiction("puma-flat-surface"), with_stiction("puma-curved-sheet"));
-    let sheet_without = run(load("puma-curved-sheet")).metrics();
+    let (table_without, sheet_without) = (
+        run(load("puma-flat-surface")).metrics(),
+        run(load("puma-curved-sheet")).metrics(),
+    );
     let settling = |m: &sim_core::metrics::Metrics| m.settling_time_s.expect("settles");
-    assert!(settling(&table) < 0.5, "{table:?}");
+    assert!(
+        settling(&table) < settling(&table_without),
+        "{table:?} against {table_without:?}"
+    );
     assert!(
         settling(&sheet) > 1.5 * settling(&sheet_without),
         "{sheet:?} against {sheet_without:?}"
     );
 }
 
-/// Nor are elastic joints (drive-side encoders, the rotor's inertia behind a spring): soft or
-/// stiff, lightly damped or not, the table settles in well under a second
-/// (docs/paper-reproduction.md, "Three more candidates").
+/// Nor do elastic joints (drive-side encoders, the rotor's inertia behind a spring): soft or
+/// stiff, lightly damped or not, the table settles no later than the rigid arm's 1.65 s
+/// (measured 0.57 s at 1e4 N m/rad, 1.55 s at 1e5; docs/paper-reproduction.md, "Other
+/// candidates").
 #[test]
 fn elastic_joints_do_not_slow_the_table_either() {
+    let rigid = run(load("puma-flat-surface"))
+        .metrics()
+        .settling_time_s
+        .expect("settles");
     for (k, zeta) in [(1e4, 0.005), (1e5, 0.02)] {
         let mut l = load("puma-flat-surface");
         l.scenario.plant.joint_stiffness_n_m_per_rad = Some(vec![k, k, k, f64::INFINITY, f64::INFINITY, f64::INFINITY]);
         l.scenario.plant.joint_damping_ratio = Some(zeta);
         let m = run(l).metrics();
-        assert!(m.settling_time_s.expect("settles") < 0.5, "k {k}, zeta {zeta}: {m:?}");
+        assert!(
+            m.settling_time_s.expect("settles") < 1.05 * rigid,
+            "k {k}, zeta {zeta}: {m:?}, rigid {rigid} s"
+        );
         assert_eq!(m.contact_losses, 0, "k {k}: {m:?}");
     }
 }
@@ -294,7 +307,7 @@ fn tde_beats_nominal_computed_torque_with_the_unknown_tool() {
 /// tracks as well as TDE with Dbar = alpha I on the crack (Fig. 3) and in both experiments with
 /// ideal sensing (no `[hardware]`), and unlike computed torque it is not thrown off by the
 /// unknown tool. Measured (RMS force error while moving, alpha I / nominal + TDE): crack
-/// 0.556 / 0.583 N, flat table 0.142 / 0.035 N, curved sheet 0.134 / 0.042 N
+/// 0.556 / 0.583 N, flat table 0.157 / 0.035 N, curved sheet 0.177 / 0.043 N
 /// (docs/paper-reproduction.md; with the encoders and the delay the nominal model amplifies the
 /// quantisation through D_hat, a separate row there).
 #[test]
