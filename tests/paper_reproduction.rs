@@ -191,13 +191,13 @@ fn force_swing(sim: &Simulation, t0: f64, t1: f64) -> f64 {
 /// (docs/paper-reproduction.md). Neither hunts while it stands.
 #[test]
 fn experiments_show_the_papers_overshoot_settling_and_moving_error() {
-    for (name, settle_lo, settle_hi) in [("puma-flat-surface", 1.0, 3.0), ("puma-curved-sheet", 1.0, 3.0)] {
+    for name in ["puma-flat-surface", "puma-curved-sheet"] {
         let sim = run(load(name));
         let m = sim.metrics();
         let overshoot = m.overshoot_percent.unwrap();
         assert!((40.0..=80.0).contains(&overshoot), "{name}: overshoot {overshoot} %");
         let settle = m.settling_time_s.unwrap();
-        assert!((settle_lo..=settle_hi).contains(&settle), "{name}: settling {settle} s");
+        assert!((1.0..=3.0).contains(&settle), "{name}: settling {settle} s");
         let worst = m.max_abs_error_moving_percent.unwrap();
         assert!(worst <= 20.0, "{name}: worst error while moving {worst} % of f_d");
         assert_eq!(m.contact_losses, 0, "{name}");
