@@ -227,7 +227,8 @@ pub struct Controller {
 pub struct ControllerState {
     ws: Workspace,
     detector: ContactDetector,
-    integral_sum_n: f64,
+    /// The integral's term `I_k = I_{k-1} + gamma eps_k`, N (frozen in free space).
+    integral_n: f64,
     q_prev: JointArray,
     q_prev2: JointArray,
     tau_prev: JointArray,
@@ -253,13 +254,13 @@ pub struct ControllerState {
 impl ControllerState {
     /// The continuous part of the memory, for linearising the whole loop
     /// ([`crate::sim::small_signal`]): the previous two joint angles, the previous torque and
-    /// the integral's sum (`3 n + 1` values for `n` joints), and with a joint-rate filter its
+    /// the integral's term (`3 n + 1` values for `n` joints), and with a joint-rate filter its
     /// three outputs (`6 n + 1` values).
     pub(crate) fn push_linear_state(&self, n: usize, out: &mut Vec<f64>) {
         out.extend_from_slice(&self.q_prev[..n]);
         out.extend_from_slice(&self.q_prev2[..n]);
         out.extend_from_slice(&self.tau_prev[..n]);
-        out.push(self.integral_sum_n);
+        out.push(self.integral_n);
         if self.filtering {
             out.extend_from_slice(&self.qd_filtered[..n]);
             out.extend_from_slice(&self.qdd_filtered[..n]);
@@ -272,7 +273,7 @@ impl ControllerState {
         self.q_prev[..n].copy_from_slice(&x[..n]);
         self.q_prev2[..n].copy_from_slice(&x[n..2 * n]);
         self.tau_prev[..n].copy_from_slice(&x[2 * n..3 * n]);
-        self.integral_sum_n = x[3 * n];
+        self.integral_n = x[3 * n];
         if !self.filtering {
             return 3 * n + 1;
         }
@@ -313,7 +314,7 @@ impl Controller {
         ControllerState {
             ws,
             detector: ContactDetector::default(),
-            integral_sum_n: 0.0,
+            integral_n: 0.0,
             q_prev: q,
             q_prev2: q,
             tau_prev,
@@ -470,7 +471,7 @@ impl Controller {
             f_e,
             wall_m - x.x,
             -xd.x,
-            &mut st.integral_sum_n,
+            &mut st.integral_n,
         );
         let v_lateral = outer::position_acceleration(&g.lateral, lateral_m, 0.0, 0.0, x.y, xd.y);
         let v_world = match reference {
@@ -530,7 +531,7 @@ impl Controller {
             force_n: f_e,
             in_contact,
             desired_task: DVec3::new(wall_m, lateral_m, path_d),
-            integral_term_n: params.law.integral_term(st.integral_sum_n),
+            integral_term_n: params.law.integral_term(st.integral_n),
             w_hat,
             manipulability: st.manipulability,
             world_from_task: t,

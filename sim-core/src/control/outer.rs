@@ -52,17 +52,18 @@ impl ForceLaw {
         f_e: f64,
         e2: f64,
         e2_dot: f64,
-        sum: &mut f64,
+        integral_n: &mut f64,
     ) -> f64 {
         let eps = f_d - f_e;
         match *self {
             ForceLaw::Conventional => (eps + g.b * e2_dot + g.k * e2) / g.m,
             ForceLaw::Proposed { gamma } => {
                 if in_contact {
-                    if gamma > 0.0 {
-                        *sum += eps;
-                    }
-                    (eps + g.b * e2_dot + gamma * *sum) / g.m
+                    // The term itself is the state (`I_k = I_{k-1} + gamma eps_k`, N), not the
+                    // sum of eps: a gamma changed during a run (a GUI slider, a probe) then
+                    // changes how fast the term moves from here on, not the term itself.
+                    *integral_n += gamma * eps;
+                    (eps + g.b * e2_dot + *integral_n) / g.m
                 } else {
                     // Free space: the integral is frozen, the stiffness acts.
                     (eps + g.b * e2_dot + g.k * e2) / g.m
@@ -71,11 +72,12 @@ impl ForceLaw {
         }
     }
 
-    /// The integral's contribution gamma * S, N.
-    pub(crate) fn integral_term(&self, sum: f64) -> f64 {
+    /// The integral's contribution to the force axis, N, from the stored term (none under the
+    /// conventional law, which does not use it).
+    pub(crate) fn integral_term(&self, integral_n: f64) -> f64 {
         match *self {
             ForceLaw::Conventional => 0.0,
-            ForceLaw::Proposed { gamma } => gamma * sum,
+            ForceLaw::Proposed { .. } => integral_n,
         }
     }
 }
@@ -170,12 +172,12 @@ mod tests {
         };
         let law = ForceLaw::Proposed { gamma: 0.3 };
         let mut s = 0.0;
-        // Free space: k acts, the sum stays.
+        // Free space: k acts, the term stays.
         let v = law.force_acceleration(&g, false, 20.0, 0.0, 0.01, 0.0, &mut s);
         assert!((v - (20.0 + 3.0)).abs() < 1e-12 && s == 0.0);
-        // Contact: no k, the sum grows by eps and enters with gamma.
+        // Contact: no k, the term grows by gamma eps and enters as it is.
         let v = law.force_acceleration(&g, true, 20.0, 15.0, 0.01, 0.0, &mut s);
-        assert!((s - 5.0).abs() < 1e-12 && (v - (5.0 + 0.3 * 5.0)).abs() < 1e-12);
+        assert!((s - 0.3 * 5.0).abs() < 1e-12 && (v - (5.0 + 0.3 * 5.0)).abs() < 1e-12);
         let conv = ForceLaw::Conventional.force_acceleration(&g, true, 20.0, 15.0, 0.01, 0.0, &mut s);
         assert!((conv - (5.0 + 3.0)).abs() < 1e-12);
     }

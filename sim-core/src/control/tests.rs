@@ -132,3 +132,42 @@ fn contact_switches_the_law_and_the_integral_grows_by_eps_per_step() {
         s2.integral_term_n
     );
 }
+
+/// A gamma changed during a run changes how fast the integral's term moves, not the term: the
+/// step after the change adds the new gamma times eps to what was there (keeping the sum of
+/// eps instead would have multiplied the whole term by the ratio of the gammas).
+#[test]
+fn changing_gamma_mid_run_leaves_the_integral_term_where_it_was() {
+    let text = include_str!("../../../assets/scenarios/paper-crack-integral.toml");
+    let model = SimModel::new(load_str(text, "crack.toml", std::path::Path::new(".")).unwrap()).unwrap();
+    let c = &model.controller;
+    let mut params = model.scenario_params();
+    let n = c.nominal.dof();
+    let mut st = c.initial_state(&model.q0[..n], model.path);
+    let world_from_sensor = {
+        let mut ws = Workspace::new(&c.nominal);
+        forward_kinematics(&c.nominal, &mut ws, &model.q0[..n]);
+        ws.world_from_body[c.tool.body].rotation * c.tool.body_from_sensor
+    };
+    let reading = |f: f64| world_from_sensor.transpose() * (-c.frame.world_from_task.x_axis * f);
+    let q = &model.q0[..n];
+    let eps = params.control.force_desired_n - 15.0;
+    let mut last = 0.0;
+    for k in 0..10 {
+        last = c
+            .step(&params.control, &mut st, 0.001 * k as f64, q, reading(15.0))
+            .unwrap()
+            .integral_term_n;
+    }
+    let gamma = params.control.gamma();
+    assert!((last - 10.0 * gamma * eps).abs() < 1e-9, "{last}");
+    params.control.law = crate::control::ForceLaw::Proposed { gamma: 4.0 * gamma };
+    let after = c
+        .step(&params.control, &mut st, 0.010, q, reading(15.0))
+        .unwrap()
+        .integral_term_n;
+    assert!(
+        (after - (last + 4.0 * gamma * eps)).abs() < 1e-9,
+        "{after} after {last}"
+    );
+}

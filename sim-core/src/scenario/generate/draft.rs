@@ -353,6 +353,19 @@ pub(super) fn finish(
             &t,
         ));
     };
+    // A run that leaves the surface is not a working scenario even when it does not diverge:
+    // the next inner loop or rate is tried. (The Z1's crack with alpha I TDE lost contact once
+    // and tracked at 3.87 N RMS against 0.38 N without the integral; the nominal-model TDE
+    // keeps contact.)
+    if metrics.contact_losses > 0 || metrics.separations > 0 {
+        return Err(GenerateError::with_draft(
+            format!(
+                "the generated run leaves the surface (gamma {gamma:.4}): {} contact losses, {} separations, RMS error {rms:.2} N while moving",
+                metrics.contact_losses, metrics.separations
+            ),
+            &t,
+        ));
+    }
     let check = format!(
         "checked when generated: the {duration:.0}-s run and {STANDING_CHECK_S:.0} s more standing at its end track f_d = {force_desired_n} N with an RMS error of {rms:.2} N while moving, {} contact losses, {} separations",
         metrics.contact_losses, metrics.separations

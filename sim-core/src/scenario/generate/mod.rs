@@ -26,7 +26,7 @@
 //!   small-signal bound when that is lower (the bound is computed on the generated scenario).
 //! - Inner loop and rate: alpha I TDE, else the nominal-model TDE, where the whole-loop analysis
 //!   finds the loop unstable standing in contact or the check run (the scenario plus 2 s
-//!   standing) fails; both at 1 kHz, then at 2 and 4 kHz (gamma per sample scaled by 1000 / rate).
+//!   standing) diverges or leaves the surface; both at 1 kHz, then at 2 and 4 kHz (gamma per sample scaled by 1000 / rate).
 
 use std::path::{Path, PathBuf};
 
