@@ -3,7 +3,7 @@
 //! - **by linearisation** ([`linear_gamma_bound`]): the Jacobian of one control period
 //!   ([`super::step`]: sensing, the controller, every physics substep) over the loop's full
 //!   continuous state (joint angles and rates, the controller's previous two angles, previous
-//!   torque and integral sum, the sensor filter), by central differences about a state settled
+//!   torque and integral term, the sensor filter), by central differences about a state settled
 //!   in contact; the loop is stable iff its spectral radius is below 1
 //!   ([`crate::stability::spectral_radius_by_powers`]). Nothing is modelled apart from the
 //!   simulation itself: the multi-joint arm, its friction at the state's joint rates, the
@@ -216,32 +216,37 @@ pub fn linear_gamma_bound(model: &SimModel, params: &Params) -> Result<Option<f6
 }
 
 /// True when the loop, settled in contact, grows away from `gamma` after a nudge (or
-/// diverges, or loses contact) within [`PROBE_S`].
+/// diverges, or loses contact) within [`PROBE_S`]. Two copies run from the settled state, one
+/// with every joint rate nudged; what is watched is the gap between their measured forces, so
+/// that what both share (the sensor's noise, drawn from the same seed in both, its bias, and
+/// what is left of the settling) cancels and only the nudge's response remains. Both read exact
+/// angles, as the linearisation does (rounding to encoder counts has no small-signal response:
+/// a nudge below one count would not be seen at all).
 pub fn simulated_unstable(model: &SimModel, settled: &(Params, SimData), gamma: f64) -> bool {
     let (p, at) = settled;
     let mut p = p.clone();
     p.control.law = ForceLaw::Proposed { gamma };
-    let mut d = at.clone();
+    let mut reference = at.clone();
+    let mut nudged = at.clone();
     let n = model.dof();
-    for qd in &mut d.state.qd[..n] {
+    for qd in &mut nudged.state.qd[..n] {
         *qd += NUDGE_RAD_PER_S;
     }
     let steps = (PROBE_S * model.control_rate_hz()).round() as usize;
-    let mut change = Vec::with_capacity(steps);
-    let mut last = d.last_control.force_n;
+    let mut gap = Vec::with_capacity(steps);
     for _ in 0..steps {
-        if step(model, &p, &mut d).is_err() || !d.last_reaction.in_contact() {
-            return true;
+        for d in [&mut nudged, &mut reference] {
+            if step_with(model, &p, d, Encoders::Exact).is_err() || !d.last_reaction.in_contact() {
+                return true;
+            }
         }
-        let f = d.last_control.force_n;
-        change.push((f - last).abs());
-        last = f;
+        gap.push((nudged.last_control.force_n - reference.last_control.force_n).abs());
     }
-    // The largest sample-to-sample change in the second fifth against the last fifth (the
-    // first fifth holds the nudge's own transient).
+    // The largest gap in the second fifth against the last fifth (the first fifth holds the
+    // nudge's own transient).
     let fifth = steps / 5;
     let peak = |w: &[f64]| w.iter().copied().fold(0.0, f64::max);
-    peak(&change[4 * fifth..]) > peak(&change[fifth..2 * fifth])
+    peak(&gap[4 * fifth..]) > peak(&gap[fifth..2 * fifth])
 }
 
 /// The largest gamma at which the settled loop stays small-signal stable in simulation.
@@ -544,7 +549,7 @@ mod tests {
                 a[i][j]
             );
         }
-        // At gamma = 0 exactly the integral's sum is a constant state (eigenvalue 1, the
+        // At gamma = 0 exactly the integral's term is a constant state (eigenvalue 1, the
         // estimate lands within rounding either side of it): the loop is judged at the gamma
         // the bound's search starts from, as `gamma_edge` does.
         let rho = spectral_radius_at(m, &p, &at, GAMMA_FLOOR).unwrap();
@@ -568,6 +573,27 @@ mod tests {
             assert!(c.gamma_max.is_some_and(|g| g > 0.05), "{c:?}");
             assert!(c.spectral_radius < 1.0, "{c:?}");
         }
+    }
+
+    /// The simulated probe watches the gap between a nudged and an un-nudged copy, so that the
+    /// sensor's noise (the same draws in both), its bias and quantisation-free angles leave it
+    /// a clean response: on the curved-sheet experiment (noise 0.05 N, a 100 Hz filter, one
+    /// period of delay) it finds a boundary, and is decided on either side of it. Watching the
+    /// force's own sample-to-sample change instead, it called the loop unstable at gamma = 1e-4
+    /// (the noise's steps are as large late as early).
+    #[test]
+    fn the_simulated_probe_sees_through_sensor_noise() {
+        let text = include_str!("../../../assets/scenarios/puma-curved-sheet.toml");
+        let base = load_str(text, "puma-curved-sheet.toml", std::path::Path::new(".")).unwrap();
+        let sim = Simulation::with_overrides(&base, &[]).unwrap();
+        let (m, p) = (&sim.model, &sim.params);
+        let bound = simulated_gamma_bound(m, p)
+            .unwrap()
+            .expect("a boundary above the floor");
+        assert!(bound > 0.02, "{bound}");
+        let settled = settle_in_contact(m, p).unwrap();
+        assert!(!simulated_unstable(m, &settled, 0.5 * bound));
+        assert!(simulated_unstable(m, &settled, 2.0 * bound));
     }
 
     /// The bouncing boundary is the scenario's own: just below it the full run keeps contact,
