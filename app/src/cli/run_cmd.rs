@@ -409,6 +409,12 @@ pub fn stability(path: &Path, set: &[(String, f64)], json: bool, out: &mut impl 
         (None, Some(e)) => writeln!(out, "small-signal bound: none ({e})")?,
         (None, None) => writeln!(out, "small-signal bound: none")?,
     }
+    if s.gamma_bound.is_some() && s.friction_direction_dependent {
+        writeln!(
+            out,
+            "  note: the drive friction differs by direction, so the bound depends on which way each standing joint creeps; on the PUMA flat-table experiment it read 23-37 % above the simulated boundary (docs/integral-gain.md)"
+        )?;
+    }
     for c in &s.small_signal {
         writeln!(
             out,

@@ -68,10 +68,18 @@ pub fn verdict(gamma: f64, s: &StabilitySummary) -> (bool, String) {
         (None, None) => return (false, format!("gamma = {gamma:.3}: no bound could be found")),
     };
     if gamma < limit {
+        // The small-signal bound on an arm whose friction differs by direction was measured
+        // 23-37 % too high on the flat table (docs/integral-gain.md): the line says so rather
+        // than promise.
+        let caveat = if which == "small-signal bound" && s.friction_direction_dependent {
+            " (this arm's friction differs by direction: the bound is good to about 30 %)"
+        } else {
+            ""
+        };
         (
             true,
             format!(
-                "gamma = {gamma:.3}: stable, margin {:.0} % to the {which} {limit:.3}",
+                "gamma = {gamma:.3}: stable, margin {:.0} % to the {which} {limit:.3}{caveat}",
                 100.0 * (1.0 - gamma / limit)
             ),
         )
@@ -279,7 +287,25 @@ mod tests {
         assert!(ok && line.contains("margin 20 % to the bouncing boundary"), "{line}");
         s.bouncing = None;
         let (ok, line) = verdict(0.9 * small, &s);
-        assert!(ok && line.contains("small-signal bound"), "{line}");
+        assert!(
+            ok && line.contains("small-signal bound") && !line.contains("differs by direction"),
+            "{line}"
+        );
         assert!(!verdict(1.01 * small, &s).0);
+    }
+
+    /// On the PUMA experiments (the toolbox's motor friction differs by direction) a stable
+    /// verdict on the small-signal bound says how far to trust it; the sweep arm's symmetric
+    /// friction gets no such note (above).
+    #[test]
+    fn the_verdict_says_when_direction_dependent_friction_blurs_the_bound() {
+        let base = crate::scenarios::load(std::path::Path::new("builtin:puma-flat-surface")).unwrap();
+        let s = Simulation::new(base).unwrap().stability();
+        assert!(s.friction_direction_dependent);
+        let (ok, line) = verdict(s.gamma, &s);
+        assert!(
+            ok && line.contains("differs by direction: the bound is good to about 30 %"),
+            "{line}"
+        );
     }
 }

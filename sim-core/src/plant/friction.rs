@@ -94,6 +94,14 @@ impl JointFriction {
         }
     }
 
+    /// Whether the Coulomb level differs by direction (by more than a part in 1000): the PUMA's
+    /// motors do (the toolbox's Tc+ and Tc-). Inside the ramp the friction's slope then differs
+    /// by direction too, so a standing joint's small-signal response depends on which way it
+    /// creeps (docs/integral-gain.md measures what that does to the stability bound).
+    pub fn is_direction_dependent(&self) -> bool {
+        (self.coulomb_pos_n_m - self.coulomb_neg_n_m).abs() > 1e-3 * self.coulomb_pos_n_m.max(self.coulomb_neg_n_m)
+    }
+
     /// Friction torque on the joint at velocity `qd` (opposes the motion).
     #[inline]
     pub fn torque(&self, qd: f64, smoothing_rad_per_s: f64) -> f64 {

@@ -21,6 +21,7 @@ use super::small_signal::{self, LoopCase};
 use super::{Params, SimModel};
 use crate::control::{ForceLaw, PathPlan};
 use crate::linalg::JointArray;
+use crate::plant::JointFriction;
 use crate::stability::{ForceAxisLinearisation, ForceLoop, GammaBound, InnerModel, linearise};
 
 /// The path's points are projected onto the surface from this far outside it along the force
@@ -81,6 +82,10 @@ pub struct StabilitySummary {
     pub path_position_m: f64,
     /// The analysis at every sampled pose along the path.
     pub along_path: Vec<PathSample>,
+    /// Whether the plant's Coulomb friction differs by direction on a joint (inside a ramp):
+    /// the small-signal bound then depends on which way each standing joint creeps, and it read
+    /// 23-37 % above the loop's own boundary on the flat-table experiment (docs/integral-gain.md).
+    pub friction_direction_dependent: bool,
 }
 
 /// The largest gamma whose approach does not bounce.
@@ -332,6 +337,8 @@ impl PathAnalysis {
             joint_path_speed_rad_per_s: lin.map_or_else(Vec::new, |l| l.joint_path_speed_rad_per_s.clone()),
             path_position_m,
             along_path: along,
+            friction_direction_dependent: model.plant.friction_smoothing_rad_per_s > 0.0
+                && model.plant.friction.iter().any(JointFriction::is_direction_dependent),
         }
     }
 }
