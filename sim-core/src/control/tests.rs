@@ -96,23 +96,32 @@ fn manipulability_is_the_jacobian_volume_by_two_routes() {
     }
 }
 
-/// In contact the proposed law drops k and integrates eps once per step; the detector
-/// needs the on-threshold.
-#[test]
-fn contact_switches_the_law_and_the_integral_grows_by_eps_per_step() {
+/// The crack scenario's model, and the sensor reading (sensor axes) of a force `f` pressing the
+/// tool into the wall at the start pose: the sensor reads the force ON the tool, so pushing
+/// into the wall (+u) gives -u.
+fn crack_model_and_reading() -> (SimModel, impl Fn(f64) -> glam::DVec3) {
     let text = include_str!("../../../assets/scenarios/paper-crack-integral.toml");
     let model = SimModel::new(load_str(text, "crack.toml", std::path::Path::new(".")).unwrap()).unwrap();
     let c = &model.controller;
-    let params = model.scenario_params();
     let n = c.nominal.dof();
-    let mut st = c.initial_state(&model.q0[..n], model.path);
-    // The sensor reads the force ON the tool: pushing into the wall (+u) gives -u.
     let world_from_sensor = {
         let mut ws = Workspace::new(&c.nominal);
         forward_kinematics(&c.nominal, &mut ws, &model.q0[..n]);
         ws.world_from_body[c.tool.body].rotation * c.tool.body_from_sensor
     };
-    let reading = |f: f64| world_from_sensor.transpose() * (-c.frame.world_from_task.x_axis * f);
+    let u = c.frame.world_from_task.x_axis;
+    (model, move |f: f64| world_from_sensor.transpose() * (-u * f))
+}
+
+/// In contact the proposed law drops k and integrates eps once per step; the detector
+/// needs the on-threshold.
+#[test]
+fn contact_switches_the_law_and_the_integral_grows_by_eps_per_step() {
+    let (model, reading) = crack_model_and_reading();
+    let c = &model.controller;
+    let params = model.scenario_params();
+    let n = c.nominal.dof();
+    let mut st = c.initial_state(&model.q0[..n], model.path);
     let q = &model.q0[..n];
     let s0 = c.step(&params.control, &mut st, 0.0, q, reading(0.5)).unwrap();
     assert!(!s0.in_contact && (s0.force_n - 0.5).abs() < 1e-12);
@@ -138,18 +147,11 @@ fn contact_switches_the_law_and_the_integral_grows_by_eps_per_step() {
 /// eps instead would have multiplied the whole term by the ratio of the gammas).
 #[test]
 fn changing_gamma_mid_run_leaves_the_integral_term_where_it_was() {
-    let text = include_str!("../../../assets/scenarios/paper-crack-integral.toml");
-    let model = SimModel::new(load_str(text, "crack.toml", std::path::Path::new(".")).unwrap()).unwrap();
+    let (model, reading) = crack_model_and_reading();
     let c = &model.controller;
     let mut params = model.scenario_params();
     let n = c.nominal.dof();
     let mut st = c.initial_state(&model.q0[..n], model.path);
-    let world_from_sensor = {
-        let mut ws = Workspace::new(&c.nominal);
-        forward_kinematics(&c.nominal, &mut ws, &model.q0[..n]);
-        ws.world_from_body[c.tool.body].rotation * c.tool.body_from_sensor
-    };
-    let reading = |f: f64| world_from_sensor.transpose() * (-c.frame.world_from_task.x_axis * f);
     let q = &model.q0[..n];
     let eps = params.control.force_desired_n - 15.0;
     let mut last = 0.0;
