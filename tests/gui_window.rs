@@ -7,7 +7,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use forcelab_tests::{forcelab_bin, repo_root, scratch_dir};
 
@@ -18,32 +18,36 @@ struct Xvfb {
 }
 
 impl Xvfb {
+    /// Xvfb picks the display itself (`-displayfd`: it skips numbers in use, and clears a lock
+    /// whose process is gone) and writes the number on its stdout once it accepts clients.
+    /// (Scanning for a number without a socket or lock file ran out on a machine where killed
+    /// servers had left 40 stale ones behind.)
     fn start() -> Self {
-        for n in 90..130 {
-            if std::path::Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
-                || std::path::Path::new(&format!("/tmp/.X{n}-lock")).exists()
-            {
-                continue;
+        use std::io::BufRead;
+        let mut child = Command::new("Xvfb")
+            .args(["-displayfd", "1", "-screen", "0", "1600x1000x24", "-nolisten", "tcp"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("Xvfb (Debian: xvfb; scripts/setup.sh installs it)");
+        let stdout = child.stdout.take().expect("stdout is piped");
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut line = String::new();
+            let _ = std::io::BufReader::new(stdout).read_line(&mut line);
+            let _ = tx.send(line);
+        });
+        match rx.recv_timeout(Duration::from_secs(20)) {
+            Ok(line) if line.trim().parse::<u32>().is_ok() => Self {
+                child,
+                display: format!(":{}", line.trim()),
+            },
+            other => {
+                let _ = child.kill();
+                let _ = child.wait();
+                panic!("Xvfb did not report a display within 20 s: {other:?}");
             }
-            let display = format!(":{n}");
-            let mut child = Command::new("Xvfb")
-                .args([display.as_str(), "-screen", "0", "1600x1000x24", "-nolisten", "tcp"])
-                .stdout(Stdio::null())
-                .stderr(Stdio::null())
-                .spawn()
-                .expect("Xvfb (Debian: xvfb; scripts/setup.sh installs it)");
-            let start = Instant::now();
-            while start.elapsed() < Duration::from_secs(10) {
-                if std::path::Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
-                    return Self { child, display };
-                }
-                std::thread::sleep(Duration::from_millis(50));
-            }
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("Xvfb {display} did not start");
         }
-        panic!("no free X display number");
     }
 }
 
