@@ -410,7 +410,7 @@ fn a_gamma_above_its_bound_stops_with_the_likely_cause() {
 }
 
 /// The simulated stability boundary of gamma lies within 5 % of the analysis's small-signal
-/// bound (the whole loop linearised; `sim-core/src/sim/small_signal.rs` has its own bisection
+/// bound (the whole loop linearised; `sim-core/src/sim/small_signal/` has its own bisection
 /// test on the sweep scenario with friction). Simulated here by a second, independent probe: the
 /// frictionless arm settles on a flat wall with a stable gamma, then gamma is switched to the
 /// value under test and a joint rate is nudged; the loop is unstable when the force error grows

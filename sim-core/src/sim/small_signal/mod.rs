@@ -8,19 +8,25 @@
 //!   ([`crate::stability::spectral_radius_by_powers`]). Nothing is modelled apart from the
 //!   simulation itself: the multi-joint arm, its friction at the state's joint rates, the
 //!   sensor filter, TDE's delays and the physics substeps are all in it.
-//! - **by simulation** ([`simulated_gamma_bound`]): from the same settled state, gamma is
-//!   switched to the value under test, the joint rates are nudged, and the loop is unstable if
-//!   the force's sample-to-sample change grows over the next second (or the run diverges or
-//!   loses contact). A bisection on gamma gives the boundary.
+//! - **by simulation** ([`simulated_gamma_bound`], `probe.rs`): from the same settled state,
+//!   gamma is switched to the value under test and two copies run, one with its joint rates
+//!   nudged; the loop is unstable if the gap between their forces grows over the next second
+//!   (or a run diverges or loses contact). A bisection on gamma gives the boundary.
 //!
 //! Both start in contact with the arm standing (path speed 0): the small-signal boundary. What
 //! happens at impact (bouncing) is a large-signal effect neither sees; [`bouncing_gamma_bound`]
-//! finds that boundary by simulating the scenario's own approach.
+//! (`bouncing.rs`) finds that boundary by simulating the scenario's own approach.
 
 use super::step::{Encoders, step_unexplained as step, step_with};
 use super::{Params, SimData, SimError, SimModel};
 use crate::control::ForceLaw;
 use crate::stability::spectral_radius_by_powers;
+
+mod bouncing;
+mod probe;
+
+pub use bouncing::{IMPACT_WINDOW_S, bounces, bouncing_gamma_bound};
+pub use probe::{simulated_gamma_bound, simulated_unstable};
 
 /// How long the loop settles in contact before a probe, s.
 pub const SETTLE_S: f64 = 1.5;
@@ -215,85 +221,6 @@ pub fn linear_gamma_bound(model: &SimModel, params: &Params) -> Result<Option<f6
     gamma_edge(model, &p, |gamma| Ok(spectral_radius_at(model, &p, &at, gamma)? >= 1.0))
 }
 
-/// True when the loop, settled in contact, grows away from `gamma` after a nudge (or
-/// diverges, or loses contact) within [`PROBE_S`]. Two copies run from the settled state, one
-/// with every joint rate nudged; what is watched is the gap between their measured forces, so
-/// that what both share (the sensor's noise, drawn from the same seed in both, its bias, and
-/// what is left of the settling) cancels and only the nudge's response remains. Both read exact
-/// angles, as the linearisation does (rounding to encoder counts has no small-signal response:
-/// a nudge below one count would not be seen at all).
-pub fn simulated_unstable(model: &SimModel, settled: &(Params, SimData), gamma: f64) -> bool {
-    let (p, at) = settled;
-    let mut p = p.clone();
-    p.control.law = ForceLaw::Proposed { gamma };
-    let mut reference = at.clone();
-    let mut nudged = at.clone();
-    let n = model.dof();
-    for qd in &mut nudged.state.qd[..n] {
-        *qd += NUDGE_RAD_PER_S;
-    }
-    let steps = (PROBE_S * model.control_rate_hz()).round() as usize;
-    let mut gap = Vec::with_capacity(steps);
-    for _ in 0..steps {
-        for d in [&mut nudged, &mut reference] {
-            if step_with(model, &p, d, Encoders::Exact).is_err() || !d.last_reaction.in_contact() {
-                return true;
-            }
-        }
-        gap.push((nudged.last_control.force_n - reference.last_control.force_n).abs());
-    }
-    // The largest gap in the second fifth against the last fifth (the first fifth holds the
-    // nudge's own transient).
-    let fifth = steps / 5;
-    let peak = |w: &[f64]| w.iter().copied().fold(0.0, f64::max);
-    peak(&gap[4 * fifth..]) > peak(&gap[fifth..2 * fifth])
-}
-
-/// The largest gamma at which the settled loop stays small-signal stable in simulation.
-pub fn simulated_gamma_bound(model: &SimModel, params: &Params) -> Result<Option<f64>, SimError> {
-    let settled = settle_in_contact(model, params)?;
-    gamma_edge(model, params, |gamma| Ok(simulated_unstable(model, &settled, gamma)))
-}
-
-/// How long after first contact a loss of contact counts as bouncing, s (later losses are
-/// tracking failures, e.g. on a receding slope without the integral).
-pub const IMPACT_WINDOW_S: f64 = 0.5;
-
-/// True when the scenario's own approach with `gamma` bounces: within [`IMPACT_WINDOW_S`]
-/// after first contact the detector loses contact again, or the run diverges. The path is held
-/// (speed 0), so that only the impact is judged, not tracking along the path. The run stops
-/// there, or at `window_s` if the tool has not touched by then.
-pub fn bounces(model: &SimModel, params: &Params, gamma: f64, window_s: f64) -> bool {
-    let mut p = params.clone();
-    p.control.law = ForceLaw::Proposed { gamma };
-    p.control.path_speed_m_per_s = 0.0;
-    let mut d = SimData::new(model);
-    let rate = model.control_rate_hz();
-    let steps = (window_s * rate).round() as u64;
-    let mut touched_at: Option<u64> = None;
-    let impact_steps = (IMPACT_WINDOW_S * rate).round() as u64;
-    for k in 0..steps {
-        if step(model, &p, &mut d).is_err() {
-            return true;
-        }
-        let c = d.last_control.in_contact;
-        match touched_at {
-            Some(_) if !c => return true,
-            Some(t) if k >= t + impact_steps => return false,
-            None if c => touched_at = Some(k),
-            _ => {}
-        }
-        d.trace.clear();
-    }
-    false
-}
-
-/// The largest gamma whose approach (the scenario's start, its approach speed) does not bounce
-/// (first contact looked for within `window_s`): the large-signal boundary.
-pub fn bouncing_gamma_bound(model: &SimModel, params: &Params, window_s: f64) -> Result<Option<f64>, SimError> {
-    gamma_edge(model, params, |gamma| Ok(bounces(model, params, gamma, window_s)))
-}
-
 /// The range of TDE alpha around the parameters' own alpha over which the linearised loop,
 /// standing in contact at the start with the parameters' gamma, stays stable: (lower, upper)
 /// (None: not TDE with `Dbar = alpha I`, or unstable at its own alpha). Too small an alpha makes
@@ -417,7 +344,7 @@ mod tests {
     use crate::sim::Simulation;
 
     fn sweep_at(k_e: f64) -> Simulation {
-        let text = include_str!("../../../assets/scenarios/sweep-flat-wall.toml");
+        let text = include_str!("../../../../assets/scenarios/sweep-flat-wall.toml");
         let base = load_str(text, "sweep.toml", std::path::Path::new(".")).unwrap();
         Simulation::with_overrides(&base, &[("environment.stiffness".into(), k_e)]).unwrap()
     }
@@ -450,7 +377,7 @@ mod tests {
     #[test]
     fn elastic_joints_keep_the_linearisation_and_the_probes_in_agreement() {
         const STIFFNESS: f64 = 1e6;
-        let text = include_str!("../../../assets/scenarios/sweep-flat-wall.toml");
+        let text = include_str!("../../../../assets/scenarios/sweep-flat-wall.toml");
         let mut base = load_str(text, "sweep.toml", std::path::Path::new(".")).unwrap();
         // TDE now sees the drive's inertia above the joints' resonance (0.58 kg m^2 at joint
         // 3): alpha must stay under about twice it; the scenario's 2.0 diverges.
@@ -473,7 +400,7 @@ mod tests {
     /// Elastic joints' options are checked where the scenario is read, with the field named.
     #[test]
     fn elastic_joint_options_are_checked() {
-        let text = include_str!("../../../assets/scenarios/sweep-flat-wall.toml");
+        let text = include_str!("../../../../assets/scenarios/sweep-flat-wall.toml");
         let with = |lines: &str| -> String {
             let t = text.replacen("[plant]", &format!("[plant]\n{lines}"), 1);
             match load_str(&t, "sweep.toml", std::path::Path::new(".")) {
@@ -562,7 +489,7 @@ mod tests {
     /// integral's pole), 0.99989 at [`GAMMA_FLOOR`], and stays below 1 up to gamma = 0.2 there.
     #[test]
     fn a_stable_loop_is_not_judged_by_the_jacobians_rounding() {
-        let text = include_str!("../../../assets/scenarios/puma-flat-surface.toml");
+        let text = include_str!("../../../../assets/scenarios/puma-flat-surface.toml");
         let base = load_str(text, "puma-flat-surface.toml", std::path::Path::new(".")).unwrap();
         let mut sim = Simulation::with_overrides(&base, &[]).unwrap();
         sim.params.control.inner_loop = crate::control::InnerLoop::Tde { alpha: 0.03 };
@@ -583,7 +510,7 @@ mod tests {
     /// (the noise's steps are as large late as early).
     #[test]
     fn the_simulated_probe_sees_through_sensor_noise() {
-        let text = include_str!("../../../assets/scenarios/puma-curved-sheet.toml");
+        let text = include_str!("../../../../assets/scenarios/puma-curved-sheet.toml");
         let base = load_str(text, "puma-curved-sheet.toml", std::path::Path::new(".")).unwrap();
         let sim = Simulation::with_overrides(&base, &[]).unwrap();
         let (m, p) = (&sim.model, &sim.params);
