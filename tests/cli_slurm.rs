@@ -14,69 +14,7 @@ use std::time::{Duration, Instant};
 use forcelab_tests::{forcelab, forcelab_bin, repo_root, scratch_dir};
 
 use crate::cli_sweep::without_timing;
-use crate::slurm_cluster::{Cluster, unavailable};
-
-const SCENARIO: &str = "assets/scenarios/sweep-flat-wall.toml";
-/// How long any one job may take here before the test fails with the queue and the logs.
-const JOB_TIMEOUT: Duration = Duration::from_secs(180);
-
-/// None (with the reason printed) when Slurm cannot run here and it is not required.
-fn cluster(name: &str) -> Option<Cluster> {
-    cluster_with(name, "")
-}
-
-/// [`cluster`] with more lines in its slurm.conf.
-fn cluster_with(name: &str, extra_conf: &str) -> Option<Cluster> {
-    if let Some(why) = unavailable() {
-        let required = std::env::var_os("FORCELAB_REQUIRE_SLURM").is_some_and(|v| v == "1");
-        assert!(
-            !required,
-            "FORCELAB_REQUIRE_SLURM=1 but the Slurm cluster cannot start: {why}"
-        );
-        eprintln!("cli_slurm: the Slurm tests check nothing here: {why}");
-        return None;
-    }
-    Some(Cluster::start_with(name, extra_conf))
-}
-
-/// Runs scripts/slurm/submit-sweep.sh; (array job, merge job).
-fn submit(cluster: &Cluster, out: &Path, grid: &[&str], shards: usize, extra: &[&str]) -> (String, String) {
-    let mut args: Vec<String> = vec![
-        "--scenario".into(),
-        SCENARIO.into(),
-        "--shards".into(),
-        shards.to_string(),
-        "--out".into(),
-        out.display().to_string(),
-        "--forcelab".into(),
-        forcelab_bin().display().to_string(),
-    ];
-    for g in grid {
-        args.extend(["--grid".to_string(), (*g).to_string()]);
-    }
-    args.extend(extra.iter().map(|s| (*s).to_string()));
-    let o = cluster
-        .command(repo_root().join("scripts/slurm/submit-sweep.sh").to_str().unwrap())
-        .args(&args)
-        .current_dir(repo_root())
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&o.stdout).to_string();
-    assert!(
-        o.status.success(),
-        "submit-sweep.sh failed: {stdout}{}\n{}",
-        String::from_utf8_lossy(&o.stderr),
-        cluster.logs()
-    );
-    let id = |key: &str| {
-        stdout
-            .lines()
-            .find_map(|l| l.strip_prefix(key))
-            .unwrap_or_else(|| panic!("no {key} in {stdout}"))
-            .to_string()
-    };
-    (id("array_job="), id("merge_job="))
-}
+use forcelab_tests::slurm_cluster::{Cluster, JOB_TIMEOUT, SCENARIO, cluster, submit, wait_ok};
 
 /// The merge script run by hand, as a user would after a failure: (success, stderr).
 fn merge_by_hand(cluster: &Cluster, out: &Path, shards: usize) -> (bool, String) {
@@ -91,12 +29,6 @@ fn merge_by_hand(cluster: &Cluster, out: &Path, shards: usize) -> (bool, String)
         .output()
         .unwrap();
     (o.status.success(), String::from_utf8_lossy(&o.stderr).into_owned())
-}
-
-fn wait_ok(cluster: &mut Cluster, job: &str) {
-    if let Err(e) = cluster.wait(job, JOB_TIMEOUT) {
-        panic!("{e}");
-    }
 }
 
 #[test]
@@ -269,72 +201,6 @@ fn a_failing_shard_and_a_drained_node_end_the_wait_with_the_schedulers_reason() 
         !o.status.success() && stderr.contains("--shards: expected a positive number"),
         "{stderr}"
     );
-}
-
-/// The throughput table of docs/cluster.md: a 1000-run grid on the one-node cluster in several
-/// splits, against the single-process sweep on the same machine. A measurement, not a check:
-/// `cargo test -p forcelab-tests --test integration -- --ignored --nocapture slurm_throughput`.
-#[test]
-#[ignore = "a measurement for docs/cluster.md, run by hand"]
-fn slurm_throughput() {
-    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
-    let grid = [
-        "controller.gamma=0:0.99:0.01",
-        "environment.stiffness=10000:100000:10000",
-    ];
-    let runs = 1000.0;
-    let dir = scratch_dir("slurm-throughput");
-    println!("| how | slurm.conf | shards x CPUs | wall (s) | runs/s | runs/s per core used |");
-    println!("|---|---|---|---|---|---|");
-    for jobs in [1, cores] {
-        let out = dir.join(format!("single-{jobs}.csv"));
-        let t0 = Instant::now();
-        let r = forcelab(
-            &[
-                &[
-                    "sweep",
-                    SCENARIO,
-                    "--jobs",
-                    &jobs.to_string(),
-                    "--out",
-                    out.to_str().unwrap(),
-                ][..],
-                &["--grid", grid[0], "--grid", grid[1]],
-            ]
-            .concat(),
-        );
-        assert!(r.success, "{}", r.stderr);
-        let wall = t0.elapsed().as_secs_f64();
-        println!(
-            "| single process, --jobs {jobs} | - | - | {wall:.2} | {:.0} | {:.0} |",
-            runs / wall,
-            runs / wall / jobs as f64
-        );
-    }
-    for (label, conf) in [
-        ("Slurm 22.05 defaults", ""),
-        (
-            "SchedulerParameters=batch_sched_delay=0",
-            "SchedulerParameters=batch_sched_delay=0",
-        ),
-    ] {
-        let Some(mut cluster) = cluster_with("throughput", conf) else {
-            return;
-        };
-        for (shards, cpus) in [(1, 1), (1, cores), (2, 1), (8, 1), (32, 1)] {
-            let out = dir.join(format!("slurm-{shards}x{cpus}"));
-            let t0 = Instant::now();
-            let (_, merge) = submit(&cluster, &out, &grid, shards, &["--cpus-per-task", &cpus.to_string()]);
-            wait_ok(&mut cluster, &merge);
-            let wall = t0.elapsed().as_secs_f64();
-            let used = (shards * cpus).min(cores);
-            println!(
-                "| array + merge | {label} | {shards} x {cpus} | {wall:.2} | {:.0} | {:.0} |",
-                runs / wall,
-                runs / wall / used as f64
-            );
-        }
-    }
 }
 
 /// docs/cluster.md quotes the shipped job scripts, not a copy that could drift from them.

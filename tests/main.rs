@@ -3,7 +3,7 @@
 //! Each module is one area: the CLI (`cli_*`), the paper's results (`paper_reproduction`), the
 //! offscreen renderer (`render_offscreen`), the GUI driven through egui_kittest (`gui`) and in a
 //! real window under Xvfb (`gui_window`), the Slurm scripts on a one-node cluster started by
-//! the test (`cli_slurm`, with its harness `slurm_cluster`). Filter by module: `cargo test -p forcelab-tests gui::`.
+//! the test (`cli_slurm`, with its harness `forcelab_tests::slurm_cluster`). Filter by module: `cargo test -p forcelab-tests gui::`.
 
 mod cli_model;
 mod cli_render;
@@ -19,5 +19,4 @@ mod gui_workflow;
 mod paper_reproduction;
 mod real_arms;
 mod render_offscreen;
-mod slurm_cluster;
 mod workpieces;

@@ -7,6 +7,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+pub mod slurm_cluster;
+
 /// The repository root.
 pub fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -55,13 +57,16 @@ pub fn forcelab_bin() -> PathBuf {
     static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
     BUILT
         .get_or_init(|| {
-            // The test executable lives in target/<profile>/deps/; the binary in target/<profile>/.
+            // A test executable lives in target/<profile>/deps/, a program of this package (the
+            // Slurm throughput measurement) in target/<profile>/ beside the binary.
             let exe = std::env::current_exe().unwrap_or_default();
-            let profile_dir = exe
-                .parent()
-                .and_then(Path::parent)
-                .map(Path::to_path_buf)
-                .unwrap_or_default();
+            let exe_dir = exe.parent().unwrap_or(Path::new(""));
+            let profile_dir = if exe_dir.file_name().is_some_and(|n| n == "deps") {
+                exe_dir.parent().unwrap_or(exe_dir)
+            } else {
+                exe_dir
+            }
+            .to_path_buf();
             let bin = profile_dir.join(format!("forcelab{}", std::env::consts::EXE_SUFFIX));
             let fresh = std::fs::metadata(&bin)
                 .and_then(|m| m.modified())

@@ -9,6 +9,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use crate::{forcelab_bin, repo_root};
+
 /// The daemons and client commands the cluster needs.
 const PROGRAMS: [&str; 7] = [
     "munged",
@@ -107,6 +109,7 @@ fn free_port() -> u16 {
 
 /// The running cluster.
 pub struct Cluster {
+    /// The private folder with slurm.conf, the daemons' state and logs.
     pub dir: PathBuf,
     conf: PathBuf,
     node: String,
@@ -432,5 +435,77 @@ impl Drop for Cluster {
         if !std::thread::panicking() {
             let _ = std::fs::remove_dir_all(&self.dir);
         }
+    }
+}
+
+// The jobs the tests and the throughput measurement submit.
+
+/// The scenario every Slurm sweep here runs.
+pub const SCENARIO: &str = "assets/scenarios/sweep-flat-wall.toml";
+/// How long any one job may take here before the test fails with the queue and the logs.
+pub const JOB_TIMEOUT: Duration = Duration::from_secs(180);
+
+/// None (with the reason printed) when Slurm cannot run here and it is not required.
+pub fn cluster(name: &str) -> Option<Cluster> {
+    cluster_with(name, "")
+}
+
+/// [`cluster`] with more lines in its slurm.conf.
+pub fn cluster_with(name: &str, extra_conf: &str) -> Option<Cluster> {
+    if let Some(why) = unavailable() {
+        let required = std::env::var_os("FORCELAB_REQUIRE_SLURM").is_some_and(|v| v == "1");
+        assert!(
+            !required,
+            "FORCELAB_REQUIRE_SLURM=1 but the Slurm cluster cannot start: {why}"
+        );
+        eprintln!("cli_slurm: the Slurm tests check nothing here: {why}");
+        return None;
+    }
+    Some(Cluster::start_with(name, extra_conf))
+}
+
+/// Runs scripts/slurm/submit-sweep.sh; (array job, merge job).
+pub fn submit(cluster: &Cluster, out: &Path, grid: &[&str], shards: usize, extra: &[&str]) -> (String, String) {
+    let mut args: Vec<String> = vec![
+        "--scenario".into(),
+        SCENARIO.into(),
+        "--shards".into(),
+        shards.to_string(),
+        "--out".into(),
+        out.display().to_string(),
+        "--forcelab".into(),
+        forcelab_bin().display().to_string(),
+    ];
+    for g in grid {
+        args.extend(["--grid".to_string(), (*g).to_string()]);
+    }
+    args.extend(extra.iter().map(|s| (*s).to_string()));
+    let o = cluster
+        .command(repo_root().join("scripts/slurm/submit-sweep.sh").to_str().unwrap())
+        .args(&args)
+        .current_dir(repo_root())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(
+        o.status.success(),
+        "submit-sweep.sh failed: {stdout}{}\n{}",
+        String::from_utf8_lossy(&o.stderr),
+        cluster.logs()
+    );
+    let id = |key: &str| {
+        stdout
+            .lines()
+            .find_map(|l| l.strip_prefix(key))
+            .unwrap_or_else(|| panic!("no {key} in {stdout}"))
+            .to_string()
+    };
+    (id("array_job="), id("merge_job="))
+}
+
+/// Waits for `job`, failing with the scheduler's reason and the logs.
+pub fn wait_ok(cluster: &mut Cluster, job: &str) {
+    if let Err(e) = cluster.wait(job, JOB_TIMEOUT) {
+        panic!("{e}");
     }
 }
