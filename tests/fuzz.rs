@@ -283,7 +283,7 @@ proptest! {
     ) {
         let loaded = scenario::load_file(&asset("scenarios/sweep-flat-wall.toml")).unwrap();
         let result = catch_unwind(AssertUnwindSafe(|| {
-            if let Err(e) = Simulation::with_overrides(&loaded, &[(name.clone(), value)]) {
+            if let Err(e) = sim_core::tuning::run_with_overrides(&loaded, &[(name.clone(), value)]) {
                 let msg = e.to_string();
                 assert!(msg.contains("sweep-flat-wall.toml"), "{msg}");
             }

@@ -19,4 +19,5 @@ mod gui_workflow;
 mod paper_reproduction;
 mod real_arms;
 mod render_offscreen;
+mod tiers;
 mod workpieces;

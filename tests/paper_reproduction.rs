@@ -586,6 +586,6 @@ fn a_left_out_alpha_is_derived_from_the_arm_at_its_start_pose() {
         written.metrics().rms_error_moving_n.unwrap(),
     );
     assert!((a - b).abs() <= 0.02 * b, "moving RMS {a} (derived) vs {b} (written)");
-    let set = Simulation::with_overrides(&auto, &[("controller.inner_loop.alpha".into(), 0.1)]).unwrap();
+    let set = sim_core::tuning::run_with_overrides(&auto, &[("controller.inner_loop.alpha".into(), 0.1)]).unwrap();
     assert_eq!(set.params.control.alpha(), Some(0.1));
 }

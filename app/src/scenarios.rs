@@ -109,7 +109,7 @@ pub fn load(path: &Path) -> anyhow::Result<LoadedScenario> {
 /// `--allow-large` was given.
 pub fn build(path: &Path, set: &[(String, f64)]) -> anyhow::Result<Simulation> {
     let loaded = load(path)?;
-    let sim = Simulation::with_overrides(&loaded, set)?;
+    let sim = sim_core::tuning::run_with_overrides(&loaded, set)?;
     check_size(&sim)?;
     Ok(sim)
 }

@@ -1,8 +1,14 @@
 //! # sim-core
 //!
-//! The headless core of ForceLab: the robot model loaded from URDF, rigid-body dynamics, the
-//! true plant, and (in later modules) contact, controllers, scenarios and metrics. It depends
-//! on no GPU, window, UI or Rerun crate and builds and tests in seconds.
+//! The headless core of ForceLab: the true plant, contact, scenarios, the simulation loop, its
+//! metrics and the analyses over it (stability bounds, the name table of tunable parameters,
+//! scene snapshots for renderers). It depends on no GPU, window, UI or Rerun crate and builds
+//! and tests in seconds.
+//!
+//! The tiers below it are crates of their own, re-exported here under their old paths
+//! (`sim_core::dynamics`, `sim_core::control`, ...): `forcelab-model` (URDF, the model, the
+//! rigid-body dynamics) and `forcelab-control` (the controllers, the one implementation the
+//! simulator and a robot share). ARCHITECTURE.md draws the tiers; `tests/tiers.rs` checks them.
 //!
 //! Model vs state, as in Pinocchio and MuJoCo: [`Model`] is constant after loading,
 //! [`dynamics::Workspace`] is the scratch pad every algorithm writes:
@@ -16,29 +22,23 @@
 //! assert!((g[1] - 31.6399).abs() < 1e-4);
 //! ```
 
+pub use forcelab_model::{
+    description, dynamics, error, linalg, mesh_file, model, puma560, rng, robots, spatial, trig, urdf,
+};
+
 pub mod contact;
 pub mod control;
-pub mod description;
-pub mod dynamics;
-pub mod error;
+pub mod deploy;
+pub mod generate;
 pub mod ik;
-pub mod linalg;
-pub mod mesh_file;
 pub mod metrics;
-pub mod model;
 pub mod plant;
-pub mod puma560;
-pub mod rng;
-pub mod robots;
 pub mod scenario;
 pub mod scene;
 pub mod sim;
-pub mod spatial;
 pub mod stability;
 pub mod trace;
-pub mod trig;
 pub mod tuning;
-pub mod urdf;
 pub mod workpieces;
 
 pub use error::{DynamicsError, ModelError};

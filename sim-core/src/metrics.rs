@@ -17,9 +17,8 @@
 //!   reads the filtered measured force, in contact: contact losses 0, separations in the
 //!   hundreds.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-use crate::scenario::MetricsSpec;
 use crate::trace::Trace;
 
 /// The numbers that summarise a run.
@@ -52,6 +51,39 @@ pub struct Metrics {
     /// The smallest manipulability `sqrt(det(J J^T))` of the task Jacobian over the run, m^3
     /// (how close the path came to a singularity).
     pub min_manipulability_m3: Option<f64>,
+}
+
+/// Windows of the metrics (a scenario's `[metrics]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsSpec {
+    /// How long the force must stay within the band for "settled", s.
+    #[serde(default = "half_second")]
+    pub settle_hold_s: f64,
+    /// Band for settling, fraction of f_d.
+    #[serde(default = "five_percent")]
+    pub settle_band: f64,
+    /// Window at the end of the run for the steady-state error, s.
+    #[serde(default = "half_second")]
+    pub steady_window_s: f64,
+}
+
+fn half_second() -> f64 {
+    0.5
+}
+
+fn five_percent() -> f64 {
+    0.05
+}
+
+impl Default for MetricsSpec {
+    fn default() -> Self {
+        Self {
+            settle_hold_s: 0.5,
+            settle_band: 0.05,
+            steady_window_s: 0.5,
+        }
+    }
 }
 
 /// Computes the metrics; `moving(t)` says whether the path reference moves at t.

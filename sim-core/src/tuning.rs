@@ -9,7 +9,10 @@
 
 use crate::contact::StiffnessSchedule;
 use crate::control::{ForceLaw, InnerLoop};
-use crate::sim::{Params, Simulation};
+use std::sync::Arc;
+
+use crate::scenario::{LoadedScenario, ScenarioError};
+use crate::sim::{Params, SimModel, Simulation};
 
 /// A task axis of the impedance gains.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -350,6 +353,72 @@ impl Tunable {
     }
 }
 
+/// The ONE route from a scenario and parameters given by name (`forcelab run --set`,
+/// `sweep --grid`, `gui --set`, the tuner's candidates, the analyses' stiffness cases) to a run:
+/// each tunable's name or alias sets its [`Params`] field; any other name (the control rate, a
+/// scenario path) rebuilds the model with the changed scenario first. Errors name the
+/// scenario's file and the parameter.
+pub fn build_run(
+    loaded: &LoadedScenario,
+    overrides: &[(String, f64)],
+) -> Result<(Arc<SimModel>, Params), ScenarioError> {
+    let (live, model_level) = split_overrides(overrides);
+    let model = if model_level.is_empty() {
+        SimModel::new(loaded.clone())?
+    } else {
+        SimModel::new(crate::scenario::with_overrides(loaded, &model_level)?)?
+    };
+    let model = Arc::new(model);
+    let mut params = model.scenario_params();
+    apply_overrides(&mut params, &live, &loaded.source_name)?;
+    Ok((model, params))
+}
+
+/// A run at t = 0 from [`build_run`].
+pub fn run_with_overrides(loaded: &LoadedScenario, overrides: &[(String, f64)]) -> Result<Simulation, ScenarioError> {
+    let (model, params) = build_run(loaded, overrides)?;
+    Ok(Simulation::with_params(model, params))
+}
+
+/// Sets each named parameter in `params` (names that [`resolve`] sends to the model are an
+/// error here: they need a rebuilt model); errors name `file` and the parameter.
+pub fn apply_overrides(params: &mut Params, overrides: &[(String, f64)], file: &str) -> Result<(), ScenarioError> {
+    for (name, value) in overrides {
+        let invalid = |message: String| ScenarioError::Parameter {
+            file: file.to_string(),
+            field: name.clone(),
+            message,
+        };
+        let Resolved::Param(tunable) = resolve(name) else {
+            return Err(invalid(
+                "is part of the model, not a run parameter: rebuild the scenario with it".into(),
+            ));
+        };
+        tunable.set(params, *value).map_err(|e| match e {
+            TuningError::Invalid { message, .. } => invalid(message),
+            other => invalid(other.to_string()),
+        })?;
+    }
+    Ok(())
+}
+
+impl Tunable {
+    /// Sets a parameter between steps. A new path speed re-anchors the path where the
+    /// reference is now, so that it does not jump; the control rate is part of the model, so
+    /// it returns [`Applied::NeedsRestart`] and changes nothing here.
+    pub fn set_on(self, sim: &mut Simulation, value: f64) -> Result<Applied, TuningError> {
+        let old_speed = sim.params.control.path_speed_m_per_s;
+        let applied = self.set(&mut sim.params, value)?;
+        if self == Tunable::PathSpeed {
+            sim.data
+                .controller
+                .path
+                .reanchor(old_speed, sim.data.state.time_s, sim.model.controller.stops());
+        }
+        Ok(applied)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -399,7 +468,7 @@ mod tests {
             assert!((t.value(&rebuilt).unwrap() - new).abs() < 1e-9, "{}", t.path());
             // Setting the field gives the same value, live.
             let mut live = sim(CRACK);
-            let applied = live.set(t, new).unwrap();
+            let applied = t.set_on(&mut live, new).unwrap();
             assert_eq!(applied == Applied::NeedsRestart, t == Tunable::ControlRate);
             if applied == Applied::Live {
                 assert!((t.value(&live).unwrap() - new).abs() < 1e-9, "{}", t.path());
@@ -437,7 +506,7 @@ mod tests {
             ("task.force_desired", 25.0),
         ];
         let overrides: Vec<(String, f64)> = names.iter().map(|(n, v)| ((*n).to_string(), *v)).collect();
-        let mut fast = Simulation::with_overrides(base.loaded(), &overrides).unwrap();
+        let mut fast = crate::tuning::run_with_overrides(base.loaded(), &overrides).unwrap();
         let toml: Vec<(String, f64)> = [
             ("controller.law.gamma", 0.2),
             ("controller.gains.force.b", 300.0),
@@ -453,9 +522,10 @@ mod tests {
         }
         assert_eq!(fast.data.trace, slow.data.trace);
         // A model-level name goes through a rebuilt model.
-        let rate = Simulation::with_overrides(base.loaded(), &[("controller.control_rate_hz".into(), 2000.0)]).unwrap();
+        let rate =
+            crate::tuning::run_with_overrides(base.loaded(), &[("controller.control_rate_hz".into(), 2000.0)]).unwrap();
         assert_eq!(rate.model.controller.dt_secs, 1.0 / 2000.0);
-        let e = Simulation::with_overrides(base.loaded(), &[("controller.gamma".into(), -0.5)]).unwrap_err();
+        let e = crate::tuning::run_with_overrides(base.loaded(), &[("controller.gamma".into(), -0.5)]).unwrap_err();
         assert_eq!(
             e.to_string(),
             "t.toml: parameter controller.gamma: -0.5 is not a per-sample integral gain >= 0"
@@ -472,7 +542,7 @@ mod tests {
         }
         let mut b = a.clone();
         assert!(std::sync::Arc::ptr_eq(&a.model, &b.model), "a clone shares the model");
-        a.set(Tunable::Gain(Axis::Force, Gain::B), 300.0).unwrap();
+        Tunable::Gain(Axis::Force, Gain::B).set_on(&mut a, 300.0).unwrap();
         b.params.control.gains.force.b = 300.0;
         for _ in 0..500 {
             a.step().unwrap();
@@ -490,18 +560,18 @@ mod tests {
     #[test]
     fn bad_values_and_inapplicable_parameters_are_errors() {
         let mut s = sim(CRACK);
-        let e = s.set(Tunable::Gamma, -1.0).unwrap_err();
+        let e = Tunable::Gamma.set_on(&mut s, -1.0).unwrap_err();
         assert_eq!(
             e.to_string(),
             "controller.law.gamma: -1 is not a per-sample integral gain >= 0"
         );
-        assert!(s.set(Tunable::Stiffness, f64::NAN).is_err());
-        assert!(s.set(Tunable::Gain(Axis::Force, Gain::M), 0.0).is_err());
+        assert!(Tunable::Stiffness.set_on(&mut s, f64::NAN).is_err());
+        assert!(Tunable::Gain(Axis::Force, Gain::M).set_on(&mut s, 0.0).is_err());
         let conventional = include_str!("../../assets/scenarios/conventional-impedance-crack.toml");
         let mut c = sim(conventional);
         assert!(!Tunable::Gamma.applies_to(&c.params));
         assert_eq!(Tunable::Gamma.value(&c), None);
-        let e = c.set(Tunable::Gamma, 0.3).unwrap_err();
+        let e = Tunable::Gamma.set_on(&mut c, 0.3).unwrap_err();
         assert!(matches!(e, TuningError::NotApplicable { .. }), "{e}");
     }
 
@@ -514,7 +584,7 @@ mod tests {
         let t = s.time_s();
         let speed = |s: &Simulation| s.params.control.path_speed_m_per_s;
         let before = s.data.controller.path.at(speed(&s), t).0;
-        s.set(Tunable::PathSpeed, 0.01).unwrap();
+        Tunable::PathSpeed.set_on(&mut s, 0.01).unwrap();
         let after = s.data.controller.path.at(speed(&s), t).0;
         assert!((before - after).abs() < 1e-12);
         let later = s.data.controller.path.at(speed(&s), t + 1.0).0;

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 pub mod slurm_cluster;
+pub mod tiers;
 
 /// The repository root.
 pub fn repo_root() -> PathBuf {
@@ -37,10 +38,23 @@ fn newest_source() -> std::time::SystemTime {
     }
     let root = repo_root();
     let mut newest = std::time::SystemTime::UNIX_EPOCH;
-    for d in ["app", "sim-core/src", "assets", "shaders"] {
+    for d in [
+        "app",
+        "sim-core/src",
+        "forcelab-model/src",
+        "forcelab-control/src",
+        "assets",
+        "shaders",
+    ] {
         walk(&root.join(d), &mut newest);
     }
-    for f in ["Cargo.toml", "Cargo.lock", "sim-core/Cargo.toml"] {
+    for f in [
+        "Cargo.toml",
+        "Cargo.lock",
+        "sim-core/Cargo.toml",
+        "forcelab-model/Cargo.toml",
+        "forcelab-control/Cargo.toml",
+    ] {
         if let Ok(t) = std::fs::metadata(root.join(f)).and_then(|m| m.modified()) {
             newest = newest.max(t);
         }

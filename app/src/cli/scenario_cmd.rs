@@ -1,12 +1,12 @@
 //! `forcelab scenario new`: a runnable, commented scenario for the user's own arm (the rules
-//! are sim-core's [`sim_core::scenario::generate`]).
+//! are sim-core's [`sim_core::generate`]).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use clap::Subcommand;
-use sim_core::scenario::generate::{NewScenarioOptions, NewTask, new_scenario};
+use sim_core::generate::{NewScenarioOptions, NewTask, new_scenario};
 
 #[derive(Debug, Subcommand)]
 pub enum ScenarioCommand {
@@ -69,7 +69,7 @@ pub fn run(cmd: ScenarioCommand, out: &mut impl Write) -> anyhow::Result<()> {
         .map(|(name, dir)| Ok((name.clone(), PathBuf::from(relative_to(dir, scenario_dir)?))))
         .collect::<anyhow::Result<Vec<_>>>()?;
     let workpiece = match workpiece {
-        Some(file) => Some(sim_core::scenario::generate::WorkpieceOption {
+        Some(file) => Some(sim_core::generate::WorkpieceOption {
             in_scenario: relative_to(&file, scenario_dir)?,
             path: file,
             scale: workpiece_scale,

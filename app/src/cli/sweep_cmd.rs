@@ -12,8 +12,9 @@ use clap::{Args, Subcommand};
 use rayon::prelude::*;
 use sim_core::contact::StiffnessSchedule;
 use sim_core::scenario::LoadedScenario;
-use sim_core::sim::{BOUNCING_WINDOW_MAX_S, SimModel, Simulation, apply_overrides, small_signal};
+use sim_core::sim::{BOUNCING_WINDOW_MAX_S, SimModel, Simulation, small_signal};
 use sim_core::stability::GammaBound;
+use sim_core::tuning::apply_overrides;
 use sim_core::tuning::{Resolved, Tunable, resolve};
 
 use super::sweep_merge::{GRID_ID_COLUMN, GRID_POINTS_COLUMN};
@@ -176,7 +177,7 @@ impl Plan {
                 apply_overrides(&mut params, overrides, &model.loaded.source_name).map_err(|e| e.to_string())?;
                 Ok(Simulation::with_params(model.clone(), params))
             }
-            Self::Rebuild(base) => Simulation::with_overrides(base, overrides).map_err(|e| e.to_string()),
+            Self::Rebuild(base) => sim_core::tuning::run_with_overrides(base, overrides).map_err(|e| e.to_string()),
         }
     }
 }
@@ -320,7 +321,8 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
     let base = crate::scenarios::load(&scenario_path)?;
     // Every parameter name must exist before any work starts: try the grid's first point.
     let first: Vec<(String, f64)> = axes.iter().map(|a| (a.name.clone(), a.values[0])).collect();
-    Simulation::with_overrides(&base, &first).with_context(|| format!("sweeping {}", scenario_path.display()))?;
+    sim_core::tuning::run_with_overrides(&base, &first)
+        .with_context(|| format!("sweeping {}", scenario_path.display()))?;
     let plan = Plan::new(&base, &axes)?;
     if cmd.plot.is_some() && !METRICS.contains(&cmd.metric.as_str()) {
         bail!("--metric {:?}: expected one of {}", cmd.metric, METRICS.join(", "));
@@ -334,7 +336,7 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
             "the grid has {total} points, more than the {MAX_GRID_POINTS} a sweep runs without --allow-large (shard it with --shard I/N, or pass --allow-large)"
         );
     }
-    crate::scenarios::check_size(&Simulation::with_overrides(&base, &[])?)?;
+    crate::scenarios::check_size(&sim_core::tuning::run_with_overrides(&base, &[])?)?;
     let (shard_i, shard_n) = cmd.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((1, 1));
     let indices: Vec<usize> = (0..total).filter(|k| k % shard_n == shard_i - 1).collect();
     // Fail on an unwritable output before running anything; the files are written whole at

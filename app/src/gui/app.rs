@@ -12,7 +12,7 @@ use egui_plot::LineStyle;
 use sim_core::scene::SceneStatic;
 use sim_core::tuning::Tunable;
 
-pub use super::automation::Automation;
+pub use super::automation::{Automation, Automator};
 pub use super::export_panel::ExportState;
 use super::panels::{ComparePanel, GainsPanel, MetricsPanel, PlaybackPanel};
 use super::physics::{PhysicsThread, SharedSession, lock};
@@ -57,19 +57,12 @@ pub struct ForceLabApp {
     /// The scenario `camera` was framed for.
     scene_name: String,
     last_frame: Instant,
-    // Read by the automation (automation.rs).
-    pub(super) started: Instant,
-    pub(super) automation: Automation,
-    pub(super) screenshot_requested: bool,
-    pub(super) screenshot_done: Arc<std::sync::atomic::AtomicBool>,
-    pub(super) frames: u64,
-    /// `--bench-frames`: where it is and what it measured.
-    pub(super) bench: super::automation::Bench,
-    pub(super) stress_step: u64,
+    /// Frames drawn.
+    frames: u64,
+    /// What runs without a user (exit after, screenshot, frame benchmarks, window stress).
+    pub automator: Automator,
     ticked: bool,
     has_gpu: bool,
-    /// Frame-time statistics printed by `--bench-frames` (mean, median, p95, max ms).
-    pub bench_result: Arc<std::sync::Mutex<Option<String>>>,
 }
 
 impl ForceLabApp {
@@ -95,20 +88,14 @@ impl ForceLabApp {
             scene,
             scene_generation: session.generation,
             last_frame: Instant::now(),
-            started: Instant::now(),
-            screenshot_requested: false,
-            screenshot_done: Arc::new(std::sync::atomic::AtomicBool::new(false)),
             frames: 0,
-            bench: super::automation::Bench::default(),
-            stress_step: 0,
             ticked: false,
             has_gpu,
-            bench_result: Arc::new(std::sync::Mutex::new(None)),
             shared: Arc::new(std::sync::Mutex::new(session)),
             physics: None,
-            automation,
+            automator: Automator::new(automation),
         };
-        app.session().playing = app.automation.play;
+        app.session().playing = app.automator.config.play;
         app
     }
 
@@ -234,13 +221,10 @@ impl ForceLabApp {
         }
         self.refresh_scene(&s);
         self.stability.update(ctx, &s.model, &s.main.sim.params);
-        self.automate(ctx, dt * 1e3, &mut s);
-        let benchmarking = self.automation.bench_frames.is_some()
-            && matches!(
-                self.bench.phase,
-                super::automation::BenchPhase::Floor | super::automation::BenchPhase::Full
-            );
-        if s.playing || self.automation.exit_after.is_some() || benchmarking {
+        let stability = &mut self.stability;
+        self.automator
+            .tick(ctx, dt * 1e3, self.frames, &mut s, || stability.wait());
+        if s.playing || self.automator.wants_frames() {
             ctx.request_repaint();
         }
         self.ticked = true;
@@ -271,7 +255,7 @@ impl ForceLabApp {
             self.tick(&ctx);
         }
         self.ticked = false;
-        if self.automation.bench_frames.is_some() && self.bench.phase == super::automation::BenchPhase::Floor {
+        if self.automator.timing_floor() {
             // The floor of --bench-frames: what an empty eframe frame costs in this window.
             egui::CentralPanel::default().show(ui, |_| {});
             return;

@@ -1,11 +1,15 @@
 //! Running the window without a user, for scripts, tests and benchmarks: play at once, exit
-//! after a while with a screenshot, time frames, stress the window (resize, minimise).
+//! after a while with a screenshot, time frames, stress the window (resize, minimise). The
+//! [`Automator`] is its own struct: the window hands it the session and the frame count each
+//! tick, and it knows nothing of the window's panels.
 
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Duration;
 
-use super::app::ForceLabApp;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
 use super::session::Session;
 
 /// Where `--bench-frames` is: the floor (an empty eframe frame in the same window), the full
@@ -129,11 +133,69 @@ pub struct Automation {
     pub window_size: (u32, u32),
 }
 
-impl ForceLabApp {
-    pub(super) fn automate(&mut self, ctx: &egui::Context, frame_ms: f64, session: &mut Session) {
-        let a = self.automation.clone();
+/// The automation's state: what it was asked ([`Automation`]) and how far it has got.
+#[derive(Debug)]
+pub struct Automator {
+    /// What to do.
+    pub config: Automation,
+    started: Instant,
+    screenshot_requested: bool,
+    screenshot_done: Arc<AtomicBool>,
+    /// `--bench-frames`: where it is and what it measured.
+    bench: Bench,
+    stress_step: u64,
+    /// Frame-time statistics printed by `--bench-frames` (mean, median, p95, max ms).
+    pub bench_result: Arc<std::sync::Mutex<Option<String>>>,
+}
+
+impl Automator {
+    /// Starts the clock of `config` now.
+    pub fn new(config: Automation) -> Self {
+        Self {
+            config,
+            started: Instant::now(),
+            screenshot_requested: false,
+            screenshot_done: Arc::new(AtomicBool::new(false)),
+            bench: Bench::default(),
+            stress_step: 0,
+            bench_result: Arc::new(std::sync::Mutex::new(None)),
+        }
+    }
+
+    /// Whether the window must keep drawing for the automation (a timed exit or a benchmark).
+    pub fn wants_frames(&self) -> bool {
+        self.config.exit_after.is_some() || (self.config.bench_frames.is_some() && self.timing_frames())
+    }
+
+    /// Whether `--bench-frames` is timing the floor now (the window draws an empty frame).
+    pub fn timing_floor(&self) -> bool {
+        self.config.bench_frames.is_some() && self.bench.phase == BenchPhase::Floor
+    }
+
+    fn timing_frames(&self) -> bool {
+        matches!(self.bench.phase, BenchPhase::Floor | BenchPhase::Full)
+    }
+
+    /// One frame: `frame_ms` since the last, `frames` drawn so far; `before_screenshot` runs
+    /// once before the closing screenshot (the window finishes its stability analysis there).
+    pub fn tick(
+        &mut self,
+        ctx: &egui::Context,
+        frame_ms: f64,
+        frames: u64,
+        session: &mut Session,
+        before_screenshot: impl FnOnce(),
+    ) {
+        let a = self.config.clone();
         if let Some(n) = a.bench_frames {
-            self.bench(ctx, frame_ms, n as usize, a.bench_rounds.max(1) as usize, session);
+            self.bench(
+                ctx,
+                frame_ms,
+                frames,
+                n as usize,
+                a.bench_rounds.max(1) as usize,
+                session,
+            );
         }
         if a.stress_window {
             let t = self.started.elapsed().as_secs_f64();
@@ -162,19 +224,25 @@ impl ForceLabApp {
         {
             match &a.screenshot {
                 Some(path) if !self.screenshot_requested => {
-                    self.stability.wait();
+                    before_screenshot();
                     request_screenshot(ctx, path.clone(), Some(Arc::clone(&self.screenshot_done)));
                     self.screenshot_requested = true;
                 }
-                Some(_) if !self.screenshot_done.load(std::sync::atomic::Ordering::SeqCst) => {}
+                Some(_) if !self.screenshot_done.load(Ordering::SeqCst) => {}
                 _ => ctx.send_viewport_cmd(egui::ViewportCommand::Close),
             }
         }
     }
-}
 
-impl ForceLabApp {
-    fn bench(&mut self, ctx: &egui::Context, frame_ms: f64, n: usize, rounds: usize, session: &mut Session) {
+    fn bench(
+        &mut self,
+        ctx: &egui::Context,
+        frame_ms: f64,
+        frames_now: u64,
+        n: usize,
+        rounds: usize,
+        session: &mut Session,
+    ) {
         let rounds = rounds.clamp(1, n.max(1));
         let b = &mut self.bench;
         match b.phase {
@@ -217,7 +285,7 @@ impl ForceLabApp {
                 }
                 b.phase = BenchPhase::Idle {
                     since: std::time::Instant::now(),
-                    frames: self.frames,
+                    frames: frames_now,
                     cpu_s: process_cpu_s(),
                 };
                 ctx.request_repaint_after(std::time::Duration::from_secs(2));
@@ -227,7 +295,7 @@ impl ForceLabApp {
                     ctx.request_repaint_after(std::time::Duration::from_secs(2).saturating_sub(since.elapsed()));
                     return;
                 }
-                let idle = (self.frames - frames, 1e3 * (process_cpu_s() - cpu_s));
+                let idle = (frames_now - frames, 1e3 * (process_cpu_s() - cpu_s));
                 let text = b.report(n, rounds, session.main.sim.data.trace.rows.len(), idle);
                 if let Ok(mut slot) = self.bench_result.lock() {
                     *slot = Some(text);

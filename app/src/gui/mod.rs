@@ -17,6 +17,7 @@ pub mod panels;
 pub mod physics;
 pub mod plots;
 pub mod session;
+pub mod session_file;
 pub mod session_log;
 pub mod stability_panel;
 pub mod tune_panel;
@@ -187,7 +188,7 @@ pub fn run(cmd: GuiCommand, out: &mut impl Write) -> anyhow::Result<()> {
                 None => false,
             };
             let mut app = app::ForceLabApp::new(session, automation, has_gpu);
-            app.bench_result = bench_slot;
+            app.automator.bench_result = bench_slot;
             if let Some(layout) = layout {
                 app.plots.layout = layout;
             }

@@ -202,7 +202,7 @@ impl PlaybackPanel {
 
 /// A crack scenario for the URDF at `urdf` (the rules of `forcelab scenario new`), loaded.
 fn generate_for(urdf: &std::path::Path) -> Result<sim_core::scenario::LoadedScenario, String> {
-    use sim_core::scenario::generate::{NewScenarioOptions, NewTask, new_scenario};
+    use sim_core::generate::{NewScenarioOptions, NewTask, new_scenario};
     let absolute = urdf
         .canonicalize()
         .map_err(|e| format!("{}: cannot open: {e}", urdf.display()))?;

@@ -424,7 +424,7 @@ impl Session {
 
     /// Sets a parameter on the runs it applies to (a restart when it needs one).
     fn set_value(&mut self, t: Tunable, v: f64) -> anyhow::Result<()> {
-        let applied = self.main.sim.set(t, v)?;
+        let applied = t.set_on(&mut self.main.sim, v)?;
         self.replayed(Replayed::Set {
             name: t.path().to_string(),
             value: v,
@@ -434,7 +434,7 @@ impl Session {
             && t.applies_to(&run.sim.params)
             && t != Tunable::Gamma
         {
-            run.sim.set(t, v)?;
+            t.set_on(&mut run.sim, v)?;
         }
         if applied == Applied::NeedsRestart {
             self.note(format!("{} changed: restarted from t = 0", t.path()));

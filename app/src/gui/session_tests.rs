@@ -128,7 +128,7 @@ fn set_overrides_give_the_trace_of_run_set() {
     s.set_overrides(&set).unwrap();
     assert_eq!(s.overrides.get(&Tunable::Gamma), Some(&0.2));
     assert_eq!(s.base.scenario.task.path.start_time_s, 0.5);
-    let mut run = Simulation::with_overrides(
+    let mut run = sim_core::tuning::run_with_overrides(
         &crate::scenarios::load(std::path::Path::new("builtin:paper-crack-integral")).unwrap(),
         &set,
     )
@@ -237,7 +237,7 @@ fn a_saved_session_reopens_to_the_same_runs() {
     s.queue(Action::Undo);
     s.advance(0.05, Duration::from_secs(5));
     let text = toml::to_string(&s.to_file()).unwrap();
-    let file: super::super::session_log::SessionFile = toml::from_str(&text).unwrap();
+    let file: super::super::session_file::SessionFile = toml::from_str(&text).unwrap();
     let r = Session::from_file(&file).unwrap();
     assert_eq!(r.main.sim.data.trace, s.main.sim.data.trace);
     assert_eq!(
@@ -268,7 +268,7 @@ fn save_as_scenario_writes_the_tuned_values_and_says_what_changed() {
     s.queue(Action::Set(Tunable::Gamma, 0.2));
     s.queue(Action::Set(Tunable::Gain(Axis::Force, Gain::B), 300.0));
     s.advance(0.0, Duration::ZERO);
-    let text = super::super::session_log::tuned_scenario_text(&s).unwrap();
+    let text = super::super::session_file::tuned_scenario_text(&s).unwrap();
     assert!(text.contains("#   controller.law.gamma: 0.3 -> 0.2"), "{text}");
     assert!(text.contains("#   controller.gains.force.b: 440 -> 300"), "{text}");
     let loaded = sim_core::scenario::load_str(&text, "tuned.toml", &s.base.base_dir).unwrap();

@@ -261,7 +261,7 @@ mod tests {
         let a = analyse(sim.model.clone(), sim.params.clone());
         assert_eq!(a.map.len(), map_stiffnesses().len());
         let k3 = map_stiffnesses()[3];
-        let rebuilt = Simulation::with_overrides(&base, &[(Tunable::Stiffness.path().into(), k3)]).unwrap();
+        let rebuilt = sim_core::tuning::run_with_overrides(&base, &[(Tunable::Stiffness.path().into(), k3)]).unwrap();
         assert!(!Arc::ptr_eq(&rebuilt.model, &sim.model));
         let s = rebuilt.stability();
         let bound = s.gamma_bound.unwrap().limit();

@@ -8,7 +8,8 @@ use egui::{Event, Key, KeyboardShortcut, Modifiers};
 
 use super::plots::PlotLayout;
 use super::session::{Action, Session};
-use super::session_log::{ChangeKind, SessionFile, read_session_file, tuned_scenario_text, write_session_file};
+use super::session_file::{SessionFile, read_session_file, tuned_scenario_text, write_session_file};
+use super::session_log::ChangeKind;
 
 /// The keyboard shortcuts, as the help overlay lists them.
 pub const SHORTCUTS: [(&str, &str); 10] = [

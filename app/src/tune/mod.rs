@@ -16,7 +16,8 @@ use std::sync::Arc;
 
 use anyhow::{Context, bail};
 use sim_core::scenario::LoadedScenario;
-use sim_core::sim::{PathAnalysis, SimModel, Simulation, apply_overrides};
+use sim_core::sim::{PathAnalysis, SimModel, Simulation};
+use sim_core::tuning::apply_overrides;
 use sim_core::tuning::{Resolved, resolve};
 
 /// What to search and how to judge a point.

@@ -15,6 +15,7 @@ use glam::{DMat3, DQuat, DVec3};
 use serde::{Deserialize, Serialize};
 
 use crate::contact::{EnvironmentError, Surface};
+pub use forcelab_control::surface_path::{PathPoint, PathSample, SurfacePath};
 
 /// Most samples a path may have (200 m at 1 mm).
 pub const MAX_PATH_SAMPLES: usize = 200_000;
@@ -95,57 +96,6 @@ pub enum RasterAxis {
     X,
     /// Passes along y, stepping over in x.
     Y,
-}
-
-/// One resampled point of the path, world frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PathSample {
-    /// Arc length of the ball centre's path, m.
-    pub s_m: f64,
-    /// Where the ball's centre should be (the surface point plus one radius along the normal), m.
-    pub centre: DVec3,
-    /// Unit outward surface normal.
-    pub normal: DVec3,
-    /// Unit direction of travel (in the tangent plane).
-    pub tangent: DVec3,
-    /// How the direction of travel turns per metre, 1/m (the path's curvature vector: the
-    /// reference's acceleration has `tangent_rate_per_m v^2` besides `tangent a`).
-    pub tangent_rate_per_m: DVec3,
-    /// The tool's orientation there (world_from_sensor), for six-coordinate tasks.
-    pub orientation: DQuat,
-    /// The orientation's rate of change per metre of path, rad/m (world frame).
-    pub omega_per_m: DVec3,
-}
-
-/// The reference at one arc length.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PathPoint {
-    /// Desired ball centre, m.
-    pub centre: DVec3,
-    /// Task frame: columns force axis (into the part), lateral, path.
-    pub world_from_task: DMat3,
-    /// Tool orientation, world_from_sensor.
-    pub orientation: DMat3,
-    /// Orientation rate per metre, rad/m.
-    pub omega_per_m: DVec3,
-    /// Curvature vector of the centre path, 1/m.
-    pub tangent_rate_per_m: DVec3,
-}
-
-/// A built path.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SurfacePath {
-    /// The samples, arc length ascending (a vertex appears twice: arriving and leaving).
-    pub samples: Vec<PathSample>,
-    /// Arc lengths where the motion comes to rest (the pattern's vertices after the first).
-    pub stops_m: Vec<f64>,
-    /// Total arc length, m.
-    pub length_m: f64,
-    /// Acceleration limit, m/s^2.
-    pub acceleration_m_per_s2: f64,
-    /// The wall estimate's offset along the force axis from the true surface, m.
-    pub wall_offset_m: f64,
-    force_offset: Vec<[f64; 2]>,
 }
 
 fn invalid(field: &str, value: impl std::fmt::Display, expected: impl Into<String>) -> EnvironmentError {
@@ -297,190 +247,118 @@ pub struct ToolAxis {
     pub axis_in_sensor: DVec3,
 }
 
-impl SurfacePath {
-    /// Projects and resamples `spec` on `surface` for a ball of `tool_radius_m`.
-    pub fn build(
-        spec: &SurfacePathSpec,
-        surface: &Surface,
-        tool_radius_m: f64,
-        wall_offset_m: f64,
-        tool: ToolAxis,
-    ) -> Result<Self, EnvironmentError> {
-        spec.validate()?;
-        let (vertices, three_d) = spec.vertices()?;
-        let dir = DVec3::from_array(spec.project_direction).normalize();
-        let w = &surface.world_from_surface;
-        let project = |p: DVec3, vertex: usize| -> Result<(DVec3, DVec3), EnvironmentError> {
-            let hit = if three_d {
-                surface.project(p, dir)
-            } else {
-                surface.project_xy(p.x, p.y, dir)
-            };
-            hit.ok_or_else(|| {
-                invalid(
-                    "pattern",
-                    format!("({:.4}, {:.4}, {:.4}) near vertex {vertex}", p.x, p.y, p.z),
-                    "a path whose every point projects onto the surface along project_direction",
-                )
-            })
+/// Projects and resamples `spec` on `surface` for a ball of `tool_radius_m`.
+pub fn build_surface_path(
+    spec: &SurfacePathSpec,
+    surface: &Surface,
+    tool_radius_m: f64,
+    wall_offset_m: f64,
+    tool: ToolAxis,
+) -> Result<SurfacePath, EnvironmentError> {
+    spec.validate()?;
+    let (vertices, three_d) = spec.vertices()?;
+    let dir = DVec3::from_array(spec.project_direction).normalize();
+    let w = &surface.world_from_surface;
+    let project = |p: DVec3, vertex: usize| -> Result<(DVec3, DVec3), EnvironmentError> {
+        let hit = if three_d {
+            surface.project(p, dir)
+        } else {
+            surface.project_xy(p.x, p.y, dir)
         };
-        let x_part = w.rotation.x_axis;
-        let (tan_lead, tan_tilt) = (spec.lead_angle_rad.tan(), spec.tilt_angle_rad.tan());
-        let start_axis = tool.start_orientation * tool.axis_in_sensor;
-        let orientation_for = |normal: DVec3| {
-            // Part x and y in the tangent plane, for the lead and tilt.
-            let xt = (x_part - normal * x_part.dot(normal))
-                .try_normalize()
-                .unwrap_or(normal.any_orthonormal_vector());
-            let yt = normal.cross(xt);
-            let axis = (-normal + xt * tan_lead + yt * tan_tilt).normalize();
-            DQuat::from_rotation_arc(start_axis, axis) * DQuat::from_mat3(&tool.start_orientation)
-        };
-        let mut samples: Vec<PathSample> = Vec::new();
-        let mut stops_m = Vec::new();
-        let mut s = 0.0;
-        for (i, seg) in vertices.windows(2).enumerate() {
-            // Checked as a float first: a huge pattern would overflow the count.
-            let steps_f = ((seg[1] - seg[0]).length() / spec.sample_spacing_m).ceil().max(1.0);
-            if !(steps_f.is_finite() && samples.len() as f64 + steps_f + 1.0 <= MAX_PATH_SAMPLES as f64) {
-                return Err(invalid(
-                    "sample_spacing_m",
-                    spec.sample_spacing_m,
-                    format!("a path of at most {MAX_PATH_SAMPLES} samples"),
-                ));
-            }
-            let steps = steps_f as usize;
-            let first = samples.len();
-            let mut prev: Option<DVec3> = None;
-            for k in 0..=steps {
-                let p = seg[0].lerp(seg[1], k as f64 / steps as f64);
-                let (point, normal) = project(p, if k == steps { i + 1 } else { i })?;
-                let (point, normal) = (w.transform_point(point), w.transform_vector(normal));
-                let centre = point + normal * tool_radius_m;
-                if let Some(q) = prev {
-                    s += (centre - q).length();
-                }
-                prev = Some(centre);
-                samples.push(PathSample {
-                    s_m: s,
-                    centre,
-                    normal,
-                    tangent: DVec3::ZERO,
-                    tangent_rate_per_m: DVec3::ZERO,
-                    orientation: orientation_for(normal),
-                    omega_per_m: DVec3::ZERO,
-                });
-            }
-            // Tangents within the segment (one-sided at its ends), in the tangent plane.
-            let seg_samples = &mut samples[first..];
-            let m = seg_samples.len();
-            for k in 0..m {
-                let (a, b) = (
-                    seg_samples[k.saturating_sub(1)].centre,
-                    seg_samples[(k + 1).min(m - 1)].centre,
-                );
-                let n = seg_samples[k].normal;
-                let d = b - a;
-                seg_samples[k].tangent = (d - n * d.dot(n)).try_normalize().unwrap_or(n.any_orthonormal_vector());
-            }
-            for k in 0..m {
-                let (a, b) = (&seg_samples[k.saturating_sub(1)], &seg_samples[(k + 1).min(m - 1)]);
-                let ds = b.s_m - a.s_m;
-                if ds > 1e-12 {
-                    seg_samples[k].tangent_rate_per_m = (b.tangent - a.tangent) / ds;
-                }
-            }
-            stops_m.push(s);
+        hit.ok_or_else(|| {
+            invalid(
+                "pattern",
+                format!("({:.4}, {:.4}, {:.4}) near vertex {vertex}", p.x, p.y, p.z),
+                "a path whose every point projects onto the surface along project_direction",
+            )
+        })
+    };
+    let x_part = w.rotation.x_axis;
+    let (tan_lead, tan_tilt) = (spec.lead_angle_rad.tan(), spec.tilt_angle_rad.tan());
+    let start_axis = tool.start_orientation * tool.axis_in_sensor;
+    let orientation_for = |normal: DVec3| {
+        // Part x and y in the tangent plane, for the lead and tilt.
+        let xt = (x_part - normal * x_part.dot(normal))
+            .try_normalize()
+            .unwrap_or(normal.any_orthonormal_vector());
+        let yt = normal.cross(xt);
+        let axis = (-normal + xt * tan_lead + yt * tan_tilt).normalize();
+        DQuat::from_rotation_arc(start_axis, axis) * DQuat::from_mat3(&tool.start_orientation)
+    };
+    let mut samples: Vec<PathSample> = Vec::new();
+    let mut stops_m = Vec::new();
+    let mut s = 0.0;
+    for (i, seg) in vertices.windows(2).enumerate() {
+        // Checked as a float first: a huge pattern would overflow the count.
+        let steps_f = ((seg[1] - seg[0]).length() / spec.sample_spacing_m).ceil().max(1.0);
+        if !(steps_f.is_finite() && samples.len() as f64 + steps_f + 1.0 <= MAX_PATH_SAMPLES as f64) {
+            return Err(invalid(
+                "sample_spacing_m",
+                spec.sample_spacing_m,
+                format!("a path of at most {MAX_PATH_SAMPLES} samples"),
+            ));
         }
-        for k in 0..samples.len() {
-            let j = (k + 1).min(samples.len() - 1);
-            let (a, b) = (samples[k], samples[j]);
+        let steps = steps_f as usize;
+        let first = samples.len();
+        let mut prev: Option<DVec3> = None;
+        for k in 0..=steps {
+            let p = seg[0].lerp(seg[1], k as f64 / steps as f64);
+            let (point, normal) = project(p, if k == steps { i + 1 } else { i })?;
+            let (point, normal) = (w.transform_point(point), w.transform_vector(normal));
+            let centre = point + normal * tool_radius_m;
+            if let Some(q) = prev {
+                s += (centre - q).length();
+            }
+            prev = Some(centre);
+            samples.push(PathSample {
+                s_m: s,
+                centre,
+                normal,
+                tangent: DVec3::ZERO,
+                tangent_rate_per_m: DVec3::ZERO,
+                orientation: orientation_for(normal),
+                omega_per_m: DVec3::ZERO,
+            });
+        }
+        // Tangents within the segment (one-sided at its ends), in the tangent plane.
+        let seg_samples = &mut samples[first..];
+        let m = seg_samples.len();
+        for k in 0..m {
+            let (a, b) = (
+                seg_samples[k.saturating_sub(1)].centre,
+                seg_samples[(k + 1).min(m - 1)].centre,
+            );
+            let n = seg_samples[k].normal;
+            let d = b - a;
+            seg_samples[k].tangent = (d - n * d.dot(n)).try_normalize().unwrap_or(n.any_orthonormal_vector());
+        }
+        for k in 0..m {
+            let (a, b) = (&seg_samples[k.saturating_sub(1)], &seg_samples[(k + 1).min(m - 1)]);
             let ds = b.s_m - a.s_m;
             if ds > 1e-12 {
-                let r = (b.orientation * a.orientation.inverse()).normalize();
-                let r = if r.w < 0.0 { -r } else { r };
-                samples[k].omega_per_m = r.to_scaled_axis() / ds;
-            } else if k > 0 {
-                samples[k].omega_per_m = samples[k - 1].omega_per_m;
+                seg_samples[k].tangent_rate_per_m = (b.tangent - a.tangent) / ds;
             }
         }
-        Ok(Self {
-            length_m: s,
-            samples,
-            stops_m,
-            acceleration_m_per_s2: spec.acceleration_m_per_s2,
-            wall_offset_m,
-            force_offset: spec.force_offset_along_path.clone(),
-        })
+        stops_m.push(s);
     }
-
-    /// Index of the last sample at or before `s_m` (clamped to the path).
-    fn index_at(&self, s_m: f64) -> usize {
-        self.samples
-            .partition_point(|p| p.s_m <= s_m)
-            .saturating_sub(1)
-            .min(self.samples.len() - 2)
-    }
-
-    /// The reference at arc length `s_m` (linear between samples; orientation by slerp).
-    pub fn point_at(&self, s_m: f64) -> PathPoint {
-        let k = self.index_at(s_m);
-        let (a, b) = (&self.samples[k], &self.samples[k + 1]);
+    for k in 0..samples.len() {
+        let j = (k + 1).min(samples.len() - 1);
+        let (a, b) = (samples[k], samples[j]);
         let ds = b.s_m - a.s_m;
-        let f = if ds > 0.0 {
-            ((s_m - a.s_m) / ds).clamp(0.0, 1.0)
-        } else {
-            1.0
-        };
-        let normal = a.normal.lerp(b.normal, f).normalize();
-        let tangent = a.tangent.lerp(b.tangent, f);
-        let tangent = (tangent - normal * tangent.dot(normal))
-            .try_normalize()
-            .unwrap_or(a.tangent);
-        let u = -normal;
-        PathPoint {
-            centre: a.centre.lerp(b.centre, f),
-            world_from_task: DMat3::from_cols(u, tangent.cross(u), tangent),
-            orientation: DMat3::from_quat(a.orientation.slerp(b.orientation, f)),
-            omega_per_m: a.omega_per_m,
-            tangent_rate_per_m: a.tangent_rate_per_m.lerp(b.tangent_rate_per_m, f),
+        if ds > 1e-12 {
+            let r = (b.orientation * a.orientation.inverse()).normalize();
+            let r = if r.w < 0.0 { -r } else { r };
+            samples[k].omega_per_m = r.to_scaled_axis() / ds;
+        } else if k > 0 {
+            samples[k].omega_per_m = samples[k - 1].omega_per_m;
         }
     }
-
-    /// The force offset at arc length `s_m`, N.
-    pub fn force_offset_at(&self, s_m: f64) -> f64 {
-        let f = &self.force_offset;
-        match f.iter().position(|p| p[0] > s_m) {
-            None => f.last().map_or(0.0, |p| p[1]),
-            Some(0) => f[0][1],
-            Some(i) => {
-                let (a, b) = (f[i - 1], f[i]);
-                a[1] + (b[1] - a[1]) * (s_m - a[0]) / (b[0] - a[0])
-            }
-        }
-    }
-
-    /// Distance in the tangent plane from a ball centre to the nearest point of the intended
-    /// centre path, searched within 5 cm of arc length `s_hint`, m.
-    pub fn distance_from_path(&self, centre: DVec3, s_hint: f64) -> f64 {
-        let lo = self.index_at(s_hint - 0.05);
-        let hi = (self.index_at(s_hint + 0.05) + 1).min(self.samples.len() - 1);
-        let mut best = (f64::INFINITY, DVec3::ZERO, DVec3::Z);
-        for w in self.samples[lo..=hi].windows(2) {
-            let (a, b) = (w[0].centre, w[1].centre);
-            let ab = b - a;
-            let f = if ab.length_squared() > 0.0 {
-                ((centre - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let d = centre - a.lerp(b, f);
-            if d.length() < best.0 {
-                best = (d.length(), d, w[0].normal);
-            }
-        }
-        // Drop the component along the normal (how far the ball has pressed in).
-        let (_, d, n) = best;
-        (d - n * d.dot(n)).length()
-    }
+    Ok(SurfacePath {
+        length_m: s,
+        samples,
+        stops_m,
+        acceleration_m_per_s2: spec.acceleration_m_per_s2,
+        wall_offset_m,
+        force_offset: spec.force_offset_along_path.clone(),
+    })
 }

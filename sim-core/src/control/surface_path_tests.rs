@@ -3,8 +3,8 @@
 
 use glam::{DMat3, DVec3};
 
-use super::reference::PathPlan;
-use super::surface_path::{PathPattern, RasterAxis, SurfacePath, SurfacePathSpec, ToolAxis};
+use super::PathPlan;
+use super::surface_path::{PathPattern, RasterAxis, SurfacePathSpec, ToolAxis, build_surface_path};
 use crate::contact::{NormalMode, Surface, SurfaceKind, SurfacePlacement, Workpiece};
 use crate::workpieces::ShippedPart;
 
@@ -136,7 +136,7 @@ fn down_tool() -> ToolAxis {
 
 #[test]
 fn a_raster_on_a_flat_table_has_its_passes_step_overs_and_frames() {
-    let path = SurfacePath::build(&raster(0.05), &flat(), 0.005, 0.0, down_tool()).unwrap();
+    let path = build_surface_path(&raster(0.05), &flat(), 0.005, 0.0, down_tool()).unwrap();
     // Three passes of 0.2 m, two step-overs of 0.05 m.
     assert!((path.length_m - 0.7).abs() < 1e-12, "{}", path.length_m);
     let want = [0.2, 0.25, 0.45, 0.5, 0.7];
@@ -170,7 +170,7 @@ fn a_raster_on_a_flat_table_has_its_passes_step_overs_and_frames() {
 fn lead_and_tilt_turn_the_tool_axis_towards_the_parts_x_and_y() {
     let mut spec = raster(0.05);
     spec.lead_angle_rad = 0.2;
-    let path = SurfacePath::build(&spec, &flat(), 0.005, 0.0, down_tool()).unwrap();
+    let path = build_surface_path(&spec, &flat(), 0.005, 0.0, down_tool()).unwrap();
     let axis = path.point_at(0.1).orientation * DVec3::Z;
     assert!(
         (axis - DVec3::new(0.2f64.sin(), 0.0, -0.2f64.cos())).length() < 1e-12,
@@ -178,7 +178,7 @@ fn lead_and_tilt_turn_the_tool_axis_towards_the_parts_x_and_y() {
     );
     spec.lead_angle_rad = 0.0;
     spec.tilt_angle_rad = -0.1;
-    let path = SurfacePath::build(&spec, &flat(), 0.005, 0.0, down_tool()).unwrap();
+    let path = build_surface_path(&spec, &flat(), 0.005, 0.0, down_tool()).unwrap();
     let axis = path.point_at(0.35).orientation * DVec3::Z;
     assert!(
         (axis - DVec3::new(0.0, -(0.1f64.sin()), -0.1f64.cos())).length() < 1e-12,
@@ -199,7 +199,7 @@ fn on_a_curved_mesh_the_path_follows_the_surface_and_its_normal() {
         half_width_m: f64::NAN,
     };
     let surface = Surface::from_workpiece(w, placement, 0.005, "environment").unwrap();
-    let path = SurfacePath::build(&raster(0.05), &surface, 0.005, 0.0, down_tool()).unwrap();
+    let path = build_surface_path(&raster(0.05), &surface, 0.005, 0.0, down_tool()).unwrap();
     assert!(path.length_m > 0.7, "longer than its flat plan: {}", path.length_m);
     for s in [0.05, 0.22, 0.4, 0.6] {
         let p = path.point_at(s);
@@ -239,7 +239,7 @@ fn a_path_off_the_part_is_an_error_naming_the_field() {
     placement.x_range_m = [f64::NAN; 2];
     placement.half_width_m = f64::NAN;
     let surface = Surface::from_workpiece(w, placement, 0.005, "environment").unwrap();
-    let e = SurfacePath::build(&spec, &surface, 0.005, 0.0, down_tool()).unwrap_err();
+    let e = build_surface_path(&spec, &surface, 0.005, 0.0, down_tool()).unwrap_err();
     assert_eq!(e.field, "task.surface_path.pattern");
     assert!(e.expected.contains("projects onto the surface"), "{e}");
     spec.pattern = PathPattern::Raster {
@@ -248,10 +248,10 @@ fn a_path_off_the_part_is_an_error_naming_the_field() {
         step_over_m: 0.01,
         along: RasterAxis::X,
     };
-    let e = SurfacePath::build(&spec, &surface, 0.005, 0.0, down_tool()).unwrap_err();
+    let e = build_surface_path(&spec, &surface, 0.005, 0.0, down_tool()).unwrap_err();
     assert_eq!(e.field, "task.surface_path.pattern.x_range_m");
     spec = raster(0.0);
-    let e = SurfacePath::build(&spec, &surface, 0.005, 0.0, down_tool()).unwrap_err();
+    let e = build_surface_path(&spec, &surface, 0.005, 0.0, down_tool()).unwrap_err();
     assert_eq!(e.field, "task.surface_path.pattern.step_over_m");
 }
 

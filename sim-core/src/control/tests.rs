@@ -1,6 +1,10 @@
 //! The controller against fake plants and direct checks of each step's parts.
 
+use glam::DVec3;
+
 use super::*;
+use crate::dynamics::{Workspace, forward_kinematics};
+use crate::linalg::MAX_DOF;
 use crate::scenario::load_str;
 use crate::sim::SimModel;
 

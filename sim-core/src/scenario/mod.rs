@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::contact::{ContactParams, SensorParams, SurfaceKind, SurfacePlacement};
 use crate::control::ControllerConfig;
+pub use crate::metrics::MetricsSpec;
 use crate::plant::Integrator;
 
 /// A whole scenario.
@@ -42,7 +43,7 @@ pub struct Scenario {
     pub controller: ControllerConfig,
     /// Realistic sensing and actuation (encoders, delay, torque limits; all off by default).
     #[serde(default)]
-    pub hardware: crate::sim::hardware::HardwareSpec,
+    pub hardware: HardwareSpec,
     /// Physics settings.
     #[serde(default)]
     pub simulation: SimulationSpec,
@@ -224,37 +225,23 @@ impl Default for SimulationSpec {
     }
 }
 
-/// Windows of the metrics (see `crate::metrics`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// The `[hardware]` section of a scenario (built for an arm by `crate::sim::hardware`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct MetricsSpec {
-    /// How long the force must stay within the band for "settled", s.
-    #[serde(default = "half_second")]
-    pub settle_hold_s: f64,
-    /// Band for settling, fraction of f_d.
-    #[serde(default = "five_percent")]
-    pub settle_band: f64,
-    /// Window at the end of the run for the steady-state error, s.
-    #[serde(default = "half_second")]
-    pub steady_window_s: f64,
-}
-
-fn half_second() -> f64 {
-    0.5
-}
-
-fn five_percent() -> f64 {
-    0.05
-}
-
-impl Default for MetricsSpec {
-    fn default() -> Self {
-        Self {
-            settle_hold_s: 0.5,
-            settle_band: 0.05,
-            steady_window_s: 0.5,
-        }
-    }
+pub struct HardwareSpec {
+    /// Encoder counts per motor revolution (after quadrature); absent: exact angles.
+    #[serde(default)]
+    pub encoder_counts_per_rev: Option<f64>,
+    /// Cut-off of the low-pass on the differenced joint rates and accelerations, Hz; absent:
+    /// raw differences.
+    #[serde(default)]
+    pub joint_rate_filter_hz: Option<f64>,
+    /// Control periods between computing a torque and applying it.
+    #[serde(default)]
+    pub compute_delay_steps: u32,
+    /// Per-joint torque limits of the drives, N m; absent: unlimited.
+    #[serde(default)]
+    pub torque_limit_n_m: Option<Vec<f64>>,
 }
 
 /// A problem with a scenario file.
@@ -391,7 +378,6 @@ pub fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
     Some((line, column))
 }
 
-pub mod generate;
 mod overrides;
 mod validate;
 

@@ -16,29 +16,10 @@
 
 use std::collections::VecDeque;
 
-use serde::{Deserialize, Serialize};
-
 use crate::linalg::{JointArray, MAX_DOF};
 use crate::model::Model;
 
-/// The `[hardware]` section of a scenario.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct HardwareSpec {
-    /// Encoder counts per motor revolution (after quadrature); absent: exact angles.
-    #[serde(default)]
-    pub encoder_counts_per_rev: Option<f64>,
-    /// Cut-off of the low-pass on the differenced joint rates and accelerations, Hz; absent:
-    /// raw differences.
-    #[serde(default)]
-    pub joint_rate_filter_hz: Option<f64>,
-    /// Control periods between computing a torque and applying it.
-    #[serde(default)]
-    pub compute_delay_steps: u32,
-    /// Per-joint torque limits of the drives, N m; absent: unlimited.
-    #[serde(default)]
-    pub torque_limit_n_m: Option<Vec<f64>>,
-}
+pub use crate::scenario::HardwareSpec;
 
 /// The hardware as built for one arm.
 #[derive(Clone, Debug, Default, PartialEq)]

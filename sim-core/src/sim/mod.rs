@@ -11,7 +11,9 @@
 //! [`step`] (`step.rs`) takes `(&SimModel, &Params, &mut SimData)`; the stability analysis
 //! (`analysis.rs`) takes `(&SimModel, &Params)`. [`Simulation`] bundles the three for callers
 //! that run one scenario; cloning it (a branch, a comparison) copies the parameters and the
-//! data and shares the model.
+//! data and shares the model. Named parameters (`--set`, the sweep's grid, the GUI's sliders)
+//! reach a run through the name table above this tier (`crate::tuning::build_run`), never from
+//! here.
 
 mod analysis;
 mod data;
@@ -30,11 +32,10 @@ pub use analysis::{
 pub use data::SimData;
 pub use model::{RUNAWAY_FORCE_FACTOR, RUNAWAY_FORCE_FLOOR_N, SimModel};
 pub use params::Params;
-pub use step::step;
+pub use step::{Sensed, step};
 
 use crate::metrics::{Metrics, compute};
 use crate::scenario::{LoadedScenario, ScenarioError};
-use crate::tuning::{Applied, Resolved, Tunable, TuningError, resolve, split_overrides};
 
 /// The run stopped because the simulation diverged or the controller failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -46,28 +47,6 @@ pub struct SimError {
     pub what: String,
     /// The most likely reason, from the stability analysis.
     pub likely_cause: String,
-}
-
-/// Sets each named parameter in `params` (names that [`resolve`] sends to the model are an
-/// error here: they need a rebuilt model); errors name `file` and the parameter.
-pub fn apply_overrides(params: &mut Params, overrides: &[(String, f64)], file: &str) -> Result<(), ScenarioError> {
-    for (name, value) in overrides {
-        let invalid = |message: String| ScenarioError::Parameter {
-            file: file.to_string(),
-            field: name.clone(),
-            message,
-        };
-        let Resolved::Param(tunable) = resolve(name) else {
-            return Err(invalid(
-                "is part of the model, not a run parameter: rebuild the scenario with it".into(),
-            ));
-        };
-        tunable.set(params, *value).map_err(|e| match e {
-            TuningError::Invalid { message, .. } => invalid(message),
-            other => invalid(other.to_string()),
-        })?;
-    }
-    Ok(())
 }
 
 /// One run: the shared model, its parameters and its data.
@@ -86,22 +65,6 @@ impl Simulation {
     /// error names the scenario field.
     pub fn new(loaded: LoadedScenario) -> Result<Self, ScenarioError> {
         Ok(Self::from_model(Arc::new(SimModel::new(loaded)?)))
-    }
-
-    /// A run at t = 0 with parameters given by name (`forcelab run --set`, `sweep --grid`,
-    /// `gui --set`): each tunable's name or alias sets its [`Params`] field; any other name
-    /// (the control rate, a scenario path) rebuilds the model with the changed scenario.
-    pub fn with_overrides(loaded: &LoadedScenario, overrides: &[(String, f64)]) -> Result<Self, ScenarioError> {
-        let (live, model_level) = split_overrides(overrides);
-        let model = if model_level.is_empty() {
-            SimModel::new(loaded.clone())?
-        } else {
-            SimModel::new(crate::scenario::with_overrides(loaded, &model_level)?)?
-        };
-        let model = Arc::new(model);
-        let mut params = model.scenario_params();
-        apply_overrides(&mut params, &live, &loaded.source_name)?;
-        Ok(Self::with_params(model, params))
     }
 
     /// A run at t = 0 on a model built before, with the scenario's parameters.
@@ -146,27 +109,32 @@ impl Simulation {
         step(&self.model, &self.params, &mut self.data)
     }
 
+    /// The first half of a control period for a controller outside the simulator (a
+    /// `forcelab_control::RtController`, the Python or C controller): what it reads now. Call
+    /// once per period, then [`Self::actuate`] with its output (the sensor's noise stream moves
+    /// on at each call).
+    pub fn sense(&mut self) -> Sensed {
+        step::sense(&self.model, &self.params, &mut self.data, step::Encoders::AsModelled)
+    }
+
+    /// The second half of a control period: `control` (its torque and diagnostics) through the
+    /// drives and the physics substeps, one trace row, the divergence checks. With the
+    /// simulator's own controller's output this is exactly [`Self::step`].
+    pub fn actuate(&mut self, sensed: Sensed, control: crate::control::ControlStep) -> Result<(), SimError> {
+        step::actuate(&self.model, &self.params, &mut self.data, sensed, control).map_err(|mut e| {
+            if e.likely_cause.is_empty() {
+                e.likely_cause = likely_cause(&self.model, &self.params);
+            }
+            e
+        })
+    }
+
     /// Runs to the end (or to the first error; the trace keeps what was simulated).
     pub fn run(&mut self) -> Result<(), SimError> {
         while !self.finished() {
             self.step()?;
         }
         Ok(())
-    }
-
-    /// Sets a parameter between steps. A new path speed re-anchors the path where the
-    /// reference is now, so that it does not jump; the control rate is part of the model, so
-    /// it returns [`Applied::NeedsRestart`] and changes nothing here.
-    pub fn set(&mut self, tunable: Tunable, value: f64) -> Result<Applied, TuningError> {
-        let old_speed = self.params.control.path_speed_m_per_s;
-        let applied = tunable.set(&mut self.params, value)?;
-        if tunable == Tunable::PathSpeed {
-            self.data
-                .controller
-                .path
-                .reanchor(old_speed, self.data.state.time_s, self.model.controller.stops());
-        }
-        Ok(applied)
     }
 
     /// Metrics of the trace so far.

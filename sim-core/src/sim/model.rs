@@ -401,7 +401,7 @@ fn build_surface_path(
     let mut ws = Workspace::new(nominal);
     forward_kinematics(nominal, &mut ws, &s.robot.initial_q_rad);
     let offset = DVec3::from_array(s.robot.tool_offset_m);
-    SurfacePath::build(
+    crate::control::build_surface_path(
         spec,
         &environment.surface,
         s.robot.tool_radius_m,

@@ -1,14 +1,17 @@
-//! One control period: sense, control, then the physics substeps with the torque held (a
-//! zero-order hold), one trace row, and the divergence checks. `step(&SimModel, &Params, &mut
-//! SimData)`: only the data changes.
+//! One control period, in its phases: [`sense`] (the true contact, the sensor's reading, the
+//! encoders), control (the simulator's controller, or one outside it that read the same
+//! [`Sensed`]), then [`actuate`]: the physics substeps with the torque held (a zero-order
+//! hold), one trace row, and the divergence checks. `step(&SimModel, &Params, &mut SimData)`:
+//! only the data changes.
 
 use glam::{DMat3, DVec3};
 
 use super::{Params, SimData, SimError, SimModel};
+use crate::contact::ContactResult;
 use crate::contact::SensorParams;
-use crate::control::ControlError;
+use crate::control::{ControlError, ControlStep};
 use crate::dynamics::{ExternalForce, Workspace, forward_kinematics, point_velocity};
-use crate::linalg::MAX_DOF;
+use crate::linalg::{JointArray, MAX_DOF};
 use crate::trace::TraceRow;
 
 /// Advances `data` by one control period. A divergence's error names its likely cause, from
@@ -37,6 +40,85 @@ pub(crate) enum Encoders {
     Exact,
 }
 
+/// What the controller reads at the start of a control period, and the true contact then
+/// (what the trace records beside it).
+#[derive(Clone, Debug)]
+pub struct Sensed {
+    /// The period's time, s (from the step count).
+    pub time_s: f64,
+    /// The joint angles as the encoders read them, rad (m for prismatic joints).
+    pub q_measured: JointArray,
+    /// The wrist sensor's force reading (force on the tool, sensor axes), N.
+    pub force_sensor_n: DVec3,
+    /// The true ball centre, world, m.
+    centre: DVec3,
+    /// The true contact.
+    reaction: ContactResult,
+}
+
+/// Sense: the true tool state and contact, the sensor's reading and the encoders' angles.
+pub(crate) fn sense(model: &SimModel, params: &Params, data: &mut SimData, encoders: Encoders) -> Sensed {
+    let n = model.dof();
+    // Times come from step counts, never from sums of dt, so that events such as a stiffness
+    // switch at 3 s fall on the same step whatever the physics rate.
+    let t = data.control_steps_done as f64 / model.control_rate_hz();
+    data.state.time_s = t;
+    let (centre, vel, world_from_sensor) = tool_state(
+        &model.plant.model,
+        &mut data.ws_tool,
+        model.tool(),
+        &data.state.q,
+        &data.state.qd,
+    );
+    let reaction = model
+        .environment
+        .reaction_in(&params.stiffness, t, centre, vel, &mut data.contact_patch);
+    let sensor = SensorParams {
+        noise_std_n: params.sensor_noise_std_n,
+        ..model.sensor
+    };
+    let force_sensor_n = data.sensor.sample(
+        &sensor,
+        reaction.force_on_robot_world,
+        &world_from_sensor,
+        model.controller.dt_secs,
+    );
+    // With elastic joints the encoders sit on the drive side.
+    let (q_encoders, _) = model.plant.encoder_side(&data.state);
+    let q_measured = match encoders {
+        Encoders::AsModelled => model.hardware.measure(&q_encoders[..n]),
+        Encoders::Exact => *q_encoders,
+    };
+    Sensed {
+        time_s: t,
+        q_measured,
+        force_sensor_n,
+        centre,
+        reaction,
+    }
+}
+
+/// Control: the simulator's own controller on what was sensed.
+fn control(model: &SimModel, params: &Params, data: &mut SimData, sensed: &Sensed) -> Result<ControlStep, SimError> {
+    let n = model.dof();
+    model
+        .controller
+        .step(
+            &params.control,
+            &mut data.controller,
+            sensed.time_s,
+            &sensed.q_measured[..n],
+            sensed.force_sensor_n,
+        )
+        .map_err(|e| match e {
+            ControlError::SingularJacobian { time_s } => SimError {
+                time_s,
+                what: e.to_string(),
+                likely_cause: "the path or the initial pose takes the arm through a singularity".into(),
+            },
+        })
+}
+
 /// One control period with the encoders as given.
 pub(crate) fn step_with(
     model: &SimModel,
@@ -44,42 +126,46 @@ pub(crate) fn step_with(
     data: &mut SimData,
     encoders: Encoders,
 ) -> Result<(), SimError> {
+    let sensed = sense(model, params, data, encoders);
+    let control = control(model, params, data, &sensed)?;
+    actuate(model, params, data, sensed, control)
+}
+
+/// The rest of a control period after the controller has run (its own, or one outside the
+/// simulator that read `sensed`): the torque through the drives, the physics substeps with it
+/// held, one trace row, the divergence checks.
+pub(crate) fn actuate(
+    model: &SimModel,
+    params: &Params,
+    data: &mut SimData,
+    sensed: Sensed,
+    control: ControlStep,
+) -> Result<(), SimError> {
+    let w_true = physics(model, params, data, sensed.time_s, &control)?;
+    let row = trace_row(model, params, &sensed, &control);
+    data.trace
+        .push(row, &control.tau, &control.w_hat, &w_true, &data.state.q);
+    data.last_control = control;
+    data.last_reaction = sensed.reaction;
+    data.control_steps_done += 1;
+    data.state.time_s = data.control_steps_done as f64 / model.control_rate_hz();
+    check_divergence(data, model)
+}
+
+/// Physics: the drives apply the commanded torque (delay, limits), the plant takes its substeps
+/// with it held; returns the true `w = tau - Dbar qdd` over the period (tau the applied torque).
+fn physics(
+    model: &SimModel,
+    params: &Params,
+    data: &mut SimData,
+    t: f64,
+    control: &ControlStep,
+) -> Result<JointArray, SimError> {
     let n = model.dof();
-    // Times come from step counts, never from sums of dt, so that events such as a stiffness
-    // switch at 3 s fall on the same step whatever the physics rate.
     let rate = model.control_rate_hz();
-    let t = data.control_steps_done as f64 / rate;
-    data.state.time_s = t;
-    let control_dt = model.controller.dt_secs;
     let tool = model.tool();
     let plant_model = &model.plant.model;
     let environment = &model.environment;
-    let (centre, vel, world_from_sensor) =
-        tool_state(plant_model, &mut data.ws_tool, tool, &data.state.q, &data.state.qd);
-    let reaction = environment.reaction_in(&params.stiffness, t, centre, vel, &mut data.contact_patch);
-    let sensor = SensorParams {
-        noise_std_n: params.sensor_noise_std_n,
-        ..model.sensor
-    };
-    let measured = data
-        .sensor
-        .sample(&sensor, reaction.force_on_robot_world, &world_from_sensor, control_dt);
-    // With elastic joints the encoders sit on the drive side.
-    let (q_encoders, _) = model.plant.encoder_side(&data.state);
-    let q_measured = match encoders {
-        Encoders::AsModelled => model.hardware.measure(&q_encoders[..n]),
-        Encoders::Exact => *q_encoders,
-    };
-    let control = model
-        .controller
-        .step(&params.control, &mut data.controller, t, &q_measured[..n], measured)
-        .map_err(|e| match e {
-            ControlError::SingularJacobian { time_s } => SimError {
-                time_s,
-                what: e.to_string(),
-                likely_cause: "the path or the initial pose takes the arm through a singularity".into(),
-            },
-        })?;
     let tau_applied = model.hardware.actuate(&mut data.tau_queue, &control.tau);
     let qd_before = *model.plant.encoder_side(&data.state).1;
     let patch = &mut data.contact_patch;
@@ -119,8 +205,15 @@ pub(crate) fn step_with(
     let mut w_true = [0.0; MAX_DOF];
     let qd_after = model.plant.encoder_side(&data.state).1;
     for i in 0..n {
-        w_true[i] = tau_applied[i] - alpha * (qd_after[i] - qd_before[i]) / control_dt;
+        w_true[i] = tau_applied[i] - alpha * (qd_after[i] - qd_before[i]) / model.controller.dt_secs;
     }
+    Ok(w_true)
+}
+
+/// Record: the trace row of the period, from what was sensed at its start and the control.
+fn trace_row(model: &SimModel, params: &Params, sensed: &Sensed, control: &ControlStep) -> TraceRow {
+    let (t, centre, reaction) = (sensed.time_s, sensed.centre, &sensed.reaction);
+    let environment = &model.environment;
     let frame = &model.controller.frame;
     let task = control.world_from_task;
     let u = task.x_axis;
@@ -154,7 +247,7 @@ pub(crate) fn step_with(
             (frame.world_from_task.z_axis.dot(centre), lateral, lateral.abs())
         }
     };
-    let row = TraceRow {
+    TraceRow {
         time_s: t,
         force_desired_n: control.force_desired_n,
         force_n: control.force_n,
@@ -174,14 +267,7 @@ pub(crate) fn step_with(
         normal_world: normal_world.to_array(),
         force_tangential_n,
         path_distance_m,
-    };
-    data.trace
-        .push(row, &control.tau, &control.w_hat, &w_true, &data.state.q);
-    data.last_control = control;
-    data.last_reaction = reaction;
-    data.control_steps_done += 1;
-    data.state.time_s = data.control_steps_done as f64 / rate;
-    check_divergence(data, model)
+    }
 }
 
 /// Ball centre, its velocity and the sensor's axes for the true state.

@@ -346,7 +346,7 @@ mod tests {
     fn sweep_at(k_e: f64) -> Simulation {
         let text = include_str!("../../../../assets/scenarios/sweep-flat-wall.toml");
         let base = load_str(text, "sweep.toml", std::path::Path::new(".")).unwrap();
-        Simulation::with_overrides(&base, &[("environment.stiffness".into(), k_e)]).unwrap()
+        crate::tuning::run_with_overrides(&base, &[("environment.stiffness".into(), k_e)]).unwrap()
     }
 
     /// The linearised whole loop predicts the boundary that simulated probes find (nudge the
@@ -382,9 +382,9 @@ mod tests {
         // TDE now sees the drive's inertia above the joints' resonance (0.58 kg m^2 at joint
         // 3): alpha must stay under about twice it; the scenario's 2.0 diverges.
         let alpha = [("controller.inner_loop.alpha".to_string(), 0.5)];
-        let rigid = Simulation::with_overrides(&base, &alpha).unwrap();
+        let rigid = crate::tuning::run_with_overrides(&base, &alpha).unwrap();
         base.scenario.plant.joint_stiffness_n_m_per_rad = Some(vec![STIFFNESS; 3]);
-        let sim = Simulation::with_overrides(&base, &alpha).unwrap();
+        let sim = crate::tuning::run_with_overrides(&base, &alpha).unwrap();
         let (m, p) = (&sim.model, &sim.params);
         assert!(m.plant.compliance.is_some());
         let linear = linear_gamma_bound(m, p).unwrap().unwrap();
@@ -491,7 +491,7 @@ mod tests {
     fn a_stable_loop_is_not_judged_by_the_jacobians_rounding() {
         let text = include_str!("../../../../assets/scenarios/puma-flat-surface.toml");
         let base = load_str(text, "puma-flat-surface.toml", std::path::Path::new(".")).unwrap();
-        let mut sim = Simulation::with_overrides(&base, &[]).unwrap();
+        let mut sim = crate::tuning::run_with_overrides(&base, &[]).unwrap();
         sim.params.control.inner_loop = crate::control::InnerLoop::Tde { alpha: 0.03 };
         let (m, p) = (&sim.model, &sim.params);
         let cases = loop_cases(m, p, &[100_000.0], 3).unwrap();
@@ -512,7 +512,7 @@ mod tests {
     fn the_simulated_probe_sees_through_sensor_noise() {
         let text = include_str!("../../../../assets/scenarios/puma-curved-sheet.toml");
         let base = load_str(text, "puma-curved-sheet.toml", std::path::Path::new(".")).unwrap();
-        let sim = Simulation::with_overrides(&base, &[]).unwrap();
+        let sim = crate::tuning::run_with_overrides(&base, &[]).unwrap();
         let (m, p) = (&sim.model, &sim.params);
         let bound = simulated_gamma_bound(m, p)
             .unwrap()

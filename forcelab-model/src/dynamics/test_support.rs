@@ -1,5 +1,7 @@
 //! Shared helpers for the algorithm tests: the shipped PUMA, an independent standard-DH
-//! forward kinematics straight from the table, and seeded random states.
+//! forward kinematics straight from the table, and seeded random states. Compiled always (the
+//! crates above test with them too) but hidden from the docs: test code, so it may unwrap.
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use glam::{DMat3, DVec3};
 
@@ -7,7 +9,7 @@ use crate::model::{Model, ModelOptions};
 use crate::puma560;
 use crate::spatial::Iso;
 
-pub(crate) fn puma(rotor: bool) -> Model {
+pub fn puma(rotor: bool) -> Model {
     let desc = crate::urdf::load_urdf_file(&puma560::urdf_path()).unwrap();
     Model::from_description(
         &desc,
@@ -20,7 +22,7 @@ pub(crate) fn puma(rotor: bool) -> Model {
 }
 
 /// DH frames 0..6 in the world, from the DH table alone (no URDF).
-pub(crate) fn dh_world_from_frame(q: &[f64]) -> [Iso; 7] {
+pub fn dh_world_from_frame(q: &[f64]) -> [Iso; 7] {
     let mut out = [Iso::IDENTITY; 7];
     let mut t = Iso::new(DMat3::IDENTITY, DVec3::new(0.0, 0.0, puma560::PEDESTAL_M));
     out[0] = t;
@@ -34,14 +36,14 @@ pub(crate) fn dh_world_from_frame(q: &[f64]) -> [Iso; 7] {
     out
 }
 
-pub(crate) struct State {
+pub struct State {
     pub q: [f64; 6],
     pub qd: [f64; 6],
     pub qdd: [f64; 6],
 }
 
 /// Deterministic pseudo-random states within the joint limits (SplitMix64).
-pub(crate) fn random_states(model: &Model, count: usize, seed: u64) -> Vec<State> {
+pub fn random_states(model: &Model, count: usize, seed: u64) -> Vec<State> {
     let mut rng = crate::rng::SplitMix64::new(seed);
     (0..count)
         .map(|_| {
@@ -61,7 +63,7 @@ pub(crate) fn random_states(model: &Model, count: usize, seed: u64) -> Vec<State
         .collect()
 }
 
-pub(crate) fn assert_close(a: f64, b: f64, tol: f64, what: &str) {
+pub fn assert_close(a: f64, b: f64, tol: f64, what: &str) {
     let scale = 1.0_f64.max(a.abs()).max(b.abs());
     assert!(
         (a - b).abs() <= tol * scale,

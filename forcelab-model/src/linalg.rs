@@ -58,7 +58,7 @@ impl JointMatrix {
 
     /// Sets the dimension without clearing (for algorithms that then write every entry; the
     /// packing changes with `n`, so the old entries are scrambled).
-    pub(crate) fn set_dim(&mut self, n: usize) {
+    pub fn set_dim(&mut self, n: usize) {
         self.n = n.min(MAX_DOF);
     }
 

@@ -22,9 +22,9 @@ pub use jacobian::{FrameJacobian, frame_jacobian, frame_jdot_qdot, point_velocit
 pub use rnea::rnea;
 pub use workspace::{ExternalForce, Workspace};
 
-pub(crate) use crba_z::ZChain;
-
-#[cfg(test)]
-pub(crate) mod test_support;
+// The algorithm tests' helpers (the shipped PUMA, an independent DH forward kinematics, seeded
+// states), public so that the tiers above test against the same arm; not part of the API.
+#[doc(hidden)]
+pub mod test_support;
 #[cfg(test)]
 mod tree_tests;

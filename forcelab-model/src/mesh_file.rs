@@ -53,7 +53,7 @@ pub struct MeshFileError {
 }
 
 /// Cache key of a file ([`file_key`]).
-pub(crate) type Key = (PathBuf, u64, Option<std::time::SystemTime>);
+pub type Key = (PathBuf, u64, Option<std::time::SystemTime>);
 type Cache = Mutex<HashMap<Key, Arc<MeshFile>>>;
 
 fn cache() -> &'static Cache {
@@ -63,7 +63,7 @@ fn cache() -> &'static Cache {
 
 /// A file's identity for a cache: its canonical path, length and modification time, so that an
 /// edited file is read again.
-pub(crate) fn file_key(path: &Path) -> Key {
+pub fn file_key(path: &Path) -> Key {
     let meta = std::fs::metadata(path).ok();
     (
         path.canonicalize().unwrap_or_else(|_| path.to_path_buf()),
@@ -74,7 +74,7 @@ pub(crate) fn file_key(path: &Path) -> Key {
 
 /// The value under `key` in a process-wide `cache`, made by `make` the first time (a failure is
 /// not cached).
-pub(crate) fn cached<K: std::hash::Hash + Eq, V, E>(
+pub fn cached<K: std::hash::Hash + Eq, V, E>(
     cache: &Mutex<HashMap<K, Arc<V>>>,
     key: K,
     make: impl FnOnce() -> Result<V, E>,

@@ -121,6 +121,11 @@ pub struct ContactDetector {
 }
 
 impl ContactDetector {
+    /// The contact state after the last sample.
+    pub fn in_contact(&self) -> bool {
+        self.in_contact
+    }
+
     /// Feeds one sample; returns the contact state.
     pub fn update(&mut self, params: &ContactDetectorParams, force_n: f64, dt_secs: f64) -> bool {
         if self.in_contact {

@@ -3,6 +3,9 @@
 use super::*;
 use crate::dynamics::crba::crba_general;
 use crate::dynamics::test_support::{puma, random_states};
+use glam::DVec3;
+
+use crate::model::z_chain::{PERMS, ZChain, max_abs};
 use crate::model::{ModelOptions, TreeJoint};
 use crate::rng::SplitMix64;
 use crate::spatial::{Iso, RigidInertia};

@@ -3,7 +3,7 @@
 //! Time-delay estimation (eqs. 20-25): `tau_k = Dbar qdd_cmd + w_hat`, with `Dbar = alpha I` and
 //! `w_hat = tau_{k-1} - Dbar qdd_{k-1}`, the previous sample's torque and the previous sample's
 //! acceleration from measured joint angles by second differences. No robot model. Stable for
-//! `0 < alpha < 2 lambda_min(D)` (see `crate::stability`).
+//! `0 < alpha < 2 lambda_min(D)` (see sim-core's `stability`).
 //!
 //! Nominal model plus TDE of the remainder (the paper's Section 4 mentions nominal D-hat(q) and
 //! h-hat(q, qdot)): `tau_k = D_hat(q_k) qdd_cmd + h_hat(q_k, qd_k) + w_hat`, with

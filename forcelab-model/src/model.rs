@@ -179,7 +179,7 @@ pub struct Model {
     pub(crate) serial: bool,
     /// The z-frame structure of a serial chain of revolute joints on coordinate axes, for the
     /// fast CRBA (`None`: every other model, which takes the general pass).
-    pub(crate) z_chain: Option<crate::dynamics::ZChain>,
+    pub(crate) z_chain: Option<z_chain::ZChain>,
 }
 
 impl Model {
@@ -338,7 +338,7 @@ impl Model {
         };
         let mut out = self.clone();
         out.bodies[body] = out.bodies[body].combined(&payload.transformed(&link.body_from_link));
-        out.z_chain = crate::dynamics::ZChain::of(&out);
+        out.z_chain = z_chain::ZChain::of(&out);
         Ok(out)
     }
 
@@ -509,7 +509,7 @@ fn assign_coordinates(
         .iter()
         .enumerate()
         .all(|(b, t)| t.coord == b && t.multiplier == 1.0 && t.offset == 0.0 && t.parent == b.checked_sub(1));
-    model.z_chain = crate::dynamics::ZChain::of(model);
+    model.z_chain = z_chain::ZChain::of(model);
     Ok(())
 }
 
@@ -536,6 +536,8 @@ fn check_masses(desc: &RobotDescription, model: &Model) -> Result<(), ModelError
     }
     Ok(())
 }
+
+pub(crate) mod z_chain;
 
 #[cfg(test)]
 mod tests;
