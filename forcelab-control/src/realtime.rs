@@ -161,7 +161,9 @@ impl RtController {
     /// Back to rest at the start pose, before a new run (allocates nothing).
     pub fn reset(&mut self) {
         let q0 = self.q0;
-        self.reset_at(&q0);
+        let n = self.dof();
+        // The start pose has the joint count: this cannot be refused.
+        let _ = self.reset_at(&q0[..n]);
     }
 
     /// Back to rest at the measured pose `q` (the reference is the scenario's all the same).

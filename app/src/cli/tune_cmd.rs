@@ -141,7 +141,7 @@ pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
     {
         crate::export::check_writable(p)?;
     }
-    crate::scenarios::check_size(&sim_core::sim::sim_core::tuning::run_with_overrides(&loaded, &[])?)?;
+    crate::scenarios::check_size(&sim_core::tuning::run_with_overrides(&loaded, &[])?)?;
     let problem = Problem::new(&loaded, spec)?;
     let runs = cmd.max_points.saturating_mul(problem.runs_per_point());
     if runs > 100_000 && !crate::scenarios::allow_large() {

@@ -115,10 +115,7 @@ impl Session {
             s.apply_now(a)?;
         }
         // The values above are where the runs start, not changes of this session.
-        s.log = SessionLog {
-            start_overrides: s.overrides.clone(),
-            ..Default::default()
-        };
+        s.log = SessionLog::starting_from(s.overrides.clone());
         s.speed = file.speed;
         let mut events = file.events.iter().peekable();
         loop {

@@ -82,6 +82,14 @@ pub struct SessionLog {
 }
 
 impl SessionLog {
+    /// A log of runs that start from `start_overrides`, with nothing done yet.
+    pub fn starting_from(start_overrides: BTreeMap<Tunable, f64>) -> Self {
+        Self {
+            start_overrides,
+            ..Self::default()
+        }
+    }
+
     /// Whether there is something to undo / redo.
     pub fn can_undo(&self) -> bool {
         !self.undo.is_empty()
