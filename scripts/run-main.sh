@@ -6,8 +6,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
-cargo build --release -p forcelab
-forcelab=target/release/forcelab
+# The tests' own build (the same profile and package set as `cargo test --workspace`, the README's
+# second command), so that the second command compiles nothing again: one build of the tree, not
+# two. sim-core, the controller and the app are optimised in it (opt-level 2, Cargo.toml).
+cargo test --workspace --no-run
+forcelab=target/debug/forcelab
 if [ -n "${DISPLAY:-}${WAYLAND_DISPLAY:-}" ]; then
   exec "$forcelab" gui "$@"
 fi

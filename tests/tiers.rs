@@ -14,7 +14,7 @@ const CRATE_TIERS: &[&[(&str, &str)]] = &[
     &[("forcelab-model", "forcelab-model")],
     &[("forcelab-control", "forcelab-control")],
     &[("sim-core", "sim-core")],
-    &[("forcelab", "app")],
+    &[("forcelab", "app"), ("forcelab-capi", "forcelab-capi")],
     &[("forcelab-tests", "tests")],
 ];
 

@@ -7,10 +7,11 @@
 //!   `v = xe'' + (eps + b e2' + k e2) / m`;
 //! - proposed, free space (eq. 7): the same law (f_e is zero there);
 //! - proposed, in contact (eqs. 8, 10): `k = 0` and the integral term:
-//!   `v = xe'' + (eps + b e2' + gamma * S) / m`, with the per-sample sum
-//!   `S_k = S_{k-1} + eps_k` (N) updated once per control period while in contact, before it is
-//!   used. gamma is dimensionless per sample; the equivalent continuous-time gain is
-//!   `gamma / lambda` (1/s). docs/integral-gain.md derives the closed loop and its bound.
+//!   `v = xe'' + (eps + b e2' + I) / m`, with the integral's term itself the state,
+//!   `I_k = I_{k-1} + gamma eps_k` (N), updated once per control period while in contact,
+//!   before it is used (so a gamma changed mid-run does not rescale what has accumulated).
+//!   gamma is dimensionless per sample; the equivalent continuous-time gain is `gamma / lambda`
+//!   (1/s). docs/integral-gain.md derives the closed loop and its bound.
 //!
 //! The estimate xe_est is constant (xe', xe'' = 0), as in the paper's simulations.
 

@@ -10,10 +10,8 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use rayon::prelude::*;
-use sim_core::contact::StiffnessSchedule;
 use sim_core::scenario::LoadedScenario;
 use sim_core::sim::{BOUNCING_WINDOW_MAX_S, SimModel, Simulation, small_signal};
-use sim_core::stability::GammaBound;
 use sim_core::tuning::apply_overrides;
 use sim_core::tuning::{Resolved, Tunable, resolve};
 
@@ -453,12 +451,8 @@ fn stability_boundaries(base: &LoadedScenario, axes: &[Axis]) -> Vec<(&'static s
     let bounds: Vec<Bounds> = samples
         .par_iter()
         .map(|&k| {
-            let mut params = sim.params.clone();
-            params.stiffness = StiffnessSchedule::Constant { stiffness_n_per_m: k };
-            let small = small_signal::loop_cases(&sim.model, &params, &[k], small_signal::PATH_STOPS)
-                .ok()
-                .and_then(|cases| GammaBound::over(cases.iter().map(|c| (k, c.gamma_max))))
-                .and_then(|b| b.gamma_max());
+            let params = sim.params.with_constant_stiffness(k);
+            let small = small_signal::gamma_bound_at_stiffness(&sim.model, &params, k).and_then(|b| b.gamma_max());
             let bounce = small_signal::bouncing_gamma_bound(&sim.model, &params, window_s)
                 .ok()
                 .flatten();

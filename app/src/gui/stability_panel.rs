@@ -10,7 +10,6 @@ use std::sync::{Arc, mpsc};
 use egui::Color32;
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points, Polygon};
 use rayon::prelude::*;
-use sim_core::contact::StiffnessSchedule;
 use sim_core::sim::{BouncingBound, Params, SimModel, StabilitySummary, small_signal, stability_summary};
 use sim_core::stability::GammaBound;
 
@@ -34,10 +33,7 @@ pub fn map_stiffnesses() -> Vec<f64> {
 
 /// The small-signal bound at one constant stiffness (None where the loop cannot be settled).
 pub fn small_signal_bound_at(model: &SimModel, params: &Params, k_e: f64) -> Option<f64> {
-    let mut p = params.clone();
-    p.stiffness = StiffnessSchedule::Constant { stiffness_n_per_m: k_e };
-    let cases = small_signal::loop_cases(model, &p, &[k_e], small_signal::PATH_STOPS).ok()?;
-    GammaBound::over(cases.iter().map(|c| (k_e, c.gamma_max))).map(|b| b.limit())
+    small_signal::gamma_bound_at_stiffness(model, params, k_e).map(|b| b.limit())
 }
 
 /// The summary and the map (the whole loop settled and linearised at each map stiffness, in

@@ -1,7 +1,8 @@
 //! [`Params`]: every quantity a user may change while a run goes on (gains, gamma, alpha, f_d,
-//! k_e, sensor noise, path speed), as plain typed data. The GUI's sliders, `forcelab run
-//! --set`, `forcelab sweep --grid` and the stability analysis all read and write these fields,
-//! through the one name table in [`crate::tuning`].
+//! k_e, sensor noise, path speed), as plain typed data. Named values (`forcelab run --set`,
+//! `forcelab sweep --grid`, the GUI's sliders, the tuner) reach these fields through the name
+//! table in `crate::tuning` (a tier above this one); the analyses that vary the contact
+//! stiffness use [`Params::with_constant_stiffness`].
 
 use serde::Serialize;
 
@@ -20,6 +21,15 @@ pub struct Params {
 }
 
 impl Params {
+    /// These parameters with the contact stiffness k_e held at `stiffness_n_per_m` throughout
+    /// (what the analyses over k_e vary: the bound maps, the sweep's boundary lines).
+    pub fn with_constant_stiffness(&self, stiffness_n_per_m: f64) -> Self {
+        Self {
+            stiffness: StiffnessSchedule::Constant { stiffness_n_per_m },
+            ..self.clone()
+        }
+    }
+
     /// Every stiffness the schedule takes, N/m (the stability analysis checks each).
     pub fn stiffness_values(&self) -> Vec<f64> {
         match &self.stiffness {

@@ -279,8 +279,7 @@ pub fn settled_along_path(
     k_e: f64,
     stops: usize,
 ) -> Result<Vec<(f64, Params, SimData)>, SimError> {
-    let mut p = params.clone();
-    p.stiffness = crate::contact::StiffnessSchedule::Constant { stiffness_n_per_m: k_e };
+    let p = params.with_constant_stiffness(k_e);
     let speed = params.control.path_speed_m_per_s;
     let (standing, mut d) = settle_in_contact(model, &p)?;
     let mut out = vec![(0.0, standing.clone(), d.clone())];
@@ -308,6 +307,15 @@ pub fn settled_along_path(
         out.push((segment_m * k as f64, standing.clone(), d.clone()));
     }
     Ok(out)
+}
+
+/// The small-signal bound of gamma at one constant stiffness `k_e` over the path's stops (None
+/// where the loop cannot be settled there): one point of a gamma-vs-k_e map (the GUI's
+/// stability panel, the sweep's boundary line).
+pub fn gamma_bound_at_stiffness(model: &SimModel, params: &Params, k_e: f64) -> Option<crate::stability::GammaBound> {
+    let p = params.with_constant_stiffness(k_e);
+    let cases = loop_cases(model, &p, &[k_e], PATH_STOPS).ok()?;
+    crate::stability::GammaBound::over(cases.iter().map(|c| (k_e, c.gamma_max)))
 }
 
 /// The whole-loop analysis over `stiffnesses` at `stops` stops along the path ([`PATH_STOPS`]
