@@ -6,13 +6,15 @@
 # pip, when Python has none, for scripts/fetch-robots.sh; Slurm (munge, slurmctld, slurmd and
 # the client commands) for the test of scripts/slurm/, which starts its own one-node cluster
 # on free localhost ports with its own slurm.conf (on a desktop with systemd, Debian's packages
-# also enable their services; the test does not use them).
+# also enable their services; the test does not use them); a C and a C++ compiler for the C API's
+# test program and C++ example (forcelab-capi/tests/c_program.rs).
 # Safe to run again.
 set -euo pipefail
 packages=(pkg-config libfontconfig1-dev libfreetype-dev fonts-dejavu-core
   mesa-vulkan-drivers libvulkan1 libegl1 libgl1-mesa-dri
   xvfb xauth libx11-xcb1 libxkbcommon-x11-0 libxcursor1 libxrandr2 libxi6
-  munge slurmctld slurmd slurm-client)
+  munge slurmctld slurmd slurm-client
+  gcc g++)
 # scripts/fetch-robots.sh downloads the robot descriptions with pip.
 python3 -m pip --version >/dev/null 2>&1 || packages+=(python3-pip)
 missing=()
