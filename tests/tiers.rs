@@ -14,7 +14,12 @@ const CRATE_TIERS: &[&[(&str, &str)]] = &[
     &[("forcelab-model", "forcelab-model")],
     &[("forcelab-control", "forcelab-control")],
     &[("sim-core", "sim-core")],
-    &[("forcelab", "app"), ("forcelab-capi", "forcelab-capi")],
+    &[
+        ("forcelab-render", "forcelab-render"),
+        ("forcelab-tune", "forcelab-tune"),
+        ("forcelab-capi", "forcelab-capi"),
+    ],
+    &[("forcelab", "app")],
     &[("forcelab-tests", "tests")],
 ];
 
@@ -72,7 +77,7 @@ const MODULE_TIERS: &[(&str, &[&[&str]])] = &[
     (
         "forcelab",
         &[
-            &["args", "export", "render", "scenarios", "tip_path", "tune"],
+            &["args", "export", "scenarios", "tip_path"],
             &["plot", "record"],
             &["plot_part", "gui"],
             &["cli"],
@@ -93,6 +98,10 @@ const NOT_IN_THE_CORE: &[&str] = &[
     "naga",
     "plotters",
 ];
+
+/// The renderer and the tuner are shared by the CLI and the GUI: neither pulls in a window, UI
+/// or Rerun crate (the renderer draws offscreen with wgpu alone).
+const NOT_IN_THE_SHARED_CRATES: &[&str] = &["winit", "egui", "eframe", "egui-wgpu", "egui-winit", "rerun", "re_sdk"];
 
 fn crate_folder(package: &str) -> &'static str {
     CRATE_TIERS
@@ -147,8 +156,17 @@ fn the_headless_crates_pull_in_no_gpu_window_ui_or_rerun_crate() {
         let bad: Vec<&&str> = NOT_IN_THE_CORE.iter().filter(|c| closure.contains(**c)).collect();
         assert!(bad.is_empty(), "{core} depends on {bad:?}");
     }
+    for shared in ["forcelab-render", "forcelab-tune"] {
+        let closure = locked_closure(&lock, shared);
+        let bad: Vec<&&str> = NOT_IN_THE_SHARED_CRATES
+            .iter()
+            .filter(|c| closure.contains(**c))
+            .collect();
+        assert!(bad.is_empty(), "{shared} depends on {bad:?}");
+    }
     // The check sees such a crate where there is one.
     assert!(locked_closure(&lock, "forcelab").contains("wgpu"));
+    assert!(locked_closure(&lock, "forcelab-render").contains("wgpu"));
 }
 
 fn src(package: &str) -> PathBuf {

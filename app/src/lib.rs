@@ -1,9 +1,11 @@
 //! # forcelab (the app crate)
 //!
-//! Everything of ForceLab that is not the headless core: the command line (`cli`), the figures
-//! (`plot`), the Rerun export (`record`), the wgpu renderer (`render`) and the desktop GUI
-//! (`gui`). The `forcelab` binary is a thin `main` over [`cli::run`]; the integration tests in
-//! `tests/` use the renderer directly for golden images.
+//! The `forcelab` program: the command line (`cli`), the figures (`plot`), the Rerun export
+//! (`record`) and the desktop GUI (`gui`), over the headless core (sim-core) and two crates of
+//! their own that the CLI and the GUI share: the wgpu renderer (`forcelab-render`, here as
+//! [`render`]) and the gain tuner (`forcelab-tune`, here as [`tune`]). The binary is a thin
+//! `main` over [`cli::run`]; the integration tests in `tests/` use the renderer directly for
+//! golden images.
 
 pub mod args;
 pub mod cli;
@@ -12,7 +14,8 @@ pub mod gui;
 pub mod plot;
 pub mod plot_part;
 pub mod record;
-pub mod render;
 pub mod scenarios;
 pub mod tip_path;
-pub mod tune;
+
+pub use forcelab_render as render;
+pub use forcelab_tune as tune;

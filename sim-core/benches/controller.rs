@@ -34,7 +34,11 @@ fn recorded(name: &str) -> (RtController, Inputs) {
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("rt_controller_step_x1000");
-    for name in ["paper-crack-integral.toml", "puma-flat-surface.toml", "panda-sinusoid.toml"] {
+    for name in [
+        "paper-crack-integral.toml",
+        "puma-flat-surface.toml",
+        "panda-sinusoid.toml",
+    ] {
         let (rt, inputs) = recorded(name);
         let n = rt.dof();
         group.bench_function(name.trim_end_matches(".toml"), |b| {

@@ -54,6 +54,8 @@ fn newest_source() -> std::time::SystemTime {
         "sim-core/Cargo.toml",
         "forcelab-model/Cargo.toml",
         "forcelab-control/Cargo.toml",
+        "forcelab-render/Cargo.toml",
+        "forcelab-tune/Cargo.toml",
     ] {
         if let Ok(t) = std::fs::metadata(root.join(f)).and_then(|m| m.modified()) {
             newest = newest.max(t);

@@ -11,8 +11,8 @@ use super::scene_pipeline::{Program, Spec};
 
 /// The shader source: the frame uniform, then shaders/mesh.wgsl.
 pub const SHADER: &str = concat!(
-    include_str!("../../../shaders/frame.wgsl"),
-    include_str!("../../../shaders/mesh.wgsl")
+    include_str!("../../shaders/frame.wgsl"),
+    include_str!("../../shaders/mesh.wgsl")
 );
 
 /// Per-draw data: where the mesh is and its colour.

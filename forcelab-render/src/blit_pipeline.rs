@@ -2,7 +2,7 @@
 //! render pass, such as egui's, whose colour format and sample count it is built for.
 
 /// The shader source.
-pub const SHADER: &str = include_str!("../../../shaders/blit.wgsl");
+pub const SHADER: &str = include_str!("../../shaders/blit.wgsl");
 
 /// A pipeline and its texture binding layout.
 pub struct BlitPipeline {

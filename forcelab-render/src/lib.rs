@@ -177,7 +177,7 @@ pub struct Renderer {
 }
 
 /// `Iso` (f64) as a 4x4 matrix (f32, what the GPU and the Rerun viewer take).
-pub(crate) fn mat4(x: &Iso) -> Mat4 {
+pub fn mat4(x: &Iso) -> Mat4 {
     let r = x.rotation.as_mat3();
     Mat4::from_cols(
         r.x_axis.extend(0.0),
@@ -190,7 +190,7 @@ pub(crate) fn mat4(x: &Iso) -> Mat4 {
 /// A visual tessellated in its own frame, as parts with their colours (also the Rerun
 /// recording's arm meshes): a primitive is one part in the visual's colour; a mesh file gives
 /// one part per file part, scaled, in the part's own colour unless the URDF gave one.
-pub(crate) fn visual_parts(shape: &Shape, rgba: [f32; 4], rgba_from_urdf: bool) -> Vec<(MeshData, [f32; 4])> {
+pub fn visual_parts(shape: &Shape, rgba: [f32; 4], rgba_from_urdf: bool) -> Vec<(MeshData, [f32; 4])> {
     let mesh = match shape {
         Shape::Box { size_m } => MeshData::cuboid(Vec3::from(size_m.map(|s| s as f32))),
         Shape::Cylinder { radius_m, length_m } => MeshData::cylinder(*radius_m as f32, *length_m as f32),
@@ -583,7 +583,7 @@ mod tests {
     /// would catch a pipeline that forgot it.
     #[test]
     fn a_scene_shader_alone_lacks_the_frame_uniform() {
-        let source = include_str!("../../../shaders/line.wgsl");
+        let source = include_str!("../../shaders/line.wgsl");
         assert!(naga::front::wgsl::parse_str(source).is_err());
     }
 }

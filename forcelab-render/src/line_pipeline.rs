@@ -6,8 +6,8 @@ use super::scene_pipeline::{Program, Spec};
 
 /// The shader source: the frame uniform, then shaders/line.wgsl.
 pub const SHADER: &str = concat!(
-    include_str!("../../../shaders/frame.wgsl"),
-    include_str!("../../../shaders/line.wgsl")
+    include_str!("../../shaders/frame.wgsl"),
+    include_str!("../../shaders/line.wgsl")
 );
 
 /// Builds the pipeline for the frame bind group layout and sample count.

@@ -246,7 +246,9 @@ mod tests {
     /// the tip path gives two line vertices per segment; every instance has its draw.
     #[test]
     fn the_draw_list_has_every_primitive_in_its_layer() {
-        let loaded = crate::scenarios::load(std::path::Path::new("builtin:paper-crack-integral")).unwrap();
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenarios/paper-crack-integral.toml");
+        let loaded = sim_core::scenario::load_file(&path).unwrap();
         let mut sim = Simulation::new(loaded).unwrap();
         while sim.time_s() < 1.0 {
             sim.step().unwrap();
