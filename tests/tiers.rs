@@ -4,6 +4,9 @@
 //! a loop. The checker is `forcelab_tests::tiers`; the last tests plant an upward use in a copy
 //! of sim-core's source and see it refused.
 
+// Test code: a failed unwrap is a test failure with its location.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::{Path, PathBuf};
 
 use forcelab_tests::repo_root;
