@@ -269,3 +269,86 @@ fn the_tune_button_finds_gains_and_apply_moves_the_sliders() {
         "the untuned run stays as the overlay"
     );
 }
+
+/// The window at 1280x720 on the door panel before play (issue 31's defects): the top bar on
+/// one row, no readout where the run has no value yet (a stale pointer time included), the
+/// camera framing the arm and the part so that the part is a usable size in the view.
+#[test]
+fn the_door_panel_window_before_play_fits_1280x720() {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 720.0))
+        .wgpu()
+        .build_eframe(|cc| {
+            let rs = cc.wgpu_render_state.as_ref().expect("kittest's wgpu renderer");
+            forcelab::gui::viewport::ViewportResources::install(rs, 1);
+            ForceLabApp::new(session("puma-polish-door-panel"), Automation::default(), true)
+        });
+    h.run_steps(3);
+    h.state_mut().stability.wait();
+    // A pointer left over a plot at 1.123 s, while the run is at 0 s.
+    h.state_mut().plots.hover_time_s = Some(1.123);
+    h.run_steps(1);
+    let readouts: Vec<String> = h.state().plots.readouts.iter().map(|(_, r)| r.clone()).collect();
+    assert!(!readouts.is_empty());
+    assert!(
+        readouts.iter().all(String::is_empty),
+        "readouts before play: {readouts:?}"
+    );
+    // The top bar: the scenario picker and the last control of the row on one line.
+    let first = h.get_by_role_and_label(Role::ComboBox, "scenario").rect();
+    let last = h.get_by_label("max").rect();
+    assert!(
+        (first.center().y - last.center().y).abs() < 6.0,
+        "the top bar wraps: scenario at y {} and max at y {}",
+        first.center().y,
+        last.center().y
+    );
+    // The part (the surface mesh) spans a fair share of the viewport's width.
+    let (part_lo, part_hi) = {
+        let s = h.state().session();
+        let stat = s.main.sim.scene_static();
+        let mut lo = glam::Vec3::splat(f32::MAX);
+        let mut hi = glam::Vec3::splat(f32::MIN);
+        for p in &stat.surface.positions {
+            lo = lo.min(p.as_vec3());
+            hi = hi.max(p.as_vec3());
+        }
+        (lo, hi)
+    };
+    let (w, hgt) = (660, 375);
+    let share_of_width = |camera: forcelab::render::camera::OrbitCamera| {
+        let xs: Vec<f32> = (0..8)
+            .filter_map(|i| {
+                let c = glam::Vec3::new(
+                    if i & 1 == 0 { part_lo.x } else { part_hi.x },
+                    if i & 2 == 0 { part_lo.y } else { part_hi.y },
+                    if i & 4 == 0 { part_lo.z } else { part_hi.z },
+                );
+                camera.project_px(c, w, hgt).map(|(x, _)| x)
+            })
+            .collect();
+        let span = xs.iter().copied().fold(f32::MIN, f32::max) - xs.iter().copied().fold(f32::MAX, f32::min);
+        span / w as f32
+    };
+    let share = share_of_width(h.state().camera);
+    // The bounding sphere's framing, what the window opened with before.
+    let sphere = {
+        let s = h.state().session();
+        share_of_width(forcelab::render::default_camera(
+            &s.main.sim.scene_static(),
+            &s.main.sim.scene_frame(),
+        ))
+    };
+    eprintln!(
+        "the door panel spans {:.1} % of the viewport's width ({:.1} % with the sphere's framing)",
+        100.0 * share,
+        100.0 * sphere
+    );
+    assert!(
+        share > 1.1 * sphere,
+        "the part spans {:.1} % of the viewport's width",
+        100.0 * share
+    );
+    let image = h.render().unwrap();
+    assert_snapshot("gui-door-panel-start", &image);
+}

@@ -48,6 +48,51 @@ impl OrbitCamera {
         camera
     }
 
+    /// A camera at the default angles as close as it can be while every corner of the box
+    /// `lo..hi` stays inside 90 % of a `aspect` (width / height) viewport: tighter than
+    /// [`Self::framing`], whose bounding sphere leaves a box's long thin parts small.
+    pub fn framing_box(lo: Vec3, hi: Vec3, aspect: f32) -> Self {
+        let corners: Vec<Vec3> = (0..8)
+            .map(|i| {
+                Vec3::new(
+                    if i & 1 == 0 { lo.x } else { hi.x },
+                    if i & 2 == 0 { lo.y } else { hi.y },
+                    if i & 4 == 0 { lo.z } else { hi.z },
+                )
+            })
+            .collect();
+        Self::framing_points(0.5 * (lo + hi), &corners, aspect)
+    }
+
+    /// A camera at the default angles looking at `target`, as close as it can be while every
+    /// point stays inside 90 % of a viewport of `aspect` (width / height).
+    pub fn framing_points(target: Vec3, points: &[Vec3], aspect: f32) -> Self {
+        let mut camera = Self {
+            target_world_m: target,
+            ..Self::default()
+        };
+        let (sy, cy) = camera.yaw_rad.sin_cos();
+        let (sp, cp) = camera.pitch_rad.sin_cos();
+        let to_eye = Vec3::new(cp * cy, cp * sy, sp);
+        let right = (-to_eye).cross(Vec3::Z).normalize_or_zero();
+        let up = right.cross(-to_eye);
+        let tan_y = 0.9 * (0.5 * camera.fov_y_rad).tan();
+        let tan_x = tan_y * aspect.max(0.1);
+        let mut distance: f32 = 0.05;
+        for p in points {
+            let c = *p - target;
+            // The point's depth in front of the eye is distance - c.to_eye.
+            let toward_eye = c.dot(to_eye);
+            distance = distance
+                .max(toward_eye + c.dot(up).abs() / tan_y)
+                .max(toward_eye + c.dot(right).abs() / tan_x)
+                // and never behind the eye.
+                .max(toward_eye + 0.05);
+        }
+        camera.distance_m = distance;
+        camera
+    }
+
     /// Eye position, world frame, m.
     pub fn eye_world_m(&self) -> Vec3 {
         let (sy, cy) = self.yaw_rad.sin_cos();
@@ -183,6 +228,41 @@ mod tests {
                 (0.0..640.0).contains(&x) && (0.0..640.0).contains(&y),
                 "{corner} -> {x},{y}"
             );
+        }
+    }
+
+    /// The tight framing keeps every corner inside the viewport, touches its 90 % margin with
+    /// one of them, and comes closer than the bounding sphere's.
+    #[test]
+    fn the_box_framing_fits_the_corners_to_the_viewport() {
+        let lo = Vec3::new(-0.3, -0.3, 0.0);
+        let hi = Vec3::new(1.0, 0.4, 1.2);
+        for (w, h) in [(660u32, 375u32), (400, 400), (300, 600)] {
+            let cam = OrbitCamera::framing_box(lo, hi, w as f32 / h as f32);
+            let mut widest = 0.0f32;
+            for i in 0..8 {
+                let corner = Vec3::new(
+                    if i & 1 == 0 { lo.x } else { hi.x },
+                    if i & 2 == 0 { lo.y } else { hi.y },
+                    if i & 4 == 0 { lo.z } else { hi.z },
+                );
+                let (x, y) = cam.project_px(corner, w, h).unwrap();
+                assert!(
+                    (0.0..w as f32).contains(&x) && (0.0..h as f32).contains(&y),
+                    "{w}x{h}: {corner} -> {x},{y}"
+                );
+                let fx = (x - 0.5 * w as f32).abs() / (0.5 * w as f32);
+                let fy = (y - 0.5 * h as f32).abs() / (0.5 * h as f32);
+                widest = widest.max(fx).max(fy);
+            }
+            assert!(
+                (0.85..=0.91).contains(&widest),
+                "{w}x{h}: the farthest corner at {widest} of the half-view"
+            );
+            if w >= h {
+                // (The sphere's framing promises 1:1 to 2:1 only; a tall view needs more room.)
+                assert!(cam.distance_m < OrbitCamera::framing(lo, hi).distance_m);
+            }
         }
     }
 

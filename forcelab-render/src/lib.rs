@@ -232,10 +232,10 @@ fn shape_bounds(shape: &Shape) -> (Vec3, Vec3) {
     (-half, half)
 }
 
-/// World-frame bounds of the scene at `frame`: the arm's visuals and the surface.
-pub fn scene_bounds(stat: &SceneStatic, frame: &SceneFrame) -> (Vec3, Vec3) {
-    let mut lo = Vec3::splat(f32::MAX);
-    let mut hi = Vec3::splat(f32::MIN);
+/// The points that outline the scene: the 8 corners of every visual's own box, placed at
+/// `frame`, and the surface mesh's vertices; world frame, m.
+pub fn scene_points(stat: &SceneStatic, frame: &SceneFrame) -> Vec<Vec3> {
+    let mut points = Vec::with_capacity(8 * stat.visuals.len() + stat.surface.positions.len());
     for v in &stat.visuals {
         let world_from_body = v
             .body
@@ -250,25 +250,37 @@ pub fn scene_bounds(stat: &SceneStatic, frame: &SceneFrame) -> (Vec3, Vec3) {
                 if i & 2 == 0 { a.y } else { b.y },
                 if i & 4 == 0 { a.z } else { b.z },
             );
-            let p = m.transform_point3(corner);
-            lo = lo.min(p);
-            hi = hi.max(p);
+            points.push(m.transform_point3(corner));
         }
     }
-    for p in &stat.surface.positions {
-        lo = lo.min(p.as_vec3());
-        hi = hi.max(p.as_vec3());
-    }
-    if lo.x > hi.x {
+    points.extend(stat.surface.positions.iter().map(|p| p.as_vec3()));
+    points
+}
+
+/// The world-frame box around [`scene_points`] (a unit box at the origin for an empty scene).
+pub fn scene_bounds(stat: &SceneStatic, frame: &SceneFrame) -> (Vec3, Vec3) {
+    let points = scene_points(stat, frame);
+    if points.is_empty() {
         return (Vec3::splat(-0.5), Vec3::splat(0.5));
     }
-    (lo, hi)
+    points
+        .iter()
+        .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| {
+            (lo.min(*p), hi.max(*p))
+        })
 }
 
 /// The default camera: the default angles, framing the arm (at `frame`) and the surface.
 pub fn default_camera(stat: &SceneStatic, frame: &SceneFrame) -> OrbitCamera {
     let (lo, hi) = scene_bounds(stat, frame);
     OrbitCamera::framing(lo, hi)
+}
+
+/// The default angles, as close as the arm (at `frame`) and the surface allow in a viewport of
+/// `aspect` (width / height): what the GUI shows on load and on F.
+pub fn framing_camera(stat: &SceneStatic, frame: &SceneFrame, aspect: f32) -> OrbitCamera {
+    let (lo, hi) = scene_bounds(stat, frame);
+    OrbitCamera::framing_points(0.5 * (lo + hi), &scene_points(stat, frame), aspect)
 }
 
 impl Renderer {

@@ -23,6 +23,10 @@ use super::viewport::{ViewportFrame, viewport_ui};
 use super::workflow_panel::{Request, WorkflowPanel};
 use crate::render::camera::OrbitCamera;
 
+/// The 3-D viewport's usual width / height (the window's middle column over the plots): the
+/// camera frames the arm and the part for it on load and on F.
+const VIEWPORT_ASPECT: f32 = 1.6;
+
 /// Wall time the simulation may take per frame.
 pub const SIM_BUDGET: Duration = Duration::from_millis(8);
 
@@ -71,7 +75,7 @@ impl ForceLabApp {
         let scene = Arc::new(session.main.sim.scene_static());
         let name = session.base.scenario.name.clone();
         let app = Self {
-            camera: crate::render::default_camera(&scene, &session.main.sim.scene_frame()),
+            camera: crate::render::framing_camera(&scene, &session.main.sim.scene_frame(), VIEWPORT_ASPECT),
             playback: PlaybackPanel::default(),
             gains: GainsPanel::default(),
             compare: ComparePanel,
@@ -118,7 +122,7 @@ impl ForceLabApp {
             self.scene = Arc::new(s.main.sim.scene_static());
             self.scene_generation = s.generation;
             if s.base.scenario.name != self.scene_name {
-                self.camera = crate::render::default_camera(&self.scene, &s.main.sim.scene_frame());
+                self.camera = crate::render::framing_camera(&self.scene, &s.main.sim.scene_frame(), VIEWPORT_ASPECT);
                 self.scene_name = s.base.scenario.name.clone();
             }
             self.playback.cursor_s = None;
@@ -140,13 +144,17 @@ impl ForceLabApp {
         if ctx.egui_wants_keyboard_input() {
             return;
         }
-        let (space, right, r) = ctx.input(|i| {
+        let (space, right, r, f) = ctx.input(|i| {
             (
                 i.key_pressed(Key::Space),
                 i.key_pressed(Key::ArrowRight),
                 i.key_pressed(Key::R),
+                i.key_pressed(Key::F),
             )
         });
+        if f {
+            self.camera = crate::render::framing_camera(&self.scene, &s.main.sim.scene_frame(), VIEWPORT_ASPECT);
+        }
         if space {
             self.playback.toggle_play(s);
         }

@@ -45,7 +45,7 @@ impl PlaybackPanel {
             ui.add(
                 egui::TextEdit::singleline(&mut self.open_path)
                     .hint_text("scenario.toml")
-                    .desired_width(140.0),
+                    .desired_width(110.0),
             )
             .labelled_by(label.id);
             if ui
@@ -90,10 +90,12 @@ impl PlaybackPanel {
             ui.add(
                 egui::Slider::new(&mut session.speed, 0.1..=10.0)
                     .logarithmic(true)
-                    .text("speed (x real time)"),
-            );
-            ui.checkbox(&mut session.max_speed, "as fast as possible")
-                .on_hover_text("simulate as fast as the physics thread can, ignoring the speed");
+                    .suffix("x")
+                    .text("speed"),
+            )
+            .on_hover_text("simulated seconds per wall second (x real time)");
+            ui.checkbox(&mut session.max_speed, "max")
+                .on_hover_text("as fast as possible: simulate as fast as the physics thread can, ignoring the speed");
             if session.playing && session.max_speed {
                 ui.label(format!("running at {:.1}x", session.achieved_speed));
             } else if session.playing && session.achieved_speed + 1e-3 < 0.9 * session.speed {

@@ -268,7 +268,15 @@ fn time_label(value_s: f64, step_s: f64) -> String {
 
 /// The row at (or just before) `time_s`.
 fn row_at(rows: &[TraceRow], time_s: f64) -> Option<usize> {
-    if rows.is_empty() {
+    let (first, last) = (rows.first()?, rows.last()?);
+    // One control period past the last row is "now" (the state after its step); beyond that, or
+    // before the first row, the run has no value.
+    let period = if rows.len() > 1 {
+        (last.time_s - first.time_s) / (rows.len() - 1) as f64
+    } else {
+        0.0
+    };
+    if time_s < first.time_s - 1e-9 || time_s > last.time_s + period + 1e-9 {
         return None;
     }
     Some(rows.partition_point(|r| r.time_s <= time_s).saturating_sub(1))
@@ -397,7 +405,8 @@ impl PlotsPanel {
         // The readout: every line's value at the hovered time (or the scrubber's, or now).
         let readout_t = self.hover_time_s.or(cursor_s);
         let mut readout = String::new();
-        if let Some(t) = readout_t {
+        // Only where a run has a value (not before play, not past the run's time).
+        if let Some(t) = readout_t.filter(|t| runs.iter().any(|s| row_at(&s.trace.rows, *t).is_some())) {
             readout = format!("t = {t:.3} s:");
             for s in runs {
                 let Some(k) = row_at(&s.trace.rows, t) else { continue };
@@ -428,6 +437,10 @@ impl PlotsPanel {
             .x_axis_label("time (s)")
             .y_axis_label(signal.y_label())
             .allow_double_click_reset(false)
+            // The time axis starts at 0 and spans at least the first second, also before play
+            // (an empty plot would otherwise pick an arbitrary range).
+            .include_x(0.0)
+            .include_x(1.0)
             // The frame without a fill (drawn below): on a software rasterizer every filled
             // pixel costs, and the plot's own fill is only a shade off the panel's.
             .show_background(false)

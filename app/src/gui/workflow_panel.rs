@@ -12,10 +12,11 @@ use super::session_file::{SessionFile, read_session_file, tuned_scenario_text, w
 use super::session_log::ChangeKind;
 
 /// The keyboard shortcuts, as the help overlay lists them.
-pub const SHORTCUTS: [(&str, &str); 10] = [
+pub const SHORTCUTS: [(&str, &str); 11] = [
     ("Space", "play / pause"),
     ("Right arrow", "one control step (pauses)"),
     ("R", "reset to t = 0 (keeps the tuned values)"),
+    ("F", "frame the arm and the part in the 3-D view"),
     ("Ctrl+Z", "undo the last parameter change"),
     ("Ctrl+Shift+Z or Ctrl+Y", "redo"),
     ("Ctrl+S", "save the session (the path in Session)"),
