@@ -211,9 +211,9 @@ proptest! {
             match sim_core::urdf::load_urdf_str(&text, "fuzz.urdf") {
                 Err(e) => assert!(e.to_string().contains("fuzz.urdf"), "{e}"),
                 Ok(desc) => {
-                    if let Ok(model) = sim_core::Model::from_description(&desc, &sim_core::ModelOptions::default()) {
+                    if let Ok(model) = sim_core::RobotModel::from_description(&desc, &sim_core::ModelOptions::default()) {
                         let n = model.dof();
-                        let mut ws = sim_core::dynamics::Workspace::new(&model);
+                        let mut ws = sim_core::dynamics::DynamicsWorkspace::new(&model);
                         let q = vec![0.1; n];
                         let tau = sim_core::dynamics::rnea(&model, &mut ws, &q, &vec![0.2; n], &vec![0.3; n], &[]);
                         assert!(tau[..n].iter().all(|t| t.is_finite()), "accepted, but the dynamics are not finite: {tau:?}");

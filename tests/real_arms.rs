@@ -14,10 +14,10 @@
 use std::path::PathBuf;
 
 use forcelab_tests::{forcelab, repo_root, scratch_dir};
-use sim_core::dynamics::{Workspace, crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea};
+use sim_core::dynamics::{DynamicsWorkspace, crba, forward_dynamics, forward_kinematics, frame_jacobian, rnea};
 use sim_core::linalg::{JointArray, MAX_DOF};
 use sim_core::rng::SplitMix64;
-use sim_core::{Model, ModelOptions};
+use sim_core::{ModelOptions, RobotModel};
 
 /// One arm of the package: its URDF (relative to the package folder), the tool link, the
 /// moving joints it must have, and how many of them are coupled followers.
@@ -112,13 +112,13 @@ pub fn pinocchio_python() -> Option<PathBuf> {
         .clone()
 }
 
-fn load(arm: &Arm) -> Model {
+fn load(arm: &Arm) -> RobotModel {
     let dir = robots_dir().unwrap();
     let desc = sim_core::urdf::load_urdf_file(&dir.join(arm.urdf)).unwrap_or_else(|e| panic!("{}: {e}", arm.name));
-    Model::from_description(&desc, &ModelOptions::default()).unwrap_or_else(|e| panic!("{}: {e}", arm.name))
+    RobotModel::from_description(&desc, &ModelOptions::default()).unwrap_or_else(|e| panic!("{}: {e}", arm.name))
 }
 
-fn random(model: &Model, rng: &mut SplitMix64, scale: f64) -> JointArray {
+fn random(model: &RobotModel, rng: &mut SplitMix64, scale: f64) -> JointArray {
     let mut v = [0.0; MAX_DOF];
     for (i, j) in model.joints.iter().enumerate() {
         v[i] = if scale == 0.0 {
@@ -177,7 +177,7 @@ fn every_arm_agrees_with_itself_across_independent_routes() {
     for arm in &ARMS {
         let model = load(arm);
         let n = model.dof();
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         let mut rng = SplitMix64::new(2026);
         for k in 0..50 {
             let q = random(&model, &mut rng, 0.0);
@@ -532,9 +532,9 @@ fn the_shipped_panda_has_the_kinematics_of_franka_s_own_urdf() {
         return;
     }
     let ours = sim_core::urdf::load_urdf_str(sim_core::robots::PANDA_URDF_TEXT, "panda.urdf").unwrap();
-    let ours = Model::from_description(&ours, &ModelOptions::default()).unwrap();
+    let ours = RobotModel::from_description(&ours, &ModelOptions::default()).unwrap();
     let theirs = load(&ARMS[0]);
-    let (mut wo, mut wt) = (Workspace::new(&ours), Workspace::new(&theirs));
+    let (mut wo, mut wt) = (DynamicsWorkspace::new(&ours), DynamicsWorkspace::new(&theirs));
     let flange_o = ours.links.iter().position(|l| l.name == "panda_flange").unwrap();
     let flange_t = theirs.links.iter().position(|l| l.name == "panda_link8").unwrap();
     let mut rng = SplitMix64::new(8);

@@ -18,9 +18,9 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{FrameJacobian, Workspace, rnea};
+use crate::dynamics::{DynamicsWorkspace, FrameJacobian, rnea};
 use crate::linalg::{JointArray, MAX_DOF};
-use crate::model::Model;
+use crate::model::RobotModel;
 
 /// Which inner loop.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -95,14 +95,14 @@ pub struct AlphaRule {
 /// bound `2 lambda_min` with a factor 2 to spare. `forcelab scenario new` and a scenario that
 /// leaves `controller.inner_loop.alpha` out use it.
 pub fn alpha_rule(
-    model: &Model,
+    model: &RobotModel,
     task: super::TaskSpace,
     q0: &[f64],
     (tool_body, tool_point): (usize, DVec3),
     u: DVec3,
 ) -> Result<AlphaRule, String> {
     let n = model.dof();
-    let mut ws = Workspace::new(model);
+    let mut ws = DynamicsWorkspace::new(model);
     crate::dynamics::forward_kinematics(model, &mut ws, &q0[..n]);
     let jac = crate::dynamics::frame_jacobian(model, &ws, tool_body, tool_point);
     let mut rhs = [0.0; 6];
@@ -155,8 +155,8 @@ pub(crate) fn tde(
 /// Nominal-plus-TDE torques and the estimate w_hat of the model's error.
 #[allow(clippy::too_many_arguments)] // the two samples' states, spelled out
 pub(crate) fn nominal_tde(
-    model: &Model,
-    ws: &mut Workspace,
+    model: &RobotModel,
+    ws: &mut DynamicsWorkspace,
     q: &[f64],
     qd: &[f64],
     qdd_cmd: &JointArray,
@@ -177,8 +177,8 @@ pub(crate) fn nominal_tde(
 
 /// Computed-torque torques; the second value is the nominal h (RNEA at qdd = 0) for plots.
 pub(crate) fn computed_torque(
-    model: &Model,
-    ws: &mut Workspace,
+    model: &RobotModel,
+    ws: &mut DynamicsWorkspace,
     q: &[f64],
     qd: &[f64],
     qdd_cmd: &JointArray,

@@ -38,9 +38,9 @@ use serde::{Deserialize, Serialize};
 use forcelab_model::rng;
 use forcelab_model::{dynamics, linalg, model};
 
-use crate::dynamics::{Workspace, forward_kinematics, frame_jacobian, frame_jdot_qdot, gravity_torque};
+use crate::dynamics::{DynamicsWorkspace, forward_kinematics, frame_jacobian, frame_jdot_qdot, gravity_torque};
 use crate::linalg::{JointArray, MAX_DOF};
-use crate::model::Model;
+use crate::model::RobotModel;
 
 pub use inner::{AlphaRule, InnerLoop, InnerLoopSpec, alpha_rule};
 pub use outer::{AxisGains, ContactDetector, ContactDetectorParams, ForceLaw};
@@ -217,7 +217,7 @@ pub struct ControlStep {
 #[derive(Clone, Debug)]
 pub struct Controller {
     /// The nominal model.
-    pub nominal: Model,
+    pub nominal: RobotModel,
     /// The tool on the arm.
     pub tool: ToolMount,
     /// The task's geometry.
@@ -237,7 +237,7 @@ pub struct Controller {
 /// What a controller remembers between steps.
 #[derive(Clone, Debug)]
 pub struct ControllerState {
-    ws: Workspace,
+    ws: DynamicsWorkspace,
     detector: ContactDetector,
     /// The integral's term `I_k = I_{k-1} + gamma eps_k`, N (frozen in free space).
     integral_n: f64,
@@ -333,7 +333,7 @@ impl Controller {
     /// The controller's memory at rest at `q0`, before its first step.
     pub fn initial_state(&self, q0: &[f64], path: PathPlan) -> ControllerState {
         let mut st = ControllerState {
-            ws: Workspace::new(&self.nominal),
+            ws: DynamicsWorkspace::new(&self.nominal),
             detector: ContactDetector::default(),
             integral_n: 0.0,
             q_prev: [0.0; MAX_DOF],

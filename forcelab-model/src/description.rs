@@ -1,6 +1,6 @@
 //! A validated robot description: the URDF's links and joints as a tree, with ForceLab's drive
 //! data, before any joint is locked or any fixed link merged. [`crate::urdf`] produces it;
-//! [`crate::Model::from_description`] turns it into the constant model the algorithms use.
+//! [`crate::RobotModel::from_description`] turns it into the constant model the algorithms use.
 
 use crate::spatial::{Iso, RigidInertia};
 

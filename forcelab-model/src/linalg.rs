@@ -11,7 +11,7 @@
 //! costs a few hundred nanoseconds), and nothing in the hot loop creates or copies one. The
 //! types are deliberately tiny: what the algorithms need.
 
-/// The most independent joint coordinates a [`crate::Model`] may have.
+/// The most independent joint coordinates a [`crate::RobotModel`] may have.
 pub const MAX_DOF: usize = 32;
 
 /// A joint-space vector with room for [`MAX_DOF`] entries; only the first `n` are used.

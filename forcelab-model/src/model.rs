@@ -26,7 +26,7 @@ use crate::spatial::{Iso, RigidInertia, rotation_about_axis};
 /// Standard gravity, m/s^2 (the toolbox reference values use 9.81).
 pub const STANDARD_GRAVITY_M_PER_S2: f64 = 9.81;
 
-/// How to build a [`Model`] from a description.
+/// How to build a [`RobotModel`] from a description.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelOptions {
     /// Joints held rigidly at the given value (rad or m); their child bodies merge into the
@@ -146,7 +146,7 @@ pub struct BodyVisual {
 
 /// The constant model: see the module documentation.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Model {
+pub struct RobotModel {
     /// Robot name.
     pub name: String,
     /// Where the description came from.
@@ -156,7 +156,7 @@ pub struct Model {
     /// The moving joint in front of each body, in body (depth-first) order.
     pub tree: Vec<TreeJoint>,
     /// Each body's inertia in its own frame (merged fixed/locked links and payloads included).
-    /// The constructors and [`Model::with_payload`] derive the axis-aligned chain's CRBA data
+    /// The constructors and [`RobotModel::with_payload`] derive the axis-aligned chain's CRBA data
     /// from it (as `TreeJoint`'s rotation terms from its placement): change a body through
     /// them, not by editing this field of a built model.
     pub bodies: Vec<RigidInertia>,
@@ -182,7 +182,7 @@ pub struct Model {
     pub(crate) z_chain: Option<z_chain::ZChain>,
 }
 
-impl Model {
+impl RobotModel {
     /// Number of independent coordinates (the length of q).
     #[inline]
     pub fn dof(&self) -> usize {
@@ -211,7 +211,7 @@ impl Model {
     /// moving body above them, and numbers the bodies depth-first in document order.
     pub fn from_description(desc: &RobotDescription, options: &ModelOptions) -> Result<Self, ModelError> {
         let locks = resolve_locks(desc, options)?;
-        let mut model = Model {
+        let mut model = RobotModel {
             name: desc.name.clone(),
             source_name: desc.source_name.clone(),
             joints: Vec::new(),
@@ -446,7 +446,7 @@ fn resolve_locks<'a>(desc: &'a RobotDescription, options: &ModelOptions) -> Resu
 fn assign_coordinates(
     desc: &RobotDescription,
     options: &ModelOptions,
-    model: &mut Model,
+    model: &mut RobotModel,
     body_desc_joint: &[usize],
 ) -> Result<(), ModelError> {
     let mut coord_of_desc_joint: BTreeMap<usize, usize> = BTreeMap::new();
@@ -515,7 +515,7 @@ fn assign_coordinates(
 
 /// Every body must carry mass, itself or through the bodies beyond it (else its row of the
 /// mass matrix is zero).
-fn check_masses(desc: &RobotDescription, model: &Model) -> Result<(), ModelError> {
+fn check_masses(desc: &RobotDescription, model: &RobotModel) -> Result<(), ModelError> {
     let mut subtree = model.bodies.iter().map(|b| b.mass_kg).collect::<Vec<_>>();
     for b in (0..model.body_count()).rev() {
         if let Some(p) = model.tree[b].parent {

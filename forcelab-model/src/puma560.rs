@@ -91,13 +91,13 @@ pub fn urdf_path() -> PathBuf {
 mod tests {
     use super::*;
     use crate::dynamics::test_support::puma;
-    use crate::dynamics::{Workspace, crba, gravity_torque};
+    use crate::dynamics::{DynamicsWorkspace, crba, gravity_torque};
 
     /// The toolbox's published values, to their printed precision (half a unit in the last place).
     #[test]
     fn matches_toolbox_gravity_and_inertia_at_qn() {
         let model = puma(true);
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         let g = gravity_torque(&model, &mut ws, &QN);
         for i in 0..6 {
             assert!(

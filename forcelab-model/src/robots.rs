@@ -27,14 +27,14 @@ pub const BUILTIN_ROBOTS: [&str; 3] = ["builtin:puma560", "builtin:ur5e", "built
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::{Workspace, forward_kinematics};
+    use crate::dynamics::{DynamicsWorkspace, forward_kinematics};
     use crate::spatial::Iso;
     use glam::{DMat3, DVec3};
     use std::f64::consts::FRAC_PI_2;
 
-    fn shipped(text: &str) -> crate::Model {
+    fn shipped(text: &str) -> crate::RobotModel {
         let desc = crate::urdf::load_urdf_str(text, "shipped.urdf").unwrap();
-        crate::Model::from_description(&desc, &crate::ModelOptions::default()).unwrap()
+        crate::RobotModel::from_description(&desc, &crate::ModelOptions::default()).unwrap()
     }
 
     fn rot_x(alpha: f64) -> Iso {
@@ -52,9 +52,9 @@ mod tests {
     /// The URDF link `flange` against `table(q)`, a product straight from a published table (an
     /// independent route to the same frame), at 100 random joint angles within the limits (and
     /// within +-3 rad), to 1e-12.
-    fn flange_matches(model: &crate::Model, flange: &str, table: impl Fn(&[f64]) -> Iso) {
+    fn flange_matches(model: &crate::RobotModel, flange: &str, table: impl Fn(&[f64]) -> Iso) {
         let flange = model.links.iter().position(|l| l.name == flange).unwrap();
-        let mut ws = Workspace::new(model);
+        let mut ws = DynamicsWorkspace::new(model);
         let mut rng = crate::rng::SplitMix64::new(5);
         for _ in 0..100 {
             let q: Vec<f64> = model

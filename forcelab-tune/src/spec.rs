@@ -300,3 +300,64 @@ impl Aggregate {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_vary_range_maps_to_the_unit_interval_and_back_linear_or_log() {
+        let lin = Vary::parse("controller.gamma=0.1:0.5").unwrap();
+        assert_eq!(
+            (lin.name.as_str(), lin.lo, lin.hi, lin.log),
+            ("controller.gamma", 0.1, 0.5, false)
+        );
+        assert!((lin.value(0.5) - 0.3).abs() < 1e-15);
+        assert!((lin.unit(0.3) - 0.5).abs() < 1e-12);
+        assert_eq!(lin.value(2.0), 0.5, "clamped");
+        let log = Vary::parse("controller.gains.force.b=100:1000:log").unwrap();
+        assert!((log.value(0.5) - (100.0f64 * 1000.0).sqrt()).abs() < 1e-9);
+        assert!((log.unit(log.value(0.25)) - 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_specs_are_refused_with_the_text_quoted() {
+        for (spec, says) in [
+            ("gamma", "expected NAME=LOW:HIGH[:log]"),
+            ("gamma=0.5:0.1", "LOW must be below HIGH"),
+            ("gamma=0:1:log", "a log range needs LOW > 0"),
+            ("gamma=a:1", "'a' is not a number"),
+            ("gamma=0:inf", "'inf' is not a number"),
+            ("gamma=0:1:lin", "expected nothing or log"),
+        ] {
+            let e = format!("{:#}", Vary::parse(spec).unwrap_err());
+            assert!(e.contains(spec) && e.contains(says), "{spec}: {e}");
+        }
+        let e = format!("{:#}", Objective::parse("2*rms+speed").unwrap_err());
+        assert!(e.contains("'speed' is not a metric"), "{e}");
+        let e = format!("{:#}", Objective::parse("-1*rms").unwrap_err());
+        assert!(e.contains("not a positive weight"), "{e}");
+        assert!(Requirement::parse("overshoot=30").is_err());
+        assert!(Aggregate::parse("q0").is_err());
+    }
+
+    #[test]
+    fn objectives_requirements_and_aggregates_read_as_written() {
+        let o = Objective::parse("2*rms+max").unwrap();
+        assert_eq!(o.0, vec![(2.0, Metric::Rms), (1.0, Metric::Max)]);
+        let m = RunMetrics {
+            values: [Some(0.5), Some(1.5), None, None, None, None],
+            contact_losses: 0,
+        };
+        assert_eq!(o.value(&m), Some(2.5));
+        assert_eq!(
+            Objective::parse("overshoot").unwrap().value(&m),
+            None,
+            "undefined metric"
+        );
+        let r = Requirement::parse("overshoot<=30").unwrap();
+        assert_eq!((r.metric, r.at_most, r.value), (Metric::Overshoot, true, 30.0));
+        assert_eq!(Aggregate::parse("worst").unwrap().apply(vec![1.0, 3.0, 2.0]), 3.0);
+        assert_eq!(Aggregate::parse("q50").unwrap().apply(vec![1.0, 3.0, 2.0]), 2.0);
+    }
+}

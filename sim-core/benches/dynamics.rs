@@ -7,18 +7,18 @@
 #![allow(clippy::expect_used, missing_docs)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use sim_core::dynamics::{Workspace, crba, forward_dynamics, gravity_torque, rnea};
+use sim_core::dynamics::{DynamicsWorkspace, crba, forward_dynamics, gravity_torque, rnea};
 use sim_core::rng::SplitMix64;
-use sim_core::{Model, ModelOptions, puma560, urdf};
+use sim_core::{ModelOptions, RobotModel, puma560, urdf};
 
-fn model(locked: bool) -> Model {
+fn model(locked: bool) -> RobotModel {
     let desc = urdf::load_urdf_str(puma560::URDF_TEXT, "puma560.urdf").expect("shipped URDF loads");
     let locked_joints = if locked {
         (4..=6).map(|j| (format!("joint{j}"), 0.0)).collect()
     } else {
         Vec::new()
     };
-    Model::from_description(
+    RobotModel::from_description(
         &desc,
         &ModelOptions {
             locked_joints,
@@ -28,7 +28,7 @@ fn model(locked: bool) -> Model {
     .expect("model builds")
 }
 
-fn states(model: &Model) -> Vec<[[f64; 6]; 3]> {
+fn states(model: &RobotModel) -> Vec<[[f64; 6]; 3]> {
     let mut rng = SplitMix64::new(7);
     (0..256)
         .map(|_| {
@@ -47,7 +47,7 @@ fn bench(c: &mut Criterion) {
     for (name, locked) in [("puma6", false), ("puma3", true)] {
         let m = model(locked);
         let st = states(&m);
-        let mut ws = Workspace::new(&m);
+        let mut ws = DynamicsWorkspace::new(&m);
         let mut k = 0;
         let mut next = || {
             k = (k + 1) % st.len();

@@ -11,9 +11,9 @@
 // checkout, so expect() is right.
 #![allow(clippy::expect_used)]
 
-use sim_core::dynamics::{Workspace, crba, forward_dynamics, rnea};
+use sim_core::dynamics::{DynamicsWorkspace, crba, forward_dynamics, rnea};
 use sim_core::rng::SplitMix64;
-use sim_core::{Model, ModelOptions, puma560, urdf};
+use sim_core::{ModelOptions, RobotModel, puma560, urdf};
 use std::hint::black_box;
 
 fn main() {
@@ -44,7 +44,7 @@ fn main() {
         },
         ..ModelOptions::default()
     };
-    let model = Model::from_description(&desc, &options).expect("model builds");
+    let model = RobotModel::from_description(&desc, &options).expect("model builds");
     let n = model.dof();
     let mut rng = SplitMix64::new(7);
     let states: Vec<[[f64; 6]; 3]> = (0..256)
@@ -58,7 +58,7 @@ fn main() {
             s
         })
         .collect();
-    let mut ws = Workspace::new(&model);
+    let mut ws = DynamicsWorkspace::new(&model);
     let mut sink = 0.0;
     let t0 = std::time::Instant::now();
     for k in 0..calls {

@@ -6,14 +6,14 @@
 use glam::{DMat3, DVec3};
 
 use crate::control::{TaskSpace, orientation_error};
-use crate::dynamics::{Workspace, forward_kinematics, frame_jacobian};
+use crate::dynamics::{DynamicsWorkspace, forward_kinematics, frame_jacobian};
 use crate::linalg::{JointArray, MAX_DOF};
-use crate::model::Model;
+use crate::model::RobotModel;
 
 /// Joint angles that put `point_in_body` of `body` at `target_world` (and, for six joints,
 /// keep the body's orientation at `orientation_world`), starting from `seed`.
 pub fn solve(
-    model: &Model,
+    model: &RobotModel,
     body: usize,
     point_in_body: DVec3,
     target_world: DVec3,
@@ -22,7 +22,7 @@ pub fn solve(
 ) -> Result<JointArray, String> {
     let n = model.dof();
     let task_space = TaskSpace::for_arm(n).map_err(|e| format!("inverse kinematics: {e}"))?;
-    let mut ws = Workspace::new(model);
+    let mut ws = DynamicsWorkspace::new(model);
     let mut q = [0.0; MAX_DOF];
     q[..n].copy_from_slice(&seed[..n]);
     for _ in 0..200 {
@@ -57,7 +57,7 @@ pub fn solve(
     ))
 }
 
-fn check_limits(model: &Model, mut q: JointArray) -> Result<JointArray, String> {
+fn check_limits(model: &RobotModel, mut q: JointArray) -> Result<JointArray, String> {
     for (i, j) in model.joints.iter().enumerate() {
         // A revolute joint's angle is the same pose a full turn away: bring it into the limits
         // when a turn does (the Newton steps know nothing of limits; a Kinova's joints 2 and 3
@@ -84,7 +84,7 @@ fn check_limits(model: &Model, mut q: JointArray) -> Result<JointArray, String> 
 mod tests {
     use super::*;
 
-    fn one_joint(lower: f64, upper: f64) -> Model {
+    fn one_joint(lower: f64, upper: f64) -> RobotModel {
         let urdf = format!(
             r#"<robot name="one"><link name="base"/>
 <link name="arm"><inertial><origin xyz="0.2 0 0"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
@@ -92,7 +92,7 @@ mod tests {
 </robot>"#
         );
         let desc = crate::urdf::load_urdf_str(&urdf, "one.urdf").unwrap();
-        Model::from_description(&desc, &crate::ModelOptions::default()).unwrap()
+        RobotModel::from_description(&desc, &crate::ModelOptions::default()).unwrap()
     }
 
     /// An angle a full turn outside the limits is the same pose inside them (a Kinova's joints

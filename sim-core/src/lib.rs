@@ -10,14 +10,14 @@
 //! rigid-body dynamics) and `forcelab-control` (the controllers, the one implementation the
 //! simulator and a robot share). ARCHITECTURE.md draws the tiers; `tests/tiers.rs` checks them.
 //!
-//! Model vs state, as in Pinocchio and MuJoCo: [`Model`] is constant after loading,
-//! [`dynamics::Workspace`] is the scratch pad every algorithm writes:
+//! Model vs state, as in Pinocchio and MuJoCo: [`RobotModel`] is constant after loading,
+//! [`dynamics::DynamicsWorkspace`] is the scratch pad every algorithm writes:
 //!
 //! ```
-//! use sim_core::{Model, ModelOptions, dynamics, puma560, urdf};
+//! use sim_core::{RobotModel, ModelOptions, dynamics, puma560, urdf};
 //! let desc = urdf::load_urdf_str(puma560::URDF_TEXT, "puma560.urdf").unwrap();
-//! let model = Model::from_description(&desc, &ModelOptions::default()).unwrap();
-//! let mut ws = dynamics::Workspace::new(&model);
+//! let model = RobotModel::from_description(&desc, &ModelOptions::default()).unwrap();
+//! let mut ws = dynamics::DynamicsWorkspace::new(&model);
 //! let g = dynamics::gravity_torque(&model, &mut ws, &puma560::QN);
 //! assert!((g[1] - 31.6399).abs() < 1e-4);
 //! ```
@@ -42,4 +42,4 @@ pub mod tuning;
 pub mod workpieces;
 
 pub use error::{DynamicsError, ModelError};
-pub use model::{Model, ModelOptions};
+pub use model::{ModelOptions, RobotModel};

@@ -7,8 +7,8 @@ use glam::DVec3;
 
 use crate::contact::SurfaceMesh;
 use crate::description::Shape;
-use crate::dynamics::{Workspace, forward_kinematics};
-use crate::model::Model;
+use crate::dynamics::{DynamicsWorkspace, forward_kinematics};
+use crate::model::RobotModel;
 use crate::sim::{SimModel, Simulation};
 use crate::spatial::Iso;
 
@@ -110,7 +110,7 @@ impl SimModel {
 }
 
 /// The scene of an arm alone (no surface, no tool): what `forcelab model render` draws.
-pub fn arm_scene(model: &Model) -> SceneStatic {
+pub fn arm_scene(model: &RobotModel) -> SceneStatic {
     SceneStatic {
         visuals: model
             .visuals
@@ -131,8 +131,8 @@ pub fn arm_scene(model: &Model) -> SceneStatic {
 }
 
 /// The arm at joint values `q` (no contact), for [`arm_scene`].
-pub fn arm_frame(model: &Model, q: &[f64]) -> SceneFrame {
-    let mut ws = Workspace::new(model);
+pub fn arm_frame(model: &RobotModel, q: &[f64]) -> SceneFrame {
+    let mut ws = DynamicsWorkspace::new(model);
     forward_kinematics(model, &mut ws, q);
     SceneFrame {
         time_s: 0.0,
@@ -155,7 +155,7 @@ impl Simulation {
     pub fn scene_frame(&self) -> SceneFrame {
         let model = &self.model.plant.model;
         let tool = self.model.tool();
-        let mut ws = Workspace::new(model);
+        let mut ws = DynamicsWorkspace::new(model);
         forward_kinematics(model, &mut ws, &self.data.state.q[..model.dof()]);
         let tip = ws.world_from_body[tool.body].transform_point(tool.ball_centre_in_body);
         let reaction = &self.data.last_reaction;

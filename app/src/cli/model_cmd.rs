@@ -8,9 +8,9 @@ use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use serde::{Deserialize, Serialize};
 use sim_core::description::JointType;
-use sim_core::dynamics::{Workspace, crba, gravity_torque, rnea};
+use sim_core::dynamics::{DynamicsWorkspace, crba, gravity_torque, rnea};
 use sim_core::plant::{Integrator, JointFriction};
-use sim_core::{Model, ModelOptions};
+use sim_core::{ModelOptions, RobotModel};
 
 #[derive(Debug, Subcommand)]
 pub enum ModelCommand {
@@ -135,7 +135,7 @@ impl ModelArgs {
         })
     }
 
-    fn load(&self, rotor: Option<bool>) -> anyhow::Result<Model> {
+    fn load(&self, rotor: Option<bool>) -> anyhow::Result<RobotModel> {
         let mut options = self.options()?;
         if let Some(r) = rotor {
             options.rotor_inertia = r;
@@ -153,9 +153,9 @@ pub fn parse_package_paths(args: &[String]) -> anyhow::Result<Vec<(String, PathB
         .collect()
 }
 
-fn load_model(path: &Path, options: &ModelOptions, package_paths: &[String]) -> anyhow::Result<Model> {
+fn load_model(path: &Path, options: &ModelOptions, package_paths: &[String]) -> anyhow::Result<RobotModel> {
     let desc = sim_core::urdf::load_urdf_file_with(path, parse_package_paths(package_paths)?)?;
-    Ok(Model::from_description(&desc, options)?)
+    Ok(RobotModel::from_description(&desc, options)?)
 }
 
 pub fn run(cmd: ModelCommand, out: &mut impl Write) -> anyhow::Result<()> {
@@ -277,7 +277,7 @@ struct Inspect<'a> {
     links: Vec<LinkInfo<'a>>,
 }
 
-fn inspect(model: &Model, json: bool, out: &mut impl Write) -> anyhow::Result<()> {
+fn inspect(model: &RobotModel, json: bool, out: &mut impl Write) -> anyhow::Result<()> {
     let info = Inspect {
         robot: &model.name,
         source: &model.source_name,
@@ -534,9 +534,14 @@ struct DynamicsOut<'a> {
     mass_matrix_with_rotor_inertia: Vec<Vec<f64>>,
 }
 
-fn dynamics(rigid: &Model, with_rotor: &Model, states: &[JointState], out: &mut impl Write) -> anyhow::Result<()> {
+fn dynamics(
+    rigid: &RobotModel,
+    with_rotor: &RobotModel,
+    states: &[JointState],
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
     let n = rigid.dof();
-    let mut ws = Workspace::new(rigid);
+    let mut ws = DynamicsWorkspace::new(rigid);
     let mut results = Vec::with_capacity(states.len());
     for s in states {
         let g = gravity_torque(rigid, &mut ws, &s.q);
@@ -570,8 +575,8 @@ struct LinkPose<'a> {
     z_axis: [f64; 3],
 }
 
-fn fk(model: &Model, q: &[f64], out: &mut impl Write) -> anyhow::Result<()> {
-    let mut ws = Workspace::new(model);
+fn fk(model: &RobotModel, q: &[f64], out: &mut impl Write) -> anyhow::Result<()> {
+    let mut ws = DynamicsWorkspace::new(model);
     sim_core::dynamics::forward_kinematics(model, &mut ws, q);
     let poses: Vec<LinkPose<'_>> = model
         .links

@@ -6,8 +6,8 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::bail;
-use sim_core::Model;
-use sim_core::dynamics::{Workspace, crba, forward_dynamics, gravity_torque, rnea};
+use sim_core::RobotModel;
+use sim_core::dynamics::{DynamicsWorkspace, crba, forward_dynamics, gravity_torque, rnea};
 use sim_core::linalg::MAX_DOF;
 use sim_core::plant::{Integrator, Plant, PlantState};
 use sim_core::rng::SplitMix64;
@@ -15,7 +15,7 @@ use sim_core::rng::SplitMix64;
 /// One timed call on a state's (q, qd, qdd or tau) slices, returning a value to keep.
 type StateCall<'a> = dyn FnMut(&[f64], &[f64], &[f64]) -> f64 + 'a;
 
-pub(super) fn bench(model: &Model, iters: usize, out: &mut impl Write) -> anyhow::Result<()> {
+pub(super) fn bench(model: &RobotModel, iters: usize, out: &mut impl Write) -> anyhow::Result<()> {
     if iters < 1000 {
         bail!("--iters {iters}: use at least 1000 calls for a meaningful median");
     }
@@ -36,7 +36,7 @@ pub(super) fn bench(model: &Model, iters: usize, out: &mut impl Write) -> anyhow
         }
         states.extend_from_slice(&s);
     }
-    let mut ws = Workspace::new(model);
+    let mut ws = DynamicsWorkspace::new(model);
     // Batches of 1024 calls; the median over batches of the per-call time resists noise.
     let batches = (iters / count).max(5);
     let mut sink = 0.0;
@@ -78,7 +78,7 @@ pub(super) fn bench(model: &Model, iters: usize, out: &mut impl Write) -> anyhow
 
 /// `forcelab model render`: the arm alone, its meshes drawn by the offscreen renderer.
 pub(super) fn render(
-    model: &Model,
+    model: &RobotModel,
     q: &[f64],
     png: &Path,
     (w, h): (u32, u32),
@@ -121,7 +121,7 @@ pub(super) fn render(
 }
 
 pub(super) fn energy(
-    model: &Model,
+    model: &RobotModel,
     seconds: f64,
     dt: f64,
     integrator: Integrator,
@@ -129,7 +129,7 @@ pub(super) fn energy(
 ) -> anyhow::Result<()> {
     let plant = Plant::frictionless(model.clone());
     let n = model.dof();
-    let mut ws = Workspace::new(model);
+    let mut ws = DynamicsWorkspace::new(model);
     // The PUMA's test pose, repeated for longer arms and clamped into each joint's limits.
     let q_pattern: [f64; 6] = [0.3, 0.6, 2.5, 0.2, 0.5, 0.1];
     let qd_pattern = [0.5, -0.3, 0.4, 1.0, -0.8, 0.6];

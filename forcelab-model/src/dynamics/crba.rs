@@ -3,15 +3,15 @@
 
 use glam::{DMat3, DVec3};
 
-use crate::dynamics::Workspace;
+use crate::dynamics::DynamicsWorkspace;
 use crate::dynamics::crba_z::{crba_z_from_angles, crba_z_pass};
 use crate::dynamics::fk::update_transforms;
 use crate::linalg::JointMatrix;
-use crate::model::Model;
+use crate::model::RobotModel;
 use crate::spatial::{Iso, RigidInertia};
 
 /// Fills `ws.mass_matrix` with M(q) and returns it.
-pub fn crba<'w>(model: &Model, ws: &'w mut Workspace, q: &[f64]) -> &'w JointMatrix {
+pub fn crba<'w>(model: &RobotModel, ws: &'w mut DynamicsWorkspace, q: &[f64]) -> &'w JointMatrix {
     if let Some(chain) = &model.z_chain {
         // The z-frame pass needs each joint's sine and cosine, not the transforms.
         crba_z_from_angles(model, chain, ws, q);
@@ -22,7 +22,7 @@ pub fn crba<'w>(model: &Model, ws: &'w mut Workspace, q: &[f64]) -> &'w JointMat
 
 /// The general CRBA on any model (transforms, full rotations): what [`crba`] runs on a model
 /// that is not a z-axis chain, and the reference the z-frame pass is tested against.
-pub(crate) fn crba_general<'w>(model: &Model, ws: &'w mut Workspace, q: &[f64]) -> &'w JointMatrix {
+pub(crate) fn crba_general<'w>(model: &RobotModel, ws: &'w mut DynamicsWorkspace, q: &[f64]) -> &'w JointMatrix {
     update_transforms(model, ws, q, false);
     crba_general_pass(model, ws);
     &ws.mass_matrix
@@ -87,7 +87,7 @@ impl Composite {
 
 /// CRBA on the transforms in `ws` (and, for an axis-aligned chain, the joint rotations
 /// `ws.joint_trig` that the same kinematics pass left).
-pub(crate) fn crba_pass(model: &Model, ws: &mut Workspace) {
+pub(crate) fn crba_pass(model: &RobotModel, ws: &mut DynamicsWorkspace) {
     match &model.z_chain {
         Some(chain) => crba_z_pass(model, chain, ws),
         None => crba_general_pass(model, ws),
@@ -99,7 +99,7 @@ pub(crate) fn crba_pass(model: &Model, ws: &mut Workspace) {
 /// `a` giving `M[coord_b][coord_a] = S_a^T F` times both coupling multipliers
 /// (`M = G^T M_body G`). A serial chain without couplings writes every entry once; a tree or a
 /// coupled model clears the matrix and accumulates.
-fn crba_general_pass(model: &Model, ws: &mut Workspace) {
+fn crba_general_pass(model: &RobotModel, ws: &mut DynamicsWorkspace) {
     if model.serial {
         // The common chain lengths get a copy with n a constant (same arithmetic).
         match model.dof() {
@@ -132,7 +132,7 @@ fn along(prismatic: bool, s: DVec3, force: DVec3, moment: DVec3) -> f64 {
 /// A chain without couplings: body i is coordinate i, its parent i - 1; every entry of M is
 /// written once.
 #[inline(always)]
-fn crba_chain(model: &Model, ws: &mut Workspace, n: usize) {
+fn crba_chain(model: &RobotModel, ws: &mut DynamicsWorkspace, n: usize) {
     let m = &mut ws.mass_matrix;
     m.set_dim(n);
     if n == 0 {
@@ -165,7 +165,7 @@ fn crba_chain(model: &Model, ws: &mut Workspace, n: usize) {
 /// A tree or a coupled model: composites accumulate over the parent array; column `b` is
 /// carried up `b`'s ancestors, each ancestor `a` adding `S_a^T F` times both coupling
 /// multipliers at (coord_b, coord_a) and its mirror (`M = G^T M_body G`).
-fn crba_tree(model: &Model, ws: &mut Workspace) {
+fn crba_tree(model: &RobotModel, ws: &mut DynamicsWorkspace) {
     let n = model.dof();
     let nb = model.body_count();
     for b in 0..nb {
@@ -213,7 +213,7 @@ mod tests {
     #[test]
     fn mass_matrix_equals_sum_of_jacobian_quadratic_forms() {
         let model = puma(false);
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         for s in random_states(&model, 100, 13) {
             let m = crba(&model, &mut ws, &s.q).clone();
             forward_kinematics(&model, &mut ws, &s.q);
@@ -241,7 +241,7 @@ mod tests {
     fn mass_matrix_is_symmetric_positive_definite() {
         for rotor in [false, true] {
             let model = puma(rotor);
-            let mut ws = Workspace::new(&model);
+            let mut ws = DynamicsWorkspace::new(&model);
             for s in random_states(&model, 200, 17) {
                 let m = crba(&model, &mut ws, &s.q);
                 assert!(m.asymmetry() == 0.0);

@@ -12,8 +12,8 @@
 //! general CRBA in `crba.rs` is the reference it is tested against, and the fallback for every
 //! other model.
 
-use crate::dynamics::Workspace;
-use crate::model::Model;
+use crate::dynamics::DynamicsWorkspace;
+use crate::model::RobotModel;
 use crate::model::z_chain::{ZBody, ZChain, perm_body, perm_vec, sym, with_perm};
 
 /// A joint's rotation: (sin q, cos q, sin 2q, cos 2q).
@@ -110,7 +110,7 @@ fn plus(a: &ZBody, b: &ZBody) -> ZBody {
 /// `F_i = Ic_i z` of bodies i >= k (all in z-frame k) move to frame k - 1 together, so each
 /// joint's rotation and exchange is dispatched once, and `M[i][k-1]` is each column's z moment
 /// there.
-pub(crate) fn crba_z_pass(model: &Model, chain: &ZChain, ws: &mut Workspace) {
+pub(crate) fn crba_z_pass(model: &RobotModel, chain: &ZChain, ws: &mut DynamicsWorkspace) {
     // The common chain lengths get a copy with n a constant: the loops unroll and the matrix
     // indices fold (same arithmetic).
     match chain.joints.len() {
@@ -123,7 +123,7 @@ pub(crate) fn crba_z_pass(model: &Model, chain: &ZChain, ws: &mut Workspace) {
 
 /// [`crba_z_pass`] from the joint angles `q` (what [`crate::dynamics::crba`] runs): each
 /// joint's sine and cosine, then the pass, in one copy per common chain length.
-pub(crate) fn crba_z_from_angles(model: &Model, chain: &ZChain, ws: &mut Workspace, q: &[f64]) {
+pub(crate) fn crba_z_from_angles(model: &RobotModel, chain: &ZChain, ws: &mut DynamicsWorkspace, q: &[f64]) {
     match chain.joints.len() {
         3 => z_from_angles_n(model, chain, ws, q, 3),
         6 => z_from_angles_n(model, chain, ws, q, 6),
@@ -133,7 +133,7 @@ pub(crate) fn crba_z_from_angles(model: &Model, chain: &ZChain, ws: &mut Workspa
 }
 
 #[inline(always)]
-fn z_from_angles_n(model: &Model, chain: &ZChain, ws: &mut Workspace, q: &[f64], n: usize) {
+fn z_from_angles_n(model: &RobotModel, chain: &ZChain, ws: &mut DynamicsWorkspace, q: &[f64], n: usize) {
     // Not joint 0's (the pass never reads it). From the leaf down: the sweep starts at the
     // leaf, so it can begin while the processor still evaluates the other joints' sines.
     for (trig, q_i) in ws.joint_trig[1..n].iter_mut().zip(&q[1..n]).rev() {
@@ -145,7 +145,7 @@ fn z_from_angles_n(model: &Model, chain: &ZChain, ws: &mut Workspace, q: &[f64],
 
 /// [`crba_z_pass`] for a chain of `n` joints (`n == chain.joints.len()`).
 #[inline(always)]
-fn crba_z_pass_n(model: &Model, chain: &ZChain, ws: &mut Workspace, n: usize) {
+fn crba_z_pass_n(model: &RobotModel, chain: &ZChain, ws: &mut DynamicsWorkspace, n: usize) {
     let m = &mut ws.mass_matrix;
     m.set_dim(n);
     let joints = &chain.joints[..n];

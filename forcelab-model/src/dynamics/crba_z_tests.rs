@@ -31,7 +31,7 @@ fn the_puma_takes_the_z_chain_and_agrees_with_the_general_crba() {
         let full = puma(rotor);
         assert!(full.z_chain.is_some(), "the PUMA's URDF is a z-axis chain");
         let desc = crate::urdf::load_urdf_file(&crate::puma560::urdf_path()).unwrap();
-        let three = Model::from_description(
+        let three = RobotModel::from_description(
             &desc,
             &ModelOptions {
                 rotor_inertia: rotor,
@@ -43,8 +43,8 @@ fn the_puma_takes_the_z_chain_and_agrees_with_the_general_crba() {
         assert!(three.z_chain.is_some());
         for model in [full, three] {
             let n = model.dof();
-            let mut ws = Workspace::new(&model);
-            let mut wg = Workspace::new(&model);
+            let mut ws = DynamicsWorkspace::new(&model);
+            let mut wg = DynamicsWorkspace::new(&model);
             for s in random_states(&model, 200, 31) {
                 let fast = crate::dynamics::crba(&model, &mut ws, &s.q[..n]).clone();
                 let general = crba_general(&model, &mut wg, &s.q[..n]).clone();
@@ -65,7 +65,7 @@ fn a_payload_reaches_the_z_chain_pass() {
     };
     let loaded = model.with_payload("tool_flange", &tool).unwrap();
     assert!(loaded.z_chain.is_some() && loaded.z_chain != model.z_chain);
-    let (mut ws, mut wg) = (Workspace::new(&loaded), Workspace::new(&loaded));
+    let (mut ws, mut wg) = (DynamicsWorkspace::new(&loaded), DynamicsWorkspace::new(&loaded));
     for s in random_states(&loaded, 50, 3) {
         let fast = crate::dynamics::crba(&loaded, &mut ws, &s.q).clone();
         let general = crba_general(&loaded, &mut wg, &s.q).clone();
@@ -91,7 +91,7 @@ fn assert_same(a: &crate::linalg::JointMatrix, b: &crate::linalg::JointMatrix, n
 
 /// Random chains: every axis a coordinate axis (either sign), every placement one of the 24
 /// rotations (with rounding noise as an `rpy` leaves), random offsets and inertias.
-fn random_chain(rng: &mut SplitMix64, n: usize, oblique: bool) -> Model {
+fn random_chain(rng: &mut SplitMix64, n: usize, oblique: bool) -> RobotModel {
     let mut model = puma(false);
     let mut tree = Vec::new();
     let mut bodies = Vec::new();
@@ -150,8 +150,8 @@ fn chains_with_any_coordinate_axes_and_placements_agree_with_the_general_crba() 
         let n = [1, 2, 3, 5, 6, 7, 9, 12][trial % 8];
         let model = random_chain(&mut rng, n, false);
         assert!(model.z_chain.is_some(), "trial {trial}");
-        let mut ws = Workspace::new(&model);
-        let mut wg = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
+        let mut wg = DynamicsWorkspace::new(&model);
         for _ in 0..20 {
             let q: Vec<f64> = (0..n).map(|_| 6.0 * rng.next_f64() - 3.0).collect();
             let fast = crate::dynamics::crba(&model, &mut ws, &q).clone();

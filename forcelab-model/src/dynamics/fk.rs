@@ -1,12 +1,12 @@
 //! Forward kinematics: `world_from_body` for every body, and the pose of any URDF link.
 
-use crate::dynamics::Workspace;
+use crate::dynamics::DynamicsWorkspace;
 use crate::dynamics::crba_z::JointTrig;
-use crate::model::Model;
+use crate::model::RobotModel;
 use crate::spatial::Iso;
 
 /// Fills `ws.world_from_body` (and `ws.parent_from_body`) for joint angles `q`.
-pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
+pub fn forward_kinematics(model: &RobotModel, ws: &mut DynamicsWorkspace, q: &[f64]) {
     update_transforms(model, ws, q, true);
 }
 
@@ -14,7 +14,7 @@ pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
 /// the one place the joint rotations (and their sines and cosines) are evaluated, so that an
 /// algorithm combining RNEA and CRBA pays for them once.
 #[inline]
-pub(crate) fn update_transforms(model: &Model, ws: &mut Workspace, q: &[f64], world: bool) {
+pub(crate) fn update_transforms(model: &RobotModel, ws: &mut DynamicsWorkspace, q: &[f64], world: bool) {
     if model.serial {
         // The common chain lengths get a copy with n a constant (same arithmetic).
         match model.dof() {
@@ -39,7 +39,7 @@ pub(crate) fn update_transforms(model: &Model, ws: &mut Workspace, q: &[f64], wo
 
 /// A chain: the parent's world pose carried in registers.
 #[inline(always)]
-fn transforms_chain(model: &Model, ws: &mut Workspace, n: usize, q: &[f64], world: bool) {
+fn transforms_chain(model: &RobotModel, ws: &mut DynamicsWorkspace, n: usize, q: &[f64], world: bool) {
     let parent_from = &mut ws.parent_from_body[..n];
     let world_from = &mut ws.world_from_body[..n];
     let trig = &mut ws.joint_trig[..n];
@@ -62,7 +62,7 @@ fn transforms_chain(model: &Model, ws: &mut Workspace, n: usize, q: &[f64], worl
 
 /// `world_from_link` of URDF link `link` (index into `model.links`), after
 /// [`forward_kinematics`].
-pub fn link_pose(model: &Model, ws: &Workspace, link: usize) -> Iso {
+pub fn link_pose(model: &RobotModel, ws: &DynamicsWorkspace, link: usize) -> Iso {
     let l = &model.links[link];
     match l.body {
         Some(b) => ws.world_from_body[b].mul(&l.body_from_link),
@@ -81,7 +81,7 @@ mod tests {
     #[test]
     fn urdf_matches_an_independent_dh_product_at_random_states() {
         let model = puma(true);
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         let flange = model.links.iter().position(|l| l.name == "tool_flange").unwrap();
         for s in random_states(&model, 200, 7) {
             forward_kinematics(&model, &mut ws, &s.q);

@@ -5,15 +5,15 @@
 use crate::dynamics::crba::crba_pass;
 use crate::dynamics::fk::update_transforms;
 use crate::dynamics::rnea::rnea_pass_in_place;
-use crate::dynamics::{ExternalForce, Workspace};
+use crate::dynamics::{DynamicsWorkspace, ExternalForce};
 use crate::error::DynamicsError;
 use crate::linalg::{JointArray, MAX_DOF};
-use crate::model::Model;
+use crate::model::RobotModel;
 
 /// Joint accelerations for applied torques `tau` (also left in `ws.qdd`).
 pub fn forward_dynamics(
-    model: &Model,
-    ws: &mut Workspace,
+    model: &RobotModel,
+    ws: &mut DynamicsWorkspace,
     q: &[f64],
     qd: &[f64],
     tau: &[f64],
@@ -28,8 +28,8 @@ pub fn forward_dynamics(
 /// `world_from_body` when `ext` is not empty), e.g. after [`crate::dynamics::forward_kinematics`]
 /// at the same q: lets a caller that needed the poses anyway (contact) skip a second pass.
 pub fn forward_dynamics_from_transforms(
-    model: &Model,
-    ws: &mut Workspace,
+    model: &RobotModel,
+    ws: &mut DynamicsWorkspace,
     qd: &[f64],
     tau: &[f64],
     ext: &[ExternalForce],
@@ -41,8 +41,8 @@ pub fn forward_dynamics_from_transforms(
 /// [`forward_dynamics_from_transforms`] that leaves the accelerations in `ws.qdd` only (no
 /// copy of the joint array: the physics loop reads them there).
 pub fn forward_dynamics_in_place(
-    model: &Model,
-    ws: &mut Workspace,
+    model: &RobotModel,
+    ws: &mut DynamicsWorkspace,
     qd: &[f64],
     tau: &[f64],
     ext: &[ExternalForce],
@@ -85,7 +85,7 @@ mod tests {
     fn inverts_rnea_to_1e_10() {
         for rotor in [false, true] {
             let model = puma(rotor);
-            let mut ws = Workspace::new(&model);
+            let mut ws = DynamicsWorkspace::new(&model);
             for s in random_states(&model, 300, 37) {
                 let ext = [ExternalForce {
                     body: 5,
@@ -105,7 +105,7 @@ mod tests {
     #[test]
     fn nan_state_is_an_error_not_a_panic() {
         let model = puma(true);
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         let q = [f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0];
         assert!(forward_dynamics(&model, &mut ws, &q, &[0.0; 6], &[0.0; 6], &[]).is_err());
     }

@@ -1,12 +1,12 @@
 //! Gravity torque g(q): a specialised pass that needs only each subtree's mass and first mass
 //! moment, far cheaper than RNEA with zero velocities.
 
-use crate::dynamics::Workspace;
+use crate::dynamics::DynamicsWorkspace;
 use crate::linalg::JointArray;
-use crate::model::Model;
+use crate::model::RobotModel;
 
 /// Returns g(q), the torques that hold the arm still against gravity (also in `ws.tau`).
-pub fn gravity_torque(model: &Model, ws: &mut Workspace, q: &[f64]) -> JointArray {
+pub fn gravity_torque(model: &RobotModel, ws: &mut DynamicsWorkspace, q: &[f64]) -> JointArray {
     if model.serial {
         gravity_chain(model, ws, q);
     } else {
@@ -16,7 +16,7 @@ pub fn gravity_torque(model: &Model, ws: &mut Workspace, q: &[f64]) -> JointArra
 }
 
 /// A chain: one pass out for the poses, one back with the running subtree mass and moment.
-fn gravity_chain(model: &Model, ws: &mut Workspace, q: &[f64]) {
+fn gravity_chain(model: &RobotModel, ws: &mut DynamicsWorkspace, q: &[f64]) {
     let n = model.dof();
     let mut world_from = crate::spatial::Iso::IDENTITY;
     for i in 0..n {
@@ -47,7 +47,7 @@ fn gravity_chain(model: &Model, ws: &mut Workspace, q: &[f64]) {
 
 /// A tree: subtree mass and first moment per body, accumulated from the leaves over the
 /// parent array; each body's torque lands on its coordinate times the coupling multiplier.
-fn gravity_tree(model: &Model, ws: &mut Workspace, q: &[f64]) {
+fn gravity_tree(model: &RobotModel, ws: &mut DynamicsWorkspace, q: &[f64]) {
     let nb = model.body_count();
     crate::dynamics::fk::update_transforms(model, ws, q, true);
     for b in 0..nb {
@@ -84,7 +84,7 @@ mod tests {
     #[test]
     fn equals_rnea_at_rest() {
         let model = puma(true);
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         for s in random_states(&model, 200, 23) {
             let g = gravity_torque(&model, &mut ws, &s.q);
             let r = rnea(&model, &mut ws, &s.q, &[0.0; 6], &[0.0; 6], &[]);

@@ -2,9 +2,9 @@
 
 use glam::DVec3;
 
-use crate::dynamics::Workspace;
+use crate::dynamics::DynamicsWorkspace;
 use crate::linalg::MAX_DOF;
-use crate::model::Model;
+use crate::model::RobotModel;
 
 /// `[v; w] = J q_dot`, world axes: `linear[j]` and `angular[j]` are column j (zero beyond the body).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,7 +31,7 @@ impl FrameJacobian {
 /// Jacobian of `point_in_body` on `body`, after [`crate::dynamics::forward_kinematics`]: the
 /// bodies from `body` to the root contribute to their coordinates' columns (times the coupling
 /// multiplier); a prismatic joint moves the point along its axis without turning it.
-pub fn frame_jacobian(model: &Model, ws: &Workspace, body: usize, point_in_body: DVec3) -> FrameJacobian {
+pub fn frame_jacobian(model: &RobotModel, ws: &DynamicsWorkspace, body: usize, point_in_body: DVec3) -> FrameJacobian {
     let mut jac = FrameJacobian {
         linear: [DVec3::ZERO; MAX_DOF],
         angular: [DVec3::ZERO; MAX_DOF],
@@ -60,7 +60,13 @@ pub fn frame_jacobian(model: &Model, ws: &Workspace, body: usize, point_in_body:
 /// after [`crate::dynamics::forward_kinematics`]: `sum_j z_j x (p - o_j) qd_j` over the body's
 /// ancestors (the Jacobian's product without building it, for the physics loop).
 #[inline]
-pub fn point_velocity(model: &Model, ws: &Workspace, body: usize, point_world: DVec3, qd: &[f64]) -> DVec3 {
+pub fn point_velocity(
+    model: &RobotModel,
+    ws: &DynamicsWorkspace,
+    body: usize,
+    point_world: DVec3,
+    qd: &[f64],
+) -> DVec3 {
     let mut v = DVec3::ZERO;
     let mut k = if body < model.body_count() { Some(body) } else { None };
     while let Some(j) = k {
@@ -82,8 +88,8 @@ pub fn point_velocity(model: &Model, ws: &Workspace, body: usize, point_world: D
 /// classical acceleration when `qdd = 0` and gravity is off. Computes its own kinematics for
 /// bodies `0..=body` (the ancestors have smaller indices; siblings' results are unused).
 pub fn frame_jdot_qdot(
-    model: &Model,
-    ws: &mut Workspace,
+    model: &RobotModel,
+    ws: &mut DynamicsWorkspace,
     q: &[f64],
     qd: &[f64],
     body: usize,
@@ -125,7 +131,7 @@ mod tests {
     use crate::dynamics::forward_kinematics;
     use crate::dynamics::test_support::{puma, random_states};
 
-    fn point_world(model: &Model, ws: &mut Workspace, q: &[f64], p: DVec3) -> (DVec3, glam::DMat3) {
+    fn point_world(model: &RobotModel, ws: &mut DynamicsWorkspace, q: &[f64], p: DVec3) -> (DVec3, glam::DMat3) {
         forward_kinematics(model, ws, q);
         (ws.world_from_body[5].transform_point(p), ws.world_from_body[5].rotation)
     }
@@ -133,7 +139,7 @@ mod tests {
     #[test]
     fn point_velocity_equals_the_jacobian_product() {
         let model = puma(true);
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         let p = DVec3::new(0.02, 0.01, 0.1);
         for s in random_states(&model, 20, 3) {
             forward_kinematics(&model, &mut ws, &s.q);
@@ -147,7 +153,7 @@ mod tests {
     #[test]
     fn jacobian_matches_finite_differences() {
         let model = puma(true);
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         let p = DVec3::new(0.02, 0.01, 0.1);
         let h = 1e-6;
         for s in random_states(&model, 50, 29) {
@@ -176,12 +182,12 @@ mod tests {
     #[test]
     fn jdot_qdot_matches_finite_differences() {
         let model = puma(true);
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         let p = DVec3::new(-0.03, 0.02, 0.07);
         let h = 1e-6;
         for s in random_states(&model, 50, 31) {
             let (lin, ang) = frame_jdot_qdot(&model, &mut ws, &s.q, &s.qd, 5, p);
-            let vel_at = |ws: &mut Workspace, t: f64| {
+            let vel_at = |ws: &mut DynamicsWorkspace, t: f64| {
                 let q: Vec<f64> = (0..6).map(|i| s.q[i] + t * s.qd[i]).collect();
                 forward_kinematics(&model, ws, &q);
                 frame_jacobian(&model, ws, 5, p).velocity(&s.qd, 6)

@@ -1,4 +1,4 @@
-//! Rigid-body algorithms on a [`crate::Model`] with a mutable [`Workspace`], one algorithm per
+//! Rigid-body algorithms on a [`crate::RobotModel`] with a mutable [`DynamicsWorkspace`], one algorithm per
 //! file, Pinocchio-style: `rnea(&model, &mut ws, q, qd, qdd, ext)`.
 //!
 //! Conventions: joint vectors are slices of length `model.dof()` (shorter slices panic, as an
@@ -20,7 +20,7 @@ pub use forward_dynamics::{forward_dynamics, forward_dynamics_from_transforms, f
 pub use gravity::gravity_torque;
 pub use jacobian::{FrameJacobian, frame_jacobian, frame_jdot_qdot, point_velocity};
 pub use rnea::rnea;
-pub use workspace::{ExternalForce, Workspace};
+pub use workspace::{DynamicsWorkspace, ExternalForce};
 
 // The algorithm tests' helpers (the shipped PUMA, an independent DH forward kinematics, seeded
 // states), public so that the tiers above test against the same arm; not part of the API.

@@ -5,17 +5,17 @@
 use glam::DVec3;
 
 use crate::dynamics::fk::update_transforms;
-use crate::dynamics::{ExternalForce, Workspace};
+use crate::dynamics::{DynamicsWorkspace, ExternalForce};
 use crate::linalg::JointArray;
-use crate::model::{Model, TreeJoint};
+use crate::model::{RobotModel, TreeJoint};
 use crate::spatial::{Iso, RigidInertia};
 
 /// Inverse dynamics. Returns the joint torques (also left in `ws.tau`). After the call
 /// `ws.parent_from_body` holds the pose of the pass, and `ws.world_from_body` too when `ext`
 /// is not empty.
 pub fn rnea(
-    model: &Model,
-    ws: &mut Workspace,
+    model: &RobotModel,
+    ws: &mut DynamicsWorkspace,
     q: &[f64],
     qd: &[f64],
     qdd: &[f64],
@@ -26,8 +26,8 @@ pub fn rnea(
 
 /// [`rnea`] with an explicit gravity vector (zero gives `M qdd + C qd`).
 pub(crate) fn rnea_with_gravity(
-    model: &Model,
-    ws: &mut Workspace,
+    model: &RobotModel,
+    ws: &mut DynamicsWorkspace,
     q: &[f64],
     qd: &[f64],
     qdd: &[f64],
@@ -41,8 +41,8 @@ pub(crate) fn rnea_with_gravity(
 /// RNEA on the transforms already in `ws` (from [`update_transforms`]; with world poses when
 /// `ext` is not empty). Leaves the torques in `ws.tau` and returns a copy.
 pub(crate) fn rnea_pass(
-    model: &Model,
-    ws: &mut Workspace,
+    model: &RobotModel,
+    ws: &mut DynamicsWorkspace,
     qd: &[f64],
     qdd: &[f64],
     ext: &[ExternalForce],
@@ -54,8 +54,8 @@ pub(crate) fn rnea_pass(
 
 /// [`rnea_pass`] without the copy: the torques are in `ws.tau`.
 pub(crate) fn rnea_pass_in_place(
-    model: &Model,
-    ws: &mut Workspace,
+    model: &RobotModel,
+    ws: &mut DynamicsWorkspace,
     qd: &[f64],
     qdd: &[f64],
     ext: &[ExternalForce],
@@ -148,7 +148,14 @@ fn body_motion(
 
 /// The forward pass down a chain of `n` bodies, the parent's motion carried in registers.
 #[inline(always)]
-fn forward_chain(model: &Model, ws: &mut Workspace, n: usize, qd: &[f64], qdd: &[f64], gravity_world: DVec3) {
+fn forward_chain(
+    model: &RobotModel,
+    ws: &mut DynamicsWorkspace,
+    n: usize,
+    qd: &[f64],
+    qdd: &[f64],
+    gravity_world: DVec3,
+) {
     let (tree, bodies) = (&model.tree[..n], &model.bodies[..n]);
     let x_parent = &ws.parent_from_body[..n];
     let (force, moment) = (&mut ws.force[..n], &mut ws.moment[..n]);
@@ -165,7 +172,7 @@ fn forward_chain(model: &Model, ws: &mut Workspace, n: usize, qd: &[f64], qdd: &
 
 /// The backward pass up a chain: body i is coordinate i, its parent body i - 1.
 #[inline(always)]
-fn backward_chain(model: &Model, ws: &mut Workspace, n: usize, qdd: &[f64]) {
+fn backward_chain(model: &RobotModel, ws: &mut DynamicsWorkspace, n: usize, qdd: &[f64]) {
     let (force, moment) = (&mut ws.force[..n], &mut ws.moment[..n]);
     let x_parent = &ws.parent_from_body[..n];
     let (tree, armature, qdd, tau) = (&model.tree[..n], &model.armature[..n], &qdd[..n], &mut ws.tau[..n]);
@@ -186,7 +193,7 @@ fn backward_chain(model: &Model, ws: &mut Workspace, n: usize, qdd: &[f64]) {
 
 /// The forward pass over a tree: each body's motion from its parent's (the base for a root
 /// body), with the coupling multipliers.
-fn forward_tree(model: &Model, ws: &mut Workspace, qd: &[f64], qdd: &[f64], gravity_world: DVec3) {
+fn forward_tree(model: &RobotModel, ws: &mut DynamicsWorkspace, qd: &[f64], qdd: &[f64], gravity_world: DVec3) {
     for b in 0..model.body_count() {
         let tj = &model.tree[b];
         let parent = match tj.parent {
@@ -221,7 +228,7 @@ mod tests {
     fn rnea_equals_mass_matrix_times_qdd_plus_bias() {
         for rotor in [false, true] {
             let model = puma(rotor);
-            let mut ws = Workspace::new(&model);
+            let mut ws = DynamicsWorkspace::new(&model);
             for s in random_states(&model, 300, 11) {
                 let tau = rnea(&model, &mut ws, &s.q, &s.qd, &s.qdd, &[]);
                 let bias = rnea(&model, &mut ws, &s.q, &s.qd, &[0.0; 6], &[]);
@@ -239,7 +246,7 @@ mod tests {
     #[test]
     fn external_force_enters_as_jacobian_transpose() {
         let model = puma(true);
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         let point = DVec3::new(0.01, -0.02, 0.05);
         for s in random_states(&model, 50, 3) {
             let f = DVec3::new(s.qd[0], s.qd[1], s.qd[2]) * 20.0;
@@ -266,7 +273,7 @@ mod tests {
     #[test]
     fn static_rnea_equals_sum_of_body_weights_moments() {
         let model = puma(false);
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         for s in random_states(&model, 100, 5) {
             let tau = rnea(&model, &mut ws, &s.q, &[0.0; 6], &[0.0; 6], &[]);
             forward_kinematics(&model, &mut ws, &s.q);

@@ -5,13 +5,13 @@
 
 use glam::{DMat3, DVec3};
 
-use crate::model::{Model, ModelOptions};
+use crate::model::{ModelOptions, RobotModel};
 use crate::puma560;
 use crate::spatial::Iso;
 
-pub fn puma(rotor: bool) -> Model {
+pub fn puma(rotor: bool) -> RobotModel {
     let desc = crate::urdf::load_urdf_file(&puma560::urdf_path()).unwrap();
-    Model::from_description(
+    RobotModel::from_description(
         &desc,
         &ModelOptions {
             rotor_inertia: rotor,
@@ -43,7 +43,7 @@ pub struct State {
 }
 
 /// Deterministic pseudo-random states within the joint limits (SplitMix64).
-pub fn random_states(model: &Model, count: usize, seed: u64) -> Vec<State> {
+pub fn random_states(model: &RobotModel, count: usize, seed: u64) -> Vec<State> {
     let mut rng = crate::rng::SplitMix64::new(seed);
     (0..count)
         .map(|_| {

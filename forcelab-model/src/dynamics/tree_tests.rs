@@ -10,10 +10,10 @@ use glam::DVec3;
 
 use crate::dynamics::test_support::assert_close;
 use crate::dynamics::{
-    ExternalForce, Workspace, crba, forward_dynamics, forward_kinematics, frame_jacobian, gravity_torque, rnea,
+    DynamicsWorkspace, ExternalForce, crba, forward_dynamics, forward_kinematics, frame_jacobian, gravity_torque, rnea,
 };
 use crate::linalg::{JointArray, MAX_DOF};
-use crate::model::{Model, ModelOptions};
+use crate::model::{ModelOptions, RobotModel};
 use crate::rng::SplitMix64;
 
 fn link(name: &str, rng: &mut SplitMix64) -> String {
@@ -95,12 +95,12 @@ fn tree_urdf(mimic: bool, seed: u64) -> String {
     s + "</robot>\n"
 }
 
-fn build(mimic: bool, seed: u64) -> Model {
+fn build(mimic: bool, seed: u64) -> RobotModel {
     let desc = crate::urdf::load_urdf_str(&tree_urdf(mimic, seed), "tree.urdf").unwrap();
-    Model::from_description(&desc, &ModelOptions::default()).unwrap()
+    RobotModel::from_description(&desc, &ModelOptions::default()).unwrap()
 }
 
-fn random_vec(model: &Model, rng: &mut SplitMix64, scale: f64) -> JointArray {
+fn random_vec(model: &RobotModel, rng: &mut SplitMix64, scale: f64) -> JointArray {
     let mut v = [0.0; MAX_DOF];
     for (i, j) in model.joints.iter().enumerate() {
         v[i] = if scale == 0.0 {
@@ -146,7 +146,7 @@ fn rnea_equals_crba_times_qdd_plus_bias_on_the_tree() {
         for seed in 1..=4 {
             let model = build(mimic, seed);
             let n = model.dof();
-            let mut ws = Workspace::new(&model);
+            let mut ws = DynamicsWorkspace::new(&model);
             let mut rng = SplitMix64::new(seed + 100);
             for _ in 0..50 {
                 let q = random_vec(&model, &mut rng, 0.0);
@@ -176,7 +176,7 @@ fn forward_dynamics_inverts_rnea_on_the_tree_with_an_external_force() {
     for mimic in [false, true] {
         let model = build(mimic, 7);
         let n = model.dof();
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         let mut rng = SplitMix64::new(8);
         let tool = model.link("l_tool").unwrap().body.unwrap();
         for _ in 0..100 {
@@ -205,7 +205,7 @@ fn crba_equals_the_sum_of_jacobian_quadratic_forms_on_the_tree() {
     for mimic in [false, true] {
         let model = build(mimic, 3);
         let n = model.dof();
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         let mut rng = SplitMix64::new(4);
         for _ in 0..30 {
             let q = random_vec(&model, &mut rng, 0.0);
@@ -238,7 +238,7 @@ fn crba_equals_the_sum_of_jacobian_quadratic_forms_on_the_tree() {
 fn jacobian_matches_finite_differences_of_the_kinematics() {
     let model = build(true, 5);
     let n = model.dof();
-    let mut ws = Workspace::new(&model);
+    let mut ws = DynamicsWorkspace::new(&model);
     let mut rng = SplitMix64::new(6);
     let point = DVec3::new(0.03, -0.02, 0.07);
     for body in [model.link("l_tool").unwrap().body.unwrap(), model.body_count() - 1] {
@@ -298,8 +298,8 @@ fn the_mimic_coupling_equals_the_uncoupled_model_through_g() {
         out[follower] = -0.7 * x[leader] + offset;
         out
     };
-    let mut wc = Workspace::new(&coupled);
-    let mut wu = Workspace::new(&free);
+    let mut wc = DynamicsWorkspace::new(&coupled);
+    let mut wu = DynamicsWorkspace::new(&free);
     let mut rng = SplitMix64::new(10);
     for _ in 0..50 {
         let q = random_vec(&coupled, &mut rng, 0.0);
@@ -352,9 +352,9 @@ fn rnea_velocity_terms_satisfy_the_power_balance() {
     for mimic in [false, true] {
         let model = build(mimic, 11);
         let n = model.dof();
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         let mut rng = SplitMix64::new(12);
-        let energy = |ws: &mut Workspace, q: &JointArray, qd: &JointArray| {
+        let energy = |ws: &mut DynamicsWorkspace, q: &JointArray, qd: &JointArray| {
             let m = crba(&model, ws, q);
             let mut mq = [0.0; MAX_DOF];
             m.mul_vec(qd, &mut mq);

@@ -4,7 +4,7 @@
 use glam::DVec3;
 
 use crate::linalg::{JointArray, JointMatrix, MAX_DOF};
-use crate::model::Model;
+use crate::model::RobotModel;
 use crate::spatial::Iso;
 
 /// A force (and optional moment) applied ON the robot at a point of a body, world axes.
@@ -23,7 +23,7 @@ pub struct ExternalForce {
 /// Scratch state for one model: per-body arrays sized to the model's bodies, joint-space
 /// vectors and matrices sized to its coordinates.
 #[derive(Clone, Debug)]
-pub struct Workspace {
+pub struct DynamicsWorkspace {
     pub(crate) dof: usize,
     /// `parent_from_body` of the last pass.
     pub(crate) parent_from_body: Vec<Iso>,
@@ -50,9 +50,9 @@ pub struct Workspace {
     pub(crate) cholesky: JointMatrix,
 }
 
-impl Workspace {
+impl DynamicsWorkspace {
     /// A workspace sized for `model` (the only allocation: the algorithms reuse it).
-    pub fn new(model: &Model) -> Self {
+    pub fn new(model: &RobotModel) -> Self {
         let n = model.dof();
         let nb = model.body_count();
         Self {

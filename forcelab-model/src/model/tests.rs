@@ -2,17 +2,17 @@
 
 use super::*;
 use crate::dynamics::test_support::{assert_close, puma, random_states};
-use crate::dynamics::{Workspace, crba, forward_kinematics, gravity_torque, link_pose, rnea};
+use crate::dynamics::{DynamicsWorkspace, crba, forward_kinematics, gravity_torque, link_pose, rnea};
 use crate::puma560;
 
-fn locked_puma(wrist: [f64; 3]) -> Model {
+fn locked_puma(wrist: [f64; 3]) -> RobotModel {
     let desc = crate::urdf::load_urdf_file(&puma560::urdf_path()).unwrap();
     let locked = vec![
         ("joint4".to_string(), wrist[0]),
         ("joint5".to_string(), wrist[1]),
         ("joint6".to_string(), wrist[2]),
     ];
-    Model::from_description(
+    RobotModel::from_description(
         &desc,
         &ModelOptions {
             locked_joints: locked,
@@ -27,12 +27,12 @@ fn locked_puma(wrist: [f64; 3]) -> Model {
 #[test]
 fn locked_wrist_model_equals_the_full_arm_with_a_still_wrist() {
     let full = puma(true);
-    let mut wf = Workspace::new(&full);
+    let mut wf = DynamicsWorkspace::new(&full);
     for s in random_states(&full, 100, 41) {
         let wrist = [s.q[3], s.q[4], s.q[5]];
         let three = locked_puma(wrist);
         assert_eq!(three.dof(), 3);
-        let mut w3 = Workspace::new(&three);
+        let mut w3 = DynamicsWorkspace::new(&three);
         let mut qf = s.q;
         let mut qdf = s.qd;
         let mut qddf = s.qdd;
@@ -76,7 +76,7 @@ fn payload_adds_its_weight_through_the_jacobian() {
     let three = locked_puma([0.0, 0.0, 0.0]);
     let point = DVec3::new(0.02, 0.3, 0.15);
     let heavy = three.with_payload("link3", &RigidInertia::point(10.0, point)).unwrap();
-    let mut ws = Workspace::new(&three);
+    let mut ws = DynamicsWorkspace::new(&three);
     for s in random_states(&three, 50, 43) {
         let g0 = gravity_torque(&three, &mut ws, &s.q[..3]);
         let g1 = gravity_torque(&heavy, &mut ws, &s.q[..3]);
@@ -113,7 +113,7 @@ fn locking_errors_name_the_joint() {
             locked_joints: vec![(name.to_string(), angle)],
             ..ModelOptions::default()
         };
-        Model::from_description(&desc, &o).unwrap_err().to_string()
+        RobotModel::from_description(&desc, &o).unwrap_err().to_string()
     };
     assert!(bad("joint9", 0.0).contains("cannot lock joint 'joint9': no joint of that name"));
     assert!(bad("flange", 0.0).contains("already fixed"));

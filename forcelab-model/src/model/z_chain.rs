@@ -1,11 +1,11 @@
-//! The layout of an axis-aligned chain (`Model::z_chain`): each body re-expressed in a frame
+//! The layout of an axis-aligned chain (`RobotModel::z_chain`): each body re-expressed in a frame
 //! whose z axis is its joint axis, the joint placements as signed permutations, derived once
 //! when the model is built. The mass-matrix pass that uses it is `dynamics/crba_z.rs`; the
 //! layout lives with the model so that the model does not import the algorithms.
 
 use glam::DVec3;
 
-use crate::model::Model;
+use crate::model::RobotModel;
 
 /// A rotation that maps the coordinate axes onto coordinate axes: row k of its matrix holds
 /// its one nonzero entry, `sign[k]`, in column `axis[k]`, so `(R v)[k] = sign[k] v[axis[k]]`.
@@ -75,7 +75,7 @@ pub(crate) struct ZJoint {
     pub(crate) parent_perm: u8,
     /// `t_i`: this body's origin in its parent's z-frame, m.
     pub(crate) origin_in_parent: [f64; 3],
-    /// The body's own inertia in its z-frame (from `Model::bodies` when the chain was derived).
+    /// The body's own inertia in its z-frame (from `RobotModel::bodies` when the chain was derived).
     pub(crate) own: ZBody,
 }
 
@@ -93,7 +93,7 @@ pub(crate) const SNAP_TOL: f64 = 1e-12;
 impl ZChain {
     /// The chain's structure, or `None` when the model is not such a chain (a tree, a coupled
     /// or prismatic joint, an oblique axis or placement): those take the general CRBA.
-    pub(crate) fn of(model: &Model) -> Option<Self> {
+    pub(crate) fn of(model: &RobotModel) -> Option<Self> {
         if !model.serial || model.tree.is_empty() {
             return None;
         }
@@ -209,7 +209,7 @@ macro_rules! with_perm {
 pub(crate) use with_perm;
 
 /// Body `b`'s inertia in its z-frame (`body_to_z` = Q^T), from `model.bodies`.
-pub(crate) fn z_frame_inertia(model: &Model, b: usize, body_to_z: u8) -> ZBody {
+pub(crate) fn z_frame_inertia(model: &RobotModel, b: usize, body_to_z: u8) -> ZBody {
     let r = &model.bodies[b];
     let i = r.inertia_about_origin();
     let h = r.com * r.mass_kg;

@@ -192,7 +192,7 @@ fn prismatic_and_continuous_joints_load_with_their_limits() {
     assert!(
         matches!(kind("elbow"), JointKind::Moving { joint_type: JointType::Prismatic, lower, upper, .. } if lower == -2.0 && upper == 2.0)
     );
-    let model = crate::Model::from_description(&d, &crate::ModelOptions::default()).unwrap();
+    let model = crate::RobotModel::from_description(&d, &crate::ModelOptions::default()).unwrap();
     assert!(model.tree[1].prismatic && !model.tree[0].prismatic);
     // A prismatic joint without limits says what unit they are in.
     let elbow_limit = r#"<axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="0" velocity="0"/>
@@ -227,7 +227,7 @@ fn mimic_joints_couple_to_an_existing_leader() {
         (d.joints[m.leader].name.as_str(), m.multiplier, m.offset),
         ("shoulder", -0.5, 0.1)
     );
-    let model = crate::Model::from_description(&d, &crate::ModelOptions::default()).unwrap();
+    let model = crate::RobotModel::from_description(&d, &crate::ModelOptions::default()).unwrap();
     assert_eq!((model.dof(), model.body_count()), (1, 2));
     assert_eq!(model.joints[0].followers, vec![("elbow".to_string(), -0.5, 0.1)]);
     assert_eq!(
@@ -240,7 +240,7 @@ fn mimic_joints_couple_to_an_existing_leader() {
         ..Default::default()
     };
     // Nothing moves then: every body is merged into the base.
-    let all_locked = crate::Model::from_description(&d, &opts).unwrap();
+    let all_locked = crate::RobotModel::from_description(&d, &opts).unwrap();
     assert_eq!(all_locked.dof(), 0);
     assert!(
         all_locked
@@ -260,7 +260,7 @@ fn mimic_joints_couple_to_an_existing_leader() {
         locked_joints: vec![("elbow".into(), 0.0)],
         ..Default::default()
     };
-    let e = crate::Model::from_description(&d, &locked_follower)
+    let e = crate::RobotModel::from_description(&d, &locked_follower)
         .unwrap_err()
         .to_string();
     assert!(e.contains("it mimics 'shoulder'"), "{e}");
@@ -331,7 +331,7 @@ fn branching_moving_chains_build_a_tree() {
   <forcelab:drive"#,
     );
     let desc = load_urdf_str(&branched, "branch.urdf").unwrap();
-    let model = crate::Model::from_description(&desc, &crate::ModelOptions::default()).unwrap();
+    let model = crate::RobotModel::from_description(&desc, &crate::ModelOptions::default()).unwrap();
     // Depth-first in document order: elbow's branch first, then the side branch.
     let names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
     assert_eq!(names, ["shoulder", "elbow", "side_joint"]);
@@ -343,7 +343,7 @@ fn branching_moving_chains_build_a_tree() {
         locked_joints: vec![("side_joint".into(), 0.0)],
         ..Default::default()
     };
-    let serial = crate::Model::from_description(&desc, &opts).unwrap();
+    let serial = crate::RobotModel::from_description(&desc, &opts).unwrap();
     assert_eq!(serial.dof(), 2);
     assert!(serial.is_serial_chain());
 }

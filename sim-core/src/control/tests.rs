@@ -3,7 +3,7 @@
 use glam::DVec3;
 
 use super::*;
-use crate::dynamics::{Workspace, forward_kinematics};
+use crate::dynamics::{DynamicsWorkspace, forward_kinematics};
 use crate::linalg::MAX_DOF;
 use crate::scenario::load_str;
 use crate::sim::SimModel;
@@ -57,7 +57,7 @@ fn controller_on_a_fake_plant_learns_w_and_settles_where_the_impedance_says() {
         );
     }
     assert!(!last.in_contact && last.integral_term_n == 0.0);
-    let mut ws = Workspace::new(&c.nominal);
+    let mut ws = DynamicsWorkspace::new(&c.nominal);
     forward_kinematics(&c.nominal, &mut ws, &q[..n]);
     let tip = ws.world_from_body[c.tool.body].transform_point(c.tool.ball_centre_in_body);
     let x = c.frame.world_from_task.mul_transpose_vec3(tip);
@@ -87,7 +87,7 @@ fn manipulability_is_the_jacobian_volume_by_two_routes() {
         q[1] += shift;
         let mut st = c.initial_state(&q[..n], model.path);
         let step = c.step(&params.control, &mut st, 0.0, &q[..n], DVec3::ZERO).unwrap();
-        let mut ws = Workspace::new(&c.nominal);
+        let mut ws = DynamicsWorkspace::new(&c.nominal);
         forward_kinematics(&c.nominal, &mut ws, &q[..n]);
         let jac = crate::dynamics::frame_jacobian(&c.nominal, &ws, c.tool.body, c.tool.ball_centre_in_body);
         let w = c.task_space.dls_solve(&jac, n, &[0.0; 6], None).unwrap().manipulability;
@@ -109,7 +109,7 @@ fn crack_model_and_reading() -> (SimModel, impl Fn(f64) -> glam::DVec3) {
     let c = &model.controller;
     let n = c.nominal.dof();
     let world_from_sensor = {
-        let mut ws = Workspace::new(&c.nominal);
+        let mut ws = DynamicsWorkspace::new(&c.nominal);
         forward_kinematics(&c.nominal, &mut ws, &model.q0[..n]);
         ws.world_from_body[c.tool.body].rotation * c.tool.body_from_sensor
     };

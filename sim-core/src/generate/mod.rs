@@ -33,8 +33,8 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 
 use crate::control::{AlphaRule, TaskSpace, alpha_rule};
-use crate::dynamics::{Workspace, crba};
-use crate::model::{Model, ModelOptions};
+use crate::dynamics::{DynamicsWorkspace, crba};
+use crate::model::{ModelOptions, RobotModel};
 
 /// Points along the path at which the placement is checked by inverse kinematics.
 pub const PATH_CHECKS: usize = 8;
@@ -120,7 +120,7 @@ pub fn new_scenario(
 ) -> Result<Generated, GenerateError> {
     let desc = crate::urdf::load_urdf_file_with(urdf_path, options.package_paths.clone()).map_err(|e| e.to_string())?;
     let (tool_link, locks) = placement::choose_tool(&desc, options.tool_link.as_deref())?;
-    let model = Model::from_description(
+    let model = RobotModel::from_description(
         &desc,
         &ModelOptions {
             locked_joints: locks.clone(),
@@ -207,7 +207,7 @@ pub fn new_scenario(
         lambda_min,
         ..
     } = alpha_rule(&model, task, &q0[..n], (tool_body, tool_point), u)?;
-    let mut ws = Workspace::new(&model);
+    let mut ws = DynamicsWorkspace::new(&model);
     let m = crba(&model, &mut ws, &q0[..n]).clone();
     let mass = (m_eff * 100.0).round() / 100.0;
     let mass = mass.max(0.01);

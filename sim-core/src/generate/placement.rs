@@ -6,9 +6,9 @@ use glam::{DMat3, DVec3};
 use super::{MIN_MANIPULABILITY_M3, NewTask, PATH_CHECKS};
 use crate::control::TaskSpace;
 use crate::description::{JointKind, JointType, RobotDescription};
-use crate::dynamics::{Workspace, forward_kinematics, frame_jacobian};
+use crate::dynamics::{DynamicsWorkspace, forward_kinematics, frame_jacobian};
 use crate::linalg::JointArray;
-use crate::model::Model;
+use crate::model::RobotModel;
 use crate::rng::SplitMix64;
 
 fn is_gripper_joint(desc: &RobotDescription, j: usize) -> bool {
@@ -107,7 +107,7 @@ pub(super) struct Candidate {
 /// turn about the normal is free.
 #[allow(clippy::too_many_arguments)] // the tool, the candidate, the seeds and the turn, spelled out
 fn check_path(
-    model: &Model,
+    model: &RobotModel,
     tool_body: usize,
     tool_point: DVec3,
     body_from_link_rotation: DMat3,
@@ -154,7 +154,7 @@ fn check_path(
                 ok = false;
                 break;
             }
-            let mut ws = Workspace::new(model);
+            let mut ws = DynamicsWorkspace::new(model);
             forward_kinematics(model, &mut ws, &q[..n]);
             let jac = frame_jacobian(model, &ws, tool_body, tool_point);
             let w = task
@@ -183,14 +183,14 @@ const SAMPLED_POSES: usize = 4000;
 /// Poses drawn within the joint limits (a fixed seed), each with the tool point and the tool's z
 /// axis in the world.
 fn sample_poses(
-    model: &Model,
+    model: &RobotModel,
     tool_body: usize,
     tool_point: DVec3,
     body_from_link_rotation: DMat3,
 ) -> Vec<(JointArray, DVec3, DVec3)> {
     let n = model.dof();
     let mut rng = SplitMix64::new(20261218);
-    let mut ws = Workspace::new(model);
+    let mut ws = DynamicsWorkspace::new(model);
     (0..SAMPLED_POSES)
         .map(|_| {
             let q: JointArray = std::array::from_fn(|i| {
@@ -227,7 +227,7 @@ fn nearest_seeds(sampled: &[(JointArray, DVec3, DVec3)], c: &Candidate, seeds: &
 /// The best placement of `task` for the tool point on `tool_body` (the module's rule), or
 /// every candidate with the reason it failed.
 pub(super) fn find_placement(
-    model: &Model,
+    model: &RobotModel,
     tool_body: usize,
     tool_point: DVec3,
     body_from_link_rotation: DMat3,

@@ -2,7 +2,7 @@
 //! the encoders read) and its link, the drive side's state, and its integration step.
 
 use super::{Integrator, Plant, PlantState};
-use crate::dynamics::{ExternalForce, Workspace, forward_dynamics_in_place, forward_kinematics};
+use crate::dynamics::{DynamicsWorkspace, ExternalForce, forward_dynamics_in_place, forward_kinematics};
 use crate::error::DynamicsError;
 use crate::linalg::{JointArray, MAX_DOF};
 
@@ -81,7 +81,7 @@ impl Plant {
 
     /// At rest at `q`, holding still under gravity: with elastic joints the drives stand
     /// ahead of the links by the springs' static deflection `g(q) / k`.
-    pub fn rest_state(&self, ws: &mut Workspace, q: &[f64]) -> PlantState {
+    pub fn rest_state(&self, ws: &mut DynamicsWorkspace, q: &[f64]) -> PlantState {
         let mut s = PlantState::at_rest(q);
         if let Some(c) = &self.compliance {
             let g = crate::dynamics::gravity_torque(&self.model, ws, q);
@@ -99,10 +99,10 @@ impl Plant {
     pub(super) fn step_elastic(
         &self,
         c: &JointCompliance,
-        ws: &mut Workspace,
+        ws: &mut DynamicsWorkspace,
         state: &mut PlantState,
         tau: &[f64],
-        ext: &mut impl FnMut(&Workspace, &[f64], &[f64]) -> Option<ExternalForce>,
+        ext: &mut impl FnMut(&DynamicsWorkspace, &[f64], &[f64]) -> Option<ExternalForce>,
         dt_secs: f64,
         integrator: Integrator,
     ) -> Result<(), DynamicsError> {
@@ -165,7 +165,7 @@ mod tests {
         let k = [2e4, 5e4, 2e4, f64::INFINITY, 1e4, f64::INFINITY];
         let rigid = Plant::frictionless(puma(true));
         let plant = rigid.clone().with_joint_compliance(&k, 0.05).unwrap();
-        let mut ws = Workspace::new(&plant.model);
+        let mut ws = DynamicsWorkspace::new(&plant.model);
         let mut s = plant.rest_state(&mut ws, &q);
         let g = crate::dynamics::gravity_torque(&plant.model, &mut ws, &q);
         assert!(
@@ -217,7 +217,7 @@ mod tests {
         let plant = Plant::frictionless(puma(true))
             .with_joint_compliance(&stiff, 0.0)
             .unwrap();
-        let mut ws = Workspace::new(&plant.model);
+        let mut ws = DynamicsWorkspace::new(&plant.model);
         let mut s = plant.rest_state(&mut ws, &q);
         let g = crate::dynamics::gravity_torque(&plant.model, &mut ws, &q);
         s.drive_q[0] += 1e-4;

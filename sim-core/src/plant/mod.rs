@@ -1,5 +1,5 @@
 //! The true plant: what the arm really does, including what a controller does not know — a
-//! payload (the paper's 10 kg tool on link 3, via [`crate::Model::with_payload`]), joint
+//! payload (the paper's 10 kg tool on link 3, via [`crate::RobotModel::with_payload`]), joint
 //! friction and rotor inertia — and the fixed-step integrator that advances it.
 //!
 //! Integration: semi-implicit (symplectic) Euler by default: `qd += dt qdd(q, qd)`, then
@@ -23,10 +23,10 @@
 //! creeps the joint at a speed inside the ramp). Keep `dt * ratio * Fc / smoothing` well below
 //! the joint's inertia (explicit stability of the ramp's slope); [`Plant::check_step`] tests it.
 
-use crate::dynamics::{ExternalForce, Workspace, crba, forward_dynamics_in_place, forward_kinematics};
+use crate::dynamics::{DynamicsWorkspace, ExternalForce, crba, forward_dynamics_in_place, forward_kinematics};
 use crate::error::DynamicsError;
 use crate::linalg::{JointArray, MAX_DOF};
-use crate::model::Model;
+use crate::model::RobotModel;
 
 mod elastic;
 mod friction;
@@ -81,7 +81,7 @@ impl PlantState {
 #[derive(Clone, Debug)]
 pub struct Plant {
     /// The true model.
-    pub model: Model,
+    pub model: RobotModel,
     /// Per-joint friction (length `model.dof()`).
     pub friction: Vec<JointFriction>,
     /// Width of the Coulomb sign ramp, rad/s.
@@ -97,7 +97,7 @@ pub const DEFAULT_FRICTION_SMOOTHING_RAD_PER_S: f64 = 0.01;
 
 impl Plant {
     /// A frictionless plant of `model`.
-    pub fn frictionless(model: Model) -> Self {
+    pub fn frictionless(model: RobotModel) -> Self {
         let n = model.dof();
         Self {
             model,
@@ -141,10 +141,10 @@ impl Plant {
     /// same kinematics pass then serves the dynamics).
     pub fn step(
         &self,
-        ws: &mut Workspace,
+        ws: &mut DynamicsWorkspace,
         state: &mut PlantState,
         tau: &[f64],
-        ext: &mut impl FnMut(&Workspace, &[f64], &[f64]) -> Option<ExternalForce>,
+        ext: &mut impl FnMut(&DynamicsWorkspace, &[f64], &[f64]) -> Option<ExternalForce>,
         dt_secs: f64,
         integrator: Integrator,
     ) -> Result<(), DynamicsError> {
@@ -153,7 +153,7 @@ impl Plant {
             return self.step_elastic(c, ws, state, tau, ext, dt_secs, integrator);
         }
         // One dynamics evaluation; the accelerations are left in `ws.qdd`.
-        let mut eval = |ws: &mut Workspace, q: &JointArray, qd: &JointArray| -> Result<(), DynamicsError> {
+        let mut eval = |ws: &mut DynamicsWorkspace, q: &JointArray, qd: &JointArray| -> Result<(), DynamicsError> {
             forward_kinematics(&self.model, ws, &q[..n]);
             let e = ext(ws, &q[..n], &qd[..n]);
             let forces: &[ExternalForce] = match &e {
@@ -217,7 +217,7 @@ impl Plant {
     /// Total mechanical energy (kinetic with rotor inertia, plus gravitational potential), J,
     /// of a rigid plant; with elastic joints, the links' only (the drives and springs are not
     /// in it).
-    pub fn energy(&self, ws: &mut Workspace, q: &[f64], qd: &[f64]) -> f64 {
+    pub fn energy(&self, ws: &mut DynamicsWorkspace, q: &[f64], qd: &[f64]) -> f64 {
         let n = self.model.dof();
         let m = crba(&self.model, ws, q);
         let mut mq = [0.0; MAX_DOF];
@@ -239,7 +239,7 @@ impl Plant {
 
     /// Checks that `dt_secs` resolves the friction ramp: the ramp acts as a viscous slope
     /// `Fc / smoothing`; explicit integration needs `dt * slope / M_ii < 1` at `q`.
-    pub fn check_step(&self, ws: &mut Workspace, q: &[f64], dt_secs: f64) -> Result<(), String> {
+    pub fn check_step(&self, ws: &mut DynamicsWorkspace, q: &[f64], dt_secs: f64) -> Result<(), String> {
         let m = crba(&self.model, ws, q);
         if let Some(c) = &self.compliance {
             for i in (0..self.model.dof()).filter(|&i| c.is_elastic(i)) {
@@ -290,7 +290,7 @@ mod tests {
     fn the_step_check_counts_the_breakaway_level() {
         let q = [0.3, 0.6, 2.5, 0.2, 0.5, 0.1];
         let mut plant = Plant::frictionless(puma(true));
-        let mut ws = Workspace::new(&plant.model);
+        let mut ws = DynamicsWorkspace::new(&plant.model);
         let lightest = (0..6)
             .map(|i| crba(&plant.model, &mut ws, &q).get(i, i))
             .fold(f64::INFINITY, f64::min);
@@ -312,7 +312,7 @@ mod tests {
     #[test]
     fn free_frictionless_arm_conserves_energy_over_10_s() {
         let plant = Plant::frictionless(puma(true));
-        let mut ws = Workspace::new(&plant.model);
+        let mut ws = DynamicsWorkspace::new(&plant.model);
         // Measured: 1.30e-2 J (symplectic Euler) and 2.4e-12 J (RK4) of 175 J; an RK4 of lower
         // order (a slip in a stage) lands near 1e-8 J or above.
         for (integrator, tol_j) in [(Integrator::SemiImplicitEuler, 0.02), (Integrator::Rk4, 1e-10)] {

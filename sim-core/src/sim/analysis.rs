@@ -166,7 +166,7 @@ pub fn path_poses(model: &SimModel, path: &PathPlan, seed: &JointArray, samples:
     let tool = model.tool();
     let plant_model = &model.plant.model;
     let n = plant_model.dof();
-    let mut ws = crate::dynamics::Workspace::new(plant_model);
+    let mut ws = crate::dynamics::DynamicsWorkspace::new(plant_model);
     let mut q = *seed;
     let mut out = Vec::new();
     crate::dynamics::forward_kinematics(plant_model, &mut ws, &q);

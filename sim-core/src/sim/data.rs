@@ -5,7 +5,7 @@
 use super::model::SimModel;
 use crate::contact::{ContactResult, ForceSensor, MeshPatch};
 use crate::control::{ControlStep, ControllerState};
-use crate::dynamics::Workspace;
+use crate::dynamics::DynamicsWorkspace;
 use crate::plant::PlantState;
 use crate::trace::Trace;
 
@@ -19,9 +19,9 @@ pub struct SimData {
     /// The force sensor's noise stream and filter.
     pub(super) sensor: ForceSensor,
     /// Scratch for the plant's dynamics.
-    pub(super) ws: Workspace,
+    pub(super) ws: DynamicsWorkspace,
     /// Scratch for the tool's kinematics before each control step.
-    pub(super) ws_tool: Workspace,
+    pub(super) ws_tool: DynamicsWorkspace,
     /// Control steps done.
     pub control_steps_done: u64,
     /// Everything recorded so far (kept when a run stops early).
@@ -43,13 +43,13 @@ impl SimData {
         let controller = model.controller.initial_state(&model.q0[..n], model.path);
         // Until the first computed torque arrives the drives hold the one TDE starts from.
         let tau_queue = std::iter::repeat_n(controller.previous_torque(), model.hardware.compute_delay_steps).collect();
-        let mut ws = Workspace::new(&model.plant.model);
+        let mut ws = DynamicsWorkspace::new(&model.plant.model);
         Self {
             state: model.plant.rest_state(&mut ws, &model.q0[..n]),
             controller,
             sensor: ForceSensor::new(model.loaded.scenario.seed),
             ws,
-            ws_tool: Workspace::new(&model.plant.model),
+            ws_tool: DynamicsWorkspace::new(&model.plant.model),
             control_steps_done: 0,
             trace: Trace {
                 rows: Vec::with_capacity(model.control_steps_total as usize + 1),

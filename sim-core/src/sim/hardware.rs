@@ -17,7 +17,7 @@
 use std::collections::VecDeque;
 
 use crate::linalg::{JointArray, MAX_DOF};
-use crate::model::Model;
+use crate::model::RobotModel;
 
 pub use crate::scenario::HardwareSpec;
 
@@ -34,7 +34,7 @@ pub struct Hardware {
 
 impl Hardware {
     /// Builds the hardware for `model` (n joints); errors name the field and what was expected.
-    pub fn new(spec: &HardwareSpec, model: &Model) -> Result<Self, (String, String)> {
+    pub fn new(spec: &HardwareSpec, model: &RobotModel) -> Result<Self, (String, String)> {
         let n = model.dof();
         let encoder_resolution_rad = match spec.encoder_counts_per_rev {
             None => None,

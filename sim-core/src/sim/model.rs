@@ -10,9 +10,9 @@ use crate::contact::{Environment, EnvironmentError, SensorParams, Surface, check
 use crate::control::{
     ControlParams, Controller, InnerLoop, PathPlan, SurfacePath, TaskFrame, TaskSpace, ToolAxis, ToolMount,
 };
-use crate::dynamics::{Workspace, forward_kinematics};
+use crate::dynamics::{DynamicsWorkspace, forward_kinematics};
 use crate::linalg::{JointArray, MAX_DOF};
-use crate::model::{Model, ModelOptions};
+use crate::model::{ModelOptions, RobotModel};
 use crate::plant::{Integrator, JointFriction, Plant};
 use crate::scenario::{LoadedScenario, ScenarioError};
 use crate::spatial::RigidInertia;
@@ -89,7 +89,7 @@ impl SimModel {
 
         // The task frame from the surface the controller is told about (its nominal plane), or
         // the surface path's frame at its start.
-        let mut ws = Workspace::new(&nominal);
+        let mut ws = DynamicsWorkspace::new(&nominal);
         forward_kinematics(&nominal, &mut ws, &q0);
         let tip0 = ws.world_from_body[tool.body].transform_point(tool.ball_centre_in_body);
         let orientation_world = ws.world_from_body[tool.body].rotation * tool.body_from_sensor;
@@ -153,7 +153,7 @@ impl SimModel {
         let substeps = (s.simulation.physics_rate_hz / s.controller.control_rate_hz).round() as u32;
         let physics_dt_secs = dt_secs / f64::from(substeps);
         plant
-            .check_step(&mut Workspace::new(&plant.model), &q0, physics_dt_secs)
+            .check_step(&mut DynamicsWorkspace::new(&plant.model), &q0, physics_dt_secs)
             .map_err(|e| loaded.invalid("simulation.physics_rate_hz", e))?;
         let control_steps_total = (s.duration_s * s.controller.control_rate_hz).round() as u64;
         let runaway_force_n = s.simulation.runaway_force_n.unwrap_or(
@@ -226,7 +226,7 @@ impl SimModel {
 }
 
 /// The nominal model (what the controller believes) and the true plant.
-fn build_robot(loaded: &LoadedScenario) -> Result<(Model, Plant), ScenarioError> {
+fn build_robot(loaded: &LoadedScenario) -> Result<(RobotModel, Plant), ScenarioError> {
     let s = &loaded.scenario;
     let desc = if let Some(text) = crate::robots::builtin_urdf(&s.robot.urdf) {
         crate::urdf::load_urdf_str(text, &s.robot.urdf)
@@ -246,7 +246,7 @@ fn build_robot(loaded: &LoadedScenario) -> Result<(Model, Plant), ScenarioError>
         ..ModelOptions::default()
     };
     let nominal =
-        Model::from_description(&desc, &options).map_err(|e| model_error(loaded, "robot.locked_joints", e))?;
+        RobotModel::from_description(&desc, &options).map_err(|e| model_error(loaded, "robot.locked_joints", e))?;
     let mut true_model = nominal.clone();
     if let Some(p) = &s.plant.payload {
         let inertia = RigidInertia {
@@ -283,7 +283,7 @@ fn build_robot(loaded: &LoadedScenario) -> Result<(Model, Plant), ScenarioError>
 }
 
 /// The tool ball on its link.
-fn build_tool(loaded: &LoadedScenario, nominal: &Model) -> Result<ToolMount, ScenarioError> {
+fn build_tool(loaded: &LoadedScenario, nominal: &RobotModel) -> Result<ToolMount, ScenarioError> {
     let s = &loaded.scenario;
     let Some(link) = nominal.link(&s.robot.tool_link) else {
         return Err(loaded.invalid(
@@ -309,7 +309,7 @@ fn build_tool(loaded: &LoadedScenario, nominal: &Model) -> Result<ToolMount, Sce
 /// The initial joint angles: the scenario's, or IK to its start point; within the limits.
 fn initial_pose(
     loaded: &LoadedScenario,
-    nominal: &Model,
+    nominal: &RobotModel,
     tool: &ToolMount,
     surface_path: Option<&SurfacePath>,
 ) -> Result<JointArray, ScenarioError> {
@@ -325,7 +325,7 @@ fn initial_pose(
     let tip = s.robot.initial_tip_m.map(DVec3::from_array).or(path_start.map(|p| p.0));
     let q0 = match tip {
         Some(tip) => {
-            let mut ws = Workspace::new(nominal);
+            let mut ws = DynamicsWorkspace::new(nominal);
             forward_kinematics(nominal, &mut ws, &s.robot.initial_q_rad);
             let orientation = path_start.map_or(ws.world_from_body[tool.body].rotation, |p| p.1);
             let field = if s.robot.initial_tip_m.is_some() {
@@ -364,7 +364,7 @@ fn initial_pose(
 }
 
 /// One initial angle per moving joint.
-fn check_joint_count(loaded: &LoadedScenario, nominal: &Model) -> Result<(), ScenarioError> {
+fn check_joint_count(loaded: &LoadedScenario, nominal: &RobotModel) -> Result<(), ScenarioError> {
     let s = &loaded.scenario;
     let n = nominal.dof();
     if s.robot.initial_q_rad.len() != n {
@@ -393,12 +393,12 @@ pub const APPROACH_CLEARANCE_M: f64 = 0.005;
 fn build_surface_path(
     loaded: &LoadedScenario,
     spec: &crate::control::SurfacePathSpec,
-    nominal: &Model,
+    nominal: &RobotModel,
     tool: &ToolMount,
     environment: &Environment,
 ) -> Result<SurfacePath, EnvironmentError> {
     let s = &loaded.scenario;
-    let mut ws = Workspace::new(nominal);
+    let mut ws = DynamicsWorkspace::new(nominal);
     forward_kinematics(nominal, &mut ws, &s.robot.initial_q_rad);
     let offset = DVec3::from_array(s.robot.tool_offset_m);
     crate::control::build_surface_path(
@@ -417,7 +417,7 @@ fn build_surface_path(
 /// The surface where the arm can reach it, with its contact law.
 fn build_environment(
     loaded: &LoadedScenario,
-    nominal: &Model,
+    nominal: &RobotModel,
     tool: &ToolMount,
 ) -> Result<Environment, EnvironmentError> {
     let s = &loaded.scenario;

@@ -10,7 +10,7 @@ use super::{Params, SimData, SimError, SimModel};
 use crate::contact::ContactResult;
 use crate::contact::SensorParams;
 use crate::control::{ControlError, ControlStep};
-use crate::dynamics::{ExternalForce, Workspace, forward_kinematics, point_velocity};
+use crate::dynamics::{DynamicsWorkspace, ExternalForce, forward_kinematics, point_velocity};
 use crate::linalg::{JointArray, MAX_DOF};
 use crate::trace::TraceRow;
 
@@ -171,7 +171,7 @@ fn physics(
     let patch = &mut data.contact_patch;
     for k in 0..model.substeps {
         let t_sub = t + f64::from(k) / (rate * f64::from(model.substeps));
-        let mut ext = |ws: &Workspace, _q: &[f64], qd: &[f64]| -> Option<ExternalForce> {
+        let mut ext = |ws: &DynamicsWorkspace, _q: &[f64], qd: &[f64]| -> Option<ExternalForce> {
             let x = ws.world_from_body[tool.body];
             let c = x.transform_point(tool.ball_centre_in_body);
             let v = point_velocity(plant_model, ws, tool.body, c, qd);
@@ -272,8 +272,8 @@ fn trace_row(model: &SimModel, params: &Params, sensed: &Sensed, control: &Contr
 
 /// Ball centre, its velocity and the sensor's axes for the true state.
 fn tool_state(
-    model: &crate::model::Model,
-    ws: &mut Workspace,
+    model: &crate::model::RobotModel,
+    ws: &mut DynamicsWorkspace,
     tool: &crate::control::ToolMount,
     q: &[f64],
     qd: &[f64],

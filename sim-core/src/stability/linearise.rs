@@ -7,7 +7,7 @@ use glam::DVec3;
 
 use super::{InnerModel, tde_alpha_bound};
 use crate::control::{TaskSpace, ToolMount};
-use crate::dynamics::{Workspace, crba, forward_kinematics, frame_jacobian};
+use crate::dynamics::{DynamicsWorkspace, crba, forward_kinematics, frame_jacobian};
 use crate::linalg::MAX_DOF;
 use crate::plant::Plant;
 
@@ -40,7 +40,7 @@ pub fn linearise(
     let model = &plant.model;
     let n = model.dof();
     let u = force_axis;
-    let mut ws = Workspace::new(model);
+    let mut ws = DynamicsWorkspace::new(model);
     let d = crba(model, &mut ws, &q[..n]).clone();
     // Above an elastic joint's resonance TDE pushes its drive alone: the bound's inertia is
     // the drive's there (the link block stays for rigid joints).
@@ -154,7 +154,7 @@ mod tests {
         let u = DVec3::new(0.3, -0.2, -1.0).normalize();
         let lin = linearise(&plant, TaskSpace::Pose6, &tool, &q, u, DVec3::ZERO);
         // Lambda = (J D^-1 J^T)^-1 for the square 6x6 J: Lambda = J^-T D J^-1; u^T Lambda^-1 u.
-        let mut ws = Workspace::new(&model);
+        let mut ws = DynamicsWorkspace::new(&model);
         let d = crba(&model, &mut ws, &q).clone();
         forward_kinematics(&model, &mut ws, &q);
         let jac = frame_jacobian(&model, &ws, 5, tool.ball_centre_in_body);
