@@ -116,23 +116,31 @@ fn the_gains_panel_matches_its_snapshot() {
     assert_snapshot("gui-gains-panel", &image);
 }
 
-#[test]
-fn the_window_with_its_3d_viewport_matches_its_snapshot() {
-    let mut h = Harness::builder()
+/// The whole window at 1280x720 with the GPU viewport (kittest's wgpu renderer) on the
+/// session `make` builds.
+fn gpu_window(make: impl FnOnce() -> Session + 'static) -> Harness<'static, ForceLabApp> {
+    Harness::builder()
         .with_size(egui::vec2(1280.0, 720.0))
         .wgpu()
         .build_eframe(|cc| {
             let rs = cc.wgpu_render_state.as_ref().expect("kittest's wgpu renderer");
             forcelab::gui::viewport::ViewportResources::install(rs, 1);
-            let mut s = session("paper-crack-integral");
-            s.playing = true;
-            // Two seconds in: in contact, with a path and arrows to see.
-            while s.main.sim.data.state.time_s < 2.0 {
-                s.advance(0.1, std::time::Duration::from_secs(60));
-            }
-            s.playing = false;
-            ForceLabApp::new(s, Automation::default(), true)
-        });
+            ForceLabApp::new(make(), Automation::default(), true)
+        })
+}
+
+#[test]
+fn the_window_with_its_3d_viewport_matches_its_snapshot() {
+    let mut h = gpu_window(|| {
+        let mut s = session("paper-crack-integral");
+        s.playing = true;
+        // Two seconds in: in contact, with a path and arrows to see.
+        while s.main.sim.data.state.time_s < 2.0 {
+            s.advance(0.1, std::time::Duration::from_secs(60));
+        }
+        s.playing = false;
+        s
+    });
     h.run_steps(3);
     h.state_mut().stability.wait();
     h.run_steps(2);
@@ -275,14 +283,7 @@ fn the_tune_button_finds_gains_and_apply_moves_the_sliders() {
 /// camera framing the arm and the part so that the part is a usable size in the view.
 #[test]
 fn the_door_panel_window_before_play_fits_1280x720() {
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 720.0))
-        .wgpu()
-        .build_eframe(|cc| {
-            let rs = cc.wgpu_render_state.as_ref().expect("kittest's wgpu renderer");
-            forcelab::gui::viewport::ViewportResources::install(rs, 1);
-            ForceLabApp::new(session("puma-polish-door-panel"), Automation::default(), true)
-        });
+    let mut h = gpu_window(|| session("puma-polish-door-panel"));
     h.run_steps(3);
     h.state_mut().stability.wait();
     // A pointer left over a plot at 1.123 s, while the run is at 0 s.
