@@ -65,16 +65,31 @@ fn compile(compiler: &str, source: &Path, out: &Path, extra: &[&str]) -> PathBuf
     out.to_path_buf()
 }
 
+fn scenario_path(name: &str) -> PathBuf {
+    crate_dir().join("../assets/scenarios").join(format!("{name}.toml"))
+}
+
 fn crack_path() -> PathBuf {
     crate_dir().join("../assets/scenarios/paper-crack-integral.toml")
 }
 
 #[test]
 fn the_c_program_gives_the_simulators_torques_and_handles_bad_input() {
-    let dir = scratch("replay");
+    replay("paper-crack-integral");
+}
+
+/// Six joints, the orientation held by the rotational impedance, the PUMA's friction and
+/// hardware options: the same, through the C API.
+#[test]
+fn the_c_program_gives_the_simulators_torques_on_the_pumas_table() {
+    replay("puma-flat-surface");
+}
+
+fn replay(name: &str) {
+    let dir = scratch(&format!("replay-{name}"));
     // The simulator's own closed loop: what its controller read at each step, and what it
     // commanded (the trace's tau).
-    let loaded = sim_core::scenario::load_file(&crack_path()).unwrap();
+    let loaded = sim_core::scenario::load_file(&scenario_path(name)).unwrap();
     let mut sim = Simulation::new(loaded).unwrap();
     let n = sim.model.dof();
     let mut inputs = std::io::BufWriter::new(std::fs::File::create(dir.join("inputs.txt")).unwrap());
@@ -109,7 +124,7 @@ fn the_c_program_gives_the_simulators_torques_and_handles_bad_input() {
         &["-std=c11", "-Wall", "-Werror"],
     );
     let out = Command::new(&program)
-        .arg(crack_path())
+        .arg(scenario_path(name))
         .arg(dir.join("inputs.txt"))
         .arg(dir.join("torques.txt"))
         .output()
@@ -139,7 +154,7 @@ fn the_c_program_gives_the_simulators_torques_and_handles_bad_input() {
     }
     eprintln!("{}", text.trim());
     eprintln!(
-        "C replay: {} steps, largest torque difference from the simulator {worst:e} N m",
+        "C replay of {name}: {} steps, largest torque difference from the simulator {worst:e} N m",
         rows.len()
     );
     assert!(

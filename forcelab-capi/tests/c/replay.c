@@ -50,29 +50,52 @@ int main(int argc, char **argv) {
     FILE *in = fopen(argv[2], "r");
     FILE *out = fopen(argv[3], "w");
     if (in == NULL || out == NULL) return fail("cannot open the input or output file");
-    double t, q[MAX_JOINTS], f[3], tau[MAX_JOINTS];
-    long steps = 0;
-    double step_ns = 0.0;
+    /* Read the whole record first, so that the timed loop is the controller's calls alone. */
+    size_t row = n + 4, cap = 1024, rows = 0;
+    double *rec = malloc(cap * row * sizeof(double));
+    if (rec == NULL) return fail("out of memory");
     for (;;) {
-        if (fscanf(in, "%lf", &t) != 1) break;
-        for (size_t i = 0; i < n; i++)
-            if (fscanf(in, "%lf", &q[i]) != 1) return fail("short input line");
-        for (size_t i = 0; i < 3; i++)
-            if (fscanf(in, "%lf", &f[i]) != 1) return fail("short input line");
-        struct timespec t0, t1;
-        clock_gettime(CLOCK_MONOTONIC, &t0);
-        FlStatus s = fl_controller_step(c, t, q, n, NULL, 0, f, 3, tau, n);
-        clock_gettime(CLOCK_MONOTONIC, &t1);
-        step_ns += 1e9 * (double)(t1.tv_sec - t0.tv_sec) + (double)(t1.tv_nsec - t0.tv_nsec);
-        if (s != FL_STATUS_OK) {
-            fprintf(stderr, "replay: step %ld: %s\n", steps, fl_status_message(s));
-            return fail("a recorded step was refused");
+        if (rows == cap) {
+            cap *= 2;
+            double *more = realloc(rec, cap * row * sizeof(double));
+            if (more == NULL) return fail("out of memory");
+            rec = more;
         }
-        for (size_t i = 0; i < n; i++) fprintf(out, i + 1 < n ? "%.17g " : "%.17g\n", tau[i]);
-        steps++;
+        double *r = rec + rows * row;
+        if (fscanf(in, "%lf", &r[0]) != 1) break;
+        for (size_t i = 1; i < row; i++)
+            if (fscanf(in, "%lf", &r[i]) != 1) return fail("short input line");
+        rows++;
     }
     fclose(in);
+    double *taus = malloc((rows > 0 ? rows : 1) * n * sizeof(double));
+    if (taus == NULL) return fail("out of memory");
+    double t = 0.0, q[MAX_JOINTS], f[3], tau[MAX_JOINTS];
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    for (size_t k = 0; k < rows; k++) {
+        const double *r = rec + k * row;
+        FlStatus s = fl_controller_step(c, r[0], r + 1, n, NULL, 0, r + 1 + n, 3, taus + k * n, n);
+        if (s != FL_STATUS_OK) {
+            fprintf(stderr, "replay: step %zu: %s\n", k, fl_status_message(s));
+            return fail("a recorded step was refused");
+        }
+    }
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    double step_ns = 1e9 * (double)(t1.tv_sec - t0.tv_sec) + (double)(t1.tv_nsec - t0.tv_nsec);
+    for (size_t k = 0; k < rows; k++)
+        for (size_t i = 0; i < n; i++) fprintf(out, i + 1 < n ? "%.17g " : "%.17g\n", taus[k * n + i]);
     fclose(out);
+    long steps = (long)rows;
+    if (rows > 0) {
+        const double *r = rec + (rows - 1) * row;
+        t = r[0];
+        memcpy(q, r + 1, n * sizeof(double));
+        memcpy(f, r + 1 + n, 3 * sizeof(double));
+        memcpy(tau, taus + (rows - 1) * n, n * sizeof(double));
+    }
+    free(rec);
+    free(taus);
     if (steps < 1000) return fail("too few steps replayed");
     if (fl_controller_in_contact(c) != 1) return fail("not in contact at the end of the crack");
     if (!isfinite(fl_controller_integral_n(c)) || fl_controller_integral_n(c) == 0.0) return fail("integral");
