@@ -323,6 +323,43 @@ struct OrientationTarget {
     alpha: DVec3,
 }
 
+impl OrientationTarget {
+    /// The surface path's orientation at the reference, moving at `path_v` (accelerating at
+    /// `path_a`), or the task frame's fixed one.
+    fn of(frame: &TaskFrame, reference: Option<PathPoint>, path_v: f64, path_a: f64) -> Self {
+        match reference {
+            Some(r) => Self {
+                orientation: r.orientation,
+                omega: r.omega_per_m * path_v,
+                alpha: r.omega_per_m * path_a,
+            },
+            None => Self {
+                orientation: frame.orientation_world,
+                omega: DVec3::ZERO,
+                alpha: DVec3::ZERO,
+            },
+        }
+    }
+}
+
+/// The desired task position (wall estimate, lateral, path coordinate along the task axes `t`)
+/// and the force offset along the path there, N: from the surface path's point at `path_d`, or
+/// the fixed frame's straight path.
+fn desired_task(
+    frame: &TaskFrame,
+    t: &DMat3,
+    reference: Option<(&SurfacePath, PathPoint)>,
+    path_d: f64,
+) -> (f64, f64, f64, f64) {
+    match reference {
+        Some((p, r)) => {
+            let c = t.mul_transpose_vec3(r.centre);
+            (c.x + p.wall_offset_m, c.y, c.z, p.force_offset_at(path_d))
+        }
+        None => (frame.wall_estimate_m, frame.lateral_m, path_d, 0.0),
+    }
+}
+
 impl Controller {
     /// Where the motion along the path comes to rest (a surface path's vertices; none for the
     /// straight path).
@@ -466,6 +503,41 @@ impl Controller {
         Some(solution.joints)
     }
 
+    /// The inner loop: joint torques for the commanded joint accelerations `qdd_cmd`, by TDE,
+    /// the nominal model plus TDE, or computed torque; returns the torques and the estimate of
+    /// the unknown dynamics. `rates` are (qd, the previous sample's qd, its qdd).
+    fn inner_loop(
+        &self,
+        params: &ControlParams,
+        st: &mut ControllerState,
+        q: &[f64],
+        rates: (&JointArray, &JointArray, &JointArray),
+        qdd_cmd: &JointArray,
+        jac: &crate::dynamics::FrameJacobian,
+        force_world: DVec3,
+    ) -> (JointArray, JointArray) {
+        let n = self.nominal.dof();
+        let (qd, qd_prev, qdd_prev) = rates;
+        match params.inner_loop {
+            InnerLoop::Tde { alpha } => inner::tde(alpha, qdd_cmd, &st.tau_prev, qdd_prev, n),
+            InnerLoop::NominalTde => {
+                let q_prev = st.q_prev;
+                inner::nominal_tde(
+                    &self.nominal,
+                    &mut st.ws,
+                    q,
+                    qd,
+                    qdd_cmd,
+                    (&q_prev, qd_prev, qdd_prev),
+                    &st.tau_prev,
+                )
+            }
+            InnerLoop::ComputedTorque => {
+                inner::computed_torque(&self.nominal, &mut st.ws, q, qd, qdd_cmd, jac, force_world)
+            }
+        }
+    }
+
     /// One control step at `time_s` from measured joint angles and the sensor's force reading
     /// (force on the tool, sensor axes).
     pub fn step(
@@ -503,13 +575,7 @@ impl Controller {
         let in_contact = st.detector.update(&params.contact, f_e, dt);
 
         // Outer loop: desired task acceleration.
-        let (wall_m, lateral_m, path_m, path_offset_n) = match reference {
-            Some((p, r)) => {
-                let c = t.mul_transpose_vec3(r.centre);
-                (c.x + p.wall_offset_m, c.y, c.z, p.force_offset_at(path_d))
-            }
-            None => (frame.wall_estimate_m, frame.lateral_m, path_d, 0.0),
-        };
+        let (wall_m, lateral_m, path_m, path_offset_n) = desired_task(frame, &t, reference, path_d);
         let force_desired_n = params.force_desired_at(time_s) + path_offset_n;
         let v_force = params.law.force_acceleration(
             &g.force,
@@ -533,42 +599,15 @@ impl Controller {
                 t * DVec3::new(v_force, v_lateral, v_path)
             }
         };
-        let target = match reference {
-            Some((_, r)) => OrientationTarget {
-                orientation: r.orientation,
-                omega: r.omega_per_m * path_v,
-                alpha: r.omega_per_m * path_a,
-            },
-            None => OrientationTarget {
-                orientation: frame.orientation_world,
-                omega: DVec3::ZERO,
-                alpha: DVec3::ZERO,
-            },
-        };
+        let target = OrientationTarget::of(frame, reference.map(|(_, r)| r), path_v, path_a);
 
         let qdd_cmd = self
             .joint_acceleration(params, st, q, &qd, v_world, omega, &target, &jac)
             .ok_or(ControlError::SingularJacobian { time_s })?;
 
         // Inner loop: torques.
-        let (tau, w_hat) = match params.inner_loop {
-            InnerLoop::Tde { alpha } => inner::tde(alpha, &qdd_cmd, &st.tau_prev, &qdd_prev, n),
-            InnerLoop::NominalTde => {
-                let q_prev = st.q_prev;
-                inner::nominal_tde(
-                    &self.nominal,
-                    &mut st.ws,
-                    q,
-                    &qd,
-                    &qdd_cmd,
-                    (&q_prev, &qd_prev, &qdd_prev),
-                    &st.tau_prev,
-                )
-            }
-            InnerLoop::ComputedTorque => {
-                inner::computed_torque(&self.nominal, &mut st.ws, q, &qd, &qdd_cmd, &jac, force_world)
-            }
-        };
+        let rates = (&qd, &qd_prev, &qdd_prev);
+        let (tau, w_hat) = self.inner_loop(params, st, q, rates, &qdd_cmd, &jac, force_world);
         st.q_prev2 = st.q_prev;
         st.q_prev[..n].copy_from_slice(&q[..n]);
         st.tau_prev = tau;
