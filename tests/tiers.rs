@@ -43,7 +43,7 @@ const MODULE_TIERS: &[(&str, &[&[&str]])] = &[
         "forcelab-control",
         &[
             &["reference", "outer", "task_space", "surface_path", "inner"],
-            &["realtime"],
+            &["realtime", "params"],
         ],
     ),
     (
