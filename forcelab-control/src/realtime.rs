@@ -148,6 +148,12 @@ impl RtController {
         self.controller.dt_secs
     }
 
+    /// The start pose the scenario's path was planned from (where [`Self::reset`] returns to),
+    /// rad (m for a prismatic joint).
+    pub fn start_q(&self) -> &[f64] {
+        &self.q0[..self.dof()]
+    }
+
     /// The constant part (nominal model, tool, task frame).
     pub fn controller(&self) -> &Controller {
         &self.controller

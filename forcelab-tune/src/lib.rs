@@ -157,6 +157,21 @@ pub fn robust_points(ranges: &[(String, f64, f64)], count: usize) -> Vec<Vec<(St
 }
 
 impl Problem {
+    /// The scenario's own values of the varied parameters (after the spec's fixed ones): the
+    /// point every search is judged against, in `vary` order.
+    pub fn own_values(&self, base: &LoadedScenario) -> anyhow::Result<Vec<f64>> {
+        let sim = sim_core::tuning::run_with_overrides(base, &self.spec.fixed)?;
+        self.spec
+            .vary
+            .iter()
+            .map(|v| {
+                sim_core::tuning::Tunable::from_name(&v.name)
+                    .and_then(|t| t.value(&sim))
+                    .with_context(|| format!("--vary {}: the scenario has no value for it", v.name))
+            })
+            .collect()
+    }
+
     /// Builds the samples' models (a model-level variation, e.g. a payload mass, gets its own).
     pub fn new(base: &LoadedScenario, spec: TuneSpec) -> anyhow::Result<Self> {
         if spec.vary.is_empty() {

@@ -37,6 +37,7 @@ pub mod scenario;
 pub mod scene;
 pub mod sim;
 pub mod stability;
+pub mod sweep;
 pub mod trace;
 pub mod tuning;
 pub mod workpieces;

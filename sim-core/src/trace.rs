@@ -107,54 +107,148 @@ impl Trace {
         }
     }
 
-    /// CSV header (the columns [`Self::csv_row`] writes).
-    pub fn csv_header(&self) -> String {
-        let mut h = String::from(
-            "time_s,force_desired_n,force_n,force_true_n,in_contact,touching,tip_x_m,tip_y_m,tip_z_m,tip_force_axis_m,wall_depth_m,wall_estimate_m,path_desired_m,path_m,lateral_error_m,integral_n,stiffness_n_per_m,manipulability_m3,normal_x,normal_y,normal_z,force_tangential_n,path_distance_m",
-        );
+    /// The column names, in order: [`ROW_COLUMNS`], then per joint j `tau_j_n_m`,
+    /// `w_hat_j_n_m`, `w_true_j_n_m` and `q_j_rad` (each prefix over every joint first).
+    pub fn column_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = ROW_COLUMNS.iter().map(|c| (*c).to_string()).collect();
         for prefix in ["tau", "w_hat", "w_true", "q"] {
             for j in 0..self.dof {
                 let unit = if prefix == "q" { "rad" } else { "n_m" };
-                h.push_str(&format!(",{prefix}_{j}_{unit}"));
+                names.push(format!("{prefix}_{j}_{unit}"));
             }
         }
-        h
+        names
     }
 
-    /// Row `k` as CSV (shortest round-trip float formatting).
-    pub fn csv_row(&self, k: usize) -> String {
-        let r = &self.rows[k];
-        let mut s = format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            r.time_s,
-            r.force_desired_n,
-            r.force_n,
-            r.force_true_n,
-            u8::from(r.in_contact),
-            u8::from(r.touching),
-            r.tip_m[0],
-            r.tip_m[1],
-            r.tip_m[2],
-            r.tip_force_axis_m,
-            r.wall_depth_m,
-            r.wall_estimate_m,
-            r.path_desired_m,
-            r.path_m,
-            r.lateral_error_m,
-            r.integral_n,
-            r.stiffness_n_per_m,
-            r.manipulability_m3,
-            r.normal_world[0],
-            r.normal_world[1],
-            r.normal_world[2],
-            r.force_tangential_n,
-            r.path_distance_m
-        );
+    /// The trace by column, named as [`Self::column_names`] (the flags as 0 and 1): what a
+    /// caller that wants arrays (the Python package) takes.
+    pub fn columns(&self) -> Vec<(String, Vec<f64>)> {
         let n = self.dof;
-        for v in &self.joint_values[4 * n * k..4 * n * (k + 1)] {
-            s.push(',');
+        let names = self.column_names();
+        let mut columns: Vec<Vec<f64>> = (0..names.len()).map(|_| Vec::with_capacity(self.rows.len())).collect();
+        for (k, r) in self.rows.iter().enumerate() {
+            let values = row_values(r);
+            for (c, v) in values.iter().enumerate() {
+                columns[c].push(*v);
+            }
+            for (c, v) in self.joint_values[4 * n * k..4 * n * (k + 1)].iter().enumerate() {
+                columns[values.len() + c].push(*v);
+            }
+        }
+        names.into_iter().zip(columns).collect()
+    }
+
+    /// CSV header (the columns [`Self::csv_row`] writes).
+    pub fn csv_header(&self) -> String {
+        self.column_names().join(",")
+    }
+
+    /// Row `k` as CSV (shortest round-trip float formatting; the flags as 0 and 1).
+    pub fn csv_row(&self, k: usize) -> String {
+        let n = self.dof;
+        let joints = &self.joint_values[4 * n * k..4 * n * (k + 1)];
+        let mut s = String::new();
+        for (i, v) in row_values(&self.rows[k]).iter().chain(joints).enumerate() {
+            if i > 0 {
+                s.push(',');
+            }
             s.push_str(&v.to_string());
         }
         s
+    }
+}
+
+/// The names of a row's own columns (before the per-joint ones), in the order of [`row_values`].
+pub const ROW_COLUMNS: [&str; 23] = [
+    "time_s",
+    "force_desired_n",
+    "force_n",
+    "force_true_n",
+    "in_contact",
+    "touching",
+    "tip_x_m",
+    "tip_y_m",
+    "tip_z_m",
+    "tip_force_axis_m",
+    "wall_depth_m",
+    "wall_estimate_m",
+    "path_desired_m",
+    "path_m",
+    "lateral_error_m",
+    "integral_n",
+    "stiffness_n_per_m",
+    "manipulability_m3",
+    "normal_x",
+    "normal_y",
+    "normal_z",
+    "force_tangential_n",
+    "path_distance_m",
+];
+
+/// A row's own values in the order of [`ROW_COLUMNS`] (the flags as 0 and 1).
+fn row_values(r: &TraceRow) -> [f64; ROW_COLUMNS.len()] {
+    [
+        r.time_s,
+        r.force_desired_n,
+        r.force_n,
+        r.force_true_n,
+        f64::from(u8::from(r.in_contact)),
+        f64::from(u8::from(r.touching)),
+        r.tip_m[0],
+        r.tip_m[1],
+        r.tip_m[2],
+        r.tip_force_axis_m,
+        r.wall_depth_m,
+        r.wall_estimate_m,
+        r.path_desired_m,
+        r.path_m,
+        r.lateral_error_m,
+        r.integral_n,
+        r.stiffness_n_per_m,
+        r.manipulability_m3,
+        r.normal_world[0],
+        r.normal_world[1],
+        r.normal_world[2],
+        r.force_tangential_n,
+        r.path_distance_m,
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The arrays and the CSV are one table: each column holds what the CSV writes there.
+    #[test]
+    fn the_columns_hold_what_the_csv_writes() {
+        let mut trace = Trace::new(2);
+        let row = |t: f64, contact: bool| TraceRow {
+            time_s: t,
+            force_n: 19.5 + t,
+            in_contact: contact,
+            tip_m: [0.6, -0.15, 0.8 - t],
+            path_distance_m: 1e-7,
+            ..TraceRow::default()
+        };
+        trace.push(row(0.0, false), &[1.0, 2.0], &[3.0, 4.0], &[5.0, 6.0], &[0.1, 0.2]);
+        trace.push(row(0.001, true), &[1.5, 2.5], &[3.5, 4.5], &[5.5, 6.5], &[0.3, -0.4]);
+        let columns = trace.columns();
+        let header: Vec<String> = trace.csv_header().split(',').map(String::from).collect();
+        assert_eq!(header.len(), ROW_COLUMNS.len() + 8);
+        assert_eq!(columns.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>(), header);
+        for k in 0..2 {
+            let fields: Vec<f64> = trace.csv_row(k).split(',').map(|f| f.parse().unwrap()).collect();
+            let from_columns: Vec<f64> = columns.iter().map(|(_, c)| c[k]).collect();
+            assert_eq!(fields, from_columns, "row {k}");
+        }
+        let get = |name: &str| &columns.iter().find(|(n, _)| n == name).unwrap().1;
+        assert_eq!(get("in_contact"), &vec![0.0, 1.0]);
+        assert_eq!(get("tau_1_n_m"), &vec![2.0, 2.5]);
+        assert_eq!(get("q_1_rad"), &vec![0.2, -0.4]);
+        assert_eq!(
+            trace.csv_row(0).split(',').nth(4),
+            Some("0"),
+            "a flag is written 0 or 1"
+        );
     }
 }

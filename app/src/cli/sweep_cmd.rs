@@ -4,15 +4,14 @@
 
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use rayon::prelude::*;
 use sim_core::scenario::LoadedScenario;
-use sim_core::sim::{BOUNCING_WINDOW_MAX_S, SimModel, Simulation, small_signal};
-use sim_core::tuning::apply_overrides;
+use sim_core::sim::{BOUNCING_WINDOW_MAX_S, Simulation, small_signal};
+use sim_core::sweep::{METRICS, SweepAxis, SweepPlan, SweepRow, run_point};
 use sim_core::tuning::{Resolved, Tunable, resolve};
 
 use super::sweep_merge::{GRID_ID_COLUMN, GRID_POINTS_COLUMN};
@@ -63,19 +62,12 @@ enum SweepSub {
     },
 }
 
-/// One swept parameter.
-#[derive(Debug, Clone)]
-struct Axis {
-    name: String,
-    values: Vec<f64>,
-}
-
 /// `--grid NAME=START:STOP:STEP` as (name, values), for the fuzz tests.
 pub fn parse_grid(spec: &str) -> anyhow::Result<(String, Vec<f64>)> {
     parse_axis(spec).map(|a| (a.name, a.values))
 }
 
-fn parse_axis(spec: &str) -> anyhow::Result<Axis> {
+fn parse_axis(spec: &str) -> anyhow::Result<SweepAxis> {
     let Some((name, range)) = spec.split_once('=') else {
         bail!("--grid {spec:?}: expected NAME=START:STOP:STEP");
     };
@@ -108,7 +100,7 @@ fn parse_axis(spec: &str) -> anyhow::Result<Axis> {
     let count = count_f as usize;
     // Values from the index, not by accumulation, so they are exact multiples of the step.
     let values = (0..count).map(|i| start + step * i as f64).collect();
-    Ok(Axis {
+    Ok(SweepAxis {
         name: name.trim().to_string(),
         values,
     })
@@ -125,117 +117,10 @@ fn parse_shard(s: &str) -> anyhow::Result<(usize, usize)> {
     }
 }
 
-/// The metric columns, in order.
-const METRICS: [&str; 10] = [
-    "first_contact_time_s",
-    "impact_peak_n",
-    "overshoot_percent",
-    "settling_time_s",
-    "steady_state_error_n",
-    "rms_error_moving_n",
-    "max_abs_error_moving_n",
-    "contact_losses",
-    "separations",
-    "wall_s",
-];
-
-struct Row {
-    index: usize,
-    params: Vec<f64>,
-    status: &'static str,
-    metrics: [Option<f64>; METRICS.len()],
-    message: String,
-}
-
 /// The most grid points a sweep runs without `--allow-large`.
 pub const MAX_GRID_POINTS: usize = 100_000;
 
-/// How the grid's runs are built: on one shared model when every axis is a run parameter (a
-/// [`Params`] field), else each from its own rebuilt scenario.
-enum Plan {
-    /// The model, built once (each point starts from its scenario parameters).
-    Shared(Arc<SimModel>),
-    /// A model per point (an axis is a model field: the control rate, a payload, ...).
-    Rebuild(Box<LoadedScenario>),
-}
-
-impl Plan {
-    fn new(base: &LoadedScenario, axes: &[Axis]) -> anyhow::Result<Self> {
-        if axes.iter().all(|a| matches!(resolve(&a.name), Resolved::Param(_))) {
-            Ok(Self::Shared(Arc::new(SimModel::new(base.clone())?)))
-        } else {
-            Ok(Self::Rebuild(Box::new(base.clone())))
-        }
-    }
-
-    fn build(&self, overrides: &[(String, f64)]) -> Result<Simulation, String> {
-        match self {
-            Self::Shared(model) => {
-                let mut params = model.scenario_params();
-                apply_overrides(&mut params, overrides, &model.loaded.source_name).map_err(|e| e.to_string())?;
-                Ok(Simulation::with_params(model.clone(), params))
-            }
-            Self::Rebuild(base) => sim_core::tuning::run_with_overrides(base, overrides).map_err(|e| e.to_string()),
-        }
-    }
-}
-
-fn run_point(plan: &Plan, axes: &[Axis], index: usize) -> Row {
-    let params = point(axes, index);
-    let overrides: Vec<(String, f64)> = axes.iter().zip(&params).map(|(a, v)| (a.name.clone(), *v)).collect();
-    let mut row = Row {
-        index,
-        params,
-        status: "stable",
-        metrics: [None; METRICS.len()],
-        message: String::new(),
-    };
-    let t0 = Instant::now();
-    let mut sim = match plan.build(&overrides) {
-        Ok(sim) => sim,
-        Err(e) => {
-            row.status = "invalid";
-            row.message = e;
-            return row;
-        }
-    };
-    if let Err(e) = sim.run() {
-        row.status = "diverged";
-        row.message = e.to_string();
-    }
-    let m = sim.metrics();
-    // The tool leaving the wall counts whether or not the controller's detector (on the
-    // filtered force) noticed: at the map's edge 11 runs bounced with overshoots over 100 %
-    // and no detector loss (docs/integral-gain.md).
-    if row.status == "stable" && (m.contact_losses > 0 || m.separations > 0) {
-        row.status = "bouncing";
-    }
-    row.metrics = [
-        m.first_contact_time_s,
-        m.impact_peak_n,
-        m.overshoot_percent,
-        m.settling_time_s,
-        Some(m.steady_state_error_n),
-        m.rms_error_moving_n,
-        m.max_abs_error_moving_n,
-        Some(m.contact_losses as f64),
-        Some(m.separations as f64),
-        Some(t0.elapsed().as_secs_f64()),
-    ];
-    row
-}
-
-/// Grid point `index` in row-major order (the first axis varies slowest).
-fn point(axes: &[Axis], mut index: usize) -> Vec<f64> {
-    let mut out = vec![0.0; axes.len()];
-    for (k, a) in axes.iter().enumerate().rev() {
-        out[k] = a.values[index % a.values.len()];
-        index /= a.values.len();
-    }
-    out
-}
-
-fn header(axes: &[Axis]) -> Vec<String> {
+fn header(axes: &[SweepAxis]) -> Vec<String> {
     std::iter::once("index".to_string())
         .chain(axes.iter().map(|a| a.name.clone()))
         .chain(std::iter::once("status".to_string()))
@@ -254,7 +139,7 @@ struct GridId {
 }
 
 impl GridId {
-    fn new(scenario_text: &str, axes: &[Axis]) -> Self {
+    fn new(scenario_text: &str, axes: &[SweepAxis]) -> Self {
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
         let mut feed = |bytes: &[u8]| {
             for b in bytes {
@@ -281,7 +166,7 @@ impl GridId {
 }
 
 /// One row's fields (the csv writer quotes the free-text message where it needs to).
-fn csv_record(r: &Row, grid: &GridId) -> Vec<String> {
+fn csv_record(r: &SweepRow, grid: &GridId) -> Vec<String> {
     std::iter::once(r.index.to_string())
         .chain(r.params.iter().map(f64::to_string))
         .chain(std::iter::once(r.status.to_string()))
@@ -315,13 +200,10 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
     if cmd.grids.is_empty() {
         bail!("give at least one --grid NAME=START:STOP:STEP");
     }
-    let axes: Vec<Axis> = cmd.grids.iter().map(|g| parse_axis(g)).collect::<anyhow::Result<_>>()?;
+    let axes: Vec<SweepAxis> = cmd.grids.iter().map(|g| parse_axis(g)).collect::<anyhow::Result<_>>()?;
     let base = crate::scenarios::load(&scenario_path)?;
-    // Every parameter name must exist before any work starts: try the grid's first point.
-    let first: Vec<(String, f64)> = axes.iter().map(|a| (a.name.clone(), a.values[0])).collect();
-    sim_core::tuning::run_with_overrides(&base, &first)
-        .with_context(|| format!("sweeping {}", scenario_path.display()))?;
-    let plan = Plan::new(&base, &axes)?;
+    // Every parameter name must exist before any work starts: the plan tries the first point.
+    let plan = SweepPlan::new(&base, &[], &axes).with_context(|| format!("sweeping {}", scenario_path.display()))?;
     if cmd.plot.is_some() && !METRICS.contains(&cmd.metric.as_str()) {
         bail!("--metric {:?}: expected one of {}", cmd.metric, METRICS.join(", "));
     }
@@ -351,7 +233,7 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let t0 = Instant::now();
-    let rows: Vec<Row> = pool.install(|| {
+    let rows: Vec<SweepRow> = pool.install(|| {
         indices
             .par_iter()
             .map(|&k| {
@@ -433,7 +315,7 @@ type Bounds = (f64, Option<f64>, Option<f64>);
 /// When one axis is gamma and the other the environment stiffness: the small-signal bound of
 /// the whole loop linearised standing in contact, and the bouncing boundary of the scenario's
 /// own approach, each as (x, y) points in the map's axes at 21 stiffnesses (empty otherwise).
-fn stability_boundaries(base: &LoadedScenario, axes: &[Axis]) -> Vec<(&'static str, Vec<(f64, f64)>)> {
+fn stability_boundaries(base: &LoadedScenario, axes: &[SweepAxis]) -> Vec<(&'static str, Vec<(f64, f64)>)> {
     let is = |name: &str, t: Tunable| resolve(name) == Resolved::Param(t);
     let (gamma_axis, k_axis) = match (axes[0].name.as_str(), axes[1].name.as_str()) {
         (a, b) if is(a, Tunable::Gamma) && is(b, Tunable::Stiffness) => (0, 1),
@@ -481,11 +363,11 @@ mod tests {
     fn free_text_messages_round_trip_through_shards_and_merge() {
         let dir = std::env::temp_dir().join(format!("forcelab-sweep-csv-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let axes = vec![Axis {
+        let axes = vec![SweepAxis {
             name: "controller.gamma".into(),
             values: vec![0.1, 0.2],
         }];
-        let row = |index: usize, message: &str| Row {
+        let row = |index: usize, message: &str| SweepRow {
             index,
             params: vec![axes[0].values[index]],
             status: "diverged",

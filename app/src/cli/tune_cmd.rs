@@ -154,17 +154,7 @@ pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
     let pool = super::worker_pool(cmd.jobs)?;
     let t0 = Instant::now();
     // The scenario's own values of the varied parameters, judged the same way.
-    let sim = crate::scenarios::build(&cmd.scenario, &[])?;
-    let own: Vec<f64> = problem
-        .spec
-        .vary
-        .iter()
-        .map(|v| {
-            sim_core::tuning::Tunable::from_name(&v.name)
-                .and_then(|t| t.value(&sim))
-                .with_context(|| format!("--vary {}: the scenario has no value for it", v.name))
-        })
-        .collect::<anyhow::Result<_>>()?;
+    let own = problem.own_values(&loaded)?;
     let mut baseline = pool.install(|| problem.evaluate(&own));
     if problem.spec.margin.is_some() {
         baseline.margin_used = problem.margin_used(&own)?;

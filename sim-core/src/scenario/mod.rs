@@ -378,6 +378,7 @@ pub fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
     Some((line, column))
 }
 
+pub mod builtin;
 mod overrides;
 mod validate;
 
