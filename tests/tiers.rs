@@ -22,7 +22,8 @@ const CRATE_TIERS: &[&[(&str, &str)]] = &[
         ("forcelab-tune", "forcelab-tune"),
         ("forcelab-capi", "forcelab-capi"),
     ],
-    &[("forcelab", "app")],
+    // The binary and the Python package: each uses the analyses of the tier under it.
+    &[("forcelab", "app"), ("forcelab-py", "forcelab-py")],
     &[("forcelab-tests", "tests")],
 ];
 
@@ -74,7 +75,7 @@ const MODULE_TIERS: &[(&str, &[&[&str]])] = &[
             &["sim"],
             // The analyses over runs: the name table, renderer snapshots, the generator.
             &["tuning", "scene"],
-            &["generate", "deploy"],
+            &["generate", "deploy", "sweep"],
         ],
     ),
     (
@@ -134,11 +135,13 @@ fn crates_depend_downwards_only() {
     }
     // Every workspace member is placed.
     let workspace = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
-    let members = workspace
-        .lines()
-        .find(|l| l.starts_with("members"))
-        .expect("the workspace lists its members");
-    for m in members.split('"').skip(1).step_by(2) {
+    // The `members = [ ... ]` array, over however many lines it takes.
+    let start = workspace.find("\nmembers").expect("the workspace lists its members");
+    let members = &workspace[start..];
+    let members = &members[..members.find(']').expect("the members array closes")];
+    let listed: Vec<&str> = members.split('"').skip(1).step_by(2).collect();
+    assert!(listed.len() >= 9, "read the members {listed:?}");
+    for m in listed {
         assert!(
             CRATE_TIERS.iter().flat_map(|t| t.iter()).any(|(_, f)| *f == m),
             "workspace member {m} is not placed in CRATE_TIERS"
