@@ -363,10 +363,10 @@ impl Controller {
         target: &OrientationTarget,
         jac: &crate::dynamics::FrameJacobian,
     ) -> Option<JointArray> {
+        // After the step's forward kinematics at this q.
         let (jdot_lin, jdot_ang) = frame_jdot_qdot(
             &self.nominal,
             &mut st.ws,
-            q,
             qd,
             self.tool.body,
             self.tool.ball_centre_in_body,
@@ -375,8 +375,7 @@ impl Controller {
         rhs[..3].copy_from_slice(&(v_world - jdot_lin).to_array());
         if self.task_space == TaskSpace::Pose6 {
             let rot_gains = params.gains.rotation.unwrap_or(AxisGains { m: 1.0, b: 0.0, k: 0.0 });
-            // The pose frame_jdot_qdot left in the workspace (its own product of the joint
-            // transforms; kept so that traces stay bit-identical to earlier versions).
+            // The tool's pose from the step's forward kinematics.
             let r_now = st.ws.world_from_body[self.tool.body].rotation * self.tool.body_from_sensor;
             let e_rot = orientation_error(&target.orientation, &r_now);
             let a_ang = if self.surface_path.is_some() {

@@ -182,35 +182,15 @@ impl JointMatrix {
         if !(scale > 0.0 && scale.is_finite()) {
             return None;
         }
-        let mut smallest = f64::INFINITY;
-        for col in 0..n {
-            let pivot = (col..n).max_by(|&i, &j| a[i * n + col].abs().total_cmp(&a[j * n + col].abs()))?;
-            let p = a[pivot * n + col];
-            if p.abs() <= 1e-14 * scale {
-                return None;
-            }
-            smallest = smallest.min(p.abs() / scale);
-            if pivot != col {
-                for c in 0..n {
-                    a.swap(col * n + c, pivot * n + c);
-                }
-                x.swap(col, pivot);
-            }
-            for r in (col + 1)..n {
-                let f = a[r * n + col] / a[col * n + col];
-                for c in col..n {
-                    a[r * n + c] -= f * a[col * n + c];
-                }
-                x[r] -= f * x[col];
-            }
-        }
-        for r in (0..n).rev() {
-            let mut s = x[r];
-            for c in (r + 1)..n {
-                s -= a[r * n + c] * x[c];
-            }
-            x[r] = s / a[r * n + r];
-        }
+        // The common arm sizes get a copy with n a constant, unrolled (the same arithmetic).
+        let a = &mut a[..n * n];
+        let x = &mut x[..n];
+        let smallest = match n {
+            3 => lu_eliminate(a, x, 3, scale),
+            6 => lu_eliminate(a, x, 6, scale),
+            7 => lu_eliminate(a, x, 7, scale),
+            n => lu_eliminate(a, x, n, scale),
+        }?;
         let abs_det = (0..n).map(|i| a[i * n + i].abs()).product();
         Some((smallest, abs_det))
     }
@@ -306,6 +286,58 @@ fn cholesky_solve_impl(data: &[f64; MAX_DOF * MAX_DOF], n: usize, x: &mut [f64])
     }
 }
 
+/// Gaussian elimination with partial pivoting of the row-major `n x n` matrix `a`, applied to
+/// `x`, then back substitution: `x` becomes `a^-1 x` and `a` its upper triangle. Returns the
+/// smallest pivot over `scale` (None below 1e-14). Row slices instead of indexing into the
+/// whole array: the same operations in the same order (so the same bits) without a bounds check
+/// per element (the controller's step spent a third of its time here on a 6-joint arm).
+#[inline(always)]
+fn lu_eliminate(a: &mut [f64], x: &mut [f64], n: usize, scale: f64) -> Option<f64> {
+    let mut smallest = f64::INFINITY;
+    for col in 0..n {
+        // The largest |a| in the column; on a tie the last, as `Iterator::max_by` chose.
+        let mut pivot = col;
+        let mut largest = a[col * n + col].abs();
+        for i in col + 1..n {
+            let v = a[i * n + col].abs();
+            if v.total_cmp(&largest) != std::cmp::Ordering::Less {
+                pivot = i;
+                largest = v;
+            }
+        }
+        let p = a[pivot * n + col];
+        if p.abs() <= 1e-14 * scale {
+            return None;
+        }
+        smallest = smallest.min(p.abs() / scale);
+        if pivot != col {
+            let (upper, lower) = a.split_at_mut(pivot * n);
+            upper[col * n..col * n + n].swap_with_slice(&mut lower[..n]);
+            x.swap(col, pivot);
+        }
+        let (upper, lower) = a.split_at_mut((col + 1) * n);
+        let pivot_row = &upper[col * n + col..col * n + n];
+        let diagonal = pivot_row[0];
+        let x_col = x[col];
+        for (k, row) in lower.chunks_exact_mut(n).enumerate() {
+            let f = row[col] / diagonal;
+            for (v, p) in row[col..].iter_mut().zip(pivot_row) {
+                *v -= f * p;
+            }
+            x[col + 1 + k] -= f * x_col;
+        }
+    }
+    for r in (0..n).rev() {
+        let row = &a[r * n..r * n + n];
+        let mut s = x[r];
+        for (v, xc) in row[r + 1..].iter().zip(&x[r + 1..]) {
+            s -= v * xc;
+        }
+        x[r] = s / row[r];
+    }
+    Some(smallest)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -367,6 +399,54 @@ mod tests {
         s.set(1, 0, 2.0);
         s.set(1, 1, 4.0);
         assert!(s.solve_in_place(&mut [1.0, 2.0]).is_none());
+    }
+
+    /// Every size the elimination is specialised for (3, 6, 7) and two it is not (2, 9): the LU
+    /// solution of a random non-symmetric system leaves a residual at rounding level, equals
+    /// Cholesky's on an SPD one, and its |det| is the 2x2 formula's.
+    #[test]
+    fn lu_against_residuals_and_cholesky_at_every_size() {
+        let mut rng = crate::rng::SplitMix64::new(7);
+        let mut uniform = move || 2.0 * rng.next_f64() - 1.0;
+        for n in [2usize, 3, 6, 7, 9] {
+            for _ in 0..20 {
+                let mut a = JointMatrix::zeros(n);
+                for r in 0..n {
+                    for c in 0..n {
+                        a.set(r, c, uniform());
+                    }
+                }
+                let b: Vec<f64> = (0..n).map(|_| uniform()).collect();
+                let mut x = b.clone();
+                let (smallest, abs_det) = a.clone().lu_solve_with_det(&mut x).unwrap();
+                assert!(smallest > 0.0 && abs_det > 0.0);
+                for r in 0..n {
+                    let ax: f64 = (0..n).map(|c| a.get(r, c) * x[c]).sum();
+                    assert!((ax - b[r]).abs() < 1e-10, "n = {n}, row {r}: {ax} vs {}", b[r]);
+                }
+                if n == 2 {
+                    let det = a.get(0, 0) * a.get(1, 1) - a.get(0, 1) * a.get(1, 0);
+                    assert!((abs_det - det.abs()).abs() < 1e-14);
+                }
+                // A^T A + I is SPD: Cholesky and LU agree.
+                let mut spd = JointMatrix::zeros(n);
+                for r in 0..n {
+                    for c in 0..n {
+                        let v: f64 = (0..n).map(|k| a.get(k, r) * a.get(k, c)).sum();
+                        spd.set(r, c, v + if r == c { 1.0 } else { 0.0 });
+                    }
+                }
+                let mut by_lu = b.clone();
+                spd.clone().lu_solve_in_place(&mut by_lu).unwrap();
+                let mut chol = spd.clone();
+                chol.cholesky_in_place().unwrap();
+                let mut by_chol = b.clone();
+                chol.cholesky_solve_in_place(&mut by_chol);
+                for k in 0..n {
+                    assert!((by_lu[k] - by_chol[k]).abs() < 1e-10, "n = {n}: {by_lu:?} vs {by_chol:?}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -85,24 +85,24 @@ pub fn point_velocity(
 }
 
 /// `J_dot * q_dot` of `point_in_body` on `body` (linear, angular; world axes): the point's
-/// classical acceleration when `qdd = 0` and gravity is off. Computes its own kinematics for
-/// bodies `0..=body` (the ancestors have smaller indices; siblings' results are unused).
+/// classical acceleration when `qdd = 0` and gravity is off. Uses the transforms
+/// [`crate::dynamics::forward_kinematics`] left in `ws` for the same `q` (call it first), and
+/// fills the rates of bodies `0..=body` (the ancestors have smaller indices; siblings' results
+/// are unused).
 pub fn frame_jdot_qdot(
     model: &RobotModel,
     ws: &mut DynamicsWorkspace,
-    q: &[f64],
     qd: &[f64],
     body: usize,
     point_in_body: DVec3,
 ) -> (DVec3, DVec3) {
     for b in 0..=body.min(model.body_count().saturating_sub(1)) {
         let tj = &model.tree[b];
-        let x = model.parent_from_body(b, model.body_q(b, q));
-        let (world_from_p, omega_p, domega_p, acc_p) = match tj.parent {
-            Some(p) => (ws.world_from_body[p], ws.omega[p], ws.domega[p], ws.acc[p]),
-            None => (crate::spatial::Iso::IDENTITY, DVec3::ZERO, DVec3::ZERO, DVec3::ZERO),
+        let x = ws.parent_from_body[b];
+        let (omega_p, domega_p, acc_p) = match tj.parent {
+            Some(p) => (ws.omega[p], ws.domega[p], ws.acc[p]),
+            None => (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO),
         };
-        ws.world_from_body[b] = world_from_p.mul(&x);
         let s = tj.axis;
         let qd_b = tj.multiplier * qd[tj.coord];
         let (r, p) = (x.rotation, x.translation);
@@ -186,7 +186,8 @@ mod tests {
         let p = DVec3::new(-0.03, 0.02, 0.07);
         let h = 1e-6;
         for s in random_states(&model, 50, 31) {
-            let (lin, ang) = frame_jdot_qdot(&model, &mut ws, &s.q, &s.qd, 5, p);
+            forward_kinematics(&model, &mut ws, &s.q);
+            let (lin, ang) = frame_jdot_qdot(&model, &mut ws, &s.qd, 5, p);
             let vel_at = |ws: &mut DynamicsWorkspace, t: f64| {
                 let q: Vec<f64> = (0..6).map(|i| s.q[i] + t * s.qd[i]).collect();
                 forward_kinematics(&model, ws, &q);
