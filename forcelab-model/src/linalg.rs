@@ -443,7 +443,10 @@ mod tests {
                 let mut by_chol = b.clone();
                 chol.cholesky_solve_in_place(&mut by_chol);
                 for k in 0..n {
-                    assert!((by_lu[k] - by_chol[k]).abs() < 1e-10, "n = {n}: {by_lu:?} vs {by_chol:?}");
+                    assert!(
+                        (by_lu[k] - by_chol[k]).abs() < 1e-10,
+                        "n = {n}: {by_lu:?} vs {by_chol:?}"
+                    );
                 }
             }
         }

@@ -198,9 +198,90 @@ impl Scenario {
     }
 }
 
-/// Runs the scenario to its end; returns (columns, metrics JSON, error or None).
+/// A run's record as the simulator keeps it (rows of fields); each column becomes a numpy
+/// array when it is asked for, so that a run costs what the CLI's does and a script pays only
+/// for the columns it reads.
+#[pyclass(module = "forcelab._forcelab", frozen)]
+struct NativeTrace {
+    trace: sim_core::trace::Trace,
+    names: Vec<String>,
+    metrics_json: String,
+    error: Option<String>,
+    scenario: String,
+}
+
+impl NativeTrace {
+    /// The run's trace and metrics: moved out of `sim` (a finished run) or copied (a plant
+    /// that goes on).
+    fn from_sim(sim: &mut Simulation, take: bool, error: Option<String>) -> PyResult<Self> {
+        let metrics_json = serde_json::to_string(&sim.metrics()).map_err(refused)?;
+        let trace = if take {
+            std::mem::take(&mut sim.data.trace)
+        } else {
+            sim.data.trace.clone()
+        };
+        Ok(Self {
+            names: trace.column_names(),
+            metrics_json,
+            trace,
+            error,
+            scenario: sim.model.loaded.scenario.name.clone(),
+        })
+    }
+}
+
+#[pymethods]
+impl NativeTrace {
+    /// The column names, in the CSV's order.
+    #[getter]
+    fn names(&self) -> Vec<String> {
+        self.names.clone()
+    }
+
+    /// One column as a new float64 array.
+    fn column<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let index = self.names.iter().position(|n| n == name).ok_or_else(|| {
+            pyo3::exceptions::PyKeyError::new_err(format!(
+                "no trace column {name:?}; the columns are: {}",
+                self.names.join(", ")
+            ))
+        })?;
+        Ok(PyArray1::from_vec(py, self.trace.column(index)))
+    }
+
+    /// Rows.
+    fn __len__(&self) -> usize {
+        self.trace.rows.len()
+    }
+
+    /// Moving joints.
+    #[getter]
+    fn dof(&self) -> usize {
+        self.trace.dof
+    }
+
+    /// The run's metrics, as JSON text.
+    #[getter]
+    fn metrics_json(&self) -> String {
+        self.metrics_json.clone()
+    }
+
+    /// Why the run stopped early (None when it ran to the end).
+    #[getter]
+    fn error(&self) -> Option<String> {
+        self.error.clone()
+    }
+
+    /// The scenario's name.
+    #[getter]
+    fn scenario(&self) -> String {
+        self.scenario.clone()
+    }
+}
+
+/// Runs the scenario to its end (or to the first error, which the trace then carries).
 #[pyfunction]
-fn run<'py>(py: Python<'py>, scenario: &Scenario) -> PyResult<Bound<'py, PyDict>> {
+fn run(py: Python<'_>, scenario: &Scenario) -> PyResult<NativeTrace> {
     let mut sim = scenario.simulation()?;
     let (error, was_stopped) = interruptible(py, |stop| {
         while !sim.finished() {
@@ -216,21 +297,7 @@ fn run<'py>(py: Python<'py>, scenario: &Scenario) -> PyResult<Bound<'py, PyDict>
     if was_stopped {
         return Err(interrupted());
     }
-    trace_dict(py, &sim, error)
-}
-
-fn trace_dict<'py>(py: Python<'py>, sim: &Simulation, error: Option<String>) -> PyResult<Bound<'py, PyDict>> {
-    let columns = PyDict::new(py);
-    for (name, values) in sim.data.trace.columns() {
-        columns.set_item(name, PyArray1::from_vec(py, values))?;
-    }
-    let out = PyDict::new(py);
-    out.set_item("columns", columns)?;
-    out.set_item("metrics", serde_json::to_string(&sim.metrics()).map_err(refused)?)?;
-    out.set_item("error", error)?;
-    out.set_item("scenario", sim.model.loaded.scenario.name.clone())?;
-    out.set_item("dof", sim.model.dof())?;
-    Ok(out)
+    NativeTrace::from_sim(&mut sim, true, error)
 }
 
 /// Runs every point of the grid (`axes`: name -> values), in parallel over `jobs` threads
@@ -690,8 +757,8 @@ impl Plant {
     }
 
     /// The trace so far (as `run` returns it).
-    fn trace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        trace_dict(py, &self.sim, None)
+    fn trace(&mut self) -> PyResult<NativeTrace> {
+        NativeTrace::from_sim(&mut self.sim, false, None)
     }
 }
 
@@ -701,6 +768,7 @@ fn _forcelab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scenario>()?;
     m.add_class::<Controller>()?;
     m.add_class::<Plant>()?;
+    m.add_class::<NativeTrace>()?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(stability, m)?)?;

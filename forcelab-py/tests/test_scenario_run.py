@@ -94,5 +94,5 @@ def test_a_diverging_run_raises_or_returns_what_it_simulated():
     trace = forcelab.run(s, check=False)
     assert trace.error is not None and "runaway contact force" in trace.error
     assert 0 < len(trace) < 1000
-    with pytest.raises(KeyError, match="no trace column 'nope'"):
+    with pytest.raises(KeyError, match="no trace column \"nope\""):
         trace["nope"]

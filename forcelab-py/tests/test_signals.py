@@ -70,10 +70,10 @@ def test_ctrl_c_stops_a_sweep():
         """
         import forcelab
         s = forcelab.Scenario.load("builtin:sweep-flat-wall")
-        s.set("duration_s", 100.0)
+        s.set("duration_s", 300.0)
         print("started", flush=True)
         try:
-            forcelab.sweep(s, {"controller.gamma": [0.1, 0.2, 0.3, 0.4]}, jobs=2)
+            forcelab.sweep(s, {"controller.gamma": [0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45]}, jobs=2)
             print("finished", flush=True)
         except KeyboardInterrupt:
             print("interrupted", flush=True)

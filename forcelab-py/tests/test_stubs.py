@@ -18,7 +18,8 @@ def stubbed():
             names.add(node.name)
             members[node.name] = {
                 n.name for n in node.body if isinstance(n, (ast.FunctionDef, ast.AnnAssign)) and hasattr(n, "name")
-            } - {"__init__"}
+            }
+            members[node.name] = {m for m in members[node.name] if not m.startswith("_")}
         elif isinstance(node, ast.FunctionDef):
             names.add(node.name)
         elif isinstance(node, ast.AnnAssign):

@@ -123,19 +123,25 @@ impl Trace {
     /// The trace by column, named as [`Self::column_names`] (the flags as 0 and 1): what a
     /// caller that wants arrays (the Python package) takes.
     pub fn columns(&self) -> Vec<(String, Vec<f64>)> {
+        self.column_names()
+            .into_iter()
+            .enumerate()
+            .map(|(c, name)| (name, self.column(c)))
+            .collect()
+    }
+
+    /// Column `index` of [`Self::column_names`] over every row (empty past the last column).
+    pub fn column(&self, index: usize) -> Vec<f64> {
         let n = self.dof;
-        let names = self.column_names();
-        let mut columns: Vec<Vec<f64>> = (0..names.len()).map(|_| Vec::with_capacity(self.rows.len())).collect();
-        for (k, r) in self.rows.iter().enumerate() {
-            let values = row_values(r);
-            for (c, v) in values.iter().enumerate() {
-                columns[c].push(*v);
-            }
-            for (c, v) in self.joint_values[4 * n * k..4 * n * (k + 1)].iter().enumerate() {
-                columns[values.len() + c].push(*v);
-            }
+        if index < ROW_COLUMNS.len() {
+            return self.rows.iter().map(|r| row_values(r)[index]).collect();
         }
-        names.into_iter().zip(columns).collect()
+        let j = index - ROW_COLUMNS.len();
+        if j >= 4 * n {
+            return Vec::new();
+        }
+        // Row k's joint values sit at [4 n k, 4 n (k + 1)), prefix-major: the same offset j.
+        self.joint_values.iter().skip(j).step_by(4 * n).copied().collect()
     }
 
     /// CSV header (the columns [`Self::csv_row`] writes).
@@ -241,6 +247,7 @@ mod tests {
             let from_columns: Vec<f64> = columns.iter().map(|(_, c)| c[k]).collect();
             assert_eq!(fields, from_columns, "row {k}");
         }
+        assert!(trace.column(header.len()).is_empty(), "past the last column");
         let get = |name: &str| &columns.iter().find(|(n, _)| n == name).unwrap().1;
         assert_eq!(get("in_contact"), &vec![0.0, 1.0]);
         assert_eq!(get("tau_1_n_m"), &vec![2.0, 2.5]);

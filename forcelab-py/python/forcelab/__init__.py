@@ -20,13 +20,14 @@ from __future__ import annotations
 
 import json
 import os
-from typing import Dict, Iterable, Mapping, Optional, Sequence, Tuple, Union
+from typing import Dict, Iterable, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from ._forcelab import (
     Controller,
     ForceLabError,
+    NativeTrace,
     Plant,
     Scenario,
     SimulationError,
@@ -59,33 +60,39 @@ def _scenario(scenario: ScenarioLike) -> Scenario:
 
 class Trace:
     """A run's record: one numpy array per column (the names of ``forcelab run --csv``),
-    its metrics, and why it stopped early (``error``, None when it ran to the end)."""
+    made when first read, its metrics, and why it stopped early (``error``, None when it ran
+    to the end)."""
 
-    def __init__(self, native: dict) -> None:
-        self.columns: Dict[str, np.ndarray] = native["columns"]
-        self.metrics: Dict[str, Optional[float]] = json.loads(native["metrics"])
-        self.error: Optional[str] = native["error"]
-        self.scenario: str = native["scenario"]
-        self.dof: int = native["dof"]
+    def __init__(self, native: "_forcelab.NativeTrace") -> None:
+        self._native = native
+        self._arrays: Dict[str, np.ndarray] = {}
+        self.metrics: Dict[str, Optional[float]] = json.loads(native.metrics_json)
+        self.error: Optional[str] = native.error
+        self.scenario: str = native.scenario
+        self.dof: int = native.dof
 
     def __getitem__(self, name: str) -> np.ndarray:
-        try:
-            return self.columns[name]
-        except KeyError:
-            raise KeyError(
-                f"no trace column {name!r}; the columns are: {', '.join(self.columns)}"
-            ) from None
+        array = self._arrays.get(name)
+        if array is None:
+            array = self._native.column(name)
+            self._arrays[name] = array
+        return array
 
     def __contains__(self, name: object) -> bool:
-        return name in self.columns
+        return name in self._native.names
 
     def __len__(self) -> int:
-        return len(self.columns["time_s"])
+        return len(self._native)
 
     @property
-    def names(self) -> list:
+    def names(self) -> List[str]:
         """The column names, in the CSV's order."""
-        return list(self.columns)
+        return self._native.names
+
+    @property
+    def columns(self) -> Dict[str, np.ndarray]:
+        """Every column by name (each made once)."""
+        return {name: self[name] for name in self.names}
 
     def joint(self, prefix: str) -> np.ndarray:
         """The per-joint columns ``tau``, ``w_hat``, ``w_true`` or ``q`` as a (rows, dof) array."""
