@@ -413,14 +413,12 @@ pub unsafe extern "C" fn fl_controller_faults(controller: *const FlController) -
 #[unsafe(no_mangle)]
 pub extern "C" fn fl_status_message(status: FlStatus) -> *const c_char {
     let text: &'static CStr = match status {
-        FlStatus::Ok => c"ok",
-        FlStatus::WrongLength => {
-            c"a buffer had the wrong length (q: the joint count; qd: the joint count or 0; wrench: 3 or 6; tau: at least the joint count)"
-        }
-        FlStatus::NotFinite => c"the time, a joint angle, a rate or the wrench was NaN or infinite",
-        FlStatus::RateOff => c"the time step was not within the tolerance of the control period",
-        FlStatus::Singular => c"the task Jacobian is singular (the arm is at or near a singular pose)",
-        FlStatus::Diverged => c"the controller computed a non-finite torque; reset it before going on",
+        FlStatus::Ok => RtStatus::Ok.message_c(),
+        FlStatus::WrongLength => RtStatus::WrongLength.message_c(),
+        FlStatus::NotFinite => RtStatus::NotFinite.message_c(),
+        FlStatus::RateOff => RtStatus::RateOff.message_c(),
+        FlStatus::Singular => RtStatus::Singular.message_c(),
+        FlStatus::Diverged => RtStatus::Diverged.message_c(),
         FlStatus::NullPointer => c"a pointer that must not be NULL was NULL",
         FlStatus::LoadFailed => c"the scenario, the tuned TOML or the URDF could not be loaded",
         FlStatus::Internal => c"internal error (a bug in ForceLab: please report it)",

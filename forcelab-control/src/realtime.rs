@@ -59,15 +59,34 @@ pub enum RtStatus {
 impl RtStatus {
     /// A sentence for logs and the C and Python errors.
     pub fn message(self) -> &'static str {
+        // Each text is a C string literal without inner NULs: its UTF-8 is valid by construction.
+        self.message_c().to_str().unwrap_or("")
+    }
+
+    /// [`Self::message`] as a NUL-terminated string (the C API hands it out as is).
+    pub fn message_c(self) -> &'static std::ffi::CStr {
+        match self {
+            RtStatus::Ok => c"ok",
+            RtStatus::WrongLength => {
+                c"a buffer had the wrong length (q: the joint count; qd: the joint count or empty; wrench: 3 or 6; the C API's tau: at least the joint count)"
+            }
+            RtStatus::NotFinite => c"the time, a joint angle, a rate or the wrench was NaN or infinite",
+            RtStatus::RateOff => c"the time step was not within the tolerance of the control period",
+            RtStatus::Singular => c"the task Jacobian is singular (the arm is at or near a singular pose)",
+            RtStatus::Diverged => c"the controller computed a non-finite torque; reset it before going on",
+        }
+    }
+
+    /// A short name for logs and scripts: `ok`, `wrong_length`, `not_finite`, `rate_off`,
+    /// `singular`, `diverged`.
+    pub fn name(self) -> &'static str {
         match self {
             RtStatus::Ok => "ok",
-            RtStatus::WrongLength => {
-                "a slice had the wrong length (q: the joint count; qd: the joint count or empty; wrench: 3 or 6)"
-            }
-            RtStatus::NotFinite => "the time, a joint angle, a rate or the wrench was NaN or infinite",
-            RtStatus::RateOff => "the time step was not within the tolerance of the control period",
-            RtStatus::Singular => "the task Jacobian is singular (the arm is at or near a singular pose)",
-            RtStatus::Diverged => "the controller computed a non-finite torque; reset it before going on",
+            RtStatus::WrongLength => "wrong_length",
+            RtStatus::NotFinite => "not_finite",
+            RtStatus::RateOff => "rate_off",
+            RtStatus::Singular => "singular",
+            RtStatus::Diverged => "diverged",
         }
     }
 }

@@ -500,17 +500,6 @@ struct Controller {
     rt: RtController,
 }
 
-fn status_name(s: RtStatus) -> &'static str {
-    match s {
-        RtStatus::Ok => "ok",
-        RtStatus::WrongLength => "wrong_length",
-        RtStatus::NotFinite => "not_finite",
-        RtStatus::RateOff => "rate_off",
-        RtStatus::Singular => "singular",
-        RtStatus::Diverged => "diverged",
-    }
-}
-
 #[pymethods]
 impl Controller {
     /// From a Scenario, or a scenario / tuned TOML path (or `builtin:NAME`), optionally with
@@ -628,7 +617,7 @@ impl Controller {
     /// "diverged".
     #[getter]
     fn status(&self) -> &'static str {
-        status_name(self.rt.status())
+        self.rt.status().name()
     }
 
     /// What the last status means.
@@ -696,7 +685,7 @@ impl Controller {
             "Controller(dof={}, dt_secs={}, status={:?})",
             self.rt.dof(),
             self.rt.dt_secs(),
-            status_name(self.rt.status())
+            self.rt.status().name()
         )
     }
 }
