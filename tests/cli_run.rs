@@ -256,3 +256,32 @@ fn a_huge_run_is_refused_with_its_size_unless_allowed() {
         .unwrap();
     assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
 }
+
+/// `--help` of every command that takes parameter names lists each name of the one table
+/// (`sim_core::fields`) with its unit and rule; a name the table does not have is refused by
+/// `--set` with the same words a scenario file's error uses.
+#[test]
+fn help_lists_every_parameter_name_from_the_table() {
+    use sim_core::fields::Tunable;
+    for command in [
+        &["run", "--help"][..],
+        &["stability", "--help"],
+        &["sweep", "--help"],
+        &["tune", "--help"],
+        &["gui", "--help"],
+    ] {
+        let r = forcelab(command);
+        assert!(r.success, "{command:?}: {}", r.stderr);
+        for t in Tunable::ALL {
+            let line = format!("{} [{}]: {}", t.names().join(", "), t.unit(), t.rule().expected());
+            assert!(r.stdout.contains(&line), "{command:?} lacks {line:?}:\n{}", r.stdout);
+        }
+    }
+    let r = forcelab(&["run", "builtin:sweep-flat-wall", "--set", "controller.gains.force.b=-1"]);
+    assert!(!r.success);
+    assert!(
+        r.stderr.contains("controller.gains.force.b") && r.stderr.contains("-1 is not a damping >= 0"),
+        "{}",
+        r.stderr
+    );
+}

@@ -65,7 +65,8 @@ const MODULE_TIERS: &[(&str, &[&[&str]])] = &[
                 "dynamics",
                 "robots",
             ],
-            &["trace", "workpieces"],
+            // The one table of tunable fields, below everything that checks a field.
+            &["fields", "trace", "workpieces"],
             &["contact", "metrics", "plant"],
             // forcelab-control, with the surface path's projection onto the part.
             &["control"],

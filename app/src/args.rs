@@ -30,3 +30,10 @@ pub fn parse_name_value(text: &str) -> Result<(String, f64), String> {
     }
     Ok((name.trim().to_string(), value))
 }
+
+/// The long help (`--help`) of `--set`, `--grid`, `--vary` and `--robust`: every parameter name
+/// with its unit and rule, from the one table (`sim_core::fields`).
+pub fn names_long_help() -> &'static str {
+    static HELP: std::sync::LazyLock<String> = std::sync::LazyLock::new(sim_core::tuning::names_help);
+    HELP.as_str()
+}

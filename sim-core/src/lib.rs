@@ -29,6 +29,7 @@ pub use forcelab_model::{
 pub mod contact;
 pub mod control;
 pub mod deploy;
+pub mod fields;
 pub mod generate;
 pub mod ik;
 pub mod metrics;

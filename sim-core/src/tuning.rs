@@ -1,11 +1,12 @@
-//! Parameters a user tunes while a simulation runs, and the ONE table of their names: each
-//! [`Tunable`] is a field of [`Params`] with its name (the scenario's dotted TOML path, as
-//! `forcelab sweep --grid`, `forcelab run --set`, `forcelab gui --set` and the GUI's sliders
-//! use it), its aliases, a unit, a slider range and a validity rule. Setting one writes the
-//! `Params` field directly; no scenario is re-serialised. The control rate is the one tunable
-//! that is part of the model ([`Applied::NeedsRestart`]): a caller rebuilds the model with it.
-//! Any other scenario field can still be overridden before a run is built
+//! Setting the parameters a user tunes on a run, and the ONE route from parameters given by
+//! name to a run ([`build_run`]). The table of the names, units, ranges and validity rules is
+//! [`crate::fields`] (re-exported here); this module reads and writes each [`Tunable`] on a
+//! run's [`Params`] (no scenario is re-serialised). The control rate is the one tunable that is
+//! part of the model ([`Applied::NeedsRestart`]): a caller rebuilds the model with it. Any other
+//! scenario field can still be overridden before a run is built
 //! ([`crate::scenario::with_overrides`]); [`resolve`] says which way a name goes.
+
+pub use crate::fields::{Axis, Gain, Rule, Tunable, TuningError, names_help};
 
 use crate::contact::StiffnessSchedule;
 use crate::control::{ForceLaw, InnerLoop};
@@ -14,49 +15,6 @@ use std::sync::Arc;
 use crate::scenario::{LoadedScenario, ScenarioError};
 use crate::sim::{Params, SimModel, Simulation};
 
-/// A task axis of the impedance gains.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Axis {
-    /// The force direction.
-    Force,
-    /// The lateral direction.
-    Lateral,
-    /// The path direction.
-    Path,
-}
-
-/// Which impedance gain.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Gain {
-    /// Target inertia m.
-    M,
-    /// Target damping b.
-    B,
-    /// Target stiffness k.
-    K,
-}
-
-/// A tunable parameter.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Tunable {
-    /// An impedance gain of one axis.
-    Gain(Axis, Gain),
-    /// The per-sample integral gain gamma (proposed law only).
-    Gamma,
-    /// The TDE's constant inertia estimate alpha (TDE inner loop only).
-    Alpha,
-    /// The desired contact force f_d, N.
-    ForceDesired,
-    /// The environment stiffness k_e, N/m (made constant in time and space).
-    Stiffness,
-    /// The force sensor's noise, N (standard deviation).
-    SensorNoise,
-    /// The reference's speed along the path, m/s.
-    PathSpeed,
-    /// The control rate, Hz (needs a restart).
-    ControlRate,
-}
-
 /// How a new value took effect.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Applied {
@@ -64,28 +22,6 @@ pub enum Applied {
     Live,
     /// Only by rebuilding the scenario with the override and starting again.
     NeedsRestart,
-}
-
-/// Why a value was not applied.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum TuningError {
-    /// The value is not valid for the parameter.
-    #[error("{name}: {message}")]
-    Invalid {
-        /// The parameter's name.
-        name: &'static str,
-        /// What is wrong and what was expected.
-        message: String,
-    },
-    /// The parameter does not exist for this controller (gamma with the conventional law, alpha
-    /// with computed torque).
-    #[error("{name} does not apply to this controller ({why})")]
-    NotApplicable {
-        /// The parameter's name.
-        name: &'static str,
-        /// Why.
-        why: &'static str,
-    },
 }
 
 /// How a parameter name given by a user is applied.
@@ -120,140 +56,6 @@ pub fn split_overrides(overrides: &[(String, f64)]) -> (NamedValues, NamedValues
 }
 
 impl Tunable {
-    /// Every tunable, in the order the GUI lists them.
-    pub const ALL: [Tunable; 16] = [
-        Tunable::Gain(Axis::Force, Gain::M),
-        Tunable::Gain(Axis::Force, Gain::B),
-        Tunable::Gain(Axis::Force, Gain::K),
-        Tunable::Gain(Axis::Lateral, Gain::M),
-        Tunable::Gain(Axis::Lateral, Gain::B),
-        Tunable::Gain(Axis::Lateral, Gain::K),
-        Tunable::Gain(Axis::Path, Gain::M),
-        Tunable::Gain(Axis::Path, Gain::B),
-        Tunable::Gain(Axis::Path, Gain::K),
-        Tunable::Gamma,
-        Tunable::Alpha,
-        Tunable::ForceDesired,
-        Tunable::Stiffness,
-        Tunable::SensorNoise,
-        Tunable::PathSpeed,
-        Tunable::ControlRate,
-    ];
-
-    /// Its name: the scenario's dotted TOML path (for the stiffness, the short name that
-    /// makes it constant).
-    pub fn path(self) -> &'static str {
-        self.names()[0]
-    }
-
-    /// Every name it answers to: [`Self::path`] first, then the aliases.
-    pub fn names(self) -> &'static [&'static str] {
-        match self {
-            Tunable::Gain(axis, gain) => match (axis, gain) {
-                (Axis::Force, Gain::M) => &["controller.gains.force.m"],
-                (Axis::Force, Gain::B) => &["controller.gains.force.b"],
-                (Axis::Force, Gain::K) => &["controller.gains.force.k"],
-                (Axis::Lateral, Gain::M) => &["controller.gains.lateral.m"],
-                (Axis::Lateral, Gain::B) => &["controller.gains.lateral.b"],
-                (Axis::Lateral, Gain::K) => &["controller.gains.lateral.k"],
-                (Axis::Path, Gain::M) => &["controller.gains.path.m"],
-                (Axis::Path, Gain::B) => &["controller.gains.path.b"],
-                (Axis::Path, Gain::K) => &["controller.gains.path.k"],
-            },
-            Tunable::Gamma => &["controller.law.gamma", "controller.gamma"],
-            Tunable::Alpha => &["controller.inner_loop.alpha", "controller.alpha"],
-            Tunable::ForceDesired => &["task.force_desired_n", "task.force_desired"],
-            Tunable::Stiffness => &["environment.stiffness", "environment.contact.stiffness"],
-            Tunable::SensorNoise => &["sensor.noise_std_n"],
-            Tunable::PathSpeed => &["task.path.speed_m_per_s"],
-            Tunable::ControlRate => &["controller.control_rate_hz"],
-        }
-    }
-
-    /// The tunable called `name` (its path or an alias).
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|t| t.names().contains(&name))
-    }
-
-    /// A short label with the symbol the paper uses.
-    pub fn label(self) -> &'static str {
-        match self {
-            Tunable::Gain(_, Gain::M) => "m",
-            Tunable::Gain(_, Gain::B) => "b",
-            Tunable::Gain(_, Gain::K) => "k",
-            Tunable::Gamma => "gamma",
-            Tunable::Alpha => "alpha",
-            Tunable::ForceDesired => "f_d",
-            Tunable::Stiffness => "k_e",
-            Tunable::SensorNoise => "sensor noise",
-            Tunable::PathSpeed => "path speed",
-            Tunable::ControlRate => "control rate",
-        }
-    }
-
-    /// The unit.
-    pub fn unit(self) -> &'static str {
-        match self {
-            Tunable::Gain(_, Gain::M) => "kg",
-            Tunable::Gain(_, Gain::B) => "N s/m",
-            Tunable::Gain(_, Gain::K) => "N/m",
-            Tunable::Gamma => "per sample",
-            Tunable::Alpha => "kg m^2",
-            Tunable::ForceDesired => "N",
-            Tunable::Stiffness => "N/m",
-            Tunable::SensorNoise => "N",
-            Tunable::PathSpeed => "m/s",
-            Tunable::ControlRate => "Hz",
-        }
-    }
-
-    /// The slider's range (a value outside it can still be valid, see [`Self::validate`];
-    /// the stability bounds are separate).
-    pub fn range(self) -> (f64, f64) {
-        match self {
-            Tunable::Gain(_, Gain::M) => (0.05, 20.0),
-            Tunable::Gain(_, Gain::B) => (0.0, 2000.0),
-            Tunable::Gain(_, Gain::K) => (0.0, 5000.0),
-            Tunable::Gamma => (0.0, 2.0),
-            Tunable::Alpha => (0.05, 20.0),
-            Tunable::ForceDesired => (0.0, 100.0),
-            Tunable::Stiffness => (1000.0, 500_000.0),
-            Tunable::SensorNoise => (0.0, 5.0),
-            Tunable::PathSpeed => (0.0, 0.2),
-            Tunable::ControlRate => (100.0, 5000.0),
-        }
-    }
-
-    /// Checks a value with the scenario's rule for the field (the same words as a scenario
-    /// file's error).
-    pub fn validate(self, value: f64) -> Result<(), TuningError> {
-        let (positive, what) = match self {
-            Tunable::Gain(_, Gain::M) => (true, "positive target inertia"),
-            Tunable::Gain(_, Gain::B) => (false, "damping"),
-            Tunable::Gain(_, Gain::K) => (false, "stiffness"),
-            Tunable::Gamma => (false, "per-sample integral gain"),
-            Tunable::Alpha => (true, "positive inertia in kg m^2"),
-            Tunable::ForceDesired => (true, "positive force in N"),
-            Tunable::Stiffness => (true, "positive stiffness in N/m"),
-            Tunable::SensorNoise => (false, "standard deviation"),
-            Tunable::PathSpeed => (false, "speed in m/s"),
-            Tunable::ControlRate => (true, "positive rate in Hz"),
-        };
-        let ok = value.is_finite() && if positive { value > 0.0 } else { value >= 0.0 };
-        if ok {
-            return Ok(());
-        }
-        let message = if positive {
-            format!("{value} is not a {what}")
-        } else {
-            format!("{value} is not a {what} >= 0")
-        };
-        Err(TuningError::Invalid {
-            name: self.path(),
-            message,
-        })
-    }
-
     /// Whether it exists for these parameters' controller (gamma needs the proposed law, alpha
     /// the TDE inner loop).
     pub fn applies_to(self, params: &Params) -> bool {
@@ -362,16 +164,27 @@ pub fn build_run(
     loaded: &LoadedScenario,
     overrides: &[(String, f64)],
 ) -> Result<(Arc<SimModel>, Params), ScenarioError> {
+    let (model, live) = build_model(loaded, overrides)?;
+    let mut params = model.scenario_params();
+    apply_overrides(&mut params, &live, &loaded.source_name)?;
+    Ok((model, params))
+}
+
+/// The model half of [`build_run`]: the model with the model fields among `overrides` (the
+/// control rate, a payload, any scenario path) written into the scenario, and the run
+/// parameters left for each run to set (a caller that shares one model among many runs: the
+/// tuner's samples, a sweep's plan).
+pub fn build_model(
+    loaded: &LoadedScenario,
+    overrides: &[(String, f64)],
+) -> Result<(Arc<SimModel>, NamedValues), ScenarioError> {
     let (live, model_level) = split_overrides(overrides);
     let model = if model_level.is_empty() {
         SimModel::new(loaded.clone())?
     } else {
         SimModel::new(crate::scenario::with_overrides(loaded, &model_level)?)?
     };
-    let model = Arc::new(model);
-    let mut params = model.scenario_params();
-    apply_overrides(&mut params, &live, &loaded.source_name)?;
-    Ok((model, params))
+    Ok((Arc::new(model), live))
 }
 
 /// A run at t = 0 from [`build_run`].

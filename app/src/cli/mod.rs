@@ -37,6 +37,7 @@ enum Command {
     #[command(subcommand)]
     Model(model_cmd::ModelCommand),
     /// Run a scenario headless and print its metrics.
+    #[command(after_long_help = crate::args::names_long_help())]
     Run {
         /// Scenario TOML file, or builtin:NAME.
         scenario: std::path::PathBuf,
@@ -72,15 +73,18 @@ enum Command {
     Scenario(scenario_cmd::ScenarioCommand),
     /// Search gains (any run parameters) for the best objective within requirements and a
     /// stability margin, optionally robust over scenario variations.
+    #[command(after_long_help = crate::args::names_long_help())]
     Tune(tune_cmd::TuneCommand),
     /// Generate the shipped workpieces, or check a mesh as a workpiece.
     #[command(subcommand)]
     Workpiece(workpiece_cmd::WorkpieceCommand),
     /// Open the desktop tuning GUI (the default without a command).
+    #[command(after_long_help = crate::args::names_long_help())]
     Gui(crate::gui::GuiCommand),
     /// Simulate to a time and render the frame offscreen to a PNG (or time frames).
     Render(render_cmd::RenderCommand),
     /// Run a grid of scenario variants in parallel; one CSV row per run.
+    #[command(after_long_help = crate::args::names_long_help())]
     Sweep(sweep_cmd::SweepCommand),
     /// Run every paper scenario and write fig2.png ... fig8.png and report.md.
     Figures {
@@ -89,6 +93,7 @@ enum Command {
         out: std::path::PathBuf,
     },
     /// The force loop's characteristic polynomial, poles and bounds for a scenario.
+    #[command(after_long_help = crate::args::names_long_help())]
     Stability {
         /// Scenario TOML file, or builtin:NAME.
         scenario: std::path::PathBuf,

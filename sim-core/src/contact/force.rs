@@ -47,8 +47,9 @@ pub struct StiffnessRegion {
 impl StiffnessSchedule {
     /// Checks every value; `prefix` names the field in errors.
     pub fn validate(&self, prefix: &str) -> Result<(), EnvironmentError> {
-        let positive =
-            |field: String, k: f64| require(k.is_finite() && k > 0.0, &field, k, "a positive stiffness in N/m");
+        // The stiffness's rule in the one table (crate::fields).
+        let rule = crate::fields::Tunable::Stiffness.rule();
+        let positive = |field: String, k: f64| require(rule.holds(k), &field, k, &rule.expected());
         match self {
             Self::Constant { stiffness_n_per_m } => positive(format!("{prefix}.stiffness_n_per_m"), *stiffness_n_per_m),
             Self::PiecewiseTime { segments } => {

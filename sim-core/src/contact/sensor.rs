@@ -31,11 +31,12 @@ pub struct SensorParams {
 impl SensorParams {
     /// Checks both values; `prefix` names the fields in errors.
     pub fn validate(&self, prefix: &str) -> Result<(), EnvironmentError> {
+        let rule = crate::fields::Tunable::SensorNoise.rule();
         require(
-            self.noise_std_n.is_finite() && self.noise_std_n >= 0.0,
+            rule.holds(self.noise_std_n),
             &format!("{prefix}.noise_std_n"),
             self.noise_std_n,
-            "a standard deviation >= 0",
+            &rule.expected(),
         )?;
         if let Some(fc) = self.cutoff_hz {
             require(

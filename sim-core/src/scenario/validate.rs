@@ -3,6 +3,7 @@
 
 use super::{LoadedScenario, ScenarioError};
 use crate::control::{AxisGains, ForceLaw, InnerLoopSpec};
+use crate::fields::{Axis, Gain, Tunable};
 
 /// Checks every range a scenario's values must lie in.
 pub(super) fn validate(l: &LoadedScenario) -> Result<(), ScenarioError> {
@@ -13,6 +14,8 @@ pub(super) fn validate(l: &LoadedScenario) -> Result<(), ScenarioError> {
     };
     let non_negative =
         |v: f64, field: &str, what: &str| check(v.is_finite() && v >= 0.0, field, format!("{v} is not a {what} >= 0"));
+    // A tunable field is checked by its rule in the one table (crate::fields).
+    let tunable = |t: Tunable, v: f64, field: &str| t.rule().check(v).map_err(|m| l.invalid(field, m));
     positive(s.duration_s, "duration_s", "duration in s")?;
     check(
         s.duration_s <= 3600.0,
@@ -100,14 +103,14 @@ pub(super) fn validate(l: &LoadedScenario) -> Result<(), ScenarioError> {
             "elastic joints (plant.joint_stiffness_n_m_per_rad) are integrated with semi_implicit_euler only".into(),
         )?;
     }
-    positive(s.task.force_desired_n, "task.force_desired_n", "force in N")?;
+    tunable(Tunable::ForceDesired, s.task.force_desired_n, "task.force_desired_n")?;
     check(
         s.task.wall_estimate_offset_m.is_finite(),
         "task.wall_estimate_offset_m",
         "must be a finite distance in m".into(),
     )?;
     non_negative(s.task.path.start_time_s, "task.path.start_time_s", "time in s")?;
-    non_negative(s.task.path.speed_m_per_s, "task.path.speed_m_per_s", "speed in m/s")?;
+    tunable(Tunable::PathSpeed, s.task.path.speed_m_per_s, "task.path.speed_m_per_s")?;
     match (s.task.path.length_m, &s.task.surface_path) {
         (Some(length), None) => non_negative(length, "task.path.length_m", "length in m")?,
         (None, None) => {
@@ -152,7 +155,7 @@ pub(super) fn validate(l: &LoadedScenario) -> Result<(), ScenarioError> {
         }
     }
     let c = &s.controller;
-    positive(c.control_rate_hz, "controller.control_rate_hz", "rate in Hz")?;
+    tunable(Tunable::ControlRate, c.control_rate_hz, "controller.control_rate_hz")?;
     for (axis, g) in [
         ("force", &c.gains.force),
         ("lateral", &c.gains.lateral),
@@ -164,10 +167,10 @@ pub(super) fn validate(l: &LoadedScenario) -> Result<(), ScenarioError> {
         check_gains(l, "controller.gains.rotation", g)?;
     }
     if let ForceLaw::Proposed { gamma } = c.law {
-        non_negative(gamma, "controller.law.gamma", "per-sample integral gain")?;
+        tunable(Tunable::Gamma, gamma, "controller.law.gamma")?;
     }
     if let InnerLoopSpec::Tde { alpha: Some(alpha) } = c.inner_loop {
-        positive(alpha, "controller.inner_loop.alpha", "inertia in kg m^2")?;
+        tunable(Tunable::Alpha, alpha, "controller.inner_loop.alpha")?;
     }
     let d = &c.contact;
     non_negative(d.off_threshold_n, "controller.contact.off_threshold_n", "force in N")?;
@@ -210,15 +213,12 @@ pub(super) fn validate(l: &LoadedScenario) -> Result<(), ScenarioError> {
 }
 
 fn check_gains(l: &LoadedScenario, prefix: &str, g: &AxisGains) -> Result<(), ScenarioError> {
-    let bad = |f: &str, v: f64, what: &str| Err(l.invalid(&format!("{prefix}.{f}"), format!("{v} is not {what}")));
-    if !(g.m.is_finite() && g.m > 0.0) {
-        return bad("m", g.m, "a positive target inertia");
-    }
-    if !(g.b.is_finite() && g.b >= 0.0) {
-        return bad("b", g.b, "a damping >= 0");
-    }
-    if !(g.k.is_finite() && g.k >= 0.0) {
-        return bad("k", g.k, "a stiffness >= 0");
+    for (name, gain, value) in [("m", Gain::M, g.m), ("b", Gain::B, g.b), ("k", Gain::K, g.k)] {
+        // Every axis's gains (the rotation's too) follow the force axis's rules.
+        Tunable::Gain(Axis::Force, gain)
+            .rule()
+            .check(value)
+            .map_err(|m| l.invalid(&format!("{prefix}.{name}"), m))?;
     }
     Ok(())
 }
