@@ -17,8 +17,8 @@ use std::sync::Arc;
 use anyhow::{Context, bail};
 use sim_core::scenario::LoadedScenario;
 use sim_core::sim::{PathAnalysis, SimModel, Simulation};
-use sim_core::tuning::apply_overrides;
 use sim_core::tuning::{Resolved, resolve};
+use sim_core::tuning::{apply_overrides, build_model, split_overrides};
 
 /// What to search and how to judge a point.
 #[derive(Clone, Debug, PartialEq)]
@@ -193,17 +193,9 @@ impl Problem {
         }
         let mut samples = Vec::new();
         for point in robust_points(&spec.robust, spec.robust_samples) {
-            let (sampled, model_level): (Vec<_>, Vec<_>) = point
-                .into_iter()
-                .partition(|(name, _)| matches!(resolve(name), Resolved::Param(_)));
+            let (_, model_level) = split_overrides(&point);
+            let (model, sampled) = build_model(base, &point).with_context(|| format!("--robust {model_level:?}"))?;
             let live: Vec<(String, f64)> = spec.fixed.iter().cloned().chain(sampled).collect();
-            let loaded = if model_level.is_empty() {
-                base.clone()
-            } else {
-                sim_core::scenario::with_overrides(base, &model_level)
-                    .with_context(|| format!("--robust {model_level:?}"))?
-            };
-            let model = Arc::new(SimModel::new(loaded).with_context(|| format!("--robust {model_level:?}"))?);
             let speed_tuned = spec
                 .vary
                 .iter()

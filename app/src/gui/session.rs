@@ -200,13 +200,16 @@ pub struct Session {
     pending: Vec<Action>,
 }
 
-/// The model of `base` at the tuned control rate.
-fn build_model(base: &LoadedScenario, overrides: &BTreeMap<Tunable, f64>) -> anyhow::Result<SimModel> {
-    let loaded = match overrides.get(&Tunable::ControlRate) {
-        Some(rate) => with_overrides(base, &[(Tunable::ControlRate.path().to_string(), *rate)])?,
-        None => base.clone(),
-    };
-    SimModel::new(loaded).with_context(|| format!("building {}", base.source_name))
+/// The model of `base` at the tuned control rate (through the one route from names to a run).
+fn build_model(base: &LoadedScenario, overrides: &BTreeMap<Tunable, f64>) -> anyhow::Result<Arc<SimModel>> {
+    let rate: Vec<(String, f64)> = overrides
+        .get(&Tunable::ControlRate)
+        .map(|rate| (Tunable::ControlRate.path().to_string(), *rate))
+        .into_iter()
+        .collect();
+    let (model, _) =
+        sim_core::tuning::build_model(base, &rate).with_context(|| format!("building {}", base.source_name))?;
+    Ok(model)
 }
 
 /// The parameters of a run with `law`: the scenario's, the law, then every tuned value that
@@ -232,7 +235,7 @@ fn params_for(model: &SimModel, overrides: &BTreeMap<Tunable, f64>, law: Law) ->
 impl Session {
     /// A paused session at t = 0.
     pub fn new(base: LoadedScenario) -> anyhow::Result<Self> {
-        let model = Arc::new(build_model(&base, &BTreeMap::new())?);
+        let model = build_model(&base, &BTreeMap::new())?;
         let params = model.scenario_params();
         let law = Law::of(&params);
         let main = Run::new(Simulation::with_params(model.clone(), params));
@@ -312,7 +315,7 @@ impl Session {
         let rate = self.overrides.get(&Tunable::ControlRate).copied();
         let model = if rate.is_some_and(|r| r != self.model.control_rate_hz()) {
             self.model_builds += 1;
-            Arc::new(build_model(&self.base, &self.overrides)?)
+            build_model(&self.base, &self.overrides)?
         } else {
             self.model.clone()
         };
@@ -351,7 +354,7 @@ impl Session {
     fn load(&mut self, loaded: LoadedScenario, model: Option<Arc<SimModel>>) -> anyhow::Result<()> {
         let model = match model {
             Some(m) => m,
-            None => Arc::new(build_model(&loaded, &BTreeMap::new())?),
+            None => build_model(&loaded, &BTreeMap::new())?,
         };
         self.model_builds += 1;
         let compare = self.compare.as_ref().map(|(k, _)| *k);
