@@ -285,42 +285,7 @@ fn inspect(model: &RobotModel, json: bool, out: &mut impl Write) -> anyhow::Resu
         moving_mass_kg: model.moving_mass_kg(),
         gravity_m_per_s2: model.gravity_world.to_array(),
         locked_joints: &model.locked_joints,
-        joints: model
-            .joints
-            .iter()
-            .enumerate()
-            .map(|(i, j)| {
-                let finite = |v: f64| v.is_finite().then_some(v);
-                let deg = |v: f64| {
-                    (j.joint_type != JointType::Prismatic)
-                        .then_some(v.to_degrees())
-                        .and_then(finite)
-                };
-                JointInfo {
-                    name: &j.name,
-                    joint_type: j.joint_type.as_str(),
-                    unit: j.joint_type.unit(),
-                    axis: model.tree[j.body].axis.to_array(),
-                    lower: finite(j.lower),
-                    upper: finite(j.upper),
-                    lower_deg: deg(j.lower),
-                    upper_deg: deg(j.upper),
-                    followers: j
-                        .followers
-                        .iter()
-                        .map(|(name, multiplier, offset)| Follower {
-                            name,
-                            multiplier: *multiplier,
-                            offset: *offset,
-                        })
-                        .collect(),
-                    rotor_inertia_kg_m2: model.rotor_inertia_data[i],
-                    rotor_inertia_applied: model.armature[i] != 0.0,
-                    drive: j.drive,
-                    link_side_friction: j.drive.as_ref().map(JointFriction::from_drive),
-                }
-            })
-            .collect(),
+        joints: (0..model.joints.len()).map(|i| joint_info(model, i)).collect(),
         bodies: model
             .bodies
             .iter()
@@ -346,6 +311,45 @@ fn inspect(model: &RobotModel, json: bool, out: &mut impl Write) -> anyhow::Resu
         writeln!(out)?;
         return Ok(());
     }
+    write_inspect_text(&info, out)
+}
+
+/// Joint `i`'s row of `model inspect`.
+fn joint_info(model: &RobotModel, i: usize) -> JointInfo<'_> {
+    let j = &model.joints[i];
+    let finite = |v: f64| v.is_finite().then_some(v);
+    let deg = |v: f64| {
+        (j.joint_type != JointType::Prismatic)
+            .then_some(v.to_degrees())
+            .and_then(finite)
+    };
+    JointInfo {
+        name: &j.name,
+        joint_type: j.joint_type.as_str(),
+        unit: j.joint_type.unit(),
+        axis: model.tree[j.body].axis.to_array(),
+        lower: finite(j.lower),
+        upper: finite(j.upper),
+        lower_deg: deg(j.lower),
+        upper_deg: deg(j.upper),
+        followers: j
+            .followers
+            .iter()
+            .map(|(name, multiplier, offset)| Follower {
+                name,
+                multiplier: *multiplier,
+                offset: *offset,
+            })
+            .collect(),
+        rotor_inertia_kg_m2: model.rotor_inertia_data[i],
+        rotor_inertia_applied: model.armature[i] != 0.0,
+        drive: j.drive,
+        link_side_friction: j.drive.as_ref().map(JointFriction::from_drive),
+    }
+}
+
+/// `model inspect` as text: the joints' and the bodies' tables, then the links.
+fn write_inspect_text(info: &Inspect<'_>, out: &mut impl Write) -> anyhow::Result<()> {
     writeln!(out, "robot {} from {}", info.robot, info.source)?;
     writeln!(
         out,

@@ -212,38 +212,8 @@ pub fn run(
         (Some((n, size)), Some(_)) => Some(FrameLogger::new(&sim, n, size)?),
         _ => None,
     };
-    let interrupted = interrupt_flag();
     let t0 = Instant::now();
-    let bar = progress_bar(&sim, sim.model.loaded.scenario.duration_s);
-    let result: anyhow::Result<()> = loop {
-        if sim.control_steps_done().is_multiple_of(1000) {
-            bar.set_position(sim.control_steps_done());
-        }
-        if let Some(r) = recorder.as_mut() {
-            r.frame(&sim);
-            if let Err(e) = r.stream_series(&sim) {
-                break Err(e);
-            }
-            if let Some(f) = frames.as_mut()
-                && let Err(e) = f.frame(&sim, r, sim.finished())
-            {
-                break Err(e);
-            }
-        }
-        if sim.finished() {
-            break Ok(());
-        }
-        if interrupted.load(Ordering::SeqCst) {
-            break Err(anyhow::anyhow!(
-                "interrupted (Ctrl-C) at t = {:.4} s; the outputs hold the run up to there",
-                sim.data.state.time_s
-            ));
-        }
-        if let Err(e) = sim.step() {
-            break Err(e.into());
-        }
-    };
-    bar.finish_and_clear();
+    let result = step_to_the_end(&mut sim, recorder.as_mut(), frames.as_mut());
     let frames_s = frames.as_ref().map(|f| f.spent_s);
     let frames_logged = frames.as_ref().map(|f| f.next);
     let wall_s = t0.elapsed().as_secs_f64() - frames_s.unwrap_or(0.0);
@@ -265,10 +235,89 @@ pub fn run(
         None => None,
     };
     let metrics = sim.metrics();
+    let timing = Timing {
+        wall_s,
+        recording_finish_s,
+        frames_logged,
+        frames_s,
+    };
+    let report = report_of(&sim, &metrics, timing, result.as_ref().err());
+    if json {
+        serde_json::to_writer_pretty(&mut *out, &report)?;
+        writeln!(out)?;
+    } else {
+        print_report(&report, out)?;
+    }
+    // The error is reported once, by main, after the data is safe on disk.
+    result.with_context(|| format!("scenario {}", path.display()))
+}
+
+/// Steps the run to its end, feeding the recording and the frames each control step; stops
+/// at the first error or Ctrl-C (what was simulated stays in the trace).
+fn step_to_the_end(
+    sim: &mut Simulation,
+    mut recorder: Option<&mut crate::record::Recorder>,
+    mut frames: Option<&mut FrameLogger>,
+) -> anyhow::Result<()> {
+    let interrupted = interrupt_flag();
+    let bar = progress_bar(sim, sim.model.loaded.scenario.duration_s);
+    let result: anyhow::Result<()> = loop {
+        if sim.control_steps_done().is_multiple_of(1000) {
+            bar.set_position(sim.control_steps_done());
+        }
+        if let Some(r) = recorder.as_deref_mut() {
+            r.frame(sim);
+            if let Err(e) = r.stream_series(sim) {
+                break Err(e);
+            }
+            if let Some(f) = frames.as_deref_mut()
+                && let Err(e) = f.frame(sim, r, sim.finished())
+            {
+                break Err(e);
+            }
+        }
+        if sim.finished() {
+            break Ok(());
+        }
+        if interrupted.load(Ordering::SeqCst) {
+            break Err(anyhow::anyhow!(
+                "interrupted (Ctrl-C) at t = {:.4} s; the outputs hold the run up to there",
+                sim.data.state.time_s
+            ));
+        }
+        if let Err(e) = sim.step() {
+            break Err(e.into());
+        }
+    };
+    bar.finish_and_clear();
+    result
+}
+
+/// The times of a run besides the simulation's: its loop, the recording's end, the frames.
+struct Timing {
+    wall_s: f64,
+    recording_finish_s: Option<f64>,
+    frames_logged: Option<usize>,
+    frames_s: Option<f64>,
+}
+
+/// The run's report from the simulation as it ended.
+fn report_of<'a>(
+    sim: &'a Simulation,
+    metrics: &'a Metrics,
+    timing: Timing,
+    error: Option<&anyhow::Error>,
+) -> RunReport<'a> {
+    let Timing {
+        wall_s,
+        recording_finish_s,
+        frames_logged,
+        frames_s,
+    } = timing;
     let control_steps = sim.control_steps_done();
     let physics_steps = control_steps * u64::from(sim.model.substeps);
     let simulated_s = sim.data.state.time_s;
-    let report = RunReport {
+    RunReport {
         scenario: &sim.model.loaded.scenario.name,
         seed: sim.model.loaded.scenario.seed,
         simulated_s,
@@ -280,7 +329,7 @@ pub fn run(
         recording_finish_s,
         frames_logged,
         frames_s,
-        metrics: &metrics,
+        metrics,
         derived_alpha_kg_m2: matches!(
             sim.model.loaded.scenario.controller.inner_loop,
             sim_core::control::InnerLoopSpec::Tde { alpha: None }
@@ -290,16 +339,8 @@ pub fn run(
             sim_core::control::InnerLoop::Tde { alpha } => Some(alpha),
             _ => None,
         }),
-        error: result.as_ref().err().map(|e| format!("{e:#}")),
-    };
-    if json {
-        serde_json::to_writer_pretty(&mut *out, &report)?;
-        writeln!(out)?;
-    } else {
-        print_report(&report, out)?;
+        error: error.map(|e| format!("{e:#}")),
     }
-    // The error is reported once, by main, after the data is safe on disk.
-    result.with_context(|| format!("scenario {}", path.display()))
 }
 
 fn opt(v: Option<f64>, unit: &str) -> String {
@@ -381,8 +422,15 @@ pub fn stability(path: &Path, set: &[(String, f64)], json: bool, out: &mut impl 
         writeln!(out)?;
         return Ok(());
     }
-    let s = report.summary;
     writeln!(out, "scenario {}", report.scenario)?;
+    write_gamma_bounds(&summary, out)?;
+    write_force_axis_model(&summary, out)?;
+    write_alpha_bounds(&summary, sim.model.plant.compliance.is_some(), out)?;
+    write_along_path(&summary, out)
+}
+
+/// The gamma bounds: continuous, small-signal (each case), bouncing.
+fn write_gamma_bounds(s: &StabilitySummary, out: &mut impl Write) -> anyhow::Result<()> {
     writeln!(
         out,
         "force loop in contact (proposed law, per-sample integral, lambda = {} s): m = {}, b = {}, gamma = {}",
@@ -436,6 +484,11 @@ pub fn stability(path: &Path, set: &[(String, f64)], json: bool, out: &mut impl 
         )?,
         None => writeln!(out, "bouncing boundary: not found")?,
     }
+    Ok(())
+}
+
+/// The force-axis model's polynomial, poles and discrete bound at each stiffness.
+fn write_force_axis_model(s: &StabilitySummary, out: &mut impl Write) -> anyhow::Result<()> {
     writeln!(
         out,
         "force-axis model (one mass along the force axis; explanatory, it overestimates: docs/integral-gain.md) at the most critical of {} poses along the path: {:.4} m from the start",
@@ -465,6 +518,11 @@ pub fn stability(path: &Path, set: &[(String, f64)], json: bool, out: &mut impl 
             if c.spectral_radius < 1.0 { "stable" } else { "UNSTABLE" }
         )?;
     }
+    Ok(())
+}
+
+/// TDE's alpha against its bounds (or the computed-torque inner loop).
+fn write_alpha_bounds(s: &StabilitySummary, elastic_joints: bool, out: &mut impl Write) -> anyhow::Result<()> {
     match s.alpha {
         Some(a) => {
             let inside = if a < s.alpha_bound_at_start {
@@ -476,7 +534,7 @@ pub fn stability(path: &Path, set: &[(String, f64)], json: bool, out: &mut impl 
                 out,
                 "TDE: alpha = {a}; smallest 2 lambda_min(D_true) along the path = {:.4} kg m^2 ({inside}){}",
                 s.alpha_bound_at_start,
-                if sim.model.plant.compliance.is_some() {
+                if elastic_joints {
                     "; elastic joints: D_true holds their drives' inertia, which TDE alone pushes above their resonance"
                 } else {
                     ""
@@ -513,6 +571,11 @@ pub fn stability(path: &Path, set: &[(String, f64)], json: bool, out: &mut impl 
             "inner loop: computed torque with the nominal model (no alpha bound)"
         )?,
     }
+    Ok(())
+}
+
+/// The bounds at each pose along the path.
+fn write_along_path(s: &StabilitySummary, out: &mut impl Write) -> anyhow::Result<()> {
     writeln!(
         out,
         "along the path (m: gamma bound, 2 lambda_min, friction damping N s/m):"

@@ -204,18 +204,7 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
     let base = crate::scenarios::load(&scenario_path)?;
     // Every parameter name must exist before any work starts: the plan tries the first point.
     let plan = SweepPlan::new(&base, &[], &axes).with_context(|| format!("sweeping {}", scenario_path.display()))?;
-    if cmd.plot.is_some() && !METRICS.contains(&cmd.metric.as_str()) {
-        bail!("--metric {:?}: expected one of {}", cmd.metric, METRICS.join(", "));
-    }
-    if cmd.plot.is_some() && axes.len() < 2 {
-        bail!("--plot needs two --grid parameters (x and y of the map)");
-    }
-    let total: usize = axes.iter().map(|a| a.values.len()).product();
-    if total > MAX_GRID_POINTS && !crate::scenarios::allow_large() {
-        bail!(
-            "the grid has {total} points, more than the {MAX_GRID_POINTS} a sweep runs without --allow-large (shard it with --shard I/N, or pass --allow-large)"
-        );
-    }
+    let total = checked_grid_size(cmd.plot.is_some(), &cmd.metric, &axes)?;
     crate::scenarios::check_size(&sim_core::tuning::run_with_overrides(&base, &[])?)?;
     let (shard_i, shard_n) = cmd.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((1, 1));
     let indices: Vec<usize> = (0..total).filter(|k| k % shard_n == shard_i - 1).collect();
@@ -225,7 +214,6 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
     if let Some(p) = &cmd.plot {
         crate::export::check_writable(p)?;
     }
-    let mut file = csv::Writer::from_writer(Vec::new());
     let pool = super::worker_pool(cmd.jobs)?;
     let threads = pool.current_num_threads();
     let bar = indicatif::ProgressBar::new(indices.len() as u64);
@@ -245,14 +233,58 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
     });
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
+    write_results(&out_path, &GridId::new(&base.text, &axes), &axes, &rows)?;
+    write_summary(&rows, (shard_i, shard_n, total), threads, wall, &out_path, out)?;
+    if let Some(p) = &cmd.plot {
+        write_map(&base, &axes, &rows, &cmd.metric, p, out)?;
+    }
+    Ok(())
+}
+
+/// The grid's size, once the map's metric and axes and the size limit are checked.
+fn checked_grid_size(plot: bool, metric: &str, axes: &[SweepAxis]) -> anyhow::Result<usize> {
+    if plot && !METRICS.contains(&metric) {
+        bail!("--metric {metric:?}: expected one of {}", METRICS.join(", "));
+    }
+    if plot && axes.len() < 2 {
+        bail!("--plot needs two --grid parameters (x and y of the map)");
+    }
+    let total = sim_core::sweep::grid_size(axes);
+    if total > MAX_GRID_POINTS && !crate::scenarios::allow_large() {
+        bail!(
+            "the grid has {total} points, more than the {MAX_GRID_POINTS} a sweep runs without --allow-large (shard it with --shard I/N, or pass --allow-large)"
+        );
+    }
+    Ok(total)
+}
+
+/// The rows as CSV, written whole (a temporary name, then a rename).
+fn write_results(
+    out_path: &std::path::Path,
+    grid: &GridId,
+    axes: &[SweepAxis],
+    rows: &[SweepRow],
+) -> anyhow::Result<()> {
+    let mut file = csv::Writer::from_writer(Vec::new());
     let writing = || format!("writing {}", out_path.display());
-    let grid = GridId::new(&base.text, &axes);
-    file.write_record(header(&axes)).with_context(writing)?;
-    for r in &rows {
-        file.write_record(csv_record(r, &grid)).with_context(writing)?;
+    file.write_record(header(axes)).with_context(writing)?;
+    for r in rows {
+        file.write_record(csv_record(r, grid)).with_context(writing)?;
     }
     let bytes = file.into_inner().map_err(|e| anyhow::anyhow!("{}: {e}", writing()))?;
-    crate::export::write_atomic(&out_path, &bytes)?;
+    crate::export::write_atomic(out_path, &bytes)
+}
+
+/// The run's summary lines: the runs per thread and their time, the parallel efficiency, the
+/// status counts, where the results are.
+fn write_summary(
+    rows: &[SweepRow],
+    (shard_i, shard_n, total): (usize, usize, usize),
+    threads: usize,
+    wall: f64,
+    out_path: &std::path::Path,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
     // By name: a position went stale once when a metric was inserted before it.
     let wall_column = METRICS.iter().position(|m| *m == "wall_s");
     let busy: f64 = rows.iter().filter_map(|r| wall_column.and_then(|i| r.metrics[i])).sum();
@@ -277,30 +309,41 @@ pub fn run(cmd: SweepCommand, out: &mut impl Write) -> anyhow::Result<()> {
         count("invalid")
     )?;
     writeln!(out, "results: {}", out_path.display())?;
-    if let Some(p) = &cmd.plot {
-        let boundaries = stability_boundaries(&base, &axes);
-        let metric_col = METRICS.iter().position(|m| *m == cmd.metric).unwrap_or(5);
-        let cells: Vec<crate::plot::Cell> = rows
-            .iter()
-            .map(|r| crate::plot::Cell {
-                x: r.params[0],
-                y: r.params[1],
-                value: r.metrics[metric_col],
-                diverged: matches!(r.status, "diverged" | "bouncing" | "invalid"),
-            })
-            .collect();
-        crate::plot::heat_map(&cells, (&axes[0].name, &axes[1].name, &cmd.metric), &boundaries, p)?;
-        writeln!(
-            out,
-            "map: {}{}",
-            p.display(),
-            if boundaries.iter().all(|(_, l)| l.is_empty()) {
-                " (no stability boundary for these parameters)"
-            } else {
-                " (with the small-signal gamma bound of the linearised loop, and the bouncing boundary of the simulated approach)"
-            }
-        )?;
-    }
+    Ok(())
+}
+
+/// The heat map of `metric` over the first two axes, with the stability boundaries when the
+/// axes are gamma and the stiffness.
+fn write_map(
+    base: &LoadedScenario,
+    axes: &[SweepAxis],
+    rows: &[SweepRow],
+    metric: &str,
+    p: &std::path::Path,
+    out: &mut impl Write,
+) -> anyhow::Result<()> {
+    let boundaries = stability_boundaries(base, axes);
+    let metric_col = METRICS.iter().position(|m| *m == metric).unwrap_or(5);
+    let cells: Vec<crate::plot::Cell> = rows
+        .iter()
+        .map(|r| crate::plot::Cell {
+            x: r.params[0],
+            y: r.params[1],
+            value: r.metrics[metric_col],
+            diverged: matches!(r.status, "diverged" | "bouncing" | "invalid"),
+        })
+        .collect();
+    crate::plot::heat_map(&cells, (&axes[0].name, &axes[1].name, metric), &boundaries, p)?;
+    writeln!(
+        out,
+        "map: {}{}",
+        p.display(),
+        if boundaries.iter().all(|(_, l)| l.is_empty()) {
+            " (no stability boundary for these parameters)"
+        } else {
+            " (with the small-signal gamma bound of the linearised loop, and the bouncing boundary of the simulated approach)"
+        }
+    )?;
     Ok(())
 }
 

@@ -12,7 +12,7 @@ use clap::Args;
 use plotters::prelude::*;
 
 use crate::tune::search::{self, Budget, Method, Outcome, Record};
-use crate::tune::{Aggregate, Evaluation, Objective, Problem, Requirement, TuneSpec, Vary};
+use crate::tune::{Aggregate, Evaluation, Objective, Problem, Requirement, SampleReport, TuneSpec, Vary};
 
 #[derive(Debug, Args)]
 pub struct TuneCommand {
@@ -135,22 +135,7 @@ pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
         bail!("--max-points {}: at least 2", cmd.max_points);
     }
     let loaded = crate::scenarios::load(&cmd.scenario)?;
-    for p in [Some(&cmd.out), cmd.csv.as_ref(), cmd.plot.as_ref()]
-        .into_iter()
-        .flatten()
-    {
-        crate::export::check_writable(p)?;
-    }
-    crate::scenarios::check_size(&sim_core::tuning::run_with_overrides(&loaded, &[])?)?;
-    let problem = Problem::new(&loaded, spec)?;
-    let runs = cmd.max_points.saturating_mul(problem.runs_per_point());
-    if runs > 100_000 && !crate::scenarios::allow_large() {
-        bail!(
-            "{} points x {} samples = {runs} runs, more than the 100000 a tuning runs without --allow-large",
-            cmd.max_points,
-            problem.runs_per_point()
-        );
-    }
+    let problem = checked_problem(&cmd, &loaded, spec)?;
     let pool = super::worker_pool(cmd.jobs)?;
     let t0 = Instant::now();
     // The scenario's own values of the varied parameters, judged the same way.
@@ -165,30 +150,7 @@ pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
         describe(&problem, &own),
         verdict(&baseline)
     )?;
-    let stop = interrupt_flag();
-    let terminal = std::io::stderr().is_terminal();
-    let bar = indicatif::ProgressBar::new(cmd.max_points as u64);
-    if !terminal {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
-    let budget = Budget {
-        max_points: cmd.max_points,
-        particles: cmd.particles,
-        seed: cmd.seed,
-    };
-    let outcome = pool.install(|| {
-        search::run(&problem, method, budget, &stop, |points, best| {
-            bar.set_position(points as u64);
-            let best_text = best
-                .and_then(|b| b.objective)
-                .map_or("none yet".to_string(), |v| format!("{v:.4}"));
-            bar.set_message(format!("best {best_text}"));
-            if !terminal {
-                eprintln!("tune: {points} points, best {best_text}");
-            }
-        })
-    })?;
-    bar.finish_and_clear();
+    let outcome = pool.install(|| search_with_progress(&problem, method, &cmd))?;
     let wall = t0.elapsed().as_secs_f64();
     let runs = outcome.records.len() * problem.runs_per_point();
     writeln!(
@@ -210,7 +172,57 @@ pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
         plot(png, &problem, &outcome.records)?;
         writeln!(out, "wrote {}", png.display())?;
     }
-    let Some(mut best) = outcome.best.map(|i| outcome.records[i].2.clone()) else {
+    let mut best = best_or_why(&problem, &outcome)?;
+    if problem.spec.margin.is_some() {
+        best.margin_used = problem.margin_used(&best.values)?;
+    }
+    let best = &best;
+    writeln!(out, "best: {}: {}", describe(&problem, &best.values), verdict(best))?;
+    if let (Some(b), Some(own_value)) = (best.objective, baseline.objective.filter(|_| baseline.acceptable())) {
+        writeln!(
+            out,
+            "{:.1} % {} than the scenario's own values ({own_value:.4} -> {b:.4})",
+            100.0 * (1.0 - b / own_value).abs(),
+            if b <= own_value { "lower" } else { "HIGHER" }
+        )?;
+    }
+    if problem.runs_per_point() > 1 {
+        let (a, b) = pool.install(|| (problem.sample_report(&own), problem.sample_report(&best.values)));
+        write_sample_table(&a?, &b?, out)?;
+    }
+    write_scenario(&cmd, &loaded, &problem, best, &baseline, &outcome)?;
+    writeln!(out, "wrote {}", cmd.out.display())?;
+    Ok(())
+}
+
+/// The problem, once the outputs are writable and the run count within the limits.
+fn checked_problem(
+    cmd: &TuneCommand,
+    loaded: &sim_core::scenario::LoadedScenario,
+    spec: TuneSpec,
+) -> anyhow::Result<Problem> {
+    for p in [Some(&cmd.out), cmd.csv.as_ref(), cmd.plot.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        crate::export::check_writable(p)?;
+    }
+    crate::scenarios::check_size(&sim_core::tuning::run_with_overrides(loaded, &[])?)?;
+    let problem = Problem::new(loaded, spec)?;
+    let runs = cmd.max_points.saturating_mul(problem.runs_per_point());
+    if runs > 100_000 && !crate::scenarios::allow_large() {
+        bail!(
+            "{} points x {} samples = {runs} runs, more than the 100000 a tuning runs without --allow-large",
+            cmd.max_points,
+            problem.runs_per_point()
+        );
+    }
+    Ok(problem)
+}
+
+/// The best acceptable point, or an error saying why none was (the first refusal's note).
+fn best_or_why(problem: &Problem, outcome: &Outcome) -> anyhow::Result<Evaluation> {
+    let Some(best) = outcome.best.map(|i| outcome.records[i].2.clone()) else {
         let why = outcome
             .records
             .iter()
@@ -227,45 +239,59 @@ pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
             }
         );
     };
-    if problem.spec.margin.is_some() {
-        best.margin_used = problem.margin_used(&best.values)?;
+    Ok(best)
+}
+
+/// The search, with a progress bar on a terminal (a line per iteration otherwise); Ctrl-C ends
+/// it between iterations with the best so far.
+fn search_with_progress(problem: &Problem, method: Method, cmd: &TuneCommand) -> anyhow::Result<Outcome> {
+    let stop = interrupt_flag();
+    let terminal = std::io::stderr().is_terminal();
+    let bar = indicatif::ProgressBar::new(cmd.max_points as u64);
+    if !terminal {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
-    let best = &best;
-    writeln!(out, "best: {}: {}", describe(&problem, &best.values), verdict(best))?;
-    if let (Some(b), Some(own_value)) = (best.objective, baseline.objective.filter(|_| baseline.acceptable())) {
-        writeln!(
-            out,
-            "{:.1} % {} than the scenario's own values ({own_value:.4} -> {b:.4})",
-            100.0 * (1.0 - b / own_value).abs(),
-            if b <= own_value { "lower" } else { "HIGHER" }
-        )?;
-    }
-    if problem.runs_per_point() > 1 {
-        // Point by point: the scenario's own values against the tuned ones.
-        let (a, b) = pool.install(|| (problem.sample_report(&own), problem.sample_report(&best.values)));
-        writeln!(
-            out,
-            "| sample | own: spectral radius, alpha/bound, RMS moving | tuned: spectral radius, alpha/bound, RMS moving |\n|---|---|---|"
-        )?;
-        let cell = |r: &crate::tune::SampleReport| {
-            format!(
-                "{:.4}{}, {:.0} %, {}",
-                r.spectral_radius,
-                if r.spectral_radius >= 1.0 { " (UNSTABLE)" } else { "" },
-                100.0 * r.alpha_of_bound,
-                match &r.rms_moving_n {
-                    Ok(v) => format!("{v:.4} N"),
-                    Err(e) => e.clone(),
-                }
-            )
-        };
-        for (x, y) in a?.iter().zip(b?.iter()) {
-            let what: Vec<String> = x.variations.iter().map(|(n, v)| format!("{n}={v:.6}")).collect();
-            writeln!(out, "| {} | {} | {} |", what.join(", "), cell(x), cell(y))?;
+    let budget = Budget {
+        max_points: cmd.max_points,
+        particles: cmd.particles,
+        seed: cmd.seed,
+    };
+    let outcome = search::run(problem, method, budget, &stop, |points, best| {
+        bar.set_position(points as u64);
+        let best_text = best
+            .and_then(|b| b.objective)
+            .map_or("none yet".to_string(), |v| format!("{v:.4}"));
+        bar.set_message(format!("best {best_text}"));
+        if !terminal {
+            eprintln!("tune: {points} points, best {best_text}");
         }
+    });
+    bar.finish_and_clear();
+    outcome
+}
+
+/// Point by point over the robust samples: the scenario's own values against the tuned ones.
+fn write_sample_table(own: &[SampleReport], tuned: &[SampleReport], out: &mut impl Write) -> anyhow::Result<()> {
+    writeln!(
+        out,
+        "| sample | own: spectral radius, alpha/bound, RMS moving | tuned: spectral radius, alpha/bound, RMS moving |\n|---|---|---|"
+    )?;
+    let cell = |r: &SampleReport| {
+        format!(
+            "{:.4}{}, {:.0} %, {}",
+            r.spectral_radius,
+            if r.spectral_radius >= 1.0 { " (UNSTABLE)" } else { "" },
+            100.0 * r.alpha_of_bound,
+            match &r.rms_moving_n {
+                Ok(v) => format!("{v:.4} N"),
+                Err(e) => e.clone(),
+            }
+        )
+    };
+    for (x, y) in own.iter().zip(tuned) {
+        let what: Vec<String> = x.variations.iter().map(|(n, v)| format!("{n}={v:.6}")).collect();
+        writeln!(out, "| {} | {} | {} |", what.join(", "), cell(x), cell(y))?;
     }
-    write_scenario(&cmd, &loaded, &problem, best, &baseline, &outcome)?;
-    writeln!(out, "wrote {}", cmd.out.display())?;
     Ok(())
 }
 
