@@ -118,81 +118,16 @@ pub fn new_scenario(
     urdf_in_scenario: &str,
     options: &NewScenarioOptions,
 ) -> Result<Generated, GenerateError> {
-    let desc = crate::urdf::load_urdf_file_with(urdf_path, options.package_paths.clone()).map_err(|e| e.to_string())?;
-    let (tool_link, locks) = placement::choose_tool(&desc, options.tool_link.as_deref())?;
-    let model = RobotModel::from_description(
-        &desc,
-        &ModelOptions {
-            locked_joints: locks.clone(),
-            ..ModelOptions::default()
-        },
-    )
-    .map_err(|e| e.to_string())?;
-    let n = model.dof();
-    if n < 3 {
-        return Err(format!(
-            "the chain to '{}' has {n} moving joints; the force controller needs at least 3",
-            desc.links[tool_link].name
-        )
-        .into());
-    }
-    let tool_name = desc.links[tool_link].name.clone();
-    let Some(frame) = model.link(&tool_name).cloned() else {
-        return Err(format!("link '{tool_name}' is not in the model").into());
-    };
-    let Some(tool_body) = frame.body else {
-        return Err(format!("link '{tool_name}' is fixed to the base").into());
-    };
-    // The ball 2 cm beyond the tool frame along its approach axis: the tool link's z, or, where
-    // no placement is found so, the tool body's own joint axis in the tool link's frame when
-    // that is another axis (a roll joint along the link's x, as the Z1's last joint).
-    let joint_axis_in_link = frame.body_from_link.rotation.transpose() * model.tree[tool_body].axis;
-    let mut approaches = vec![DVec3::Z];
-    if !model.tree[tool_body].prismatic && joint_axis_in_link.z.abs() < 0.9 {
-        approaches.push(joint_axis_in_link.normalize());
-    }
-    let mut placed = Err(String::new());
-    for (k, approach) in approaches.iter().enumerate() {
-        let tool_offset = *approach * 0.02;
-        let tool_point = frame.body_from_link.transform_point(tool_offset);
-        // The IK turns this frame's z into the surface: the link's frame turned so that its z
-        // is the approach axis.
-        let link_rotation =
-            frame.body_from_link.rotation * glam::DMat3::from_quat(glam::DQuat::from_rotation_arc(DVec3::Z, *approach));
-        // Reach and shoulder, as the scenario check measures them.
-        let mut reach = tool_point.length();
-        let mut shoulder = DVec3::ZERO;
-        let mut b = Some(tool_body);
-        while let Some(i) = b {
-            let tj = &model.tree[i];
-            match tj.parent {
-                Some(_) => reach += tj.parent_from_joint.translation.length(),
-                None => shoulder = tj.parent_from_joint.translation,
-            }
-            b = tj.parent;
-        }
-        match placement::find_placement(
-            &model,
-            tool_body,
-            tool_point,
-            link_rotation,
-            options.task,
-            reach,
-            shoulder,
-        ) {
-            Ok(found) => {
-                placed = Ok((found, tool_offset, tool_point));
-                break;
-            }
-            Err(e) if k == 0 => placed = Err(e),
-            Err(e) => {
-                placed = placed.map_err(|first| {
-                    format!("{first}\nand with the probe along the tool joint's axis {approach:.3} in the tool link's frame: {e}")
-                });
-            }
-        }
-    }
-    let ((w_min, c, q0), tool_offset, tool_point) = placed?;
+    let Arm {
+        desc,
+        locks,
+        model,
+        n,
+        tool_name,
+        frame,
+        tool_body,
+    } = load_arm(urdf_path, options)?;
+    let ((w_min, c, q0), tool_offset, tool_point) = place_probe(&model, &frame, tool_body, options.task)?;
     // Start 2 cm off the surface (plus the ball's radius) along the normal.
     let radius = 0.005;
     let gap = 0.02;
@@ -245,71 +180,22 @@ pub fn new_scenario(
         "inner_loop = {{ kind = \"tde\", alpha = {alpha:.5} }}   # alpha |J# u|^2 = m_eff ({m_eff:.3} kg), at most lambda_min(M(q0)) = {lambda_min:.4}"
     );
     let absolute = urdf_path.canonicalize().unwrap_or_else(|_| urdf_path.to_path_buf());
-    // Both inner loops at 1 kHz first; where neither is stable, the control rate doubles (to 2
-    // and 4 kHz, the physics at ten times it) with gamma per sample scaled down to keep the
-    // integral's rate per second: a light arm against a stiff wall (the SO-101's 0.39 kg
-    // against the crack's 80 kN/m) needs the faster loop.
-    let mut attempt = Err(GenerateError::from("no control rate tried"));
-    for rate in CONTROL_RATES_HZ {
-        let t_rate = at_control_rate(&t, rate);
-        let gamma_rate = gamma_paper * 1000.0 / rate;
-        let rate_note = if rate == CONTROL_RATES_HZ[0] {
-            String::new()
-        } else {
-            format!(" at {rate:.0} Hz (at 1000 Hz neither inner loop is stable)")
-        };
-        attempt = match draft::finish(&t_rate, &tde_line, gamma_rate, &absolute, options.force_desired_n) {
-            Ok((a, b, c, d)) => Ok((a, b, c, d, format!("TDE alpha {alpha:.5}{rate_note}"))),
-            Err(tde_error) => {
-                let tde_error = draft::named(tde_error, urdf_in_scenario);
-                let why = format!(
-                    "TDE with alpha I ({alpha:.5}) fails on this arm (joint inertias {m_min:.4} to {m_max:.3} kg m^2 at the start: {}); the nominal-model TDE is used{rate_note}",
-                    tde_error.message
-                );
-                let line = format!(
-                    "inner_loop = {{ kind = \"nominal_tde\" }}   # {}",
-                    why.replace('\n', " ")
-                );
-                draft::finish(&t_rate, &line, gamma_rate, &absolute, options.force_desired_n)
-                    .map(|(a, b, c, d)| (a, b, c, d, why))
-                    .map_err(|e| draft::named(e, urdf_in_scenario))
-            }
-        };
-        if let Ok((text, _, gamma_note, _, _)) = &mut attempt {
-            if rate != CONTROL_RATES_HZ[0] {
-                let scaled = format!("[paper] {gamma_paper} per sample at 1000 Hz, scaled to {rate:.0} Hz");
-                // Only the law's line: the file's other `[paper]` comments stay as they are.
-                *text = text
-                    .lines()
-                    .map(|l| {
-                        if l.starts_with("law = ") {
-                            l.replace("# [paper]", &format!("# {scaled}"))
-                        } else {
-                            l.to_string()
-                        }
-                    })
-                    .collect::<Vec<_>>()
-                    .join("\n")
-                    + "\n";
-                *gamma_note = gamma_note.replace("[paper]", &scaled);
-            }
-            break;
-        }
-    }
-    let (text, gamma, gamma_note, check, inner_note) = attempt?;
+    let checked = RateCheck {
+        tde_line: &tde_line,
+        alpha,
+        joint_inertias: (m_min, m_max),
+        gamma_paper,
+        absolute: &absolute,
+        urdf_in_scenario,
+        force_desired_n: options.force_desired_n,
+    };
+    let (text, gamma, gamma_note, check, inner_note) = checked.first_stable_rate(&t)?;
     let summary = vec![
         format!(
             "tool link {tool_name} (body of joint '{}'), {n} joints",
             model.tree[tool_body].name
         ),
-        format!(
-            "locked: {}",
-            if locks.is_empty() {
-                "none".to_string()
-            } else {
-                locks.iter().map(|(k, _)| k.as_str()).collect::<Vec<_>>().join(", ")
-            }
-        ),
+        format!("locked: {}", locked_text(&locks)),
         format!(
             "surface at {:?}, path {} m, minimum manipulability {w_min:.4} m^3",
             surface_point.to_array().map(|v| (v * 1000.0).round() / 1000.0),
@@ -321,6 +207,196 @@ pub fn new_scenario(
     ];
     let text = text.replace("URDF_PATH", &format!("{urdf_in_scenario:?}"));
     Ok(Generated { toml: text, summary })
+}
+
+/// The locked joints' names for the summary ("none" without any).
+fn locked_text(locks: &[(String, f64)]) -> String {
+    if locks.is_empty() {
+        "none".to_string()
+    } else {
+        locks.iter().map(|(k, _)| k.as_str()).collect::<Vec<_>>().join(", ")
+    }
+}
+
+/// The arm as `scenario new` uses it: the description, the joints off the tool's chain
+/// locked, the model, the tool link and its body.
+struct Arm {
+    desc: crate::description::RobotDescription,
+    locks: Vec<(String, f64)>,
+    model: RobotModel,
+    n: usize,
+    tool_name: String,
+    frame: crate::model::LinkFrame,
+    tool_body: usize,
+}
+
+/// Loads the URDF and chooses the tool link; refuses a chain of fewer than 3 moving joints.
+fn load_arm(urdf_path: &Path, options: &NewScenarioOptions) -> Result<Arm, GenerateError> {
+    let desc = crate::urdf::load_urdf_file_with(urdf_path, options.package_paths.clone()).map_err(|e| e.to_string())?;
+    let (tool_link, locks) = placement::choose_tool(&desc, options.tool_link.as_deref())?;
+    let model = RobotModel::from_description(
+        &desc,
+        &ModelOptions {
+            locked_joints: locks.clone(),
+            ..ModelOptions::default()
+        },
+    )
+    .map_err(|e| e.to_string())?;
+    let n = model.dof();
+    if n < 3 {
+        return Err(format!(
+            "the chain to '{}' has {n} moving joints; the force controller needs at least 3",
+            desc.links[tool_link].name
+        )
+        .into());
+    }
+    let tool_name = desc.links[tool_link].name.clone();
+    let Some(frame) = model.link(&tool_name).cloned() else {
+        return Err(format!("link '{tool_name}' is not in the model").into());
+    };
+    let Some(tool_body) = frame.body else {
+        return Err(format!("link '{tool_name}' is fixed to the base").into());
+    };
+    Ok(Arm {
+        desc,
+        locks,
+        model,
+        n,
+        tool_name,
+        frame,
+        tool_body,
+    })
+}
+
+/// Where the surface goes and the probe on the tool: the placement found with the ball 2 cm
+/// beyond the tool frame along its approach axis (the link's z, else the tool body's own joint
+/// axis), with the probe's offset in the tool link and its point in the tool body.
+fn place_probe(
+    model: &RobotModel,
+    frame: &crate::model::LinkFrame,
+    tool_body: usize,
+    task: NewTask,
+) -> Result<((f64, placement::Candidate, crate::linalg::JointArray), DVec3, DVec3), GenerateError> {
+    // The ball 2 cm beyond the tool frame along its approach axis: the tool link's z, or, where
+    // no placement is found so, the tool body's own joint axis in the tool link's frame when
+    // that is another axis (a roll joint along the link's x, as the Z1's last joint).
+    let joint_axis_in_link = frame.body_from_link.rotation.transpose() * model.tree[tool_body].axis;
+    let mut approaches = vec![DVec3::Z];
+    if !model.tree[tool_body].prismatic && joint_axis_in_link.z.abs() < 0.9 {
+        approaches.push(joint_axis_in_link.normalize());
+    }
+    let mut placed = Err(String::new());
+    for (k, approach) in approaches.iter().enumerate() {
+        let tool_offset = *approach * 0.02;
+        let tool_point = frame.body_from_link.transform_point(tool_offset);
+        // The IK turns this frame's z into the surface: the link's frame turned so that its z
+        // is the approach axis.
+        let link_rotation =
+            frame.body_from_link.rotation * glam::DMat3::from_quat(glam::DQuat::from_rotation_arc(DVec3::Z, *approach));
+        // Reach and shoulder, as the scenario check measures them.
+        let mut reach = tool_point.length();
+        let mut shoulder = DVec3::ZERO;
+        let mut b = Some(tool_body);
+        while let Some(i) = b {
+            let tj = &model.tree[i];
+            match tj.parent {
+                Some(_) => reach += tj.parent_from_joint.translation.length(),
+                None => shoulder = tj.parent_from_joint.translation,
+            }
+            b = tj.parent;
+        }
+        match placement::find_placement(&model, tool_body, tool_point, link_rotation, task, reach, shoulder) {
+            Ok(found) => {
+                placed = Ok((found, tool_offset, tool_point));
+                break;
+            }
+            Err(e) if k == 0 => placed = Err(e),
+            Err(e) => {
+                placed = placed.map_err(|first| {
+                    format!("{first}\nand with the probe along the tool joint's axis {approach:.3} in the tool link's frame: {e}")
+                });
+            }
+        }
+    }
+    Ok(placed?)
+}
+
+/// What the checks at each control rate need: the TDE line, alpha, the joint inertias at the
+/// start (for the message when TDE fails), the paper's gamma, where the URDF is.
+struct RateCheck<'a> {
+    tde_line: &'a str,
+    alpha: f64,
+    joint_inertias: (f64, f64),
+    gamma_paper: f64,
+    absolute: &'a Path,
+    urdf_in_scenario: &'a str,
+    force_desired_n: f64,
+}
+
+/// What a finished draft gives: the text, gamma, its note, the check's line, the inner loop's.
+type Finished = (String, f64, String, String, String);
+
+impl RateCheck<'_> {
+    /// The draft checked at each control rate in turn, TDE then the nominal-model TDE; the
+    /// first stable one.
+    fn first_stable_rate(&self, draft: &str) -> Result<Finished, GenerateError> {
+        // Both inner loops at 1 kHz first; where neither is stable, the control rate doubles (to 2
+        // and 4 kHz, the physics at ten times it) with gamma per sample scaled down to keep the
+        // integral's rate per second: a light arm against a stiff wall (the SO-101's 0.39 kg
+        // against the crack's 80 kN/m) needs the faster loop.
+        let mut attempt = Err(GenerateError::from("no control rate tried"));
+        for rate in CONTROL_RATES_HZ {
+            let t_rate = at_control_rate(draft, rate);
+            let gamma_rate = self.gamma_paper * 1000.0 / rate;
+            let rate_note = if rate == CONTROL_RATES_HZ[0] {
+                String::new()
+            } else {
+                format!(" at {rate:.0} Hz (at 1000 Hz neither inner loop is stable)")
+            };
+            attempt = match draft::finish(&t_rate, self.tde_line, gamma_rate, self.absolute, self.force_desired_n) {
+                Ok((a, b, c, d)) => Ok((a, b, c, d, format!("TDE alpha {:.5}{rate_note}", self.alpha))),
+                Err(tde_error) => {
+                    let tde_error = draft::named(tde_error, self.urdf_in_scenario);
+                    let (alpha, (m_min, m_max)) = (self.alpha, self.joint_inertias);
+                    let why = format!(
+                        "TDE with alpha I ({alpha:.5}) fails on this arm (joint inertias {m_min:.4} to {m_max:.3} kg m^2 at the start: {}); the nominal-model TDE is used{rate_note}",
+                        tde_error.message
+                    );
+                    let line = format!(
+                        "inner_loop = {{ kind = \"nominal_tde\" }}   # {}",
+                        why.replace('\n', " ")
+                    );
+                    draft::finish(&t_rate, &line, gamma_rate, self.absolute, self.force_desired_n)
+                        .map(|(a, b, c, d)| (a, b, c, d, why))
+                        .map_err(|e| draft::named(e, self.urdf_in_scenario))
+                }
+            };
+            if let Ok((text, _, gamma_note, _, _)) = &mut attempt {
+                if rate != CONTROL_RATES_HZ[0] {
+                    let scaled = format!(
+                        "[paper] {} per sample at 1000 Hz, scaled to {rate:.0} Hz",
+                        self.gamma_paper
+                    );
+                    // Only the law's line: the file's other `[paper]` comments stay as they are.
+                    *text = text
+                        .lines()
+                        .map(|l| {
+                            if l.starts_with("law = ") {
+                                l.replace("# [paper]", &format!("# {scaled}"))
+                            } else {
+                                l.to_string()
+                            }
+                        })
+                        .collect::<Vec<_>>()
+                        .join("\n")
+                        + "\n";
+                    *gamma_note = gamma_note.replace("[paper]", &scaled);
+                }
+                break;
+            }
+        }
+        attempt
+    }
 }
 
 /// The control rates `scenario new` tries, Hz (the first that gives a stable loop is kept).
