@@ -268,6 +268,9 @@ fn load_arm(urdf_path: &Path, options: &NewScenarioOptions) -> Result<Arm, Gener
     })
 }
 
+/// A placement: the smallest manipulability along the path, the surface's candidate, the start pose.
+type Placed = (f64, placement::Candidate, crate::linalg::JointArray);
+
 /// Where the surface goes and the probe on the tool: the placement found with the ball 2 cm
 /// beyond the tool frame along its approach axis (the link's z, else the tool body's own joint
 /// axis), with the probe's offset in the tool link and its point in the tool body.
@@ -276,7 +279,7 @@ fn place_probe(
     frame: &crate::model::LinkFrame,
     tool_body: usize,
     task: NewTask,
-) -> Result<((f64, placement::Candidate, crate::linalg::JointArray), DVec3, DVec3), GenerateError> {
+) -> Result<(Placed, DVec3, DVec3), GenerateError> {
     // The ball 2 cm beyond the tool frame along its approach axis: the tool link's z, or, where
     // no placement is found so, the tool body's own joint axis in the tool link's frame when
     // that is another axis (a roll joint along the link's x, as the Z1's last joint).
@@ -305,7 +308,7 @@ fn place_probe(
             }
             b = tj.parent;
         }
-        match placement::find_placement(&model, tool_body, tool_point, link_rotation, task, reach, shoulder) {
+        match placement::find_placement(model, tool_body, tool_point, link_rotation, task, reach, shoulder) {
             Ok(found) => {
                 placed = Ok((found, tool_offset, tool_point));
                 break;
