@@ -12,6 +12,7 @@ mod cli_run;
 mod cli_slurm;
 mod cli_sweep;
 mod cli_tune;
+mod function_length;
 mod fuzz;
 mod gui;
 mod gui_window;

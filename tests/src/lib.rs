@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+pub mod fn_length;
 pub mod slurm_cluster;
 pub mod tiers;
 
