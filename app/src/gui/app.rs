@@ -8,16 +8,14 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use egui::Key;
-use egui_plot::LineStyle;
 use sim_core::scene::SceneStatic;
-use sim_core::tuning::Tunable;
 
 pub use super::automation::{Automation, Automator};
 pub use super::export_panel::ExportState;
-use super::panels::{ComparePanel, GainsPanel, MetricsPanel, PlaybackPanel};
+use super::panels::{ComparePanel, GainsPanel, MetricsPanel, Panel, PanelContext, PlaybackPanel};
 use super::physics::{PhysicsThread, SharedSession, lock};
-use super::plots::{PlotsPanel, Series};
-use super::session::{Action, Law, Session};
+use super::plots::PlotsPanel;
+use super::session::{Action, Session};
 use super::stability_panel::StabilityPanel;
 use super::viewport::{ViewportFrame, viewport_ui};
 use super::workflow_panel::{Request, WorkflowPanel};
@@ -136,8 +134,12 @@ impl ForceLabApp {
     }
 
     fn gains_ui_with(&mut self, ui: &mut egui::Ui, s: &mut Session) {
-        let summary = self.stability.latest.as_ref().map(|a| &a.summary);
-        self.gains.gains_ui(ui, s, summary);
+        let mut cx = PanelContext {
+            session: s,
+            stability: self.stability.latest.as_ref().map(|a| &a.summary),
+            cursor_s: None,
+        };
+        self.gains.ui(ui, &mut cx);
     }
 
     fn keyboard(&mut self, ctx: &egui::Context, s: &mut Session) {
@@ -285,7 +287,14 @@ impl ForceLabApp {
             self.playback.open_path = source.clone();
             self.playback.open(&ctx, s, &source);
         }
-        egui::Panel::top("playback").show(ui, |ui| self.playback.playback_ui(ui, s));
+        egui::Panel::top("playback").show(ui, |ui| {
+            let mut cx = PanelContext {
+                session: &mut *s,
+                stability: None,
+                cursor_s: None,
+            };
+            self.playback.ui(ui, &mut cx);
+        });
         // The plots first: they span the window's width, under the side panels.
         let plots_height = (ui.available_height() * 0.42).max(220.0);
         egui::Panel::bottom("plots")
@@ -295,44 +304,12 @@ impl ForceLabApp {
             .show(ui, |ui| {
                 // Fill the panel: its size is the content's, and the plots take what is left.
                 ui.set_min_height(ui.available_height());
-                let mut runs = vec![Series {
-                    trace: &s.main.sim.data.trace,
-                    suffix: "",
-                    style: LineStyle::Solid,
-                    dim: false,
-                    run_id: 3 * s.generation,
-                }];
-                if let Some((kind, run)) = &s.compare {
-                    runs.push(Series {
-                        trace: &run.sim.data.trace,
-                        suffix: match kind {
-                            Law::Conventional => " (conventional)",
-                            Law::NoIntegral => " (no integral)",
-                            Law::Integral => " (integral)",
-                        },
-                        style: LineStyle::dashed_dense(),
-                        dim: true,
-                        run_id: 3 * s.generation + 1,
-                    });
-                }
-                if let Some(run) = &s.branch {
-                    runs.push(Series {
-                        trace: &run.sim.data.trace,
-                        suffix: " (branch)",
-                        style: LineStyle::dotted_dense(),
-                        dim: true,
-                        // A new branch replaces the run at another time.
-                        run_id: 3 * (s.generation ^ s.branch_time_s.to_bits()) + 2,
-                    });
-                }
-                let markers: Vec<(f64, String)> = s
-                    .log
-                    .changes
-                    .iter()
-                    .filter(|c| c.generation == s.generation)
-                    .map(|c| (c.time_s, format!("{} -> {}", c.name, c.to)))
-                    .collect();
-                self.plots.plots_ui(ui, &runs, self.playback.cursor_s, &markers);
+                let mut cx = PanelContext {
+                    session: &mut *s,
+                    stability: None,
+                    cursor_s: self.playback.cursor_s,
+                };
+                self.plots.ui(ui, &mut cx);
             });
         // Minimum sizes bring the panels back after the window was shrunk to a few pixels.
         egui::Panel::left("controls")
@@ -341,18 +318,24 @@ impl ForceLabApp {
             .default_size(300.0)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
-                    self.gains_ui_with(ui, s);
+                    let mut cx = PanelContext {
+                        session: &mut *s,
+                        stability: self.stability.latest.as_ref().map(|a| &a.summary),
+                        cursor_s: None,
+                    };
+                    self.gains.ui(ui, &mut cx);
                     ui.separator();
-                    self.gains.tune.tune_ui(ui, s);
+                    self.gains.tune.ui(ui, &mut cx);
                     ui.separator();
-                    self.compare.compare_ui(ui, s);
+                    self.compare.ui(ui, &mut cx);
                     ui.separator();
-                    if let Some(r) = self.workflow.workflow_ui(ui, s) {
-                        self.handle(r, s);
-                    }
+                    self.workflow.ui(ui, &mut cx);
                     ui.separator();
-                    self.export.export_ui(ui, s);
+                    self.export.ui(ui, &mut cx);
                 });
+                if let Some(r) = self.workflow.take_request() {
+                    self.handle(r, s);
+                }
             });
         egui::Panel::right("analysis")
             .resizable(true)
@@ -360,11 +343,14 @@ impl ForceLabApp {
             .default_size(280.0)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
-                    self.metrics.metrics_ui(ui, s);
+                    let mut cx = PanelContext {
+                        session: &mut *s,
+                        stability: None,
+                        cursor_s: None,
+                    };
+                    self.metrics.ui(ui, &mut cx);
                     ui.separator();
-                    let gamma = Tunable::Gamma.value(&s.main.sim);
-                    let k = Tunable::Stiffness.value(&s.main.sim).unwrap_or(1e4);
-                    self.stability.stability_ui(ui, gamma, k);
+                    self.stability.ui(ui, &mut cx);
                 });
             });
         // The viewport covers the central panel: no fill under it (on a software rasterizer

@@ -1,6 +1,7 @@
 //! The export panel: the main run's recording (.rrd), its trace (CSV) and a screenshot (PNG),
 //! each to a path the user edits.
 
+use super::panels::{Panel, PanelContext};
 use std::path::PathBuf;
 
 use super::automation::request_screenshot;
@@ -17,8 +18,28 @@ pub struct ExportState {
 }
 
 impl ExportState {
+    fn save_rrd(&self, session: &Session) -> anyhow::Result<String> {
+        let path = PathBuf::from(&self.rrd);
+        let run = &session.main;
+        let mut recorder = crate::record::Recorder::create(
+            &path,
+            crate::record::RrdCompression::Off,
+            &run.sim,
+            super::session::HISTORY_RATE_HZ,
+            false,
+        )?;
+        for f in &run.history {
+            recorder.push_frame(f);
+        }
+        recorder.finish(&run.sim)?;
+        Ok(format!("wrote {}", path.display()))
+    }
+}
+
+impl Panel for ExportState {
     /// Export buttons.
-    pub fn export_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
+    fn ui(&mut self, ui: &mut egui::Ui, cx: &mut PanelContext<'_>) {
+        let session = &mut *cx.session;
         ui.heading("Export");
         let mut result: Option<anyhow::Result<String>> = None;
         ui.horizontal(|ui| {
@@ -59,22 +80,5 @@ impl ExportState {
         for m in session.messages.iter().rev().take(4) {
             ui.weak(m);
         }
-    }
-
-    fn save_rrd(&self, session: &Session) -> anyhow::Result<String> {
-        let path = PathBuf::from(&self.rrd);
-        let run = &session.main;
-        let mut recorder = crate::record::Recorder::create(
-            &path,
-            crate::record::RrdCompression::Off,
-            &run.sim,
-            super::session::HISTORY_RATE_HZ,
-            false,
-        )?;
-        for f in &run.history {
-            recorder.push_frame(f);
-        }
-        recorder.finish(&run.sim)?;
-        Ok(format!("wrote {}", path.display()))
     }
 }

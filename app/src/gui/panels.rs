@@ -14,6 +14,24 @@ use super::session::{Action, Law, Session};
 /// A scenario read and its model built, off the UI thread.
 pub type Loaded = (sim_core::scenario::LoadedScenario, sim_core::sim::SimModel);
 
+/// What every panel's `ui` is handed: the session (its runs and their parameters), and what
+/// the frame knows besides it.
+pub struct PanelContext<'a> {
+    /// The session the panel reads and queues changes on.
+    pub session: &'a mut Session,
+    /// The latest stability analysis (the sliders' tooltips show its bounds).
+    pub stability: Option<&'a StabilitySummary>,
+    /// The playback scrubber's time, when the user is looking back (the plots' cursor).
+    pub cursor_s: Option<f64>,
+}
+
+/// A panel of the window: its state in a plain struct, drawn by one method of one shape
+/// (changes go to the session's queue, applied at the next step boundary).
+pub trait Panel {
+    /// Draws the panel into `ui`.
+    fn ui(&mut self, ui: &mut egui::Ui, cx: &mut PanelContext<'_>);
+}
+
 /// The playback bar: scenario picker and file, controller, play/pause/step/reset, speed, the
 /// time scrubber.
 #[derive(Default)]
@@ -28,8 +46,83 @@ pub struct PlaybackPanel {
 }
 
 impl PlaybackPanel {
+    /// Play or pause (a finished run starts again); back to live.
+    pub fn toggle_play(&mut self, session: &mut Session) {
+        if session.main.done() {
+            session.queue(Action::Reset);
+            session.playing = true;
+        } else {
+            session.playing = !session.playing;
+        }
+        self.cursor_s = None;
+    }
+
+    /// Opens a scenario (a file or builtin:NAME), or a URDF: then the paper's crack task is
+    /// generated for that arm (the placement search and the check run take seconds). Either way
+    /// the scenario is read and its model built on a thread, and swapped in when done, so the
+    /// window and the physics thread never wait for it; a spinner shows meanwhile.
+    pub fn open(&mut self, ctx: &egui::Context, session: &mut Session, source: &str) {
+        if let Some((what, _)) = &self.pending {
+            session
+                .messages
+                .push(format!("still loading {what}: try again when it is done"));
+            return;
+        }
+        let is_urdf = std::path::Path::new(source)
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
+        let (tx, rx) = std::sync::mpsc::channel();
+        let ctx = ctx.clone();
+        let path = std::path::PathBuf::from(source);
+        std::thread::spawn(move || {
+            let loaded = if is_urdf {
+                generate_for(&path)
+            } else {
+                crate::scenarios::load(&path).map_err(|e| format!("{e:#}"))
+            };
+            let result = loaded.and_then(|l| {
+                let model =
+                    sim_core::sim::SimModel::new(l.clone()).map_err(|e| format!("building {}: {e}", l.source_name))?;
+                Ok((l, model))
+            });
+            // The window may have closed meanwhile; nothing waits for the result then.
+            let _ = tx.send(result);
+            ctx.request_repaint();
+        });
+        self.pending = Some((source.to_string(), rx));
+    }
+
+    /// Takes a finished scenario and its model, if any.
+    fn poll_pending(&mut self, session: &mut Session) {
+        let Some((_, rx)) = &self.pending else { return };
+        match rx.try_recv() {
+            Ok(Ok(loaded)) => {
+                let (loaded, model) = loaded;
+                session.queue(Action::LoadBuilt(
+                    Box::new(loaded),
+                    super::session::BuiltModel(std::sync::Arc::new(model)),
+                ));
+                self.pending = None;
+            }
+            Ok(Err(e)) => {
+                session.messages.push(e);
+                self.pending = None;
+            }
+            Err(std::sync::mpsc::TryRecvError::Empty) => {}
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                session
+                    .messages
+                    .push("the scenario loading thread stopped without a result".to_string());
+                self.pending = None;
+            }
+        }
+    }
+}
+
+impl Panel for PlaybackPanel {
     /// The playback bar: scenario picker, controller, play/pause/step/reset, speed, scrubber.
-    pub fn playback_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
+    fn ui(&mut self, ui: &mut egui::Ui, cx: &mut PanelContext<'_>) {
+        let session = &mut *cx.session;
         ui.horizontal_wrapped(|ui| {
             let current = session.base.scenario.name.clone();
             egui::ComboBox::from_label("scenario")
@@ -126,78 +219,6 @@ impl PlaybackPanel {
         });
         if let Some(e) = &session.main.error {
             ui.colored_label(Color32::RED, format!("simulation stopped: {e}"));
-        }
-    }
-
-    /// Play or pause (a finished run starts again); back to live.
-    pub fn toggle_play(&mut self, session: &mut Session) {
-        if session.main.done() {
-            session.queue(Action::Reset);
-            session.playing = true;
-        } else {
-            session.playing = !session.playing;
-        }
-        self.cursor_s = None;
-    }
-
-    /// Opens a scenario (a file or builtin:NAME), or a URDF: then the paper's crack task is
-    /// generated for that arm (the placement search and the check run take seconds). Either way
-    /// the scenario is read and its model built on a thread, and swapped in when done, so the
-    /// window and the physics thread never wait for it; a spinner shows meanwhile.
-    pub fn open(&mut self, ctx: &egui::Context, session: &mut Session, source: &str) {
-        if let Some((what, _)) = &self.pending {
-            session
-                .messages
-                .push(format!("still loading {what}: try again when it is done"));
-            return;
-        }
-        let is_urdf = std::path::Path::new(source)
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
-        let (tx, rx) = std::sync::mpsc::channel();
-        let ctx = ctx.clone();
-        let path = std::path::PathBuf::from(source);
-        std::thread::spawn(move || {
-            let loaded = if is_urdf {
-                generate_for(&path)
-            } else {
-                crate::scenarios::load(&path).map_err(|e| format!("{e:#}"))
-            };
-            let result = loaded.and_then(|l| {
-                let model =
-                    sim_core::sim::SimModel::new(l.clone()).map_err(|e| format!("building {}: {e}", l.source_name))?;
-                Ok((l, model))
-            });
-            // The window may have closed meanwhile; nothing waits for the result then.
-            let _ = tx.send(result);
-            ctx.request_repaint();
-        });
-        self.pending = Some((source.to_string(), rx));
-    }
-
-    /// Takes a finished scenario and its model, if any.
-    fn poll_pending(&mut self, session: &mut Session) {
-        let Some((_, rx)) = &self.pending else { return };
-        match rx.try_recv() {
-            Ok(Ok(loaded)) => {
-                let (loaded, model) = loaded;
-                session.queue(Action::LoadBuilt(
-                    Box::new(loaded),
-                    super::session::BuiltModel(std::sync::Arc::new(model)),
-                ));
-                self.pending = None;
-            }
-            Ok(Err(e)) => {
-                session.messages.push(e);
-                self.pending = None;
-            }
-            Err(std::sync::mpsc::TryRecvError::Empty) => {}
-            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                session
-                    .messages
-                    .push("the scenario loading thread stopped without a result".to_string());
-                self.pending = None;
-            }
         }
     }
 }
@@ -302,9 +323,13 @@ impl GainsPanel {
         }
         s
     }
+}
 
+impl Panel for GainsPanel {
     /// Gain and parameter sliders.
-    pub fn gains_ui(&mut self, ui: &mut egui::Ui, session: &mut Session, st: Option<&StabilitySummary>) {
+    fn ui(&mut self, ui: &mut egui::Ui, cx: &mut PanelContext<'_>) {
+        let session = &mut *cx.session;
+        let st = cx.stability;
         ui.heading("Gains");
         for (axis, name) in [(Axis::Force, "force"), (Axis::Lateral, "lateral"), (Axis::Path, "path")] {
             egui::CollapsingHeader::new(format!("{name} axis"))
@@ -373,9 +398,10 @@ impl GainsPanel {
 #[derive(Default)]
 pub struct ComparePanel;
 
-impl ComparePanel {
+impl Panel for ComparePanel {
     /// Compare and branch.
-    pub fn compare_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
+    fn ui(&mut self, ui: &mut egui::Ui, cx: &mut PanelContext<'_>) {
+        let session = &mut *cx.session;
         ui.heading("Compare");
         let current = session.compare.as_ref().map(|(k, _)| *k);
         egui::ComboBox::from_label("second controller")
@@ -414,9 +440,10 @@ pub struct MetricsPanel {
     latest: Option<(Metrics, Instant)>,
 }
 
-impl MetricsPanel {
+impl Panel for MetricsPanel {
     /// Metrics of the main run (and the comparison), refreshed four times a second.
-    pub fn metrics_ui(&mut self, ui: &mut egui::Ui, session: &Session) {
+    fn ui(&mut self, ui: &mut egui::Ui, cx: &mut PanelContext<'_>) {
+        let session = &*cx.session;
         ui.heading("Metrics");
         let stale = self
             .latest

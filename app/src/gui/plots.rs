@@ -14,6 +14,9 @@ use egui_plot::{GridInput, GridMark, Line, LineStyle, Plot, PlotPoints, VLine};
 use serde::{Deserialize, Serialize};
 use sim_core::trace::{Trace, TraceRow};
 
+use super::panels::{Panel, PanelContext};
+use super::session::Law;
+
 /// One run to draw: its trace, a name suffix and a line style.
 pub struct Series<'a> {
     /// The trace.
@@ -284,7 +287,7 @@ fn row_at(rows: &[TraceRow], time_s: f64) -> Option<usize> {
 
 impl PlotsPanel {
     /// The plot chooser (a row of toggles).
-    pub fn signals_ui(&mut self, ui: &mut egui::Ui) {
+    fn signals_ui(&mut self, ui: &mut egui::Ui) {
         ui.horizontal_wrapped(|ui| {
             ui.label("plots:");
             for s in Signal::ALL {
@@ -304,15 +307,9 @@ impl PlotsPanel {
         });
     }
 
-    /// The plots: in a grid that fills the panel (one plot when enlarged). `cursor_s` is the
-    /// scrubber's time; `markers` the parameter changes of the current runs (time, label).
-    pub fn plots_ui(
-        &mut self,
-        ui: &mut egui::Ui,
-        runs: &[Series<'_>],
-        cursor_s: Option<f64>,
-        markers: &[(f64, String)],
-    ) {
+    /// The plots of `runs`: in a grid that fills the panel (one plot when enlarged). `cursor_s`
+    /// is the scrubber's time; `markers` the parameter changes of the current runs (time, label).
+    fn plots_of(&mut self, ui: &mut egui::Ui, runs: &[Series<'_>], cursor_s: Option<f64>, markers: &[(f64, String)]) {
         self.signals_ui(ui);
         let shown: Vec<Signal> = match self.layout.enlarged {
             Some(s) if self.layout.shown.contains(&s) => vec![s],
@@ -490,6 +487,52 @@ impl PlotsPanel {
             };
         }
         response.inner
+    }
+}
+
+impl Panel for PlotsPanel {
+    /// The plot chooser, then the chosen plots of the main run, the comparison and the branch,
+    /// with the parameter changes of the current runs as markers.
+    fn ui(&mut self, ui: &mut egui::Ui, cx: &mut PanelContext<'_>) {
+        let s = &*cx.session;
+        let mut runs = vec![Series {
+            trace: &s.main.sim.data.trace,
+            suffix: "",
+            style: LineStyle::Solid,
+            dim: false,
+            run_id: 3 * s.generation,
+        }];
+        if let Some((kind, run)) = &s.compare {
+            runs.push(Series {
+                trace: &run.sim.data.trace,
+                suffix: match kind {
+                    Law::Conventional => " (conventional)",
+                    Law::NoIntegral => " (no integral)",
+                    Law::Integral => " (integral)",
+                },
+                style: LineStyle::dashed_dense(),
+                dim: true,
+                run_id: 3 * s.generation + 1,
+            });
+        }
+        if let Some(run) = &s.branch {
+            runs.push(Series {
+                trace: &run.sim.data.trace,
+                suffix: " (branch)",
+                style: LineStyle::dotted_dense(),
+                dim: true,
+                // A new branch replaces the run at another time.
+                run_id: 3 * (s.generation ^ s.branch_time_s.to_bits()) + 2,
+            });
+        }
+        let markers: Vec<(f64, String)> = s
+            .log
+            .changes
+            .iter()
+            .filter(|c| c.generation == s.generation)
+            .map(|c| (c.time_s, format!("{} -> {}", c.name, c.to)))
+            .collect();
+        self.plots_of(ui, &runs, cx.cursor_s, &markers);
     }
 }
 

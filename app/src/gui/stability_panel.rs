@@ -5,6 +5,8 @@
 //! verdict names which boundary decides. Computed off the UI thread whenever the tuned
 //! parameters change.
 
+use super::panels::{Panel, PanelContext};
+use sim_core::tuning::Tunable;
 use std::sync::{Arc, mpsc};
 
 use egui::Color32;
@@ -136,9 +138,14 @@ impl StabilityPanel {
             self.latest = Some(done);
         }
     }
+}
 
+impl Panel for StabilityPanel {
     /// The panel. `gamma` and `stiffness` are the current values (None where not applicable).
-    pub fn stability_ui(&mut self, ui: &mut egui::Ui, gamma: Option<f64>, stiffness: f64) {
+    fn ui(&mut self, ui: &mut egui::Ui, cx: &mut PanelContext<'_>) {
+        // The current values (None where not applicable).
+        let gamma = Tunable::Gamma.value(&cx.session.main.sim);
+        let stiffness = Tunable::Stiffness.value(&cx.session.main.sim).unwrap_or(1e4);
         ui.heading("Stability");
         let Some(a) = &self.latest else {
             ui.label("computing...");

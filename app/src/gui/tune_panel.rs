@@ -3,6 +3,7 @@
 //! a small convergence plot; when it finishes (or on "apply best so far") the sliders move to the
 //! best point and the untuned run stays as the branch overlay, so the two are drawn together.
 
+use super::panels::{Panel, PanelContext};
 use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, TryRecvError};
@@ -223,9 +224,12 @@ impl TunePanel {
             }
         }
     }
+}
 
+impl Panel for TunePanel {
     /// The panel.
-    pub fn tune_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
+    fn ui(&mut self, ui: &mut egui::Ui, cx: &mut PanelContext<'_>) {
+        let session = &mut *cx.session;
         self.poll(session);
         ui.heading("Tune");
         if self.selected.is_empty() {

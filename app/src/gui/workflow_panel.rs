@@ -1,6 +1,7 @@
 //! The tuning session's workflow: the changes list with undo and redo, saving and opening a
 //! session, "save as scenario", and the keyboard shortcuts with their help overlay (F1 or ?).
 
+use super::panels::{Panel, PanelContext};
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
@@ -34,6 +35,8 @@ pub struct WorkflowPanel {
     pub scenario_path: String,
     /// The help overlay is open.
     pub help_open: bool,
+    /// What the last frame's buttons asked of the app (save, open, ...), for it to take.
+    request: Option<Request>,
 }
 
 impl WorkflowPanel {
@@ -43,7 +46,13 @@ impl WorkflowPanel {
             session_path: format!("{scenario_name}.session.toml"),
             scenario_path: format!("{scenario_name}-tuned.toml"),
             help_open: false,
+            request: None,
         }
+    }
+
+    /// What the panel's buttons asked for in the last frame (once).
+    pub fn take_request(&mut self) -> Option<Request> {
+        self.request.take()
     }
 }
 
@@ -154,9 +163,12 @@ impl WorkflowPanel {
             });
         self.help_open &= open;
     }
+}
 
+impl Panel for WorkflowPanel {
     /// Undo and redo, the changes list, and the session's files.
-    pub fn workflow_ui(&mut self, ui: &mut egui::Ui, s: &mut Session) -> Option<Request> {
+    fn ui(&mut self, ui: &mut egui::Ui, cx: &mut PanelContext<'_>) {
+        let s = &mut *cx.session;
         let mut request = None;
         ui.heading("Changes");
         ui.horizontal(|ui| {
@@ -232,6 +244,6 @@ impl WorkflowPanel {
                 s.messages.push(result.unwrap_or_else(|e| format!("{e:#}")));
             }
         });
-        request
+        self.request = request;
     }
 }
