@@ -1,7 +1,7 @@
 //! The export panel: the main run's recording (.rrd), its trace (CSV) and a screenshot (PNG),
 //! each to a path the user edits.
 
-use super::panels::{Panel, PanelContext};
+use super::panel::{Panel, PanelContext};
 use std::path::PathBuf;
 
 use super::automation::request_screenshot;

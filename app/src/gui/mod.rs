@@ -13,6 +13,7 @@ pub mod app;
 mod automation;
 mod decimation;
 mod export_panel;
+pub mod panel;
 pub mod panels;
 pub mod physics;
 pub mod plots;

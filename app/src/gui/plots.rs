@@ -14,7 +14,7 @@ use egui_plot::{GridInput, GridMark, Line, LineStyle, Plot, PlotPoints, VLine};
 use serde::{Deserialize, Serialize};
 use sim_core::trace::{Trace, TraceRow};
 
-use super::panels::{Panel, PanelContext};
+use super::panel::{Panel, PanelContext};
 use super::session::Law;
 
 /// One run to draw: its trace, a name suffix and a line style.

@@ -5,7 +5,7 @@
 //! verdict names which boundary decides. Computed off the UI thread whenever the tuned
 //! parameters change.
 
-use super::panels::{Panel, PanelContext};
+use super::panel::{Panel, PanelContext};
 use sim_core::tuning::Tunable;
 use std::sync::{Arc, mpsc};
 

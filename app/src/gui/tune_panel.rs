@@ -3,7 +3,7 @@
 //! a small convergence plot; when it finishes (or on "apply best so far") the sliders move to the
 //! best point and the untuned run stays as the branch overlay, so the two are drawn together.
 
-use super::panels::{Panel, PanelContext};
+use super::panel::{Panel, PanelContext};
 use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, TryRecvError};

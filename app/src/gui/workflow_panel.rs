@@ -1,7 +1,7 @@
 //! The tuning session's workflow: the changes list with undo and redo, saving and opening a
 //! session, "save as scenario", and the keyboard shortcuts with their help overlay (F1 or ?).
 
-use super::panels::{Panel, PanelContext};
+use super::panel::{Panel, PanelContext};
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
