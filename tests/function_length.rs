@@ -27,7 +27,6 @@ const SOURCES: &[&str] = &[
 
 /// The functions over the limit today, (file, function, lines now): to be split.
 const STILL_LONG: &[(&str, &str, usize)] = &[
-    ("forcelab-model/src/urdf/mod.rs", "load_urdf_str_with", 159),
     ("sim-core/src/scenario/overrides.rs", "with_overrides", 132),
     ("sim-core/src/contact/surface.rs", "placed", 130),
     ("app/src/gui/app.rs", "window_ui", 129),

@@ -159,7 +159,37 @@ pub fn load_urdf_str_with(
         message: e.to_string(),
     })?;
 
-    // Element positions and presence, by name.
+    let (link_nodes, joint_nodes) = element_nodes(&ctx, root)?;
+    let (links, link_index) = read_links(&ctx, &robot, &link_nodes)?;
+    let (mut joints, parent_of) = read_joints(&ctx, &robot, &joint_nodes, &link_index, links.len())?;
+    resolve_mimics(&ctx, &robot, &mut joints)?;
+
+    let root_link = find_root(&ctx, root, &links, &joints, &parent_of)?;
+
+    let (drives, triangle_exemptions) = read_extensions(&ctx, root, &joints, &link_index)?;
+
+    check_inertials(&ctx, &links, &joints, &parent_of, &triangle_exemptions)?;
+
+    Ok(RobotDescription {
+        name: robot.name.clone(),
+        source_name: source_name.to_string(),
+        links,
+        joints,
+        root: root_link,
+        drives,
+        triangle_exemptions,
+    })
+}
+
+/// Elements by their `name` attribute.
+type Nodes<'a, 'input> = HashMap<&'a str, roxmltree::Node<'a, 'input>>;
+
+/// The `<link>` and `<joint>` elements by name (their positions for messages); a nameless or
+/// twice-defined one is refused with its line.
+fn element_nodes<'a, 'input>(
+    ctx: &Ctx<'_>,
+    root: roxmltree::Node<'a, 'input>,
+) -> Result<(Nodes<'a, 'input>, Nodes<'a, 'input>), ModelError> {
     let mut link_nodes: HashMap<&str, roxmltree::Node<'_, '_>> = HashMap::new();
     let mut joint_nodes: HashMap<&str, roxmltree::Node<'_, '_>> = HashMap::new();
     for child in root
@@ -183,6 +213,15 @@ pub fn load_urdf_str_with(
         }
     }
 
+    Ok((link_nodes, joint_nodes))
+}
+
+/// Every link (its inertia and visuals), and each link's index by name.
+fn read_links<'r>(
+    ctx: &Ctx<'_>,
+    robot: &'r urdf_rs::Robot,
+    link_nodes: &HashMap<&str, roxmltree::Node<'_, '_>>,
+) -> Result<(Vec<LinkDesc>, HashMap<&'r str, usize>), ModelError> {
     let materials: HashMap<&str, [f32; 4]> = robot
         .materials
         .iter()
@@ -196,7 +235,7 @@ pub fn load_urdf_str_with(
             return Err(ctx.invalid(0, format!("link '{}' not found in the document", link.name)));
         };
         let line = ctx.line(node);
-        let inertia = read_inertial(&ctx, link, node, line)?;
+        let inertia = read_inertial(ctx, link, node, line)?;
         let visual_lines: Vec<u32> = node
             .children()
             .filter(|c| c.has_tag_name("visual"))
@@ -208,7 +247,7 @@ pub fn load_urdf_str_with(
             .enumerate()
             .map(|(k, v)| {
                 read_visual(
-                    &ctx,
+                    ctx,
                     link,
                     k,
                     v,
@@ -226,8 +265,20 @@ pub fn load_urdf_str_with(
         });
     }
 
+    Ok((links, link_index))
+}
+
+/// Every joint, its parent and child checked (one parent per link), and each link's parent
+/// joint.
+fn read_joints(
+    ctx: &Ctx<'_>,
+    robot: &urdf_rs::Robot,
+    joint_nodes: &HashMap<&str, roxmltree::Node<'_, '_>>,
+    link_index: &HashMap<&str, usize>,
+    link_count: usize,
+) -> Result<(Vec<JointDesc>, Vec<Option<usize>>), ModelError> {
     let mut joints = Vec::with_capacity(robot.joints.len());
-    let mut parent_of: Vec<Option<usize>> = vec![None; links.len()];
+    let mut parent_of: Vec<Option<usize>> = vec![None; link_count];
     for joint in &robot.joints {
         let Some(&node) = joint_nodes.get(joint.name.as_str()) else {
             return Err(ctx.invalid(0, format!("joint '{}' not found in the document", joint.name)));
@@ -262,7 +313,7 @@ pub fn load_urdf_str_with(
             ));
         }
         parent_of[child] = Some(joints.len());
-        let kind = read_joint_kind(&ctx, joint, node, line)?;
+        let kind = read_joint_kind(ctx, joint, node, line)?;
         joints.push(JointDesc {
             name: joint.name.clone(),
             kind,
@@ -273,23 +324,7 @@ pub fn load_urdf_str_with(
             line,
         });
     }
-    resolve_mimics(&ctx, &robot, &mut joints)?;
-
-    let root_link = find_root(&ctx, root, &links, &joints, &parent_of)?;
-
-    let (drives, triangle_exemptions) = read_extensions(&ctx, root, &joints, &link_index)?;
-
-    check_inertials(&ctx, &links, &joints, &parent_of, &triangle_exemptions)?;
-
-    Ok(RobotDescription {
-        name: robot.name.clone(),
-        source_name: source_name.to_string(),
-        links,
-        joints,
-        root: root_link,
-        drives,
-        triangle_exemptions,
-    })
+    Ok((joints, parent_of))
 }
 
 /// A link's `<inertial>` as a rigid inertia in the link frame (None: the link has none).
