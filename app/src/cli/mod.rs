@@ -3,6 +3,7 @@
 
 mod figures_cmd;
 mod model_cmd;
+mod model_inspect;
 pub use model_cmd::parse_states;
 mod model_tools;
 pub mod render_cmd;

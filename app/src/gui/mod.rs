@@ -20,6 +20,7 @@ pub mod plots;
 pub mod session;
 pub mod session_file;
 pub mod session_log;
+pub mod signals;
 pub mod stability_panel;
 pub mod tune_panel;
 pub mod viewport;

@@ -1,0 +1,185 @@
+//! The analyses over many runs: `sweep`, `stability`, `tune` (the CLI's commands of those names).
+
+use std::sync::atomic::Ordering;
+
+use numpy::PyArray1;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use sim_core::sweep::{METRICS, SweepAxis, SweepPlan, grid_size, run_point};
+
+use crate::scenario::Scenario;
+use crate::{interrupted, interruptible, refused};
+
+/// Runs every point of the grid (`axes`: name -> values), in parallel over `jobs` threads
+/// (all cores by default); returns the rows by column.
+#[pyfunction]
+#[pyo3(signature = (scenario, axes, jobs=None))]
+pub(crate) fn sweep<'py>(
+    py: Python<'py>,
+    scenario: &Scenario,
+    axes: Vec<(String, Vec<f64>)>,
+    jobs: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use rayon::prelude::*;
+    let axes: Vec<SweepAxis> = axes
+        .into_iter()
+        .map(|(name, values)| SweepAxis { name, values })
+        .collect();
+    if axes.is_empty() || axes.iter().any(|a| a.values.is_empty()) {
+        return Err(PyValueError::new_err(
+            "sweep: give at least one axis, each with at least one value",
+        ));
+    }
+    let (base, fixed) = scenario.split()?;
+    let plan = SweepPlan::new(&base, &fixed, &axes).map_err(refused)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.unwrap_or(0))
+        .build()
+        .map_err(refused)?;
+    let total = grid_size(&axes);
+    let rows = interruptible(py, |stop| {
+        pool.install(|| {
+            (0..total)
+                .into_par_iter()
+                .map(|k| (!stop.load(Ordering::Relaxed)).then(|| run_point(&plan, &axes, k)))
+                .collect::<Option<Vec<_>>>()
+        })
+    })?
+    .ok_or_else(interrupted)?;
+    let out = PyDict::new(py);
+    out.set_item(
+        "index",
+        PyArray1::from_vec(py, rows.iter().map(|r| r.index as u64).collect()),
+    )?;
+    for (k, axis) in axes.iter().enumerate() {
+        out.set_item(
+            &axis.name,
+            PyArray1::from_vec(py, rows.iter().map(|r| r.params[k]).collect()),
+        )?;
+    }
+    out.set_item("status", PyList::new(py, rows.iter().map(|r| r.status))?)?;
+    for (k, metric) in METRICS.iter().enumerate() {
+        let values: Vec<f64> = rows.iter().map(|r| r.metrics[k].unwrap_or(f64::NAN)).collect();
+        out.set_item(*metric, PyArray1::from_vec(py, values))?;
+    }
+    out.set_item("message", PyList::new(py, rows.iter().map(|r| r.message.as_str()))?)?;
+    Ok(out)
+}
+
+/// The stability analysis (`forcelab stability --json`), as JSON text.
+#[pyfunction]
+pub(crate) fn stability(py: Python<'_>, scenario: &Scenario) -> PyResult<String> {
+    let (model, params) = sim_core::tuning::build_run(&scenario.loaded, &scenario.overrides).map_err(refused)?;
+    let summary = interruptible(py, |_| sim_core::sim::stability_summary(&model, &params))?;
+    serde_json::to_string(&summary).map_err(refused)
+}
+
+/// The tuner (`forcelab tune`): `vary` as NAME=LOW:HIGH[:log] texts, the rest as the CLI's
+/// options. Returns the search as JSON text.
+#[pyfunction]
+#[pyo3(signature = (scenario, vary, objective, require, margin, stiffness_range, robust, robust_samples, aggregate, method, max_points, particles, seed, jobs))]
+pub(crate) fn tune(
+    py: Python<'_>,
+    scenario: &Scenario,
+    vary: Vec<String>,
+    objective: &str,
+    require: Vec<String>,
+    margin: Option<f64>,
+    stiffness_range: Option<(f64, f64)>,
+    robust: Vec<(String, f64, f64)>,
+    robust_samples: usize,
+    aggregate: &str,
+    method: &str,
+    max_points: usize,
+    particles: usize,
+    seed: u64,
+    jobs: Option<usize>,
+) -> PyResult<String> {
+    use forcelab_tune::{Aggregate, Objective, Problem, Requirement, TuneSpec, Vary, search};
+    let (base, fixed) = scenario.split()?;
+    let spec = TuneSpec {
+        vary: vary
+            .iter()
+            .map(|v| Vary::parse(v))
+            .collect::<anyhow::Result<_>>()
+            .map_err(refused)?,
+        objective: Objective::parse(objective).map_err(refused)?,
+        require: require
+            .iter()
+            .map(|r| Requirement::parse(r))
+            .collect::<anyhow::Result<_>>()
+            .map_err(refused)?,
+        margin,
+        stiffness_range,
+        robust,
+        robust_samples: robust_samples.max(1),
+        aggregate: Aggregate::parse(aggregate).map_err(refused)?,
+        fixed,
+    };
+    let method = search::Method::parse(method).map_err(refused)?;
+    if max_points < 2 {
+        return Err(PyValueError::new_err(format!("max_points {max_points}: at least 2")));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.unwrap_or(0))
+        .build()
+        .map_err(refused)?;
+    let budget = search::Budget {
+        max_points,
+        particles,
+        seed,
+    };
+    let (report, stopped) = interruptible(py, |stop| {
+        pool.install(|| -> anyhow::Result<(serde_json::Value, bool)> {
+            let problem = Problem::new(&base, spec)?;
+            let own = problem.own_values(&base)?;
+            let own_eval = problem.evaluate(&own);
+            let outcome = search::run(&problem, method, budget, stop, |_, _| {})?;
+            let evaluation = |e: &forcelab_tune::Evaluation| {
+                let values: serde_json::Map<String, serde_json::Value> = problem
+                    .spec
+                    .vary
+                    .iter()
+                    .zip(&e.values)
+                    .map(|(v, x)| (v.name.clone(), (*x).into()))
+                    .collect();
+                serde_json::json!({
+                    "values": values,
+                    "objective": e.objective,
+                    "acceptable": e.acceptable(),
+                    "within_margin": e.within_margin,
+                    "feasible": e.feasible,
+                    "note": e.note,
+                })
+            };
+            let best = outcome.best.map(|i| evaluation(&outcome.records[i].2));
+            let records: Vec<serde_json::Value> = outcome
+                .records
+                .iter()
+                .map(|(it, k, e)| {
+                    let mut v = evaluation(e);
+                    v["iteration"] = (*it).into();
+                    v["index"] = (*k).into();
+                    v
+                })
+                .collect();
+            Ok((
+                serde_json::json!({
+                    "best": best,
+                    "own": evaluation(&own_eval),
+                    "points": outcome.records.len(),
+                    "runs": outcome.records.len() * problem.runs_per_point(),
+                    "iterations": outcome.iterations,
+                    "records": records,
+                }),
+                outcome.stopped,
+            ))
+        })
+    })?
+    .map_err(|e| refused(format!("{e:#}")))?;
+    if stopped {
+        return Err(interrupted());
+    }
+    Ok(report.to_string())
+}
