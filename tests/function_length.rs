@@ -39,7 +39,7 @@ const STILL_LONG: &[(&str, &str, usize)] = &[
     ("forcelab-render/src/draw_list.rs", "build", 115),
     ("sim-core/src/control/surface_path.rs", "build_surface_path", 114),
     ("tests/src/fn_length.rs", "code_only", 110),
-    ("forcelab-py/src/lib.rs", "tune", 104),
+    ("forcelab-py/src/analyses.rs", "tune", 104),
     ("app/src/gui/stability_panel.rs", "ui", 105),
     ("forcelab-tune/src/lib.rs", "evaluate", 102),
     ("forcelab-model/src/urdf/extensions.rs", "read_extensions", 100),
