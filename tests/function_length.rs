@@ -55,7 +55,6 @@ const STILL_LONG: &[(&str, &str, usize)] = &[
     ("sim-core/src/generate/workpiece.rs", "apply", 88),
     ("sim-core/src/stability/linearise.rs", "linearise", 87),
     ("app/src/cli/tune_cmd.rs", "write_scenario", 85),
-    ("forcelab-control/src/lib.rs", "step", 85),
     ("sim-core/src/metrics.rs", "compute", 85),
     ("app/src/cli/figures_cmd.rs", "run", 84),
     ("tests/src/tiers.rs", "file_loops", 83),

@@ -135,24 +135,23 @@ pub fn alpha_rule(
     })
 }
 
-/// TDE torques and the estimate w_hat.
+/// TDE torques and the estimate w_hat, written into the first `n` entries of `tau` and `w_hat`.
 pub(crate) fn tde(
     alpha: f64,
     qdd_cmd: &JointArray,
     tau_prev: &JointArray,
     qdd_prev: &JointArray,
     n: usize,
-) -> (JointArray, JointArray) {
-    let mut tau = [0.0; MAX_DOF];
-    let mut w_hat = [0.0; MAX_DOF];
+    (tau, w_hat): (&mut JointArray, &mut JointArray),
+) {
     for i in 0..n {
         w_hat[i] = tau_prev[i] - alpha * qdd_prev[i];
         tau[i] = alpha * qdd_cmd[i] + w_hat[i];
     }
-    (tau, w_hat)
 }
 
-/// Nominal-plus-TDE torques and the estimate w_hat of the model's error.
+/// Nominal-plus-TDE torques and the estimate w_hat of the model's error, written into the first
+/// `n` entries of `tau` and `w_hat`.
 #[allow(clippy::too_many_arguments)] // the two samples' states, spelled out
 pub(crate) fn nominal_tde(
     model: &RobotModel,
@@ -162,34 +161,30 @@ pub(crate) fn nominal_tde(
     qdd_cmd: &JointArray,
     (q_prev, qd_prev, qdd_prev): (&[f64], &[f64], &[f64]),
     tau_prev: &JointArray,
-) -> (JointArray, JointArray) {
+    (tau, w_hat): (&mut JointArray, &mut JointArray),
+) {
     let n = model.dof();
     let model_prev = rnea(model, ws, &q_prev[..n], &qd_prev[..n], &qdd_prev[..n], &[]);
     let model_now = rnea(model, ws, q, qd, qdd_cmd, &[]);
-    let mut tau = [0.0; MAX_DOF];
-    let mut w_hat = [0.0; MAX_DOF];
     for i in 0..n {
         w_hat[i] = tau_prev[i] - model_prev[i];
         tau[i] = model_now[i] + w_hat[i];
     }
-    (tau, w_hat)
 }
 
-/// Computed-torque torques; the second value is the nominal h (RNEA at qdd = 0) for plots.
+/// Computed-torque torques into `tau`; `h` gets the nominal h (RNEA at qdd = 0) for plots.
 pub(crate) fn computed_torque(
     model: &RobotModel,
     ws: &mut DynamicsWorkspace,
-    q: &[f64],
-    qd: &[f64],
-    qdd_cmd: &JointArray,
+    (q, qd, qdd_cmd): (&[f64], &[f64], &JointArray),
     jac: &FrameJacobian,
     f_on_tool: DVec3,
-) -> (JointArray, JointArray) {
+    (tau, h): (&mut JointArray, &mut JointArray),
+) {
     let n = model.dof();
-    let h = rnea(model, ws, q, qd, &[0.0; MAX_DOF], &[]);
-    let mut tau = rnea(model, ws, q, qd, qdd_cmd, &[]);
+    *h = rnea(model, ws, q, qd, &[0.0; MAX_DOF], &[]);
+    *tau = rnea(model, ws, q, qd, qdd_cmd, &[]);
     for i in 0..n {
         tau[i] -= jac.linear[i].dot(f_on_tool);
     }
-    (tau, h)
 }

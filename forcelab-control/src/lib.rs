@@ -38,7 +38,9 @@ use glam::{DMat3, DVec3};
 use forcelab_model::rng;
 use forcelab_model::{dynamics, linalg, model};
 
-use crate::dynamics::{DynamicsWorkspace, forward_kinematics, frame_jacobian, frame_jdot_qdot, gravity_torque};
+use crate::dynamics::{
+    DynamicsWorkspace, FrameJacobian, forward_kinematics, frame_jacobian_into, frame_jdot_qdot, gravity_torque,
+};
 use crate::linalg::{JointArray, MAX_DOF};
 use crate::model::RobotModel;
 
@@ -266,6 +268,32 @@ fn desired_task(
     }
 }
 
+/// Where the lateral and path axes are told to go at one step: the lateral position, the path
+/// coordinate with its rate and acceleration, and a surface path's turning rate.
+struct PathTarget {
+    lateral_m: f64,
+    path_m: f64,
+    path_v: f64,
+    path_a: f64,
+    tangent_rate_per_m: Option<DVec3>,
+}
+
+impl PathTarget {
+    /// The desired task acceleration in world axes: `v_force` along the force axis, the lateral
+    /// and path impedances on the others (task position `x`, rate `xd`, in the task axes `t`).
+    fn world_acceleration(&self, g: &TaskGains, t: &DMat3, v_force: f64, x: DVec3, xd: DVec3) -> DVec3 {
+        let v_lateral = outer::position_acceleration(&g.lateral, self.lateral_m, 0.0, 0.0, x.y, xd.y);
+        let v_path = outer::position_acceleration(&g.path, self.path_m, self.path_v, self.path_a, x.z, xd.z);
+        let v = *t * DVec3::new(v_force, v_lateral, v_path);
+        match self.tangent_rate_per_m {
+            // The reference turns with the surface: its acceleration has the curvature term
+            // (tangent_rate v^2) besides the tangent's a.
+            Some(rate) => v + rate * (self.path_v * self.path_v),
+            None => v,
+        }
+    }
+}
+
 impl Controller {
     /// Where the motion along the path comes to rest (a surface path's vertices; none for the
     /// straight path).
@@ -322,12 +350,14 @@ impl Controller {
 
     /// Joint rates, the previous sample's rates and the previous sample's acceleration from
     /// measured angles by differences, as a real controller has them (backward differences;
-    /// zero until there is history).
-    fn joint_rates(&self, st: &mut ControllerState, q: &[f64]) -> (JointArray, JointArray, JointArray) {
+    /// zero until there is history), into `(qd, qd_prev, qdd_prev)` (zero on entry).
+    fn joint_rates(
+        &self,
+        st: &mut ControllerState,
+        q: &[f64],
+        (qd, qd_prev, qdd_prev): (&mut JointArray, &mut JointArray, &mut JointArray),
+    ) {
         let dt = self.dt_secs;
-        let mut qd = [0.0; MAX_DOF];
-        let mut qd_prev = [0.0; MAX_DOF];
-        let mut qdd_prev = [0.0; MAX_DOF];
         for i in 0..self.nominal.dof() {
             if st.steps >= 1 {
                 qd[i] = (q[i] - st.q_prev[i]) / dt;
@@ -339,19 +369,20 @@ impl Controller {
         }
         if let Some(a) = self.rate_filter {
             let n = self.nominal.dof();
-            st.qd_last = st.qd_filtered;
+            st.qd_last[..n].copy_from_slice(&st.qd_filtered[..n]);
             for i in 0..n {
                 st.qd_filtered[i] += a * (qd[i] - st.qd_filtered[i]);
                 st.qdd_filtered[i] += a * (qdd_prev[i] - st.qdd_filtered[i]);
             }
-            return (st.qd_filtered, st.qd_last, st.qdd_filtered);
+            qd[..n].copy_from_slice(&st.qd_filtered[..n]);
+            qd_prev[..n].copy_from_slice(&st.qd_last[..n]);
+            qdd_prev[..n].copy_from_slice(&st.qdd_filtered[..n]);
         }
-        (qd, qd_prev, qdd_prev)
     }
 
     /// The joint acceleration command `qdd = J^-1 (V - Jdot qdot)` for the desired linear task
-    /// acceleration `v_world`; with [`TaskSpace::Pose6`] the orientation is held by a
-    /// rotational impedance. None at a singular pose.
+    /// acceleration `v_world`, into `qdd` (zero on entry); with [`TaskSpace::Pose6`] the
+    /// orientation is held by a rotational impedance. None at a singular pose.
     fn joint_acceleration(
         &self,
         params: &ControlParams,
@@ -361,8 +392,9 @@ impl Controller {
         v_world: DVec3,
         omega: DVec3,
         target: &OrientationTarget,
-        jac: &crate::dynamics::FrameJacobian,
-    ) -> Option<JointArray> {
+        jac: &FrameJacobian,
+        qdd: &mut JointArray,
+    ) -> Option<()> {
         // After the step's forward kinematics at this q.
         let (jdot_lin, jdot_ang) = frame_jdot_qdot(
             &self.nominal,
@@ -371,7 +403,7 @@ impl Controller {
             self.tool.body,
             self.tool.ball_centre_in_body,
         );
-        let mut rhs = [0.0; MAX_DOF];
+        let rhs = qdd;
         rhs[..3].copy_from_slice(&(v_world - jdot_lin).to_array());
         if self.task_space == TaskSpace::Pose6 {
             let rot_gains = params.gains.rotation.unwrap_or(AxisGains { m: 1.0, b: 0.0, k: 0.0 });
@@ -387,30 +419,35 @@ impl Controller {
         }
         let n = self.nominal.dof();
         if n == self.task_space.dim() {
-            let task_rhs = rhs;
+            // The task has at most 6 rows: what the damped least squares need if LU fails.
+            let mut task_rhs = [0.0; 6];
+            task_rhs.copy_from_slice(&rhs[..6]);
             self.task_space.task_jacobian_into(jac, &mut st.task_jacobian);
             if let Some((_, abs_det)) = st.task_jacobian.lu_solve_with_det(&mut rhs[..n]) {
                 st.manipulability = abs_det;
-                return Some(rhs);
+                return Some(());
             }
             // Singular: the damped least squares give a bounded answer.
             let solution = self.task_space.dls_solve(jac, n, &task_rhs, None)?;
             st.manipulability = solution.manipulability;
-            return Some(solution.joints);
+            *rhs = solution.joints;
+            return Some(());
         }
         // Redundant: the task by damped least squares, the posture in the null space.
         let mut posture = [0.0; MAX_DOF];
         for i in 0..n {
             posture[i] = POSTURE_STIFFNESS_PER_S2 * (st.posture_q[i] - q[i]) - POSTURE_DAMPING_PER_S * qd[i];
         }
-        let solution = self.task_space.dls_solve(jac, n, &rhs, Some(&posture))?;
+        let solution = self.task_space.dls_solve(jac, n, &rhs[..], Some(&posture))?;
         st.manipulability = solution.manipulability;
-        Some(solution.joints)
+        *rhs = solution.joints;
+        Some(())
     }
 
     /// The inner loop: joint torques for the commanded joint accelerations `qdd_cmd`, by TDE,
-    /// the nominal model plus TDE, or computed torque; returns the torques and the estimate of
+    /// the nominal model plus TDE, or computed torque, into `out`'s torques and its estimate of
     /// the unknown dynamics. `rates` are (qd, the previous sample's qd, its qdd).
+    #[allow(clippy::too_many_arguments)] // the step's state, spelled out
     fn inner_loop(
         &self,
         params: &ControlParams,
@@ -418,13 +455,15 @@ impl Controller {
         q: &[f64],
         rates: (&JointArray, &JointArray, &JointArray),
         qdd_cmd: &JointArray,
-        jac: &crate::dynamics::FrameJacobian,
+        jac: &FrameJacobian,
         force_world: DVec3,
-    ) -> (JointArray, JointArray) {
+        out: &mut ControlStep,
+    ) {
         let n = self.nominal.dof();
         let (qd, qd_prev, qdd_prev) = rates;
+        let outputs = (&mut out.tau, &mut out.w_hat);
         match params.inner_loop {
-            InnerLoop::Tde { alpha } => inner::tde(alpha, qdd_cmd, &st.tau_prev, qdd_prev, n),
+            InnerLoop::Tde { alpha } => inner::tde(alpha, qdd_cmd, &st.tau_prev, qdd_prev, n, outputs),
             InnerLoop::NominalTde => {
                 let q_prev = st.q_prev;
                 inner::nominal_tde(
@@ -435,10 +474,11 @@ impl Controller {
                     qdd_cmd,
                     (&q_prev, qd_prev, qdd_prev),
                     &st.tau_prev,
+                    outputs,
                 )
             }
             InnerLoop::ComputedTorque => {
-                inner::computed_torque(&self.nominal, &mut st.ws, q, qd, qdd_cmd, jac, force_world)
+                inner::computed_torque(&self.nominal, &mut st.ws, (q, qd, qdd_cmd), jac, force_world, outputs)
             }
         }
     }
@@ -453,16 +493,41 @@ impl Controller {
         q: &[f64],
         force_sensor: DVec3,
     ) -> Result<ControlStep, ControlError> {
+        let mut out = ControlStep::default();
+        self.step_into(params, st, time_s, q, force_sensor, &mut out)?;
+        Ok(out)
+    }
+
+    /// [`Self::step`] written into `out` (the real-time loop keeps its steps in place rather
+    /// than moving them: a step is 0.7 kB). On an error `out` is left as it was. `out` must be
+    /// a step of this controller (or a default one): only the first `dof` joints are written.
+    pub fn step_into(
+        &self,
+        params: &ControlParams,
+        st: &mut ControllerState,
+        time_s: f64,
+        q: &[f64],
+        force_sensor: DVec3,
+        out: &mut ControlStep,
+    ) -> Result<(), ControlError> {
         let n = self.nominal.dof();
         let dt = self.dt_secs;
-        let (qd, qd_prev, qdd_prev) = self.joint_rates(st, q);
+        let (mut qd, mut qd_prev, mut qdd_prev) = ([0.0; MAX_DOF], [0.0; MAX_DOF], [0.0; MAX_DOF]);
+        self.joint_rates(st, q, (&mut qd, &mut qd_prev, &mut qdd_prev));
         // Kinematics from measured q and the estimated qd (nominal kinematics equal the true
         // ones: payload and friction do not move frames).
         forward_kinematics(&self.nominal, &mut st.ws, q);
         let body_pose = st.ws.world_from_body[self.tool.body];
         let tip = body_pose.transform_point(self.tool.ball_centre_in_body);
         let world_from_sensor = body_pose.rotation * self.tool.body_from_sensor;
-        let jac = frame_jacobian(&self.nominal, &st.ws, self.tool.body, self.tool.ball_centre_in_body);
+        let mut jac = FrameJacobian::zeros();
+        frame_jacobian_into(
+            &self.nominal,
+            &st.ws,
+            self.tool.body,
+            self.tool.ball_centre_in_body,
+            &mut jac,
+        );
         let (tip_vel, omega) = jac.velocity(&qd, n);
         let frame = &self.frame;
         let g = &params.gains;
@@ -491,43 +556,35 @@ impl Controller {
             -xd.x,
             &mut st.integral_n,
         );
-        let v_lateral = outer::position_acceleration(&g.lateral, lateral_m, 0.0, 0.0, x.y, xd.y);
-        let v_world = match reference {
-            Some((_, r)) => {
-                let v_path = outer::position_acceleration(&g.path, path_m, path_v, path_a, x.z, xd.z);
-                // The reference turns with the surface: its acceleration has the curvature
-                // term (tangent_rate v^2) besides the tangent's a.
-                t * DVec3::new(v_force, v_lateral, v_path) + r.tangent_rate_per_m * (path_v * path_v)
-            }
-            None => {
-                let v_path = outer::position_acceleration(&g.path, path_d, path_v, path_a, x.z, xd.z);
-                t * DVec3::new(v_force, v_lateral, v_path)
-            }
+        let along = PathTarget {
+            lateral_m,
+            path_m: if reference.is_some() { path_m } else { path_d },
+            path_v,
+            path_a,
+            tangent_rate_per_m: reference.map(|(_, r)| r.tangent_rate_per_m),
         };
+        let v_world = along.world_acceleration(g, &t, v_force, x, xd);
         let target = OrientationTarget::of(frame, reference.map(|(_, r)| r), path_v, path_a);
 
-        let qdd_cmd = self
-            .joint_acceleration(params, st, q, &qd, v_world, omega, &target, &jac)
+        let mut qdd_cmd = [0.0; MAX_DOF];
+        self.joint_acceleration(params, st, q, &qd, v_world, omega, &target, &jac, &mut qdd_cmd)
             .ok_or(ControlError::SingularJacobian { time_s })?;
 
         // Inner loop: torques.
         let rates = (&qd, &qd_prev, &qdd_prev);
-        let (tau, w_hat) = self.inner_loop(params, st, q, rates, &qdd_cmd, &jac, force_world);
-        st.q_prev2 = st.q_prev;
+        self.inner_loop(params, st, q, rates, &qdd_cmd, &jac, force_world, out);
+        st.q_prev2[..n].copy_from_slice(&st.q_prev[..n]);
         st.q_prev[..n].copy_from_slice(&q[..n]);
-        st.tau_prev = tau;
+        st.tau_prev[..n].copy_from_slice(&out.tau[..n]);
         st.steps += 1;
-        Ok(ControlStep {
-            tau,
-            force_n: f_e,
-            in_contact,
-            desired_task: DVec3::new(wall_m, lateral_m, path_d),
-            integral_term_n: params.law.integral_term(st.integral_n),
-            w_hat,
-            manipulability: st.manipulability,
-            world_from_task: t,
-            on_path: reference.map(|(_, r)| (path_d, r.centre)),
-            force_desired_n,
-        })
+        out.force_n = f_e;
+        out.in_contact = in_contact;
+        out.desired_task = DVec3::new(wall_m, lateral_m, path_d);
+        out.integral_term_n = params.law.integral_term(st.integral_n);
+        out.manipulability = st.manipulability;
+        out.world_from_task = t;
+        out.on_path = reference.map(|(_, r)| (path_d, r.centre));
+        out.force_desired_n = force_desired_n;
+        Ok(())
     }
 }

@@ -120,9 +120,13 @@ pub struct RtController {
     q0: JointArray,
     path: PathPlan,
     options: RtOptions,
-    tau: JointArray,
-    last_good: JointArray,
-    last_step: ControlStep,
+    /// Two steps in place: `steps[good]` is the last good one (its torques are the output and
+    /// the held torque), the other is where the next step is written, so that a step is never
+    /// moved (a step is 0.7 kB; a copy of it costs as much as a tenth of the step's work).
+    steps: [ControlStep; 2],
+    good: usize,
+    /// The output is zero torque (a fault with [`FaultAction::ZeroTorque`]).
+    zero_output: bool,
     start_time_s: Option<f64>,
     last_time_s: f64,
     status: RtStatus,
@@ -138,7 +142,7 @@ impl RtController {
         let m = q0.len().min(n);
         q[..m].copy_from_slice(&q0[..m]);
         let state = controller.initial_state(&q[..n], path);
-        let tau = state.previous_torque();
+        let steps = [Self::rest_step(&state), ControlStep::default()];
         Self {
             controller,
             params,
@@ -146,14 +150,23 @@ impl RtController {
             q0: q,
             path,
             options,
-            tau,
-            last_good: tau,
-            last_step: ControlStep::default(),
+            steps,
+            good: 0,
+            zero_output: false,
             start_time_s: None,
             last_time_s: 0.0,
             status: RtStatus::Ok,
             diverged: false,
             faults: 0,
+        }
+    }
+
+    /// The step "before the first": at rest, holding the start pose against gravity (what a
+    /// fault before any good step holds).
+    fn rest_step(state: &ControllerState) -> ControlStep {
+        ControlStep {
+            tau: state.previous_torque(),
+            ..ControlStep::default()
         }
     }
 
@@ -203,9 +216,9 @@ impl RtController {
             return RtStatus::NotFinite;
         }
         self.controller.restart(&mut self.state, q, self.path);
-        self.tau = self.state.previous_torque();
-        self.last_good = self.tau;
-        self.last_step = ControlStep::default();
+        self.steps = [Self::rest_step(&self.state), ControlStep::default()];
+        self.good = 0;
+        self.zero_output = false;
         self.start_time_s = None;
         self.status = RtStatus::Ok;
         self.diverged = false;
@@ -220,12 +233,9 @@ impl RtController {
     pub fn step(&mut self, t_s: f64, q: &[f64], qd: &[f64], wrench: &[f64]) -> RtStatus {
         let status = self.checked_step(t_s, q, qd, wrench);
         self.status = status;
+        self.zero_output = status != RtStatus::Ok && self.options.on_fault == FaultAction::ZeroTorque;
         if status != RtStatus::Ok {
             self.faults += 1;
-            self.tau = match self.options.on_fault {
-                FaultAction::HoldLast => self.last_good,
-                FaultAction::ZeroTorque => [0.0; MAX_DOF],
-            };
         }
         status
     }
@@ -254,10 +264,15 @@ impl RtController {
             }
         };
         let force = DVec3::new(wrench[0], wrench[1], wrench[2]);
-        let step = match self.controller.step(&self.params, &mut self.state, t_rel, q, force) {
-            Ok(step) => step,
-            Err(_) => return RtStatus::Singular,
-        };
+        let next = 1 - self.good;
+        let step = &mut self.steps[next];
+        if self
+            .controller
+            .step_into(&self.params, &mut self.state, t_rel, q, force, step)
+            .is_err()
+        {
+            return RtStatus::Singular;
+        }
         if !step.tau[..n].iter().all(|x| x.is_finite()) {
             self.diverged = true;
             return RtStatus::Diverged;
@@ -266,15 +281,19 @@ impl RtController {
             self.start_time_s = Some(t_s);
         }
         self.last_time_s = t_s;
-        self.tau = step.tau;
-        self.last_good = step.tau;
-        self.last_step = step;
+        self.good = next;
         RtStatus::Ok
     }
 
     /// The torques of the last step (or the safe output after a fault), N m per joint.
     pub fn torques(&self) -> &[f64] {
-        &self.tau[..self.dof()]
+        const ZERO: JointArray = [0.0; MAX_DOF];
+        let n = self.dof();
+        if self.zero_output {
+            &ZERO[..n]
+        } else {
+            &self.steps[self.good].tau[..n]
+        }
     }
 
     /// The status of the last step.
@@ -289,9 +308,10 @@ impl RtController {
 
     /// The last good step's diagnostics: the force along the force axis, the contact state,
     /// the desired task position, the integral term, the inner loop's estimate `w_hat`, the
-    /// task frame.
+    /// task frame. Before the first good step: a rest step, zero but for the torque that holds
+    /// the start pose against gravity.
     pub fn last_step(&self) -> &ControlStep {
-        &self.last_step
+        &self.steps[self.good]
     }
 
     /// The integral's term, N.
@@ -306,7 +326,7 @@ impl RtController {
 
     /// The inner loop's estimate of the unknown dynamics after the last good step, N m.
     pub fn w_hat(&self) -> &[f64] {
-        &self.last_step.w_hat[..self.dof()]
+        &self.steps[self.good].w_hat[..self.dof()]
     }
 
     /// Sets the desired force, N (> 0: pushing), from the next step on; a non-finite or

@@ -16,6 +16,14 @@ pub struct FrameJacobian {
 }
 
 impl FrameJacobian {
+    /// All columns zero.
+    pub fn zeros() -> Self {
+        Self {
+            linear: [DVec3::ZERO; MAX_DOF],
+            angular: [DVec3::ZERO; MAX_DOF],
+        }
+    }
+
     /// Velocity of the point for joint rates `qd`.
     pub fn velocity(&self, qd: &[f64], n: usize) -> (DVec3, DVec3) {
         let mut v = DVec3::ZERO;
@@ -32,12 +40,24 @@ impl FrameJacobian {
 /// bodies from `body` to the root contribute to their coordinates' columns (times the coupling
 /// multiplier); a prismatic joint moves the point along its axis without turning it.
 pub fn frame_jacobian(model: &RobotModel, ws: &DynamicsWorkspace, body: usize, point_in_body: DVec3) -> FrameJacobian {
-    let mut jac = FrameJacobian {
-        linear: [DVec3::ZERO; MAX_DOF],
-        angular: [DVec3::ZERO; MAX_DOF],
-    };
+    let mut jac = FrameJacobian::zeros();
+    frame_jacobian_into(model, ws, body, point_in_body, &mut jac);
+    jac
+}
+
+/// [`frame_jacobian`] written into `jac` (the real-time loop builds it where it keeps it; the
+/// Jacobian is 1.5 kB). Every column is written: zero where the joint does not move the point.
+pub fn frame_jacobian_into(
+    model: &RobotModel,
+    ws: &DynamicsWorkspace,
+    body: usize,
+    point_in_body: DVec3,
+    jac: &mut FrameJacobian,
+) {
+    jac.linear = [DVec3::ZERO; MAX_DOF];
+    jac.angular = [DVec3::ZERO; MAX_DOF];
     if body >= model.body_count() {
-        return jac;
+        return;
     }
     let p = ws.world_from_body[body].transform_point(point_in_body);
     let mut k = Some(body);
@@ -53,7 +73,6 @@ pub fn frame_jacobian(model: &RobotModel, ws: &DynamicsWorkspace, body: usize, p
         }
         k = tj.parent;
     }
-    jac
 }
 
 /// Linear velocity of the world point `point_world` moving with `body` at joint rates `qd`,

@@ -18,7 +18,7 @@ pub use crba::crba;
 pub use fk::{forward_kinematics, link_pose};
 pub use forward_dynamics::{forward_dynamics, forward_dynamics_from_transforms, forward_dynamics_in_place};
 pub use gravity::gravity_torque;
-pub use jacobian::{FrameJacobian, frame_jacobian, frame_jdot_qdot, point_velocity};
+pub use jacobian::{FrameJacobian, frame_jacobian, frame_jacobian_into, frame_jdot_qdot, point_velocity};
 pub use rnea::rnea;
 pub use workspace::{DynamicsWorkspace, ExternalForce};
 
