@@ -59,6 +59,11 @@ const STILL_LONG: &[(&str, &str, usize)] = &[
     ("app/src/cli/figures_cmd.rs", "run", 84),
     ("tests/src/tiers.rs", "file_loops", 83),
     ("app/src/plot.rs", "heat_map", 82),
+    // Found when the reader stopped taking the `;` of an array type in a signature for the end
+    // of a body-less declaration (these were never counted before).
+    ("forcelab-model/src/urdf/mod.rs", "read_visual", 93),
+    ("sim-core/src/contact/workpiece_repair.rs", "repair", 91),
+    ("sim-core/src/contact/crack.rs", "new", 83),
 ];
 
 #[test]

@@ -172,6 +172,16 @@ pub struct ControllerState {
 }
 
 impl ControllerState {
+    /// After a step at the angles `q` that commanded `tau` (the first `n` joints): the
+    /// history moves on by one sample.
+    fn advance(&mut self, q: &[f64], tau: &[f64]) {
+        let n = q.len();
+        self.q_prev2[..n].copy_from_slice(&self.q_prev[..n]);
+        self.q_prev[..n].copy_from_slice(q);
+        self.tau_prev[..n].copy_from_slice(tau);
+        self.steps += 1;
+    }
+
     /// The continuous part of the memory, for linearising the whole loop
     /// (sim-core's small-signal analysis): the previous two joint angles, the previous torque and
     /// the integral's term (`3 n + 1` values for `n` joints), and with a joint-rate filter its
@@ -483,6 +493,26 @@ impl Controller {
         }
     }
 
+    /// The tool at the measured `q` and the estimated `qd` (nominal kinematics equal the true
+    /// ones: payload and friction do not move frames): the ball centre, its velocity and the
+    /// angular velocity, the sensor's axes, all world; the Jacobian written into `jac`. Runs
+    /// the step's forward kinematics.
+    fn tool_motion(
+        &self,
+        ws: &mut DynamicsWorkspace,
+        q: &[f64],
+        qd: &JointArray,
+        jac: &mut FrameJacobian,
+    ) -> (DVec3, DVec3, DVec3, DMat3) {
+        let tool = &self.tool;
+        forward_kinematics(&self.nominal, ws, q);
+        let body_pose = ws.world_from_body[tool.body];
+        frame_jacobian_into(&self.nominal, ws, tool.body, tool.ball_centre_in_body, jac);
+        let (tip_vel, omega) = jac.velocity(qd, self.nominal.dof());
+        let tip = body_pose.transform_point(tool.ball_centre_in_body);
+        (tip, tip_vel, omega, body_pose.rotation * tool.body_from_sensor)
+    }
+
     /// One control step at `time_s` from measured joint angles and the sensor's force reading
     /// (force on the tool, sensor axes).
     pub fn step(
@@ -514,21 +544,8 @@ impl Controller {
         let dt = self.dt_secs;
         let (mut qd, mut qd_prev, mut qdd_prev) = ([0.0; MAX_DOF], [0.0; MAX_DOF], [0.0; MAX_DOF]);
         self.joint_rates(st, q, (&mut qd, &mut qd_prev, &mut qdd_prev));
-        // Kinematics from measured q and the estimated qd (nominal kinematics equal the true
-        // ones: payload and friction do not move frames).
-        forward_kinematics(&self.nominal, &mut st.ws, q);
-        let body_pose = st.ws.world_from_body[self.tool.body];
-        let tip = body_pose.transform_point(self.tool.ball_centre_in_body);
-        let world_from_sensor = body_pose.rotation * self.tool.body_from_sensor;
         let mut jac = FrameJacobian::zeros();
-        frame_jacobian_into(
-            &self.nominal,
-            &st.ws,
-            self.tool.body,
-            self.tool.ball_centre_in_body,
-            &mut jac,
-        );
-        let (tip_vel, omega) = jac.velocity(&qd, n);
+        let (tip, tip_vel, omega, world_from_sensor) = self.tool_motion(&mut st.ws, q, &qd, &mut jac);
         let frame = &self.frame;
         let g = &params.gains;
         let stops = self.stops();
@@ -556,14 +573,14 @@ impl Controller {
             -xd.x,
             &mut st.integral_n,
         );
-        let along = PathTarget {
+        let v_world = PathTarget {
             lateral_m,
-            path_m: if reference.is_some() { path_m } else { path_d },
+            path_m,
             path_v,
             path_a,
             tangent_rate_per_m: reference.map(|(_, r)| r.tangent_rate_per_m),
-        };
-        let v_world = along.world_acceleration(g, &t, v_force, x, xd);
+        }
+        .world_acceleration(g, &t, v_force, x, xd);
         let target = OrientationTarget::of(frame, reference.map(|(_, r)| r), path_v, path_a);
 
         let mut qdd_cmd = [0.0; MAX_DOF];
@@ -571,12 +588,17 @@ impl Controller {
             .ok_or(ControlError::SingularJacobian { time_s })?;
 
         // Inner loop: torques.
-        let rates = (&qd, &qd_prev, &qdd_prev);
-        self.inner_loop(params, st, q, rates, &qdd_cmd, &jac, force_world, out);
-        st.q_prev2[..n].copy_from_slice(&st.q_prev[..n]);
-        st.q_prev[..n].copy_from_slice(&q[..n]);
-        st.tau_prev[..n].copy_from_slice(&out.tau[..n]);
-        st.steps += 1;
+        self.inner_loop(
+            params,
+            st,
+            q,
+            (&qd, &qd_prev, &qdd_prev),
+            &qdd_cmd,
+            &jac,
+            force_world,
+            out,
+        );
+        st.advance(&q[..n], &out.tau[..n]);
         out.force_n = f_e;
         out.in_contact = in_contact;
         out.desired_task = DVec3::new(wall_m, lateral_m, path_d);

@@ -228,13 +228,17 @@ fn fn_name(line: &str) -> Option<String> {
     (!name.is_empty()).then_some(name)
 }
 
-/// A declaration without a body (a trait's `fn f(&self);`): its `;` comes before any `{`.
+/// A declaration without a body (a trait's `fn f(&self);`): its `;` comes before any `{`
+/// (a `;` inside brackets or parentheses, as in `[f64; 3]`, is the signature's).
 fn body_less(lines: &[&str], start: usize) -> bool {
+    let mut nesting = 0i64;
     for l in &lines[start..] {
         for ch in l.chars() {
             match ch {
+                '[' | '(' => nesting += 1,
+                ']' | ')' => nesting -= 1,
                 '{' => return false,
-                ';' => return true,
+                ';' if nesting <= 0 => return true,
                 _ => {}
             }
         }
@@ -246,6 +250,7 @@ fn body_less(lines: &[&str], start: usize) -> bool {
 /// it has none.
 fn item_end(lines: &[&str], start: usize) -> Option<usize> {
     let mut depth = 0i64;
+    let mut nesting = 0i64;
     let mut opened = false;
     for (k, l) in lines.iter().enumerate().skip(start) {
         for ch in l.chars() {
@@ -255,7 +260,9 @@ fn item_end(lines: &[&str], start: usize) -> Option<usize> {
                     opened = true;
                 }
                 '}' => depth -= 1,
-                ';' if !opened && depth == 0 => return Some(k),
+                '[' | '(' => nesting += 1,
+                ']' | ')' => nesting -= 1,
+                ';' if !opened && depth == 0 && nesting <= 0 => return Some(k),
                 _ => {}
             }
         }
@@ -269,6 +276,13 @@ fn item_end(lines: &[&str], start: usize) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_array_type_in_the_signature_does_not_end_the_function() {
+        let text = "fn a(x: [f64; 3]) -> [u8; 2] {\n    let y = 1;\n    [0, 1]\n}\ntrait T {\n    fn b(&self, x: [f64; 2]);\n}\n";
+        let found = lengths_in(text);
+        assert_eq!(found, [("a".to_string(), 1, 4)]);
+    }
 
     #[test]
     fn strings_comments_and_test_modules_do_not_count() {
