@@ -43,6 +43,9 @@ pub struct TraceRow {
     pub force_tangential_n: f64,
     /// Distance of the ball centre from the intended path in the tangent plane, m.
     pub path_distance_m: f64,
+    /// The sensor's reading (noise, bias, filter and all) in world axes: the force on the tool,
+    /// N. With the joint angles it makes a trace a log `forcelab fit` reads.
+    pub force_sensor_world_n: [f64; 3],
 }
 
 /// A run's rows, and the per-joint values of each row kept apart (any number of joints, no
@@ -165,7 +168,7 @@ impl Trace {
 }
 
 /// The names of a row's own columns (before the per-joint ones), in the order of [`row_values`].
-pub const ROW_COLUMNS: [&str; 23] = [
+pub const ROW_COLUMNS: [&str; 26] = [
     "time_s",
     "force_desired_n",
     "force_n",
@@ -189,6 +192,9 @@ pub const ROW_COLUMNS: [&str; 23] = [
     "normal_z",
     "force_tangential_n",
     "path_distance_m",
+    "force_x_n",
+    "force_y_n",
+    "force_z_n",
 ];
 
 /// A row's own values in the order of [`ROW_COLUMNS`] (the flags as 0 and 1).
@@ -217,6 +223,9 @@ fn row_values(r: &TraceRow) -> [f64; ROW_COLUMNS.len()] {
         r.normal_world[2],
         r.force_tangential_n,
         r.path_distance_m,
+        r.force_sensor_world_n[0],
+        r.force_sensor_world_n[1],
+        r.force_sensor_world_n[2],
     ]
 }
 

@@ -50,6 +50,9 @@ pub struct Sensed {
     pub q_measured: JointArray,
     /// The wrist sensor's force reading (force on the tool, sensor axes), N.
     pub force_sensor_n: DVec3,
+    /// The same reading in world axes (the sensor's true orientation), N: what a log of the
+    /// robot records as its measured wrench in the base frame.
+    pub force_sensor_world_n: DVec3,
     /// The true ball centre, world, m.
     centre: DVec3,
     /// The true contact.
@@ -93,6 +96,7 @@ pub(crate) fn sense(model: &SimModel, params: &Params, data: &mut SimData, encod
         time_s: t,
         q_measured,
         force_sensor_n,
+        force_sensor_world_n: world_from_sensor * force_sensor_n,
         centre,
         reaction,
     }
@@ -267,6 +271,7 @@ fn trace_row(model: &SimModel, params: &Params, sensed: &Sensed, control: &Contr
         normal_world: normal_world.to_array(),
         force_tangential_n,
         path_distance_m,
+        force_sensor_world_n: sensed.force_sensor_world_n.to_array(),
     }
 }
 
