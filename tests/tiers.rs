@@ -66,7 +66,7 @@ const MODULE_TIERS: &[(&str, &[&[&str]])] = &[
                 "robots",
             ],
             // The one table of tunable fields, below everything that checks a field.
-            &["fields", "trace", "workpieces"],
+            &["fields", "trace", "workpieces", "measured"],
             &["contact", "metrics", "plant"],
             // forcelab-control, with the surface path's projection onto the part.
             &["control"],
@@ -76,7 +76,8 @@ const MODULE_TIERS: &[(&str, &[&[&str]])] = &[
             &["sim"],
             // The analyses over runs: the name table, renderer snapshots, the generator.
             &["tuning", "scene"],
-            &["generate", "deploy", "sweep"],
+            // The fit to a measured log: a log, a model, no run.
+            &["generate", "deploy", "sweep", "fit"],
         ],
     ),
     (

@@ -2,6 +2,7 @@
 //! given writer, so the integration tests can run the binary and read plain text or JSON.
 
 mod figures_cmd;
+mod fit_cmd;
 mod model_cmd;
 mod model_inspect;
 pub use model_cmd::parse_states;
@@ -94,6 +95,8 @@ enum Command {
         out: std::path::PathBuf,
     },
     /// The force loop's characteristic polynomial, poles and bounds for a scenario.
+    /// Fits the contact and the sensor to a log of the robot (equation-error stage).
+    Fit(fit_cmd::FitCommand),
     #[command(after_long_help = crate::args::names_long_help())]
     Stability {
         /// Scenario TOML file, or builtin:NAME.
@@ -163,6 +166,7 @@ pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
         Command::Sweep(cmd) => sweep_cmd::run(cmd, out),
         Command::Tune(cmd) => tune_cmd::run(cmd, out),
         Command::Figures { out: dir } => figures_cmd::run(&dir, out),
+        Command::Fit(cmd) => fit_cmd::run(cmd, out),
         Command::Stability { scenario, json, set } => run_cmd::stability(&scenario, &set, json, out),
     }
 }

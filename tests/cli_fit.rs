@@ -1,0 +1,258 @@
+//! `forcelab fit` end to end on logs from ForceLab itself with hidden values: the PUMA pressing on
+//! and sliding along a table whose stiffness (a third of the prior's), damping, height and
+//! sensor bias the prior does not know. The fit recovers them; the fitted scenario runs the
+//! experiment's force again where the prior's does not; a log that never touches or never
+//! slides reports what it cannot determine; bad logs are refused with the file and the line.
+//! docs/fitting.md has the numbers.
+
+// Test code: an unwrap that fails is a test failure with a clear location.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+
+use forcelab_tests::{asset, forcelab, scratch_dir};
+
+/// The truth's hidden values.
+const STIFFNESS: f64 = 33_000.0;
+const DAMPING: f64 = 150.0;
+const HEIGHT_M: f64 = 0.0008;
+const BIAS: [f64; 3] = [0.3, -0.2, 0.25];
+
+/// The prior (the shipped flat-table experiment, 12 s, its sensor without the low-pass the
+/// equation-error model has no term for) and the truth (the hidden values written in).
+fn scenarios(dir: &Path) -> (PathBuf, PathBuf) {
+    let shipped = std::fs::read_to_string(asset("scenarios/puma-flat-surface.toml")).unwrap();
+    let prior = shipped
+        .replace("cutoff_hz = 100.0", "# no low-pass")
+        .replace("duration_s = 30.0", "duration_s = 12.0");
+    assert_ne!(prior, shipped);
+    let truth = prior
+        .replace(
+            "stiffness_n_per_m = 100000.0 }",
+            &format!("stiffness_n_per_m = {STIFFNESS} }}\ndamping_n_s_per_m = {DAMPING}"),
+        )
+        .replace(
+            "origin_m = [0.575, -0.15, 0.50]",
+            &format!("origin_m = [0.575, -0.15, {}]", 0.5 + HEIGHT_M),
+        )
+        .replace(
+            "bias_n = [0.1, -0.1, 0.2]",
+            &format!("bias_n = [{}, {}, {}]", BIAS[0], BIAS[1], BIAS[2]),
+        );
+    assert_eq!(truth.matches("33000").count(), 1, "the truth has its stiffness");
+    let (p, t) = (dir.join("prior.toml"), dir.join("truth.toml"));
+    std::fs::write(&p, prior).unwrap();
+    std::fs::write(&t, truth).unwrap();
+    (p, t)
+}
+
+fn run_csv(scenario: &Path, csv: &Path) {
+    let run = forcelab(&["run", scenario.to_str().unwrap(), "--csv", csv.to_str().unwrap()]);
+    assert!(run.success, "{}", run.stderr);
+}
+
+fn fit_json(log: &Path, prior: &Path, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
+        "fit",
+        log.to_str().unwrap(),
+        "--scenario",
+        prior.to_str().unwrap(),
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    let run = forcelab(&args);
+    assert!(run.success, "{}", run.stderr);
+    serde_json::from_str(&run.stdout).unwrap()
+}
+
+fn parameter<'a>(report: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    report["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == name)
+        .unwrap_or_else(|| panic!("no parameter {name} in {report}"))
+}
+
+/// A column of a trace CSV by name.
+fn column(csv: &Path, name: &str) -> Vec<f64> {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut lines = text.lines();
+    let c = lines.next().unwrap().split(',').position(|h| h == name).unwrap();
+    lines.map(|l| l.split(',').nth(c).unwrap().parse().unwrap()).collect()
+}
+
+fn rms_difference(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt()
+}
+
+/// The first `rows` samples of a CSV log.
+fn truncated(csv: &Path, rows: usize, out: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let kept: Vec<&str> = text.lines().take(rows + 1).collect();
+    std::fs::write(out, kept.join("\n")).unwrap();
+    out.to_path_buf()
+}
+
+#[test]
+fn a_forcelab_log_with_hidden_values_is_recovered_and_the_fitted_scenario_reproduces_it() {
+    let dir = scratch_dir("fit-hidden");
+    let (prior, truth) = scenarios(&dir);
+    let log = dir.join("truth.csv");
+    run_csv(&truth, &log);
+    let fitted = dir.join("fitted.toml");
+    let report = fit_json(&log, &prior, &["--out", fitted.to_str().unwrap()]);
+    let value = |name: &str| {
+        let p = parameter(&report, name);
+        assert_eq!(p["identifiable"], true, "{p}");
+        p["value"].as_f64().unwrap()
+    };
+    let within = |name: &str, truth: f64, tolerance: f64| {
+        let v = value(name);
+        assert!(
+            (v - truth).abs() <= tolerance,
+            "{name} = {v}, truth {truth} (tolerance {tolerance})"
+        );
+    };
+    within("environment.contact.stiffness", STIFFNESS, 0.01 * STIFFNESS);
+    within("environment.contact.damping_n_s_per_m", DAMPING, 0.01 * DAMPING);
+    within("surface_offset_m", HEIGHT_M, 0.01 * HEIGHT_M);
+    within("sensor.bias_n.0", BIAS[0], 0.01 * BIAS[0].abs());
+    within("sensor.bias_n.1", BIAS[1], 0.01 * BIAS[1].abs());
+    // Along the normal the bias shows only in the 0.18 s before the first touch (its std is
+    // the sensor's 0.05 N noise over those samples, about 4 mN).
+    within("sensor.bias_n.2", BIAS[2], 0.012);
+    within("environment.contact.friction_coefficient", 0.0, 1e-3);
+    let stiffness = parameter(&report, "environment.contact.stiffness");
+    assert!(stiffness["std"].as_f64().unwrap() > 0.0 && stiffness["prior"] == 100_000.0);
+    assert_eq!(
+        report["correlation"].as_array().unwrap().len(),
+        report["correlation_names"].as_array().unwrap().len()
+    );
+
+    // The fitted scenario runs the experiment's force again; the prior's (3 times as stiff,
+    // the table 0.8 mm off) does not.
+    let text = std::fs::read_to_string(&fitted).unwrap();
+    assert!(text.starts_with("# Fitted by `forcelab fit` from"), "{}", &text[..200]);
+    let (after, before) = (dir.join("after.csv"), dir.join("before.csv"));
+    run_csv(&fitted, &after);
+    run_csv(&prior, &before);
+    let measured = column(&log, "force_true_n");
+    let rms = |csv: &Path| rms_difference(&column(csv, "force_true_n"), &measured);
+    let measured_rms = (measured.iter().map(|f| f * f).sum::<f64>() / measured.len() as f64).sqrt();
+    let (rms_before, rms_after) = (rms(&before), rms(&after));
+    println!("force RMS against the log: prior {rms_before:.3} N, fitted {rms_after:.3} N, of {measured_rms:.2} N");
+    assert!(
+        rms_after < 0.25 * measured_rms,
+        "fitted: {rms_after} N of {measured_rms} N"
+    );
+    assert!(
+        rms_after < 0.25 * rms_before,
+        "before {rms_before} N, after {rms_after} N"
+    );
+}
+
+#[test]
+fn a_log_that_never_touches_or_never_slides_reports_what_it_cannot_determine() {
+    let dir = scratch_dir("fit-unexcited");
+    let (prior, truth) = scenarios(&dir);
+    let log = dir.join("truth.csv");
+    run_csv(&truth, &log);
+    // 0.15 s: the tool has not reached the table.
+    let free = fit_json(&truncated(&log, 150, &dir.join("free.csv")), &prior, &[]);
+    for name in [
+        "environment.contact.stiffness",
+        "surface_offset_m",
+        "environment.contact.damping_n_s_per_m",
+    ] {
+        let p = parameter(&free, name);
+        assert_eq!(p["identifiable"], false, "{p}");
+        assert_eq!(p["std"], serde_json::Value::Null);
+        assert_eq!(p["value"], p["prior"], "left at the prior: {p}");
+        assert!(p["note"].as_str().unwrap().contains("0 samples are in contact"), "{p}");
+    }
+    assert_eq!(parameter(&free, "sensor.bias_n.0")["identifiable"], true);
+    // 3-4.9 s: pressed on the table and still (the path starts at 5 s): nothing slides, and
+    // with no sample away from the surface the table's height and the bias along its normal
+    // are one constant.
+    let text = std::fs::read_to_string(&log).unwrap();
+    let still: Vec<&str> = text.lines().take(1).chain(text.lines().skip(3001).take(1900)).collect();
+    let still_path = dir.join("still.csv");
+    std::fs::write(&still_path, still.join("\n")).unwrap();
+    let pressed = fit_json(&still_path, &prior, &[]);
+    let mu = parameter(&pressed, "environment.contact.friction_coefficient");
+    assert_eq!(mu["identifiable"], false, "{mu}");
+    assert!(mu["note"].as_str().unwrap().contains("slide along the surface"), "{mu}");
+    for name in ["surface_offset_m", "sensor.bias_n.2"] {
+        let p = parameter(&pressed, name);
+        assert_eq!(
+            (p["identifiable"].as_bool(), &p["value"]),
+            (Some(false), &p["prior"]),
+            "{p}"
+        );
+    }
+    assert_eq!(pressed["residual"]["samples_free"], 0);
+    // --fix holds a parameter at the prior and says so.
+    let fixed = fit_json(&log, &prior, &["--fix", "environment.contact.damping_n_s_per_m"]);
+    let d = parameter(&fixed, "environment.contact.damping_n_s_per_m");
+    assert_eq!(
+        (d["value"].as_f64(), d["identifiable"].as_bool()),
+        (Some(0.0), Some(false)),
+        "{d}"
+    );
+}
+
+#[test]
+fn bad_logs_and_options_are_refused_with_the_file_line_and_what_was_expected() {
+    let dir = scratch_dir("fit-bad");
+    let (prior, _) = scenarios(&dir);
+    let prior = prior.to_str().unwrap();
+    let header = "time_s,q_joint1,q_joint2,q_joint3,q_joint4,q_joint5,q_joint6,force_x_n,force_y_n,force_z_n";
+    let good_row = "0.0,0,0.785,-3.14,0,-0.785,0,0,0,0";
+    let cases = [
+        (
+            format!("{header}\n{good_row}\n0.001,0,NaN,-3.14,0,-0.785,0,0,0,0\n"),
+            "bad.csv:3: column `q_joint2` is NaN; expected a finite number",
+        ),
+        (
+            format!("{}\n{good_row}\n", header.replace(",force_z_n", "")),
+            "bad.csv:1: no column `force_z_n`",
+        ),
+        (
+            format!("{}\n{good_row}\n", header.replace("q_joint6", "q_joint7")),
+            "column `q_joint7` names joint `joint7`, which the URDF does not have",
+        ),
+        (
+            format!("{header}\n{good_row}\n{good_row}\n"),
+            "bad.csv:3: time_s = 0 does not increase",
+        ),
+    ];
+    for (text, expected) in cases {
+        let path = dir.join("bad.csv");
+        std::fs::write(&path, text).unwrap();
+        let out = dir.join("never.toml");
+        let run = forcelab(&[
+            "fit",
+            path.to_str().unwrap(),
+            "--scenario",
+            prior,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            !run.success && run.stderr.contains(expected),
+            "expected `{expected}` in: {}",
+            run.stderr
+        );
+        assert!(!out.exists(), "nothing written");
+    }
+    let run = forcelab(&["fit", "x.csv", "--scenario", prior, "--fix", "stiffness"]);
+    assert!(
+        !run.success && run.stderr.contains("--fix stiffness: not a fitted parameter"),
+        "{}",
+        run.stderr
+    );
+    let run = forcelab(&["fit", "log.bag", "--scenario", prior]);
+    assert!(!run.success && run.stderr.contains("log.bag"), "{}", run.stderr);
+}
