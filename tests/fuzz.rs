@@ -2,7 +2,8 @@
 //! scenario TOML (a value replaced by NaN, an infinity, zero, a negative, a huge or tiny
 //! number, a string, an array or a boolean; a line removed; a line duplicated), URDF numbers
 //! and lines, triangle soups and mesh file bytes, `--set` names and values, `--grid` specs,
-//! `--states` files, and the tuner's specs. Each case must end in a clear error (naming the file and the field or line) or in a
+//! `--states` files, the tuner's specs, measured logs (CSV text and MCAP bytes) and the fit on
+//! them. Each case must end in a clear error (naming the file and the field or line) or in a
 //! valid model whose first control steps are finite; never a panic or a hang.
 //!
 //! A bounded number of cases per CI run (PROPTEST_CASES, 24 per property by default: seconds);
@@ -190,6 +191,32 @@ fn check_scenario(text: &str) {
     }
 }
 
+/// A short log of the PUMA pressing on the table: 60 samples of the flat-table experiment's
+/// start, touching at sample 20.
+fn log_text() -> String {
+    let mut text =
+        String::from("time_s,q_joint1,q_joint2,q_joint3,q_joint4,q_joint5,q_joint6,force_x_n,force_y_n,force_z_n\n");
+    for k in 0..60 {
+        let t = k as f64 * 1e-3;
+        let f = if k < 20 { 0.1 } else { 5.0 + 0.1 * f64::from(k) };
+        text.push_str(&format!(
+            "{t},0.0,{},{},0.0,-0.785,0.0,0.01,-0.02,{f}\n",
+            0.785 + 1e-4 * t,
+            -3.0 - 1e-4 * t
+        ));
+    }
+    text
+}
+
+/// The flat-table experiment's model, built once.
+fn puma_model() -> std::sync::Arc<SimModel> {
+    static MODEL: std::sync::LazyLock<std::sync::Arc<SimModel>> = std::sync::LazyLock::new(|| {
+        let loaded = scenario::builtin::load_source("builtin:puma-flat-surface").unwrap();
+        std::sync::Arc::new(SimModel::new(loaded).unwrap())
+    });
+    MODEL.clone()
+}
+
 proptest! {
     #![proptest_config(config())]
 
@@ -340,6 +367,36 @@ proptest! {
             Err(e) => assert!(format!("{e:#}").contains("fuzz-states.json"), "{e:#}"),
         });
         prop_assert!(result.is_ok(), "panicked on states {text}");
+    }
+
+    #[test]
+    fn mutated_logs_are_refused_by_line_or_fitted(m1 in mutation(), m2 in mutation()) {
+        let text = mutate(&mutate(&log_text(), &m1, &REPLACEMENTS), &m2, &REPLACEMENTS);
+        let result = catch_unwind(AssertUnwindSafe(|| {
+            let joints: Vec<String> = (1..=6).map(|j| format!("joint{j}")).collect();
+            match sim_core::measured::csv::read(text.as_bytes(), "fuzz-log.csv", &joints, &Default::default()) {
+                Ok(log) => {
+                    if let Err(e) = sim_core::fit::fit(&puma_model(), &log, &Default::default()) {
+                        assert!(e.to_string().contains("fuzz-log.csv"), "{e}");
+                    }
+                }
+                Err(e) => assert!(e.to_string().starts_with("fuzz-log.csv"), "{e}"),
+            }
+        }));
+        prop_assert!(result.is_ok(), "panicked on the log:\n{text}");
+    }
+
+    #[test]
+    fn bag_bytes_are_refused_by_name(bytes in proptest::collection::vec(any::<u8>(), 0..600), magic in any::<bool>()) {
+        // With MCAP's magic in front, the reader goes on into the records.
+        let mut data = if magic { b"\x89MCAP0\r\n".to_vec() } else { Vec::new() };
+        data.extend_from_slice(&bytes);
+        let joints = vec!["joint1".to_string()];
+        let result = catch_unwind(|| match sim_core::measured::mcap::read(&data, "fuzz.mcap", &joints, &Default::default()) {
+            Ok(_) => {}
+            Err(e) => assert!(e.to_string().starts_with("fuzz.mcap"), "{e}"),
+        });
+        prop_assert!(result.is_ok(), "panicked on {} bytes", data.len());
     }
 
     #[test]

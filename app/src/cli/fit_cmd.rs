@@ -13,8 +13,9 @@ use sim_core::measured::LogOptions;
 #[derive(Debug, clap::Args)]
 pub struct FitCommand {
     /// The log: a CSV with `time_s`, `q_<joint>` per joint, `force_x_n`, `force_y_n`,
-    /// `force_z_n` (optionally `qd_<joint>`, `tau_<joint>`, `torque_x_nm`...), or a
-    /// ForceLab trace (`forcelab run --csv`).
+    /// `force_z_n` (optionally `qd_<joint>`, `tau_<joint>`, `torque_x_nm`...), a ForceLab
+    /// trace (`forcelab run --csv`), or a ROS 2 bag in MCAP (.mcap: JointState and
+    /// WrenchStamped).
     log: PathBuf,
     /// The prior scenario: the robot, the tool, the kind of surface and a rough placement
     /// (a file or builtin:NAME).
@@ -33,6 +34,12 @@ pub struct FitCommand {
     /// the robot's base frame).
     #[arg(long, value_name = "LINK")]
     wrench_frame: Option<String>,
+    /// A bag's sensor_msgs/msg/JointState topic (default: the one topic of that type).
+    #[arg(long, value_name = "TOPIC")]
+    joint_topic: Option<String>,
+    /// A bag's geometry_msgs/msg/WrenchStamped topic (default: the one topic of that type).
+    #[arg(long, value_name = "TOPIC")]
+    wrench_topic: Option<String>,
     /// Hold a parameter at the prior (its name as the report gives it).
     #[arg(long = "fix", value_name = "NAME")]
     fix: Vec<String>,
@@ -85,6 +92,8 @@ pub fn run(cmd: FitCommand, out: &mut impl Write) -> anyhow::Result<()> {
     let options = LogOptions {
         map: cmd.map.clone(),
         wrench_frame: cmd.wrench_frame.clone(),
+        joint_topic: cmd.joint_topic.clone(),
+        wrench_topic: cmd.wrench_topic.clone(),
     };
     let started = std::time::Instant::now();
     let log = sim_core::measured::read_log(&cmd.log, &joints, &options)?;

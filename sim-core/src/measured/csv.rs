@@ -327,6 +327,7 @@ mod tests {
         let options = LogOptions {
             map: vec![("time_s".into(), "stamp".into()), ("q_elbow".into(), "j2".into())],
             wrench_frame: Some("tool0".into()),
+            ..LogOptions::default()
         };
         let log = parse(&text, &options).unwrap();
         assert_eq!(log.q[1], [0.2, 0.3]);

@@ -9,11 +9,15 @@
 //! (`--map NAME=COLUMN`). A ForceLab trace (`forcelab run --csv`) is a log too: its
 //! `q_<index>_rad` and `tau_<index>_n_m` columns are the joints in order.
 //!
+//! A ROS 2 bag in MCAP ([`mcap`]): its joint states and wrenches, joined on their stamps and
+//! resampled onto one even grid.
+//!
 //! Bad input is refused with the file, the line and what was expected: a missing column, a
 //! value that is not a finite number, a time that does not increase, a joint the URDF does not
 //! have.
 
 pub mod csv;
+pub mod mcap;
 
 use thiserror::Error;
 
@@ -82,8 +86,13 @@ pub struct LogOptions {
     /// `(channel, column)`: the log's `column` holds `channel` (`time_s`, `q_<joint>`,
     /// `force_x_n`, ...).
     pub map: Vec<(String, String)>,
-    /// The link the sensor is fixed to (its axes are the wrench's); None: the base frame.
+    /// The link the sensor is fixed to (its axes are the wrench's); None: the base frame (for
+    /// a bag: the wrench messages' `header.frame_id`).
     pub wrench_frame: Option<String>,
+    /// A bag's `sensor_msgs/msg/JointState` topic (None: the one topic of that type).
+    pub joint_topic: Option<String>,
+    /// A bag's `geometry_msgs/msg/WrenchStamped` topic (None: the one topic of that type).
+    pub wrench_topic: Option<String>,
 }
 
 /// A log that cannot be read, with where and what was expected.
@@ -127,8 +136,9 @@ pub enum LogError {
     },
 }
 
-/// Reads the log at `path` for a model with `joint_names` (in `q` order): a CSV by its
-/// extension (`.csv`, `.txt`), else refused naming the formats read.
+/// Reads the log at `path` for a model with `joint_names` (in `q` order), by its extension: a
+/// CSV (`.csv`, `.txt`) or a ROS 2 bag (`.mcap`); anything else is refused naming the formats
+/// read.
 pub fn read_log(path: &std::path::Path, joint_names: &[String], options: &LogOptions) -> Result<MeasuredLog, LogError> {
     let file = path.display().to_string();
     let extension = path
@@ -144,11 +154,18 @@ pub fn read_log(path: &std::path::Path, joint_names: &[String], options: &LogOpt
             })?;
             csv::read(std::io::BufReader::new(f), &file, joint_names, options)
         }
+        "mcap" => {
+            let bytes = std::fs::read(path).map_err(|e| LogError::Io {
+                file: file.clone(),
+                message: e.to_string(),
+            })?;
+            mcap::read(&bytes, &file, joint_names, options)
+        }
         other => Err(LogError::Option {
             file,
             option: "the log's format".into(),
             message: format!(
-                "a log ending in .{other} is not read; expected a CSV (.csv) with the columns docs/fitting.md lists"
+                "a log ending in .{other} is not read; expected a CSV (.csv) with the columns docs/fitting.md lists, or a ROS 2 bag in MCAP (.mcap)"
             ),
         }),
     }
