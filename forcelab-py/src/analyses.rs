@@ -183,3 +183,54 @@ pub(crate) fn tune(
     }
     Ok(report.to_string())
 }
+
+/// The fit of a measured log (`forcelab fit`) to the scenario as written: the report as JSON
+/// and the fitted scenario's text.
+#[pyfunction]
+#[pyo3(signature = (scenario, log, map, wrench_frame, joint_topic, wrench_topic, fix, max_delay_s, contact_threshold_n, rate_cutoff_hz))]
+#[allow(clippy::too_many_arguments)] // the CLI's options, spelled out
+pub(crate) fn fit(
+    py: Python<'_>,
+    scenario: &Scenario,
+    log: std::path::PathBuf,
+    map: Vec<(String, String)>,
+    wrench_frame: Option<String>,
+    joint_topic: Option<String>,
+    wrench_topic: Option<String>,
+    fix: Vec<String>,
+    max_delay_s: f64,
+    contact_threshold_n: f64,
+    rate_cutoff_hz: f64,
+) -> PyResult<(String, String)> {
+    if !scenario.overrides.is_empty() {
+        return Err(PyValueError::new_err(
+            "fit: the prior is the scenario as written, and this one has values set on it; write them into its file (or fit the file) instead",
+        ));
+    }
+    let mut options = sim_core::fit::FitOptions {
+        fixed: fix,
+        ..Default::default()
+    };
+    options.contact.max_delay_s = max_delay_s;
+    options.contact.contact_force_n = contact_threshold_n;
+    options.contact.free_force_n = contact_threshold_n.min(1.0);
+    options.contact.rate_cutoff_hz = rate_cutoff_hz;
+    options.check().map_err(refused)?;
+    let log_options = sim_core::measured::LogOptions {
+        map,
+        wrench_frame,
+        joint_topic,
+        wrench_topic,
+    };
+    let loaded = &scenario.loaded;
+    interruptible(py, |_| -> Result<(String, String), String> {
+        let (model, _) = sim_core::tuning::build_model(loaded, &[]).map_err(|e| e.to_string())?;
+        let joints: Vec<String> = model.plant.model.joints.iter().map(|j| j.name.clone()).collect();
+        let log = sim_core::measured::read_log(&log, &joints, &log_options).map_err(|e| e.to_string())?;
+        let report = sim_core::fit::fit(&model, &log, &options).map_err(|e| e.to_string())?;
+        let fitted = sim_core::fit::fitted_scenario(loaded, &model, &report).map_err(|e| e.to_string())?;
+        let json = serde_json::to_string(&report).map_err(|e| e.to_string())?;
+        Ok((json, fitted))
+    })?
+    .map_err(refused)
+}

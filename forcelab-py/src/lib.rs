@@ -89,6 +89,7 @@ fn _forcelab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analyses::sweep, m)?)?;
     m.add_function(wrap_pyfunction!(analyses::stability, m)?)?;
     m.add_function(wrap_pyfunction!(analyses::tune, m)?)?;
+    m.add_function(wrap_pyfunction!(analyses::fit, m)?)?;
     m.add("ForceLabError", m.py().get_type::<ForceLabError>())?;
     m.add("SimulationError", m.py().get_type::<SimulationError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

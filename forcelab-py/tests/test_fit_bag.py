@@ -12,6 +12,7 @@ import json
 import subprocess
 
 import mcap_ros2.writer as mcap_ros2_writer
+import pytest
 
 TIME = """
 ================================================================================
@@ -129,3 +130,33 @@ def test_a_bag_fits_as_its_csv_does_and_bad_bags_are_refused_by_name(repo, tmp_p
     out = subprocess.run([str(forcelab_bin), "fit", str(two), "--scenario", str(prior), "--joint-topic", "/a/joint_states"],
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
+
+
+def test_forcelab_fit_gives_the_clis_report_and_refuses_bad_logs(repo, tmp_path, forcelab_bin):
+    import forcelab
+
+    prior, truth = scenarios(repo, tmp_path)
+    trace = tmp_path / "truth.csv"
+    subprocess.run([str(forcelab_bin), "run", str(truth), "--csv", str(trace)], check=True, capture_output=True)
+    fitted = tmp_path / "fitted.toml"
+    result = forcelab.fit(trace, prior, out=fitted)
+    cli = subprocess.run([str(forcelab_bin), "fit", str(trace), "--scenario", str(prior), "--json"],
+                         capture_output=True, text=True, check=True)
+    assert result["parameters"] == json.loads(cli.stdout)["parameters"]
+    assert fitted.read_text() == result["fitted_scenario"]
+    assert result["fitted_scenario"].startswith("# Fitted by `forcelab fit`")
+    k = next(p for p in result["parameters"] if p["name"] == "environment.contact.stiffness")
+    assert k["identifiable"] and abs(k["value"] - 33000.0) < 330.0
+
+    bad = tmp_path / "bad.csv"
+    bad.write_text(trace.read_text().replace("\n0.001,", "\n0.001x,", 1))
+    with pytest.raises(forcelab.ForceLabError, match=r"bad.csv:3: column `time_s` is `0.001x`; expected a number"):
+        forcelab.fit(bad, prior)
+    with pytest.raises(forcelab.ForceLabError, match="--fix nope: not a fitted parameter"):
+        forcelab.fit(trace, prior, fix=["nope"])
+    with pytest.raises(forcelab.ForceLabError, match="rate filter's cut-off is 0"):
+        forcelab.fit(trace, prior, rate_cutoff_hz=0.0)
+    s = forcelab.Scenario.load(prior)
+    s.set("controller.gamma", 0.1)
+    with pytest.raises(ValueError, match="the prior is the scenario as written"):
+        forcelab.fit(trace, s)

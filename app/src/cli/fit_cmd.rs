@@ -67,13 +67,7 @@ fn parse_map(text: &str) -> Result<(String, String), String> {
 
 /// Runs the fit and writes the report (and the fitted scenario).
 pub fn run(cmd: FitCommand, out: &mut impl Write) -> anyhow::Result<()> {
-    let names = sim_core::fit::FIXABLE;
-    if let Some(bad) = cmd.fix.iter().find(|f| !names.contains(&f.as_str())) {
-        anyhow::bail!(
-            "--fix {bad}: not a fitted parameter; expected one of {}",
-            names.join(", ")
-        );
-    }
+    // The flags' own names in the CLI's messages; the rest (the --fix names) as Python's.
     if !(cmd.max_delay_ms.is_finite() && cmd.max_delay_ms >= 0.0) {
         anyhow::bail!("--max-delay-ms {}: expected a delay >= 0 ms", cmd.max_delay_ms);
     }
@@ -86,6 +80,15 @@ pub fn run(cmd: FitCommand, out: &mut impl Write) -> anyhow::Result<()> {
     if !(cmd.rate_cutoff_hz.is_finite() && cmd.rate_cutoff_hz > 0.0) {
         anyhow::bail!("--rate-cutoff-hz {}: expected a frequency > 0 Hz", cmd.rate_cutoff_hz);
     }
+    let mut fit_options = FitOptions {
+        fixed: cmd.fix.clone(),
+        ..FitOptions::default()
+    };
+    fit_options.contact.max_delay_s = cmd.max_delay_ms * 1e-3;
+    fit_options.contact.contact_force_n = cmd.contact_threshold_n;
+    fit_options.contact.rate_cutoff_hz = cmd.rate_cutoff_hz;
+    fit_options.contact.free_force_n = cmd.contact_threshold_n.min(1.0);
+    fit_options.check().map_err(anyhow::Error::msg)?;
     let prior = crate::scenarios::load(&cmd.scenario)?;
     let (model, _) = sim_core::tuning::build_model(&prior, &[])?;
     let joints: Vec<String> = model.plant.model.joints.iter().map(|j| j.name.clone()).collect();
@@ -98,14 +101,6 @@ pub fn run(cmd: FitCommand, out: &mut impl Write) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
     let log = sim_core::measured::read_log(&cmd.log, &joints, &options)?;
     let read_s = started.elapsed().as_secs_f64();
-    let mut fit_options = FitOptions {
-        fixed: cmd.fix.clone(),
-        ..FitOptions::default()
-    };
-    fit_options.contact.max_delay_s = cmd.max_delay_ms * 1e-3;
-    fit_options.contact.contact_force_n = cmd.contact_threshold_n;
-    fit_options.contact.rate_cutoff_hz = cmd.rate_cutoff_hz;
-    fit_options.contact.free_force_n = cmd.contact_threshold_n.min(1.0);
     let report = sim_core::fit::fit(&model, &log, &fit_options)?;
     let fit_s = started.elapsed().as_secs_f64() - read_s;
     if let Some(path) = &cmd.out {

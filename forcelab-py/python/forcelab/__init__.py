@@ -10,7 +10,7 @@ built from the Rust workspace with maturin), with numpy arrays in and out:
 >>> trace["force_n"]                        # a numpy array per trace column
 >>> trace.metrics["rms_error_moving_n"]
 
-``sweep``, ``tune`` and ``stability`` are the CLI's commands of those names; ``Controller`` is
+``sweep``, ``tune``, ``stability`` and ``fit`` are the CLI's commands of those names; ``Controller`` is
 the tuned controller for a control loop (a robot's, or another simulator's) and ``Plant`` the
 simulator's plant for a loop that puts a controller around it. Long calls release the GIL and
 stop on Ctrl-C (``KeyboardInterrupt``). docs/python.md in the repository says more.
@@ -42,6 +42,7 @@ __all__ = [
     "Scenario",
     "SimulationError",
     "Trace",
+    "fit",
     "run",
     "stability",
     "sweep",
@@ -131,6 +132,45 @@ def stability(scenario: ScenarioLike) -> dict:
     """The stability analysis (``forcelab stability --json``): the continuous and small-signal
     gamma bounds, the bouncing boundary, and the force-axis model along the path."""
     return json.loads(_forcelab.stability(_scenario(scenario)))
+
+
+def fit(
+    log: Union[str, "os.PathLike[str]"],
+    scenario: ScenarioLike,
+    map: Optional[Mapping[str, str]] = None,
+    wrench_frame: Optional[str] = None,
+    joint_topic: Optional[str] = None,
+    wrench_topic: Optional[str] = None,
+    fix: Sequence[str] = (),
+    max_delay_ms: float = 20.0,
+    contact_threshold_n: float = 2.0,
+    rate_cutoff_hz: float = 200.0,
+    out: Optional[Union[str, "os.PathLike[str]"]] = None,
+) -> dict:
+    """Fits the prior ``scenario`` (as written: no values set on it) to a log of the robot
+    (``forcelab fit``): a CSV (or a ForceLab trace) or a ROS 2 bag (``.mcap``). Returns the
+    ``--json`` report (``parameters``: name, value, std, prior, identifiable, unit, note;
+    ``correlation``, ``residual``, ``lag_s``) with ``fitted_scenario``, the prior's text with the
+    fitted values, which ``out`` also writes. ``map`` gives other column names (channel ->
+    column); the other options are the CLI's. docs/fitting.md says what each parameter needs."""
+    report, fitted = _forcelab.fit(
+        _scenario(scenario),
+        os.fspath(log),
+        list((map or {}).items()),
+        wrench_frame,
+        joint_topic,
+        wrench_topic,
+        list(fix),
+        max_delay_ms * 1e-3,
+        contact_threshold_n,
+        rate_cutoff_hz,
+    )
+    result = json.loads(report)
+    result["fitted_scenario"] = fitted
+    if out is not None:
+        with open(out, "w") as f:
+            f.write(fitted)
+    return result
 
 
 Range = Union[Tuple[float, float], Tuple[float, float, str]]

@@ -112,6 +112,18 @@ def sweep(
     scenario: Scenario, axes: List[Tuple[str, List[float]]], jobs: Optional[int] = None
 ) -> Dict[str, object]: ...
 def stability(scenario: Scenario) -> str: ...
+def fit(
+    scenario: Scenario,
+    log: Union[str, "os.PathLike[str]"],
+    map: List[Tuple[str, str]],
+    wrench_frame: Optional[str],
+    joint_topic: Optional[str],
+    wrench_topic: Optional[str],
+    fix: List[str],
+    max_delay_s: float,
+    contact_threshold_n: float,
+    rate_cutoff_hz: float,
+) -> Tuple[str, str]: ...
 def tune(
     scenario: Scenario,
     vary: List[str],

@@ -113,6 +113,50 @@ pub struct FitOptions {
     pub fixed: Vec<String>,
 }
 
+impl FitOptions {
+    /// Checks the settings (what the CLI's and Python's options become): `--fix` names, the
+    /// delay, the thresholds and the rate filter.
+    pub fn check(&self) -> Result<(), String> {
+        if let Some(bad) = self.fixed.iter().find(|f| !FIXABLE.contains(&f.as_str())) {
+            return Err(format!(
+                "--fix {bad}: not a fitted parameter; expected one of {}",
+                FIXABLE.join(", ")
+            ));
+        }
+        let c = &self.contact;
+        let checks = [
+            (
+                c.max_delay_s.is_finite() && c.max_delay_s >= 0.0,
+                "the longest delay searched",
+                c.max_delay_s,
+                "a delay >= 0 s",
+            ),
+            (
+                c.contact_force_n.is_finite() && c.contact_force_n > 0.0,
+                "the contact threshold",
+                c.contact_force_n,
+                "a force > 0 N",
+            ),
+            (
+                c.free_force_n.is_finite() && c.free_force_n > 0.0,
+                "the free-space threshold",
+                c.free_force_n,
+                "a force > 0 N",
+            ),
+            (
+                c.rate_cutoff_hz.is_finite() && c.rate_cutoff_hz > 0.0,
+                "the rate filter's cut-off",
+                c.rate_cutoff_hz,
+                "a frequency > 0 Hz",
+            ),
+        ];
+        match checks.iter().find(|c| !c.0) {
+            Some((_, what, value, expected)) => Err(format!("{what} is {value}; expected {expected}")),
+            None => Ok(()),
+        }
+    }
+}
+
 /// The scenario's names of the contact stage's parameters, in the report's order.
 pub const STIFFNESS: &str = "environment.contact.stiffness";
 /// The contact's damping.

@@ -117,36 +117,9 @@ fn resample(
     joints.dedup_by(|a, b| a.t == b.t);
     wrenches.sort_by(|a, b| a.0.total_cmp(&b.0));
     wrenches.dedup_by(|a, b| a.0 == b.0);
-    let too_short = |message: String| LogError::TooShort {
-        file: file.to_string(),
-        message,
-    };
-    let mut periods: Vec<f64> = joints.windows(2).map(|w| w[1].t - w[0].t).collect();
-    if periods.is_empty() || wrenches.len() < 2 {
-        return Err(too_short(format!(
-            "{} joint states and {} wrenches; a log needs at least two of each",
-            joints.len(),
-            wrenches.len()
-        )));
-    }
-    let mid = periods.len() / 2;
-    let period = *periods.select_nth_unstable_by(mid, f64::total_cmp).1;
-    let start = joints[0].t.max(wrenches[0].0);
-    let end = joints[joints.len() - 1].t.min(wrenches[wrenches.len() - 1].0);
-    let samples = if end > start {
-        ((end - start) / period).floor() as usize + 1
-    } else {
-        0
-    };
-    if samples < 2 {
-        return Err(too_short(format!(
-            "the joint states ({:.3}-{:.3} s) and the wrenches ({:.3}-{:.3} s) overlap by less than two samples",
-            joints[0].t,
-            joints[joints.len() - 1].t,
-            wrenches[0].0,
-            wrenches[wrenches.len() - 1].0
-        )));
-    }
+    let joint_times: Vec<f64> = joints.iter().map(|j| j.t).collect();
+    let wrench_times: Vec<f64> = wrenches.iter().map(|w| w.0).collect();
+    let (start, period, samples) = grid(file, &joint_times, &wrench_times)?;
     let n = joint_names.len();
     let has_qd = joints.iter().all(|j| j.qd.is_some());
     let has_tau = joints.iter().all(|j| j.tau.is_some());
@@ -162,44 +135,83 @@ fn resample(
         wrench_frame,
     };
     let (mut a, mut b) = (0, 0);
+    let lerp = |x0: f64, x1: f64, u: f64| x0 + u * (x1 - x0);
     for k in 0..samples {
         let t = start + k as f64 * period;
         log.time_s.push(t);
-        while a + 2 < joints.len() && joints[a + 1].t <= t {
-            a += 1;
-        }
-        let (j0, j1) = (&joints[a], &joints[(a + 1).min(joints.len() - 1)]);
-        let u = if j1.t > j0.t {
-            ((t - j0.t) / (j1.t - j0.t)).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+        let (a1, u) = bracket(&joint_times, &mut a, t);
+        let (j0, j1) = (&joints[a], &joints[a1]);
         for j in 0..n {
-            log.q[j].push(j0.q[j] + u * (j1.q[j] - j0.q[j]));
+            log.q[j].push(lerp(j0.q[j], j1.q[j], u));
             if let (Some(out), Some(x0), Some(x1)) = (log.qd.as_mut(), &j0.qd, &j1.qd) {
-                out[j].push(x0[j] + u * (x1[j] - x0[j]));
+                out[j].push(lerp(x0[j], x1[j], u));
             }
             if let (Some(out), Some(x0), Some(x1)) = (log.tau.as_mut(), &j0.tau, &j1.tau) {
-                out[j].push(x0[j] + u * (x1[j] - x0[j]));
+                out[j].push(lerp(x0[j], x1[j], u));
             }
         }
-        while b + 2 < wrenches.len() && wrenches[b + 1].0 <= t {
-            b += 1;
-        }
-        let (w0, w1) = (&wrenches[b], &wrenches[(b + 1).min(wrenches.len() - 1)]);
-        let v = if w1.0 > w0.0 {
-            ((t - w0.0) / (w1.0 - w0.0)).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+        let (b1, v) = bracket(&wrench_times, &mut b, t);
+        let (w0, w1) = (&wrenches[b], &wrenches[b1]);
         for axis in 0..3 {
-            log.force_n[axis].push(w0.1[axis] + v * (w1.1[axis] - w0.1[axis]));
+            log.force_n[axis].push(lerp(w0.1[axis], w1.1[axis], v));
             if let Some(torque) = log.torque_nm.as_mut() {
-                torque[axis].push(w0.2[axis] + v * (w1.2[axis] - w0.2[axis]));
+                torque[axis].push(lerp(w0.2[axis], w1.2[axis], v));
             }
         }
     }
     Ok(log)
+}
+
+/// The even grid (start, period, samples): the joint states' median period over the span both
+/// streams' ascending `times` cover.
+fn grid(file: &str, joints: &[f64], wrenches: &[f64]) -> Result<(f64, f64, usize), LogError> {
+    let too_short = |message: String| LogError::TooShort {
+        file: file.to_string(),
+        message,
+    };
+    let mut periods: Vec<f64> = joints.windows(2).map(|w| w[1] - w[0]).collect();
+    if periods.is_empty() || wrenches.len() < 2 {
+        return Err(too_short(format!(
+            "{} joint states and {} wrenches; a log needs at least two of each",
+            joints.len(),
+            wrenches.len()
+        )));
+    }
+    let mid = periods.len() / 2;
+    let period = *periods.select_nth_unstable_by(mid, f64::total_cmp).1;
+    let start = joints[0].max(wrenches[0]);
+    let end = joints[joints.len() - 1].min(wrenches[wrenches.len() - 1]);
+    let samples = if end > start {
+        ((end - start) / period).floor() as usize + 1
+    } else {
+        0
+    };
+    if samples < 2 {
+        return Err(too_short(format!(
+            "the joint states ({:.3}-{:.3} s) and the wrenches ({:.3}-{:.3} s) overlap by less than two samples",
+            joints[0],
+            joints[joints.len() - 1],
+            wrenches[0],
+            wrenches[wrenches.len() - 1]
+        )));
+    }
+    Ok((start, period, samples))
+}
+
+/// The sample after `*at` and the fraction of the way to it at `t`, moving `*at` on to the
+/// last sample at or before `t` (ascending `times`, at least two).
+fn bracket(times: &[f64], at: &mut usize, t: f64) -> (usize, f64) {
+    while *at + 2 < times.len() && times[*at + 1] <= t {
+        *at += 1;
+    }
+    let next = (*at + 1).min(times.len() - 1);
+    let (t0, t1) = (times[*at], times[next]);
+    let u = if t1 > t0 {
+        ((t - t0) / (t1 - t0)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (next, u)
 }
 
 /// A `sensor_msgs/msg/JointState` in the model's joint order (names the model has not, such
