@@ -256,3 +256,87 @@ fn bad_logs_and_options_are_refused_with_the_file_line_and_what_was_expected() {
     let run = forcelab(&["fit", "log.bag", "--scenario", prior]);
     assert!(!run.success && run.stderr.contains("log.bag"), "{}", run.stderr);
 }
+
+/// The log with its clock moved on by `offset_s` (a robot's clock does not start at 0).
+fn shifted(csv: &Path, offset_s: f64, out: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let mut lines = text.lines();
+    let mut kept = vec![lines.next().unwrap().to_string()];
+    for l in lines {
+        let (t, rest) = l.split_once(',').unwrap();
+        kept.push(format!("{},{rest}", t.parse::<f64>().unwrap() + offset_s));
+    }
+    std::fs::write(out, kept.join("\n")).unwrap();
+    out.to_path_buf()
+}
+
+fn compare_json(log: &Path, scenario: &Path, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
+        "compare",
+        log.to_str().unwrap(),
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    let run = forcelab(&args);
+    assert!(run.success, "{}", run.stderr);
+    serde_json::from_str(&run.stdout).unwrap()
+}
+
+fn mismatch(report: &serde_json::Value, channel: &str, what: &str) -> f64 {
+    let m = report["mismatch"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["name"] == channel)
+        .unwrap();
+    m[what].as_f64().unwrap()
+}
+
+#[test]
+fn compare_aligns_a_log_with_its_scenario_and_measures_the_prior_and_the_fit() {
+    let dir = scratch_dir("compare");
+    let (prior, truth) = scenarios(&dir);
+    let log = dir.join("truth.csv");
+    run_csv(&truth, &log);
+    // The log beside the run it came from, its clock 1000.004 s on: the lag is found, the
+    // channels agree.
+    let late = shifted(&log, 1000.004, &dir.join("late.csv"));
+    let out = dir.join("beside-truth");
+    let same = compare_json(&late, &truth, &["--out", out.to_str().unwrap()]);
+    assert!(
+        (same["lag_s"].as_f64().unwrap() - 1000.004).abs() < 1e-6,
+        "{}",
+        same["lag_s"]
+    );
+    // The clock's offset leaves rounding in the interpolation: 1e-5 N of 20 N.
+    assert!(mismatch(&same, "force_normal_n", "rms") < 1e-3, "{same}");
+    // The log's angles are the encoders' (1000 counts a motor turn): its tool position is the
+    // true one to the quantisation, some 10 um.
+    for axis in ["tip_x_m", "tip_y_m", "tip_z_m"] {
+        assert!(mismatch(&same, axis, "rms") < 5e-5, "{axis}: {same}");
+    }
+    assert!(mismatch(&same, "tau_joint2_n_m", "rms") < 1e-6, "{same}");
+    for file in [
+        "compare.csv",
+        "mismatch.json",
+        "force.png",
+        "position.png",
+        "torque.png",
+    ] {
+        assert!(out.join(file).exists(), "{file}");
+    }
+    let png = image::open(out.join("force.png")).unwrap();
+    assert!(png.width() >= 800);
+    let csv_header = std::fs::read_to_string(out.join("compare.csv")).unwrap();
+    assert!(csv_header.starts_with("time_s,force_normal_n_measured,force_normal_n_simulated,tip_x_m_measured"));
+
+    // The prior's run is off where the fitted scenario's is not.
+    let fitted = dir.join("fitted.toml");
+    let _ = fit_json(&log, &prior, &["--out", fitted.to_str().unwrap()]);
+    let before = mismatch(&compare_json(&log, &prior, &[]), "force_normal_n", "rms");
+    let after = mismatch(&compare_json(&log, &fitted, &[]), "force_normal_n", "rms");
+    println!("force RMS beside the log: prior {before:.3} N, fitted {after:.3} N");
+    assert!(before > 0.2 && after < 0.25 * before, "before {before}, after {after}");
+}

@@ -78,6 +78,8 @@ const MODULE_TIERS: &[(&str, &[&[&str]])] = &[
             &["tuning", "scene"],
             // The fit to a measured log: a log, a model, no run.
             &["generate", "deploy", "sweep", "fit"],
+            // A log beside a run: the fit's kinematics.
+            &["compare"],
         ],
     ),
     (

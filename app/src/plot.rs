@@ -406,3 +406,63 @@ fn dedup_sorted(values: impl Iterator<Item = f64>) -> Vec<f64> {
     }
     v
 }
+
+const SIMULATED: RGBColor = RGBColor(255, 127, 14);
+
+/// Measured (solid) and simulated (dashed) lines of each channel, one panel per channel stacked
+/// in one figure (`forcelab compare`).
+pub fn overlay_figure(channels: &[&sim_core::compare::Channel], title: &str, path: &Path) -> anyhow::Result<()> {
+    if channels.is_empty() {
+        anyhow::bail!("cannot draw {}: no channels", path.display());
+    }
+    let height = (260 * channels.len() as u32).max(SIZE.1 / 2);
+    let root = BitMapBackend::new(path, (SIZE.0, height)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string()).map_err(plot_err(path))?;
+    let panels = root.split_evenly((channels.len(), 1));
+    for (area, channel) in panels.iter().zip(channels) {
+        let panel_title = if channels.len() == 1 {
+            title.to_string()
+        } else {
+            format!("{title}: {}", channel.name)
+        };
+        overlay_panel(area, channel, &panel_title).map_err(plot_err(path))?;
+    }
+    root.present()
+        .map_err(|e| e.to_string())
+        .map_err(plot_err(path))
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+fn overlay_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    c: &sim_core::compare::Channel,
+    title: &str,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let (t0, t1) = match (c.time_s.first(), c.time_s.last()) {
+        (Some(a), Some(b)) if b > a => (*a, *b),
+        _ => (0.0, 1.0),
+    };
+    let (lo, hi) = range(c.measured.iter().chain(&c.simulated).copied(), 0.08);
+    let y_desc = format!("{} ({})", c.name, c.unit);
+    let mut chart = chart_on(area, title, t0..t1, lo..hi, ("log time (s)", &y_desc))?;
+    let line = |values: &[f64]| c.time_s.iter().copied().zip(values.iter().copied()).collect::<Vec<_>>();
+    chart
+        .draw_series(LineSeries::new(line(&c.measured), MEASURED.stroke_width(2)))
+        .map_err(|e| e.to_string())?
+        .label("log")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], MEASURED.stroke_width(2)));
+    chart
+        .draw_series(DashedLineSeries::new(
+            line(&c.simulated),
+            8,
+            5,
+            SIMULATED.stroke_width(2),
+        ))
+        .map_err(|e| e.to_string())?
+        .label("simulation")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], SIMULATED.stroke_width(2)));
+    legend(&mut chart, SeriesLabelPosition::LowerRight)
+}

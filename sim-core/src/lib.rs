@@ -26,6 +26,7 @@ pub use forcelab_model::{
     description, dynamics, error, linalg, mesh_file, model, puma560, rng, robots, spatial, trig, urdf,
 };
 
+pub mod compare;
 pub mod contact;
 pub mod control;
 pub mod deploy;

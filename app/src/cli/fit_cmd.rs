@@ -27,19 +27,8 @@ pub struct FitCommand {
     /// Print the report as JSON.
     #[arg(long)]
     json: bool,
-    /// A log column with another name: CHANNEL=COLUMN (`time_s=stamp`, `q_elbow=pos_2`).
-    #[arg(long = "map", value_name = "CHANNEL=COLUMN", value_parser = parse_map)]
-    map: Vec<(String, String)>,
-    /// The link the force sensor is fixed to, when the log's wrench is in its axes (default:
-    /// the robot's base frame).
-    #[arg(long, value_name = "LINK")]
-    wrench_frame: Option<String>,
-    /// A bag's sensor_msgs/msg/JointState topic (default: the one topic of that type).
-    #[arg(long, value_name = "TOPIC")]
-    joint_topic: Option<String>,
-    /// A bag's geometry_msgs/msg/WrenchStamped topic (default: the one topic of that type).
-    #[arg(long, value_name = "TOPIC")]
-    wrench_topic: Option<String>,
+    #[command(flatten)]
+    log_args: LogArgs,
     /// Hold a parameter at the prior (its name as the report gives it).
     #[arg(long = "fix", value_name = "NAME")]
     fix: Vec<String>,
@@ -56,7 +45,37 @@ pub struct FitCommand {
     contact_threshold_n: f64,
 }
 
-fn parse_map(text: &str) -> Result<(String, String), String> {
+/// How to read a log: the options `fit` and `compare` share.
+#[derive(Debug, clap::Args)]
+pub(crate) struct LogArgs {
+    /// A log column with another name: CHANNEL=COLUMN (`time_s=stamp`, `q_elbow=pos_2`).
+    #[arg(long = "map", value_name = "CHANNEL=COLUMN", value_parser = parse_map)]
+    map: Vec<(String, String)>,
+    /// The link the force sensor is fixed to, when the log's wrench is in its axes (default:
+    /// the robot's base frame).
+    #[arg(long, value_name = "LINK")]
+    wrench_frame: Option<String>,
+    /// A bag's sensor_msgs/msg/JointState topic (default: the one topic of that type).
+    #[arg(long, value_name = "TOPIC")]
+    joint_topic: Option<String>,
+    /// A bag's geometry_msgs/msg/WrenchStamped topic (default: the one topic of that type).
+    #[arg(long, value_name = "TOPIC")]
+    wrench_topic: Option<String>,
+}
+
+impl LogArgs {
+    /// The reader's options.
+    pub(crate) fn options(&self) -> LogOptions {
+        LogOptions {
+            map: self.map.clone(),
+            wrench_frame: self.wrench_frame.clone(),
+            joint_topic: self.joint_topic.clone(),
+            wrench_topic: self.wrench_topic.clone(),
+        }
+    }
+}
+
+pub(crate) fn parse_map(text: &str) -> Result<(String, String), String> {
     match text.split_once('=') {
         Some((channel, column)) if !channel.trim().is_empty() && !column.trim().is_empty() => {
             Ok((channel.trim().to_string(), column.trim().to_string()))
@@ -92,12 +111,7 @@ pub fn run(cmd: FitCommand, out: &mut impl Write) -> anyhow::Result<()> {
     let prior = crate::scenarios::load(&cmd.scenario)?;
     let (model, _) = sim_core::tuning::build_model(&prior, &[])?;
     let joints: Vec<String> = model.plant.model.joints.iter().map(|j| j.name.clone()).collect();
-    let options = LogOptions {
-        map: cmd.map.clone(),
-        wrench_frame: cmd.wrench_frame.clone(),
-        joint_topic: cmd.joint_topic.clone(),
-        wrench_topic: cmd.wrench_topic.clone(),
-    };
+    let options = cmd.log_args.options();
     let started = std::time::Instant::now();
     let log = sim_core::measured::read_log(&cmd.log, &joints, &options)?;
     let read_s = started.elapsed().as_secs_f64();

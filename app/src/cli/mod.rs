@@ -1,6 +1,7 @@
 //! Command-line parsing and dispatch. Each subcommand lives in its own module and writes to the
 //! given writer, so the integration tests can run the binary and read plain text or JSON.
 
+mod compare_cmd;
 mod figures_cmd;
 mod fit_cmd;
 mod model_cmd;
@@ -97,6 +98,8 @@ enum Command {
     /// The force loop's characteristic polynomial, poles and bounds for a scenario.
     /// Fits the contact and the sensor to a log of the robot (equation-error stage).
     Fit(fit_cmd::FitCommand),
+    /// A log of the robot beside the scenario's run: the mismatch per channel, overlays.
+    Compare(compare_cmd::CompareCommand),
     #[command(after_long_help = crate::args::names_long_help())]
     Stability {
         /// Scenario TOML file, or builtin:NAME.
@@ -167,6 +170,7 @@ pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
         Command::Tune(cmd) => tune_cmd::run(cmd, out),
         Command::Figures { out: dir } => figures_cmd::run(&dir, out),
         Command::Fit(cmd) => fit_cmd::run(cmd, out),
+        Command::Compare(cmd) => compare_cmd::run(cmd, out),
         Command::Stability { scenario, json, set } => run_cmd::stability(&scenario, &set, json, out),
     }
 }

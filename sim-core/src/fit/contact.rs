@@ -66,6 +66,8 @@ pub struct Kinematics {
     pub world_from_sensor: Vec<DMat3>,
     /// The measured force on the tool in world axes, N.
     pub force_world_n: Vec<DVec3>,
+    /// The ball's centre, m.
+    pub centre: Vec<DVec3>,
 }
 
 /// The contact stage's answer.
@@ -129,6 +131,7 @@ pub fn kinematics(model: &SimModel, log: &MeasuredLog, rates: &[Vec<f64>]) -> Re
         velocity: Vec::with_capacity(samples),
         world_from_sensor: Vec::with_capacity(samples),
         force_world_n: Vec::with_capacity(samples),
+        centre: Vec::with_capacity(samples),
     };
     for k in 0..samples {
         log.q_at(k, &mut q[..n]);
@@ -164,6 +167,7 @@ pub fn kinematics(model: &SimModel, log: &MeasuredLog, rates: &[Vec<f64>]) -> Re
         out.velocity.push(velocity);
         out.world_from_sensor.push(body.rotation * tool.body_from_sensor);
         out.force_world_n.push(force_world);
+        out.centre.push(centre);
     }
     Ok(out)
 }

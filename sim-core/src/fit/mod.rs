@@ -191,15 +191,7 @@ pub fn fit(model: &SimModel, log: &MeasuredLog, options: &FitOptions) -> Result<
             arm_joints.join(", ")
         )));
     }
-    let rates = match &log.qd {
-        Some(qd) => qd.clone(),
-        None => (log.q.iter())
-            .map(|q| {
-                let smooth = signal::zero_phase_lowpass(&log.time_s, q, options.contact.rate_cutoff_hz);
-                signal::derivative(&log.time_s, &smooth)
-            })
-            .collect(),
-    };
+    let rates = joint_rates(log, options.contact.rate_cutoff_hz);
     let kin = contact::kinematics(model, log, &rates).map_err(log_error)?;
     let prior = priors(model);
     let mut held = [None; 7];
@@ -228,6 +220,17 @@ pub fn fit(model: &SimModel, log: &MeasuredLog, options: &FitOptions) -> Result<
         )));
     }
     Ok(report(log, &stage, &prior, options))
+}
+
+/// The log's joint rates per joint then sample: its own, or its angles low-passed at
+/// `cutoff_hz` without lag and differentiated.
+pub fn joint_rates(log: &MeasuredLog, cutoff_hz: f64) -> Vec<Vec<f64>> {
+    match &log.qd {
+        Some(qd) => qd.clone(),
+        None => (log.q.iter())
+            .map(|q| signal::derivative(&log.time_s, &signal::zero_phase_lowpass(&log.time_s, q, cutoff_hz)))
+            .collect(),
+    }
 }
 
 /// The prior's values in [`contact::UNKNOWNS`]' order (the offset's prior is 0).
