@@ -340,3 +340,74 @@ fn compare_aligns_a_log_with_its_scenario_and_measures_the_prior_and_the_fit() {
     println!("force RMS beside the log: prior {before:.3} N, fitted {after:.3} N");
     assert!(before > 0.2 && after < 0.25 * before, "before {before}, after {after}");
 }
+
+/// The flat-table experiment four times as fast along the path (0.1 m/s from 3 s: the joints
+/// move past the friction's sign ramp, narrowed to 0.01 rad/s in prior and truth alike), the
+/// truth with 3 N m Coulomb and 10 N m s/rad viscous friction on every joint beyond the drives'.
+fn fast_scenarios(dir: &Path) -> (PathBuf, PathBuf) {
+    let (prior, truth) = scenarios(dir);
+    let faster = |text: String| {
+        text.replace(
+            "path = { start_time_s = 5.0, speed_m_per_s = 0.0166667, length_m = 0.25 }",
+            "path = { start_time_s = 3.0, speed_m_per_s = 0.1, length_m = 0.25 }",
+        )
+        .replace(
+            "friction_smoothing_rad_per_s = 0.1 ",
+            "friction_smoothing_rad_per_s = 0.01 ",
+        )
+    };
+    let prior_text = faster(std::fs::read_to_string(&prior).unwrap());
+    let truth_text = faster(std::fs::read_to_string(&truth).unwrap()).replacen(
+        "[plant]",
+        "[plant]\nfriction = { coulomb_n_m = 3.0, viscous_n_m_s_per_rad = 10.0 }\n",
+        1,
+    );
+    assert!(prior_text.contains("speed_m_per_s = 0.1,") && prior_text.contains("= 0.01 "));
+    let (p, t) = (dir.join("prior-fast.toml"), dir.join("truth-fast.toml"));
+    std::fs::write(&p, prior_text).unwrap();
+    std::fs::write(&t, truth_text).unwrap();
+    (p, t)
+}
+
+#[test]
+fn the_friction_of_the_joints_that_move_is_recovered_and_the_others_are_reported() {
+    let dir = scratch_dir("fit-joints");
+    let (prior, truth) = fast_scenarios(&dir);
+    let log = dir.join("truth.csv");
+    run_csv(&truth, &log);
+    let report = fit_json(&log, &prior, &[]);
+    let friction =
+        |joint: &str, kind: &str| parameter(&report, &format!("plant.joint_friction.{joint}.{kind}")).clone();
+    // The truth: the prior's (the drives') plus the added 10 N m s/rad and 3 N m.
+    for (joint, kind, added, tolerance) in [
+        ("joint2", "viscous_n_m_s_per_rad", 10.0, 0.1),
+        ("joint3", "viscous_n_m_s_per_rad", 10.0, 0.1),
+        ("joint2", "coulomb_neg_n_m", 3.0, 0.05),
+        ("joint3", "coulomb_pos_n_m", 3.0, 0.05),
+        ("joint3", "coulomb_neg_n_m", 3.0, 0.05),
+    ] {
+        let p = friction(joint, kind);
+        let truth = p["prior"].as_f64().unwrap() + added;
+        let v = p["value"].as_f64().unwrap();
+        assert_eq!(p["identifiable"], true, "{p}");
+        assert!(
+            (v - truth).abs() <= tolerance * truth,
+            "{joint} {kind}: {v}, truth {truth}"
+        );
+    }
+    // The base joint and two wrist joints do not move along this path.
+    for joint in ["joint1", "joint4", "joint6"] {
+        let p = friction(joint, "viscous_n_m_s_per_rad");
+        assert_eq!(
+            (p["identifiable"].as_bool(), &p["value"]),
+            (Some(false), &p["prior"]),
+            "{p}"
+        );
+        assert!(p["note"].as_str().unwrap().contains("0 samples move the joint"), "{p}");
+    }
+    // The contact stage is unchanged by the friction.
+    let k = parameter(&report, "environment.contact.stiffness")["value"]
+        .as_f64()
+        .unwrap();
+    assert!((k - STIFFNESS).abs() < 0.01 * STIFFNESS, "{k}");
+}

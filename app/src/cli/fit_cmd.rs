@@ -145,14 +145,14 @@ fn write_table(report: &FitReport, fitted: Option<&std::path::Path>, out: &mut i
     )?;
     writeln!(
         out,
-        "  {:<40} {:>14} {:>11} {:>14}  unit",
+        "  {:<52} {:>14} {:>11} {:>14}  unit",
         "parameter", "value", "std", "prior"
     )?;
     for p in &report.parameters {
         let std = p.std.map_or("-".to_string(), |s| format!("{s:.3e}"));
         writeln!(
             out,
-            "  {:<40} {:>14.6e} {:>11} {:>14.6e}  {}",
+            "  {:<52} {:>14.6e} {:>11} {:>14.6e}  {}",
             p.name, p.value, std, p.prior, p.unit
         )?;
         if !p.identifiable {

@@ -31,6 +31,21 @@ pub struct Solution {
     pub cost: f64,
 }
 
+impl Solution {
+    /// Nothing determined: too few rows for `p = 3` unknowns (a joint that never moved).
+    pub fn none() -> Self {
+        Self {
+            x: vec![0.0; 3],
+            covariance: vec![f64::NAN; 9],
+            determined: vec![false; 3],
+            sigma: f64::NAN,
+            rms: f64::NAN,
+            rows: 0,
+            cost: 0.0,
+        }
+    }
+}
+
 impl Rows {
     /// No rows yet, `p` unknowns.
     pub fn new(p: usize) -> Self {
@@ -59,7 +74,8 @@ impl Rows {
     }
 
     /// The robust solution: Huber weights with the threshold at 1.345 times the residual's
-    /// robust scale, `iterations` reweightings. None with fewer rows than unknowns.
+    /// robust scale, at most `iterations` reweightings (fewer once no unknown moves by more than
+    /// 1e-9 of itself). None with fewer rows than unknowns.
     pub fn solve(&self, iterations: usize) -> Option<Solution> {
         let (p, m) = (self.p, self.len());
         if m <= p {
@@ -77,7 +93,13 @@ impl Rows {
             for (wi, ri) in w.iter_mut().zip(&r) {
                 *wi = if ri.abs() <= c { 1.0 } else { c / ri.abs() };
             }
-            state = self.weighted(&w)?;
+            let next = self.weighted(&w)?;
+            // Converged: no unknown moved by more than 1e-9 of its size.
+            let settled = (next.x.iter().zip(&state.x)).all(|(a, b)| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()));
+            state = next;
+            if settled {
+                break;
+            }
         }
         let r = self.residuals(&state.x);
         let sigma = robust_scale(&r);

@@ -4,12 +4,14 @@
 //! correlations, and those the log does not excite reported as not identifiable, left at the
 //! prior.
 //!
-//! This is the equation-error stage ([`contact`]): no simulation, the measured force against
-//! the penetration computed from the measured joint angles. Its rows are solved robustly
+//! This is the equation-error stage: no simulation. [`contact`]: the measured force against
+//! the penetration computed from the measured joint angles; [`joints`]: each joint's friction
+//! from the commanded torque minus the rigid-body model, when the log has torques. Its rows are solved robustly
 //! ([`lsq`]); the joint rates come from the log or from its angles filtered and differentiated
 //! without lag ([`signal`]).
 
 pub mod contact;
+pub mod joints;
 pub mod lsq;
 pub mod signal;
 
@@ -95,6 +97,9 @@ pub struct FitReport {
     pub residual: Residual,
     /// The sensor's delay (the force's lag behind the kinematics), s.
     pub lag_s: f64,
+    /// The commanded torque's shift against the angles the joints' stage found, samples (None
+    /// without torques in the log).
+    pub torque_shift_samples: Option<usize>,
 }
 
 impl FitReport {
@@ -111,6 +116,8 @@ pub struct FitOptions {
     pub contact: ContactFitOptions,
     /// Parameters held at the prior (their names as in the report).
     pub fixed: Vec<String>,
+    /// The joints' stage's settings.
+    pub joints: joints::JointFitOptions,
 }
 
 impl FitOptions {
@@ -172,7 +179,8 @@ pub const DELAY: &str = "sensor_delay_s";
 /// Every parameter the fit reports (what `--fix` takes).
 pub const FIXABLE: [&str; 8] = [STIFFNESS, OFFSET, DAMPING, FRICTION, BIAS[0], BIAS[1], BIAS[2], DELAY];
 
-/// Fits `model`'s contact and sensor to `log` (the equation-error stage).
+/// Fits `model`'s contact, sensor and (with torques in the log) joint friction to `log` (the
+/// equation-error stage).
 pub fn fit(model: &SimModel, log: &MeasuredLog, options: &FitOptions) -> Result<FitReport, FitError> {
     let log_error = |message: String| FitError::Log {
         log: log.source.clone(),
@@ -219,7 +227,60 @@ pub fn fit(model: &SimModel, log: &MeasuredLog, options: &FitOptions) -> Result<
             stage.solution.x[0]
         )));
     }
-    Ok(report(log, &stage, &prior, options))
+    let mut report = report(log, &stage, &prior, options);
+    let bias: Vec<f64> = BIAS
+        .iter()
+        .map(|b| report.parameter(b).map_or(0.0, |p| p.value))
+        .collect();
+    let bias = glam::DVec3::new(bias[0], bias[1], bias[2]);
+    if let Some(joint_fit) = joints::fit(model, log, &kin, bias, &options.joints) {
+        report.parameters.extend(joint_parameters(model, &joint_fit));
+        report.torque_shift_samples = Some(joint_fit.shift);
+    }
+    Ok(report)
+}
+
+/// Each joint's friction parameters from the joints' stage.
+fn joint_parameters(model: &SimModel, fit: &joints::JointFit) -> Vec<FitParameter> {
+    let mut out = Vec::new();
+    for (j, (solution, &(forward, backward))) in fit.solutions.iter().zip(&fit.moving).enumerate() {
+        let joint = &model.plant.model.joints[j].name;
+        let prior = model.plant.friction[j];
+        let kinds = [
+            (
+                "viscous_n_m_s_per_rad",
+                prior.viscous_n_m_s_per_rad,
+                "N m s/rad",
+                0.1,
+                forward + backward,
+            ),
+            ("coulomb_pos_n_m", prior.coulomb_pos_n_m, "N m", 0.1, forward),
+            ("coulomb_neg_n_m", prior.coulomb_neg_n_m, "N m", 0.1, backward),
+        ];
+        for (i, (kind, prior, unit, floor, moving)) in kinds.into_iter().enumerate() {
+            let (value, std) = (solution.x[i], solution.covariance[i * 3 + i].sqrt());
+            let scale = value.abs().max(prior.abs()).max(floor);
+            let excited = moving >= 100;
+            let identifiable = excited && solution.determined[i] && std.is_finite() && std < 0.25 * scale;
+            let note = if !excited {
+                format!("{moving} samples move the joint that way faster than the friction's smoothing (100 needed)")
+            } else if !identifiable {
+                format!("the log does not determine it (std {std:.3e} {unit} against a scale of {scale:.3e})")
+            } else {
+                "reported; the scenario has no per-joint friction field to write it to".to_string()
+            };
+            out.push(FitParameter {
+                name: format!("plant.joint_friction.{joint}.{kind}"),
+                value: if identifiable { value } else { prior },
+                std: identifiable.then_some(std),
+                prior,
+                identifiable,
+                unit,
+                note,
+            });
+        }
+    }
+    out
 }
 
 /// The log's joint rates per joint then sample: its own, or its angles low-passed at
@@ -282,7 +343,7 @@ fn report(log: &MeasuredLog, stage: &contact::ContactFit, prior: &[f64; 7], opti
     FitReport {
         log: log.source.clone(),
         samples: log.len(),
-        stage: "equation error (contact and sensor)",
+        stage: "equation error (contact, sensor, joint friction)",
         correlation_names: kept.iter().map(|&i| NAMES[i].to_string()).collect(),
         parameters,
         correlation,
@@ -295,6 +356,7 @@ fn report(log: &MeasuredLog, stage: &contact::ContactFit, prior: &[f64; 7], opti
             samples_sliding: counts.sliding,
         },
         lag_s: stage.delay_s,
+        torque_shift_samples: None,
     }
 }
 
