@@ -375,7 +375,8 @@ fn the_friction_of_the_joints_that_move_is_recovered_and_the_others_are_reported
     let (prior, truth) = fast_scenarios(&dir);
     let log = dir.join("truth.csv");
     run_csv(&truth, &log);
-    let report = fit_json(&log, &prior, &[]);
+    let fitted = dir.join("fitted.toml");
+    let report = fit_json(&log, &prior, &["--out", fitted.to_str().unwrap()]);
     let friction =
         |joint: &str, kind: &str| parameter(&report, &format!("plant.joint_friction.{joint}.{kind}")).clone();
     // The truth: the prior's (the drives') plus the added 10 N m s/rad and 3 N m.
@@ -410,4 +411,30 @@ fn the_friction_of_the_joints_that_move_is_recovered_and_the_others_are_reported
         .as_f64()
         .unwrap();
     assert!((k - STIFFNESS).abs() < 0.01 * STIFFNESS, "{k}");
+
+    // The fitted scenario carries the moving joints' friction (plant.joint_friction) and runs.
+    let text = std::fs::read_to_string(&fitted).unwrap();
+    let table: toml::Table = text.parse().unwrap();
+    let entries = table["plant"]["joint_friction"].as_array().unwrap();
+    let joints: Vec<&str> = entries.iter().map(|e| e["joint"].as_str().unwrap()).collect();
+    assert!(
+        joints.contains(&"joint2") && joints.contains(&"joint3") && !joints.contains(&"joint1"),
+        "{joints:?}"
+    );
+    let joint3 = entries.iter().find(|e| e["joint"].as_str() == Some("joint3")).unwrap();
+    assert_eq!(
+        joint3["viscous_n_m_s_per_rad"].as_float(),
+        friction("joint3", "viscous_n_m_s_per_rad")["value"].as_f64()
+    );
+    let run = forcelab(&["run", fitted.to_str().unwrap()]);
+    assert!(run.success, "{}", run.stderr);
+    // A joint the arm does not have is refused by its field.
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, text.replace("joint = \"joint3\"", "joint = \"joint9\"")).unwrap();
+    let run = forcelab(&["run", bad.to_str().unwrap()]);
+    assert!(
+        !run.success && run.stderr.contains("plant.joint_friction.") && run.stderr.contains("no joint `joint9`"),
+        "{}",
+        run.stderr
+    );
 }

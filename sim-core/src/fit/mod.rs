@@ -267,7 +267,7 @@ fn joint_parameters(model: &SimModel, fit: &joints::JointFit) -> Vec<FitParamete
             } else if !identifiable {
                 format!("the log does not determine it (std {std:.3e} {unit} against a scale of {scale:.3e})")
             } else {
-                "reported; the scenario has no per-joint friction field to write it to".to_string()
+                "written to the fitted scenario's plant.joint_friction (the joint's entry)".to_string()
             };
             out.push(FitParameter {
                 name: format!("plant.joint_friction.{joint}.{kind}"),
@@ -539,6 +539,10 @@ pub fn fitted_scenario(prior: &LoadedScenario, model: &SimModel, report: &FitRep
             _ => {}
         }
     }
+    let friction = joint_friction_entries(model, report);
+    if !friction.is_empty() {
+        table(&mut root, &["plant"])?.insert("joint_friction".into(), toml::Value::Array(friction));
+    }
     let body = toml::to_string(&root).map_err(|e| FitError::Scenario(parse_error(e.to_string())))?;
     let text = format!("{}{body}", comment_block(report));
     // Loading it back checks every fitted value against its field's rule.
@@ -546,6 +550,26 @@ pub fn fitted_scenario(prior: &LoadedScenario, model: &SimModel, report: &FitRep
         .map_err(FitError::Scenario)?;
     SimModel::new(loaded).map_err(FitError::Scenario)?;
     Ok(text)
+}
+
+/// `plant.joint_friction` entries for the joints with an identifiable friction parameter (the
+/// others of that joint at the prior's values).
+fn joint_friction_entries(model: &SimModel, report: &FitReport) -> Vec<toml::Value> {
+    const KINDS: [&str; 3] = ["viscous_n_m_s_per_rad", "coulomb_pos_n_m", "coulomb_neg_n_m"];
+    let mut out = Vec::new();
+    for joint in &model.plant.model.joints {
+        let of = |kind: &str| report.parameter(&format!("plant.joint_friction.{}.{kind}", joint.name));
+        if !KINDS.iter().any(|k| of(k).is_some_and(|p| p.identifiable)) {
+            continue;
+        }
+        let mut entry = toml::Table::new();
+        entry.insert("joint".into(), joint.name.clone().into());
+        for kind in KINDS {
+            entry.insert(kind.into(), of(kind).map_or(0.0, |p| p.value).into());
+        }
+        out.push(entry.into());
+    }
+    out
 }
 
 /// The table at `path` under `root`, made where missing (a non-table in the way is replaced).

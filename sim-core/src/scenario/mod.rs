@@ -122,6 +122,24 @@ pub struct PlantSpec {
     /// The elastic joints' damping ratio against the drive's inertia (default 0.05).
     #[serde(default)]
     pub joint_damping_ratio: Option<f64>,
+    /// Joints whose friction is given whole (a fitted robot's, `forcelab fit`): it replaces
+    /// what `friction` and `drive_friction` give them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub joint_friction: Vec<JointFrictionSpec>,
+}
+
+/// One joint's friction, given whole.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointFrictionSpec {
+    /// The URDF joint.
+    pub joint: String,
+    /// Viscous coefficient, N m s/rad.
+    pub viscous_n_m_s_per_rad: f64,
+    /// Coulomb level while moving forward, N m.
+    pub coulomb_pos_n_m: f64,
+    /// Coulomb level while moving backward, N m.
+    pub coulomb_neg_n_m: f64,
 }
 
 /// A payload.

@@ -100,6 +100,16 @@ fn plant(v: &Checks<'_>, s: &Scenario) -> Result<(), ScenarioError> {
             "viscous coefficient",
         )?;
     }
+    for (i, f) in s.plant.joint_friction.iter().enumerate() {
+        let field = |name: &str| format!("plant.joint_friction.{i}.{name}");
+        v.non_negative(
+            f.viscous_n_m_s_per_rad,
+            &field("viscous_n_m_s_per_rad"),
+            "viscous coefficient",
+        )?;
+        v.non_negative(f.coulomb_pos_n_m, &field("coulomb_pos_n_m"), "Coulomb level in N m")?;
+        v.non_negative(f.coulomb_neg_n_m, &field("coulomb_neg_n_m"), "Coulomb level in N m")?;
+    }
     if let Some(w) = s.plant.friction_smoothing_rad_per_s {
         v.positive(w, "plant.friction_smoothing_rad_per_s", "ramp width in rad/s")?;
     }

@@ -265,6 +265,24 @@ fn build_robot(loaded: &LoadedScenario) -> Result<(RobotModel, Plant), ScenarioE
     if s.plant.drive_friction {
         plant = plant.with_drive_friction();
     }
+    for (i, f) in s.plant.joint_friction.iter().enumerate() {
+        let Some(j) = plant.model.joints.iter().position(|j| j.name == f.joint) else {
+            let names: Vec<&str> = plant.model.joints.iter().map(|j| j.name.as_str()).collect();
+            return Err(loaded.invalid(
+                &format!("plant.joint_friction.{i}.joint"),
+                format!(
+                    "no joint `{}` moves in this arm; its joints are {}",
+                    f.joint,
+                    names.join(", ")
+                ),
+            ));
+        };
+        plant.friction[j] = JointFriction {
+            coulomb_pos_n_m: f.coulomb_pos_n_m,
+            coulomb_neg_n_m: f.coulomb_neg_n_m,
+            viscous_n_m_s_per_rad: f.viscous_n_m_s_per_rad,
+        };
+    }
     if let Some(w) = s.plant.friction_smoothing_rad_per_s {
         plant.friction_smoothing_rad_per_s = w;
     }
