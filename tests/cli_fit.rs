@@ -438,3 +438,65 @@ fn the_friction_of_the_joints_that_move_is_recovered_and_the_others_are_reported
         run.stderr
     );
 }
+
+#[test]
+fn tune_takes_its_robust_ranges_from_a_fit() {
+    let dir = scratch_dir("fit-tune");
+    let (prior, truth) = scenarios(&dir);
+    let log = dir.join("truth.csv");
+    run_csv(&truth, &log);
+    let fitted = dir.join("fitted.toml");
+    let report = fit_json(&log, &prior, &["--out", fitted.to_str().unwrap()]);
+    let fit_path = dir.join("fit.json");
+    std::fs::write(&fit_path, report.to_string()).unwrap();
+    let tuned = dir.join("tuned.toml");
+    let run = forcelab(&[
+        "tune",
+        fitted.to_str().unwrap(),
+        "--vary",
+        "controller.gamma=0.0005:0.002",
+        "--method",
+        "grid2",
+        "--robust-from",
+        fit_path.to_str().unwrap(),
+        "--robust-samples",
+        "2",
+        "--out",
+        tuned.to_str().unwrap(),
+    ]);
+    assert!(run.success, "{}", run.stderr);
+    let header = std::fs::read_to_string(&tuned).unwrap();
+    let k = parameter(&report, "environment.contact.stiffness");
+    let (value, std) = (k["value"].as_f64().unwrap(), k["std"].as_f64().unwrap());
+    let expected = format!(
+        "environment.stiffness in [{}, {}]",
+        value - 2.0 * std,
+        value + 2.0 * std
+    );
+    assert!(
+        header.contains(&expected),
+        "expected `{expected}` in:\n{}",
+        &header[..header.len().min(1500)]
+    );
+    assert!(
+        header.contains("sensor.bias_n.0 in ["),
+        "{}",
+        &header[..header.len().min(1500)]
+    );
+    // A file that is not a fit's report is refused by name.
+    let run = forcelab(&[
+        "tune",
+        fitted.to_str().unwrap(),
+        "--vary",
+        "controller.gamma=0.0005:0.002",
+        "--robust-from",
+        prior.to_str().unwrap(),
+        "--out",
+        tuned.to_str().unwrap(),
+    ]);
+    assert!(
+        !run.success && run.stderr.contains("--robust-from") && run.stderr.contains("not JSON"),
+        "{}",
+        run.stderr
+    );
+}
