@@ -102,7 +102,36 @@ fn a_forcelab_log_with_hidden_values_is_recovered_and_the_fitted_scenario_reprod
     let log = dir.join("truth.csv");
     run_csv(&truth, &log);
     let fitted = dir.join("fitted.toml");
-    let report = fit_json(&log, &prior, &["--out", fitted.to_str().unwrap()]);
+    let report_dir = dir.join("report");
+    let report = fit_json(
+        &log,
+        &prior,
+        &[
+            "--out",
+            fitted.to_str().unwrap(),
+            "--report",
+            report_dir.to_str().unwrap(),
+        ],
+    );
+    // --report: report.md with the contact law's force before and after, and its figures.
+    let md = std::fs::read_to_string(report_dir.join("report.md")).unwrap();
+    let rms_after: f64 = md
+        .split("N RMS with the prior's values and by ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(rms_after < 0.1, "{md}");
+    assert!(
+        md.contains("| `environment.contact.stiffness` |") && md.contains("## Correlations"),
+        "{md}"
+    );
+    for png in ["force_fit.png", "residual.png", "correlation.png"] {
+        assert!(image::open(report_dir.join(png)).is_ok(), "{png}");
+    }
     let value = |name: &str| {
         let p = parameter(&report, name);
         assert_eq!(p["identifiable"], true, "{p}");

@@ -466,3 +466,106 @@ where
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], SIMULATED.stroke_width(2)));
     legend(&mut chart, SeriesLabelPosition::LowerRight)
 }
+
+/// Colours of [`lines_figure`]'s series, in order.
+const LINE_COLOURS: [RGBColor; 4] = [MEASURED, RGBColor(214, 39, 40), RGBColor(44, 160, 44), ESTIMATE];
+
+/// One panel of lines over `x` (`forcelab fit --report`).
+pub fn lines_figure(
+    title: &str,
+    axes: (&str, &str),
+    x: &[f64],
+    series: &[(&str, &[f64])],
+    path: &Path,
+) -> anyhow::Result<()> {
+    let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string()).map_err(plot_err(path))?;
+    let draw = || -> Result<(), String> {
+        let (x0, x1) = match (x.first(), x.last()) {
+            (Some(a), Some(b)) if b > a => (*a, *b),
+            _ => (0.0, 1.0),
+        };
+        let (lo, hi) = range(series.iter().flat_map(|(_, v)| v.iter().copied()), 0.08);
+        let mut chart = chart_on(&root, title, x0..x1, lo..hi, axes)?;
+        for ((label, values), colour) in series.iter().zip(LINE_COLOURS.iter().cycle()) {
+            let colour = *colour;
+            chart
+                .draw_series(LineSeries::new(
+                    x.iter().copied().zip(values.iter().copied()),
+                    colour.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?
+                .label(*label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+        }
+        legend(&mut chart, SeriesLabelPosition::LowerRight)
+    };
+    draw().map_err(plot_err(path))?;
+    root.present().map_err(|e| e.to_string()).map_err(plot_err(path))
+}
+
+/// A square matrix in [-1, 1] as coloured cells with their values (blue negative, red positive).
+pub fn matrix_figure(title: &str, names: &[String], values: &[Vec<f64>], path: &Path) -> anyhow::Result<()> {
+    let n = names.len();
+    let root = BitMapBackend::new(path, (SIZE.0, SIZE.0)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string()).map_err(plot_err(path))?;
+    let draw = || -> Result<(), String> {
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(40)
+            .build_cartesian_2d(0.0..n as f64, 0.0..n as f64)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_labels(0)
+            .y_labels(0)
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for (i, row) in values.iter().enumerate() {
+            for (j, v) in row.iter().enumerate() {
+                let v = if v.is_finite() { v.clamp(-1.0, 1.0) } else { 0.0 };
+                let shade = |c: f64| (255.0 * (1.0 - v.abs()) + c * v.abs()) as u8;
+                let colour = if v >= 0.0 {
+                    RGBColor(shade(214.0), shade(39.0), shade(40.0))
+                } else {
+                    RGBColor(shade(31.0), shade(119.0), shade(180.0))
+                };
+                let (x, y) = (j as f64, (n - 1 - i) as f64);
+                chart
+                    .draw_series(std::iter::once(Rectangle::new(
+                        [(x, y), (x + 1.0, y + 1.0)],
+                        colour.filled(),
+                    )))
+                    .map_err(|e| e.to_string())?;
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        format!("{v:.2}"),
+                        (x + 0.35, y + 0.55),
+                        ("sans-serif", 16),
+                    )))
+                    .map_err(|e| e.to_string())?;
+            }
+            let label = names[i]
+                .rsplit('.')
+                .take(2)
+                .collect::<Vec<_>>()
+                .into_iter()
+                .rev()
+                .collect::<Vec<_>>()
+                .join(".");
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    label,
+                    (0.02, (n - 1 - i) as f64 + 0.15),
+                    ("sans-serif", 13),
+                )))
+                .map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    };
+    draw().map_err(plot_err(path))?;
+    root.present().map_err(|e| e.to_string()).map_err(plot_err(path))
+}

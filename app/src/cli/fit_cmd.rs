@@ -27,6 +27,10 @@ pub struct FitCommand {
     /// Print the report as JSON.
     #[arg(long)]
     json: bool,
+    /// Write report.md and its figures (the contact law's force before and after the fit, the
+    /// residual, the correlation matrix) into this folder.
+    #[arg(long, value_name = "DIR")]
+    report: Option<PathBuf>,
     #[command(flatten)]
     log_args: LogArgs,
     /// Hold a parameter at the prior (its name as the report gives it).
@@ -120,6 +124,10 @@ pub fn run(cmd: FitCommand, out: &mut impl Write) -> anyhow::Result<()> {
     if let Some(path) = &cmd.out {
         let text = sim_core::fit::fitted_scenario(&prior, &model, &report)?;
         std::fs::write(path, text).with_context(|| format!("cannot write the fitted scenario {}", path.display()))?;
+    }
+    if let Some(dir) = &cmd.report {
+        let prediction = sim_core::fit::prediction(&model, &log, &report, &fit_options)?;
+        crate::cli::fit_report::write(dir, &report, &prediction, &prior.source_name)?;
     }
     if cmd.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&report)?)?;

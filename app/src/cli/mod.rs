@@ -4,6 +4,7 @@
 mod compare_cmd;
 mod figures_cmd;
 mod fit_cmd;
+mod fit_report;
 mod model_cmd;
 mod model_inspect;
 pub use model_cmd::parse_states;
