@@ -333,7 +333,28 @@ fn compare_aligns_a_log_with_its_scenario_and_measures_the_prior_and_the_fit() {
     // channels agree.
     let late = shifted(&log, 1000.004, &dir.join("late.csv"));
     let out = dir.join("beside-truth");
-    let same = compare_json(&late, &truth, &["--out", out.to_str().unwrap()]);
+    let rrd = dir.join("compare.rrd");
+    let same = compare_json(
+        &late,
+        &truth,
+        &["--out", out.to_str().unwrap(), "--rrd", rrd.to_str().unwrap()],
+    );
+    // The recording: both sides of every channel on the log's timeline, both tool paths, the
+    // part, closed properly.
+    let recording = crate::cli_rerun::read(&rrd);
+    assert!(recording.closed);
+    for side in ["log", "simulation"] {
+        let rows = recording
+            .rows
+            .get(&format!("/compare/force_normal_n/{side}"))
+            .copied()
+            .unwrap_or(0);
+        assert_eq!(rows, 11_999, "{side}: {:?}", recording.rows.keys().collect::<Vec<_>>());
+        assert!(recording.rows.contains_key(&format!("/compare/tau_joint3_n_m/{side}")));
+    }
+    for path in ["/world/log_tool_path", "/world/simulated_tool_path", "/world/surface"] {
+        assert!(recording.statics.contains(path), "{path}: {:?}", recording.statics);
+    }
     assert!(
         (same["lag_s"].as_f64().unwrap() - 1000.004).abs() < 1e-6,
         "{}",

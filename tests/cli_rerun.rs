@@ -10,18 +10,18 @@ use std::path::Path;
 
 use forcelab_tests::{forcelab, forcelab_bin, repo_root, scratch_dir};
 
-struct Contents {
+pub(crate) struct Contents {
     /// Temporal rows per entity path in the recording store.
-    rows: BTreeMap<String, usize>,
+    pub(crate) rows: BTreeMap<String, usize>,
     /// Entity paths with static data.
-    statics: std::collections::BTreeSet<String>,
+    pub(crate) statics: std::collections::BTreeSet<String>,
     /// A blueprint store was present.
     blueprint: bool,
     /// The footer was found (the stream was closed properly).
-    closed: bool,
+    pub(crate) closed: bool,
 }
 
-fn read(path: &Path) -> Contents {
+pub(crate) fn read(path: &Path) -> Contents {
     let file = std::fs::File::open(path).unwrap();
     let mut it = re_log_encoding::Decoder::<re_log_types::LogMsg>::decode_eager(std::io::BufReader::new(file)).unwrap();
     let mut rows = BTreeMap::new();

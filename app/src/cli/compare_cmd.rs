@@ -23,6 +23,10 @@ pub struct CompareCommand {
     /// Print the mismatch as JSON.
     #[arg(long)]
     json: bool,
+    /// Write the log and the simulation side by side as a Rerun recording (.rrd): the arm and
+    /// the part, every channel on the log's timeline, both tool paths on the part.
+    #[arg(long, value_name = "FILE.rrd")]
+    rrd: Option<PathBuf>,
     #[command(flatten)]
     log_args: crate::cli::fit_cmd::LogArgs,
     /// The force that marks the contact's onset, N.
@@ -55,6 +59,9 @@ pub fn run(cmd: CompareCommand, out: &mut impl Write) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("{}: {e}", log.source))?;
     if let Some(dir) = &cmd.out {
         write_outputs(&comparison, dir)?;
+    }
+    if let Some(path) = &cmd.rrd {
+        crate::record::comparison::write(&sim, &comparison, path)?;
     }
     if cmd.json {
         writeln!(out, "{}", serde_json::to_string_pretty(&comparison)?)?;
