@@ -69,7 +69,8 @@ pub struct JointValues<'a> {
     pub w_hat_n_m: &'a [f64],
     /// The true w = tau - Dbar qdd over the step (what the TDE estimates), N m.
     pub w_true_n_m: &'a [f64],
-    /// Joint values, rad (m for a prismatic joint).
+    /// The true joint values at the row's time (the period's start), rad (m for a prismatic
+    /// joint).
     pub q_rad: &'a [f64],
 }
 

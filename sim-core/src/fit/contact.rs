@@ -306,20 +306,27 @@ pub fn fit(kin: &Kinematics, period_s: f64, setup: &Setup) -> Result<ContactFit,
     })
 }
 
-/// The minimum of the parabola through the costs around `best`, and the delay's standard
+/// The minimum of the parabola through the costs around `best` (at no delay, the cost
+/// mirrored about it), and the delay's standard
 /// deviation where the whole log's cost (`rows` rows, each costing about the per-row cost of
 /// the search) rises by one residual variance `sigma^2` (NaN on a flat or edge minimum).
 fn refine_delay(search: &[(f64, f64)], best: usize, period_s: f64, sigma: f64, rows: usize) -> (f64, f64) {
     let t = search[best].0;
-    if best == 0 || best + 1 >= search.len() {
+    if best + 1 >= search.len() {
         return (t, f64::NAN);
     }
-    let (a, b, c) = (search[best - 1].1, search[best].1, search[best + 1].1);
+    // No delay (the search's first shift): the cost mirrored about it, the minimum there.
+    let a = if best == 0 { search[1].1 } else { search[best - 1].1 };
+    let (b, c) = (search[best].1, search[best + 1].1);
     let second = a - 2.0 * b + c;
     if second.is_nan() || second <= 0.0 {
         return (t, f64::NAN);
     }
-    let offset = 0.5 * (a - c) / second * period_s;
+    let offset = if best == 0 {
+        0.0
+    } else {
+        0.5 * (a - c) / second * period_s
+    };
     let total_curvature = second / (period_s * period_s) * rows as f64;
     let std = if sigma > 0.0 {
         (2.0 * sigma * sigma / total_curvature).sqrt()

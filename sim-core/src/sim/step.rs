@@ -48,6 +48,9 @@ pub struct Sensed {
     pub time_s: f64,
     /// The joint angles as the encoders read them, rad (m for prismatic joints).
     pub q_measured: JointArray,
+    /// The true joint angles at the period's start (the trace records them with the period's
+    /// time and the force sensed then), rad (m for prismatic joints).
+    pub q_true: JointArray,
     /// The wrist sensor's force reading (force on the tool, sensor axes), N.
     pub force_sensor_n: DVec3,
     /// The same reading in world axes (the sensor's true orientation), N: what a log of the
@@ -95,6 +98,7 @@ pub(crate) fn sense(model: &SimModel, params: &Params, data: &mut SimData, encod
     Sensed {
         time_s: t,
         q_measured,
+        q_true: data.state.q,
         force_sensor_n,
         force_sensor_world_n: world_from_sensor * force_sensor_n,
         centre,
@@ -147,8 +151,10 @@ pub(crate) fn actuate(
 ) -> Result<(), SimError> {
     let w_true = physics(model, params, data, sensed.time_s, &control)?;
     let row = trace_row(model, params, &sensed, &control);
+    // Every value of a row is of the period's start: the angles too (the state has moved on by
+    // a period here).
     data.trace
-        .push(row, &control.tau, &control.w_hat, &w_true, &data.state.q);
+        .push(row, &control.tau, &control.w_hat, &w_true, &sensed.q_true);
     data.last_control = control;
     data.last_reaction = sensed.reaction;
     data.control_steps_done += 1;
