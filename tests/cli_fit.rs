@@ -362,10 +362,10 @@ fn compare_aligns_a_log_with_its_scenario_and_measures_the_prior_and_the_fit() {
     );
     // The clock's offset leaves rounding in the interpolation: 1e-5 N of 20 N.
     assert!(mismatch(&same, "force_normal_n", "rms") < 1e-3, "{same}");
-    // The log's angles are the encoders' (1000 counts a motor turn): its tool position is the
-    // true one to the quantisation, some 10 um.
+    // The trace's angles are the true ones at the row's time: the log's tool is the
+    // simulation's to rounding (it was 13 um off when the angles were the period's end).
     for axis in ["tip_x_m", "tip_y_m", "tip_z_m"] {
-        assert!(mismatch(&same, axis, "rms") < 5e-5, "{axis}: {same}");
+        assert!(mismatch(&same, axis, "rms") < 1e-9, "{axis}: {same}");
     }
     assert!(mismatch(&same, "tau_joint2_n_m", "rms") < 1e-6, "{same}");
     for file in [
