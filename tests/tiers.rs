@@ -45,6 +45,8 @@ const MODULE_TIERS: &[(&str, &[&[&str]])] = &[
         &[
             &["reference", "outer", "task_space", "surface_path", "inner"],
             &["realtime", "params"],
+            // What the outer loop tracks at a step (the gains from `params`).
+            &["targets"],
         ],
     ),
     (

@@ -29,6 +29,7 @@ pub mod realtime;
 pub use forcelab_model;
 pub mod reference;
 pub mod surface_path;
+pub mod targets;
 pub mod task_space;
 
 use glam::{DMat3, DVec3};
@@ -43,6 +44,7 @@ use crate::dynamics::{
 };
 use crate::linalg::{JointArray, MAX_DOF};
 use crate::model::RobotModel;
+use crate::targets::{OrientationTarget, PathTarget, desired_task};
 
 pub use inner::{AlphaRule, InnerLoop, InnerLoopSpec, alpha_rule};
 pub use outer::{AxisGains, ContactDetector, ContactDetectorParams, ForceLaw};
@@ -231,76 +233,6 @@ impl ControllerState {
     /// Control steps taken since the start.
     pub fn steps(&self) -> u64 {
         self.steps
-    }
-}
-
-/// The orientation the rotational impedance tracks: the pose, and its rate and acceleration.
-struct OrientationTarget {
-    orientation: DMat3,
-    omega: DVec3,
-    alpha: DVec3,
-}
-
-impl OrientationTarget {
-    /// The surface path's orientation at the reference, moving at `path_v` (accelerating at
-    /// `path_a`), or the task frame's fixed one.
-    fn of(frame: &TaskFrame, reference: Option<PathPoint>, path_v: f64, path_a: f64) -> Self {
-        match reference {
-            Some(r) => Self {
-                orientation: r.orientation,
-                omega: r.omega_per_m * path_v,
-                alpha: r.omega_per_m * path_a,
-            },
-            None => Self {
-                orientation: frame.orientation_world,
-                omega: DVec3::ZERO,
-                alpha: DVec3::ZERO,
-            },
-        }
-    }
-}
-
-/// The desired task position (wall estimate, lateral, path coordinate along the task axes `t`)
-/// and the force offset along the path there, N: from the surface path's point at `path_d`, or
-/// the fixed frame's straight path.
-fn desired_task(
-    frame: &TaskFrame,
-    t: &DMat3,
-    reference: Option<(&SurfacePath, PathPoint)>,
-    path_d: f64,
-) -> (f64, f64, f64, f64) {
-    match reference {
-        Some((p, r)) => {
-            let c = t.mul_transpose_vec3(r.centre);
-            (c.x + p.wall_offset_m, c.y, c.z, p.force_offset_at(path_d))
-        }
-        None => (frame.wall_estimate_m, frame.lateral_m, path_d, 0.0),
-    }
-}
-
-/// Where the lateral and path axes are told to go at one step: the lateral position, the path
-/// coordinate with its rate and acceleration, and a surface path's turning rate.
-struct PathTarget {
-    lateral_m: f64,
-    path_m: f64,
-    path_v: f64,
-    path_a: f64,
-    tangent_rate_per_m: Option<DVec3>,
-}
-
-impl PathTarget {
-    /// The desired task acceleration in world axes: `v_force` along the force axis, the lateral
-    /// and path impedances on the others (task position `x`, rate `xd`, in the task axes `t`).
-    fn world_acceleration(&self, g: &TaskGains, t: &DMat3, v_force: f64, x: DVec3, xd: DVec3) -> DVec3 {
-        let v_lateral = outer::position_acceleration(&g.lateral, self.lateral_m, 0.0, 0.0, x.y, xd.y);
-        let v_path = outer::position_acceleration(&g.path, self.path_m, self.path_v, self.path_a, x.z, xd.z);
-        let v = *t * DVec3::new(v_force, v_lateral, v_path);
-        match self.tangent_rate_per_m {
-            // The reference turns with the surface: its acceleration has the curvature term
-            // (tangent_rate v^2) besides the tangent's a.
-            Some(rate) => v + rate * (self.path_v * self.path_v),
-            None => v,
-        }
     }
 }
 
