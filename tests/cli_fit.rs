@@ -182,6 +182,69 @@ fn a_forcelab_log_with_hidden_values_is_recovered_and_the_fitted_scenario_reprod
     );
 }
 
+/// A table tilted by 4 mrad along the path (its normal turned towards +x) beside a prior that
+/// has it level: the fit finds the tilt along the path, reports the one across it (the path is a
+/// line along x) not identifiable, and the fitted scenario presses as the log does.
+#[test]
+fn a_tilted_tables_tilt_along_the_path_is_recovered() {
+    const TILT_RAD: f64 = 0.004;
+    let dir = scratch_dir("fit-tilt");
+    let (prior, truth) = scenarios(&dir);
+    let text = std::fs::read_to_string(&truth).unwrap();
+    let tilted = text.replace("normal = [0.0, 0.0, 1.0]", &format!("normal = [{TILT_RAD}, 0.0, 1.0]"));
+    assert_ne!(tilted, text);
+    std::fs::write(&truth, tilted).unwrap();
+    let log = dir.join("truth.csv");
+    run_csv(&truth, &log);
+    let fitted = dir.join("fitted.toml");
+    let report = fit_json(&log, &prior, &["--out", fitted.to_str().unwrap()]);
+    let tilt_x = parameter(&report, "surface_tilt_x_rad");
+    assert_eq!(tilt_x["identifiable"], true, "{tilt_x}");
+    let value = tilt_x["value"].as_f64().unwrap();
+    assert!(
+        (value - TILT_RAD).abs() < 0.02 * TILT_RAD,
+        "tilt {value}, truth {TILT_RAD}"
+    );
+    let tilt_y = parameter(&report, "surface_tilt_y_rad");
+    assert_eq!(
+        (tilt_y["identifiable"].as_bool(), tilt_y["value"].as_f64()),
+        (Some(false), Some(0.0)),
+        "{tilt_y}"
+    );
+    assert!(
+        tilt_y["note"]
+            .as_str()
+            .unwrap()
+            .contains("do not spread along the surface's y"),
+        "{tilt_y}"
+    );
+    // The offset at the placement's origin, where the truth's tilted table passes 0.8 mm up.
+    let offset = parameter(&report, "surface_offset_m")["value"].as_f64().unwrap();
+    assert!((offset - HEIGHT_M).abs() < 0.02 * HEIGHT_M, "offset {offset}");
+    let stiffness = parameter(&report, "environment.contact.stiffness")["value"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (stiffness - STIFFNESS).abs() < 0.01 * STIFFNESS,
+        "stiffness {stiffness}"
+    );
+    // The fitted scenario turns the table's normal and runs the log's force again.
+    let text = std::fs::read_to_string(&fitted).unwrap();
+    assert!(text.contains("normal = [0.00"), "{text}");
+    let after = dir.join("after.csv");
+    run_csv(&fitted, &after);
+    let measured = column(&log, "force_true_n");
+    let measured_rms = (measured.iter().map(|f| f * f).sum::<f64>() / measured.len() as f64).sqrt();
+    let rms_after = rms_difference(&column(&after, "force_true_n"), &measured);
+    println!(
+        "tilted table: fitted tilt {value:.6} rad, force RMS against the log {rms_after:.3} N of {measured_rms:.2} N"
+    );
+    assert!(
+        rms_after < 0.05 * measured_rms,
+        "fitted: {rms_after} N of {measured_rms} N"
+    );
+}
+
 #[test]
 fn a_log_that_never_touches_or_never_slides_reports_what_it_cannot_determine() {
     let dir = scratch_dir("fit-unexcited");
@@ -222,6 +285,10 @@ fn a_log_that_never_touches_or_never_slides_reports_what_it_cannot_determine() {
         );
     }
     assert_eq!(pressed["residual"]["samples_free"], 0);
+    // Standing still, the contact points do not spread: no tilt.
+    for name in ["surface_tilt_x_rad", "surface_tilt_y_rad"] {
+        assert_eq!(parameter(&pressed, name)["identifiable"], false, "{name}");
+    }
     // --fix holds a parameter at the prior and says so.
     let fixed = fit_json(&log, &prior, &["--fix", "environment.contact.damping_n_s_per_m"]);
     let d = parameter(&fixed, "environment.contact.damping_n_s_per_m");
@@ -472,9 +539,14 @@ fn the_friction_of_the_joints_that_move_is_recovered_and_the_others_are_reported
         "{joints:?}"
     );
     let joint3 = entries.iter().find(|e| e["joint"].as_str() == Some("joint3")).unwrap();
-    assert_eq!(
-        joint3["viscous_n_m_s_per_rad"].as_float(),
-        friction("joint3", "viscous_n_m_s_per_rad")["value"].as_f64()
+    // The same number (the TOML and the JSON readers may round its last digit apart).
+    let (written, reported) = (
+        joint3["viscous_n_m_s_per_rad"].as_float().unwrap(),
+        friction("joint3", "viscous_n_m_s_per_rad")["value"].as_f64().unwrap(),
+    );
+    assert!(
+        (written - reported).abs() <= 1e-12 * reported.abs(),
+        "{written} {reported}"
     );
     let run = forcelab(&["run", fitted.to_str().unwrap()]);
     assert!(run.success, "{}", run.stderr);

@@ -4,8 +4,10 @@ The bag is written by mcap-ros2-support (PyPI: the MCAP project's own ROS 2 writ
 as by default), not by ForceLab: `sensor_msgs/msg/JointState` and
 `geometry_msgs/msg/WrenchStamped` at 1 kHz with header stamps on a clock that starts at 1000 s,
 from the trace of a ForceLab run with hidden contact values (the log tests/cli_fit.rs fits).
-The parameters from the bag equal those from the CSV to 1 %; a bag without wrenches, or with two
-joint-state topics and none chosen, is refused by name."""
+The parameters from the bag equal those from the CSV to 1 %, also where the joint states' header
+stamps are all zero (the bag's record times are used, and the report says so); a bag without
+wrenches, with two joint-state topics and none chosen, or with some stamps zero and some not, is
+refused by name."""
 
 import csv
 import json
@@ -61,7 +63,9 @@ def stamp(t):
     return {"sec": sec, "nanosec": int(round((t - sec) * 1e9))}
 
 
-def write_bag(path, rows, joints, topics=("/joint_states",), wrenches=True):
+def write_bag(path, rows, joints, topics=("/joint_states",), wrenches=True, zero_joint_stamps=()):
+    """`zero_joint_stamps`: the joint states (by index, or "all") whose header stamp is left at
+    zero, as some drivers do; the bag's record time stays the true time."""
     with open(path, "wb") as f:
         writer = mcap_ros2_writer.Writer(f)
         js = writer.register_msgdef("sensor_msgs/msg/JointState", JOINT_STATE)
@@ -70,9 +74,11 @@ def write_bag(path, rows, joints, topics=("/joint_states",), wrenches=True):
             t = 1000.0 + float(row["time_s"])
             ns = int(round(t * 1e9))
             header = {"stamp": stamp(t), "frame_id": ""}
+            unstamped = zero_joint_stamps == "all" or k in zero_joint_stamps
+            joint_header = {"stamp": stamp(0.0), "frame_id": ""} if unstamped else header
             # A gripper's joint the arm's URDF does not have, first: the reader picks by name.
             state = {
-                "header": header,
+                "header": joint_header,
                 "name": ["gripper_finger"] + joints,
                 "position": [0.01] + [float(row[f"q_{j}_rad"]) for j in range(len(joints))],
                 "velocity": [],
@@ -87,11 +93,14 @@ def write_bag(path, rows, joints, topics=("/joint_states",), wrenches=True):
         writer.finish()
 
 
-def fit(forcelab_bin, log, prior):
+def fit(forcelab_bin, log, prior, notes=None):
     out = subprocess.run([str(forcelab_bin), "fit", str(log), "--scenario", str(prior), "--json"],
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    return {p["name"]: p for p in json.loads(out.stdout)["parameters"]}
+    report = json.loads(out.stdout)
+    if notes is not None:
+        notes.extend(report["log_notes"])
+    return {p["name"]: p for p in report["parameters"]}
 
 
 def test_a_bag_fits_as_its_csv_does_and_bad_bags_are_refused_by_name(repo, tmp_path, forcelab_bin):
@@ -105,14 +114,30 @@ def test_a_bag_fits_as_its_csv_does_and_bad_bags_are_refused_by_name(repo, tmp_p
     write_bag(bag, rows, joints)
 
     from_csv = fit(forcelab_bin, trace, prior)
-    from_bag = fit(forcelab_bin, bag, prior)
-    assert from_csv.keys() == from_bag.keys()
-    for name, p in from_csv.items():
-        b = from_bag[name]
-        assert b["identifiable"] == p["identifiable"], (name, p, b)
-        if p["identifiable"] and name != "sensor_delay_s":
-            scale = max(abs(p["value"]), 1e-9)
-            assert abs(b["value"] - p["value"]) <= 0.01 * scale + 1e-6, (name, p["value"], b["value"])
+    notes = []
+    from_bag = fit(forcelab_bin, bag, prior, notes)
+    assert notes == [], notes
+    # Joint states whose header stamps are all zero: both streams timed by the bag's record
+    # times (here the true times), said in the report's notes.
+    unstamped = tmp_path / "unstamped.mcap"
+    write_bag(unstamped, rows, joints, zero_joint_stamps="all")
+    unstamped_notes = []
+    from_unstamped = fit(forcelab_bin, unstamped, prior, unstamped_notes)
+    assert len(unstamped_notes) == 1 and "the joint states do not carry header stamps" in unstamped_notes[0], unstamped_notes
+    assert from_csv.keys() == from_bag.keys() == from_unstamped.keys()
+    for other in (from_bag, from_unstamped):
+        for name, p in from_csv.items():
+            b = other[name]
+            assert b["identifiable"] == p["identifiable"], (name, p, b)
+            if p["identifiable"] and name != "sensor_delay_s":
+                scale = max(abs(p["value"]), 1e-9)
+                assert abs(b["value"] - p["value"]) <= 0.01 * scale + 1e-6, (name, p["value"], b["value"])
+    # Some stamps zero and some not: refused, naming the first zero one.
+    mixed = tmp_path / "mixed.mcap"
+    write_bag(mixed, rows[:50], joints, zero_joint_stamps=(7, 9))
+    out = subprocess.run([str(forcelab_bin), "fit", str(mixed), "--scenario", str(prior)], capture_output=True, text=True)
+    assert out.returncode != 0, out.stdout
+    assert "mixed.mcap" in out.stderr and "2 of the 50 sensor_msgs/msg/JointState messages have a zero header stamp (the first: message 7)" in out.stderr, out.stderr
     # The truth, as tests/cli_fit.rs checks it from the CSV.
     assert abs(from_bag["environment.contact.stiffness"]["value"] - 33000.0) < 330.0
     assert abs(from_bag["surface_offset_m"]["value"] - 0.0008) < 8e-6

@@ -12,7 +12,7 @@ use serde::Serialize;
 use crate::fit::contact::{self, Kinematics};
 use crate::measured::MeasuredLog;
 use crate::sim::SimModel;
-use crate::trace::Trace;
+use crate::trace::{Trace, TraceRow};
 
 /// One channel on the log's times.
 #[derive(Clone, Debug, PartialEq)]
@@ -128,6 +128,56 @@ pub fn compare(
     })
 }
 
+/// The log as a trace of `model`'s scenario, for drawing beside a run (the GUI's log overlay):
+/// per sample its time, the measured force along the prior surface's normal (as `force_n`
+/// and `force_true_n`, in contact where it exceeds `options.contact_force_n`), the tool's
+/// centre (`tip_m`, and along the task's force axis `tip_force_axis_m`), the joint angles and,
+/// where the log has them, the commanded torques (else NaN). The columns a log does not have
+/// (the desired force, the integral, the estimates) are NaN.
+pub fn log_trace(model: &SimModel, log: &MeasuredLog, options: &CompareOptions) -> Result<Trace, String> {
+    let rates = crate::fit::joint_rates(log, options.rate_cutoff_hz);
+    let kin = contact::kinematics(model, log, &rates)?;
+    let n = log.joint_names.len();
+    let u = model.controller.frame.world_from_task.x_axis;
+    let mut trace = Trace::new(n);
+    let (mut q, mut tau) = (vec![0.0; n], vec![f64::NAN; n]);
+    let nan = vec![f64::NAN; n];
+    for k in 0..log.len() {
+        let force = kin.normal[k].dot(kin.force_world_n[k]);
+        let centre = kin.centre[k];
+        let row = TraceRow {
+            time_s: log.time_s[k],
+            force_desired_n: f64::NAN,
+            force_n: force,
+            force_true_n: force,
+            in_contact: force > options.contact_force_n,
+            touching: force > options.contact_force_n,
+            tip_m: centre.to_array(),
+            tip_force_axis_m: u.dot(centre),
+            wall_depth_m: f64::NAN,
+            wall_estimate_m: f64::NAN,
+            path_desired_m: f64::NAN,
+            path_m: f64::NAN,
+            lateral_error_m: f64::NAN,
+            integral_n: f64::NAN,
+            stiffness_n_per_m: f64::NAN,
+            manipulability_m3: f64::NAN,
+            normal_world: kin.normal[k].to_array(),
+            force_tangential_n: (kin.force_world_n[k] - kin.normal[k] * force).length(),
+            path_distance_m: f64::NAN,
+            force_sensor_world_n: kin.force_world_n[k].to_array(),
+        };
+        log.q_at(k, &mut q);
+        if let Some(t) = &log.tau {
+            for (j, column) in t.iter().enumerate() {
+                tau[j] = column[k];
+            }
+        }
+        trace.push(row, &tau, &nan, &nan, &q);
+    }
+    Ok(trace)
+}
+
 /// Every channel: the normal force, the tool position, the joint torques when the log has them.
 fn all_channels(
     log: &MeasuredLog,
@@ -212,7 +262,7 @@ fn refine_lag(
 }
 
 /// `(times, values)` at `t` by linear interpolation; None outside.
-fn interpolate((times, values): (&[f64], &[f64]), t: f64) -> Option<f64> {
+pub(crate) fn interpolate((times, values): (&[f64], &[f64]), t: f64) -> Option<f64> {
     let (first, last) = (*times.first()?, *times.last()?);
     if !(t >= first && t <= last) {
         return None;
@@ -327,5 +377,31 @@ mod tests {
         let m = mismatch_of(&c);
         assert_eq!((m.rms, m.peak, m.samples), (1.0, 2.0, 4));
         assert!((m.nrmse - 1.0 / 3.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_log_drawn_as_a_trace_is_the_run_it_came_from() {
+        let (model, log, run) = crate::fit::tests::log_of_a_run();
+        let trace = log_trace(&model, &log, &CompareOptions::default()).unwrap();
+        assert_eq!((trace.rows.len(), trace.dof), (run.rows.len(), run.dof));
+        let (mut force, mut tip) = (0.0_f64, 0.0_f64);
+        for (a, b) in trace.rows.iter().zip(&run.rows) {
+            assert_eq!(a.time_s, b.time_s);
+            force = force.max((a.force_n - b.force_n).abs());
+            tip = tip.max((a.tip_force_axis_m - b.tip_force_axis_m).abs());
+            assert!(a.force_desired_n.is_nan() && a.integral_n.is_nan());
+        }
+        // The run's force is the sensor's along the controller's force axis, the log's along the
+        // surface's normal under the ball: 17 uN apart on 20 N (the tool's small tilt).
+        assert!(force < 1e-4 && tip < 1e-9, "force {force} N, tip {tip} m");
+        for k in [0, run.rows.len() / 2, run.rows.len() - 1] {
+            assert_eq!(trace.joints(k).q_rad.len(), run.joints(k).q_rad.len());
+            for (a, b) in trace.joints(k).q_rad.iter().zip(run.joints(k).q_rad) {
+                assert!((a - b).abs() < 1e-12);
+            }
+            for (a, b) in trace.joints(k).tau_n_m.iter().zip(run.joints(k).tau_n_m) {
+                assert!((a - b).abs() < 1e-9);
+            }
+        }
     }
 }

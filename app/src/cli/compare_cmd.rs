@@ -67,6 +67,9 @@ pub fn run(cmd: CompareCommand, out: &mut impl Write) -> anyhow::Result<()> {
         writeln!(out, "{}", serde_json::to_string_pretty(&comparison)?)?;
     } else {
         write_table(&comparison, &log.source, &sim.model.loaded.source_name, out)?;
+        for note in &log.notes {
+            writeln!(out, "  note: {note}")?;
+        }
     }
     Ok(())
 }

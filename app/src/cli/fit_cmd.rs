@@ -4,6 +4,7 @@
 
 use std::io::Write;
 use std::path::PathBuf;
+use std::sync::atomic::Ordering;
 
 use anyhow::Context;
 use sim_core::fit::{FitOptions, FitReport};
@@ -88,8 +89,8 @@ pub(crate) fn parse_map(text: &str) -> Result<(String, String), String> {
     }
 }
 
-/// Runs the fit and writes the report (and the fitted scenario).
-pub fn run(cmd: FitCommand, out: &mut impl Write) -> anyhow::Result<()> {
+/// The fit's options from the command line, each checked (with the flag's own name).
+fn fit_options(cmd: &FitCommand) -> anyhow::Result<FitOptions> {
     // The flags' own names in the CLI's messages; the rest (the --fix names) as Python's.
     if !(cmd.max_delay_ms.is_finite() && cmd.max_delay_ms >= 0.0) {
         anyhow::bail!("--max-delay-ms {}: expected a delay >= 0 ms", cmd.max_delay_ms);
@@ -112,14 +113,43 @@ pub fn run(cmd: FitCommand, out: &mut impl Write) -> anyhow::Result<()> {
     fit_options.contact.rate_cutoff_hz = cmd.rate_cutoff_hz;
     fit_options.contact.free_force_n = cmd.contact_threshold_n.min(1.0);
     fit_options.check().map_err(anyhow::Error::msg)?;
+    Ok(fit_options)
+}
+
+/// Runs the fit and writes the report (and the fitted scenario).
+pub fn run(cmd: FitCommand, out: &mut impl Write) -> anyhow::Result<()> {
+    let fit_options = fit_options(&cmd)?;
     let prior = crate::scenarios::load(&cmd.scenario)?;
     let (model, _) = sim_core::tuning::build_model(&prior, &[])?;
     let joints: Vec<String> = model.plant.model.joints.iter().map(|j| j.name.clone()).collect();
     let options = cmd.log_args.options();
     let started = std::time::Instant::now();
-    let log = sim_core::measured::read_log(&cmd.log, &joints, &options)?;
+    // A spinner naming the phase (indicatif draws only to a terminal); Ctrl-C stops the fit at
+    // the next phase, keeping the contact stage's result once it has one.
+    let interrupted = crate::cli::run_cmd::interrupt_flag();
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.enable_steady_tick(std::time::Duration::from_millis(120));
+    bar.set_message(format!("reading {}", cmd.log.display()));
+    let log = sim_core::measured::read_log(&cmd.log, &joints, &options);
     let read_s = started.elapsed().as_secs_f64();
-    let report = sim_core::fit::fit(&model, &log, &fit_options)?;
+    let fitted = log.map_err(anyhow::Error::from).and_then(|log| {
+        if interrupted.load(Ordering::SeqCst) {
+            anyhow::bail!(
+                "{}: interrupted (Ctrl-C) after reading the log: nothing was fitted",
+                log.source
+            );
+        }
+        let report = sim_core::fit::fit_with(&model, &log, &fit_options, &mut |phase| {
+            bar.set_message(format!("fitting: {}", phase.text()));
+            !interrupted.load(Ordering::SeqCst)
+        })?;
+        Ok((log, report))
+    });
+    bar.finish_and_clear();
+    let (log, report) = fitted?;
+    if interrupted.load(Ordering::SeqCst) {
+        eprintln!("interrupted (Ctrl-C): {}", report.stage);
+    }
     let fit_s = started.elapsed().as_secs_f64() - read_s;
     if let Some(path) = &cmd.out {
         let text = sim_core::fit::fitted_scenario(&prior, &model, &report)?;
@@ -151,6 +181,9 @@ fn write_table(report: &FitReport, fitted: Option<&std::path::Path>, out: &mut i
         "  samples: {} in contact, {} away from the surface, {} sliding; residual sigma {:.4} N, RMS {:.4} N",
         r.samples_in_contact, r.samples_free, r.samples_sliding, r.sigma_n, r.rms_n
     )?;
+    for note in &report.log_notes {
+        writeln!(out, "  note: {note}")?;
+    }
     writeln!(
         out,
         "  {:<52} {:>14} {:>11} {:>14}  unit",

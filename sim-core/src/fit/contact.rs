@@ -5,12 +5,17 @@
 //! distance inside the ball) and its rate `d' = -n . v`. With the true surface `delta` further
 //! out along its normal, a contact law `F_n = k (d + delta) + c d'` and a sensor bias `b` fixed
 //! in the sensor's axes `R`, the measured force `F` (world axes) reads
-//! - in contact, along the normal: `n . F = k d + (k delta) + c d' + n . R b`;
+//! - in contact, along the normal: `n . F = k d + (k delta) + c d' + n . R b`, and on a flat
+//!   part tilted by small angles `theta_x`, `theta_y` (its normal turned towards the prior
+//!   surface's x and y axes) `- (k theta_x) x - (k theta_y) y` more, where `(x, y)` is the ball's
+//!   centre in the prior surface's axes;
 //! - in contact, along each tangent `t`: `t . F = -mu F_n (t . s) + t . R b` (s: the ramped
 //!   sliding direction);
 //! - away from the surface: `F = R b` (three rows).
 //!
-//! That is linear in `(k, k delta, c, mu, b)`: robust least squares ([`super::lsq`]). The
+//! That is linear in `(k, k delta, c, mu, b, k theta)`: robust least squares ([`super::lsq`]).
+//! (The tilt's share of the tangential rows, `theta F_n`, is second to the friction's and left
+//! out: a tilt of 1 mrad moves `mu` by about 0.001.) The
 //! sensor's delay is the shift of the force against the kinematics that makes the residual
 //! smallest (a search over whole samples on a subset of the rows, refined by a parabola).
 
@@ -23,7 +28,11 @@ use crate::measured::{MeasuredLog, WrenchFrame};
 use crate::sim::SimModel;
 
 /// The unknowns' order in the rows.
-pub const UNKNOWNS: [&str; 7] = ["k", "k_delta", "damping", "mu", "bias_x", "bias_y", "bias_z"];
+pub const UNKNOWNS: [&str; 9] = [
+    "k", "k_delta", "damping", "mu", "bias_x", "bias_y", "bias_z", "k_tilt_x", "k_tilt_y",
+];
+/// How many unknowns the contact stage has.
+pub const P: usize = UNKNOWNS.len();
 
 /// How samples are told apart and the rates made.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -68,6 +77,11 @@ pub struct Kinematics {
     pub force_world_n: Vec<DVec3>,
     /// The ball's centre, m.
     pub centre: Vec<DVec3>,
+    /// The tilt's levers: the ball's centre (x, y) in the prior surface's axes on a flat part,
+    /// m; zero on other surfaces (whose tilt is not fitted).
+    pub tilt_lever_m: Vec<[f64; 2]>,
+    /// Whether the prior's surface is flat (the tilt is fitted).
+    pub flat: bool,
 }
 
 /// The contact stage's answer.
@@ -87,9 +101,14 @@ pub struct ContactFit {
     /// The delay search's cost per row at each shift.
     pub search: Vec<(f64, f64)>,
     /// The values held in the final solution ([`Setup::held`] and the bounds).
-    pub held: [Option<f64>; 7],
+    pub held: [Option<f64>; P],
     /// Unknowns held at their bound 0: (index, the free fit's value, its std).
     pub at_bound: Vec<(usize, f64, f64)>,
+    /// Whether the prior's surface is flat (the tilt is fitted).
+    pub flat: bool,
+    /// Where the tilt's levers are taken from (the contact points' centre in the prior
+    /// surface's x and y), m: the solution's offset is the offset there.
+    pub lever_centre_m: [f64; 2],
 }
 
 /// How many samples of each kind the rows came from.
@@ -132,7 +151,10 @@ pub fn kinematics(model: &SimModel, log: &MeasuredLog, rates: &[Vec<f64>]) -> Re
         world_from_sensor: Vec::with_capacity(samples),
         force_world_n: Vec::with_capacity(samples),
         centre: Vec::with_capacity(samples),
+        tilt_lever_m: Vec::with_capacity(samples),
+        flat: matches!(surface.kind, crate::contact::SurfaceKind::Flat),
     };
+    let flat = out.flat;
     for k in 0..samples {
         log.q_at(k, &mut q[..n]);
         for (j, column) in rates.iter().enumerate().take(n) {
@@ -168,13 +190,22 @@ pub fn kinematics(model: &SimModel, log: &MeasuredLog, rates: &[Vec<f64>]) -> Re
         out.world_from_sensor.push(body.rotation * tool.body_from_sensor);
         out.force_world_n.push(force_world);
         out.centre.push(centre);
+        out.tilt_lever_m.push(if flat { [local.x, local.y] } else { [0.0; 2] });
     }
     Ok(out)
 }
 
 /// The rows of the contact's equations with the force `shift` samples after the kinematics,
-/// every `stride`-th sample; `smoothing_m_per_s` is the prior's friction ramp.
-fn rows(kin: &Kinematics, setup: &Setup, shift: usize, stride: usize) -> (Rows, SampleCounts) {
+/// every `stride`-th sample; `smoothing_m_per_s` is the prior's friction ramp. The tilt's
+/// levers are taken from `lever_centre_m` (the contact points' centre), so that the tilt is
+/// independent of the offset, which is then the offset there.
+fn rows(
+    kin: &Kinematics,
+    setup: &Setup,
+    lever_centre_m: [f64; 2],
+    shift: usize,
+    stride: usize,
+) -> (Rows, SampleCounts) {
     let (options, smoothing_m_per_s) = (&setup.options, setup.smoothing_m_per_s);
     let mut rows = HeldRows {
         rows: Rows::new(UNKNOWNS.len()),
@@ -198,12 +229,14 @@ fn rows(kin: &Kinematics, setup: &Setup, shift: usize, stride: usize) -> (Rows, 
             counts.free += 1;
             for axis in [DVec3::X, DVec3::Y, DVec3::Z] {
                 let b = bias(axis);
-                rows.push(&[0.0, 0.0, 0.0, 0.0, b[0], b[1], b[2]], axis.dot(f));
+                rows.push(&[0.0, 0.0, 0.0, 0.0, b[0], b[1], b[2], 0.0, 0.0], axis.dot(f));
             }
         } else if f_n > options.contact_force_n {
             counts.contact += 1;
             let b = bias(n);
-            rows.push(&[d, 1.0, kin.depth_rate_m_per_s[k], 0.0, b[0], b[1], b[2]], f_n);
+            let [x, y] = kin.tilt_lever_m[k];
+            let (x, y) = (x - lever_centre_m[0], y - lever_centre_m[1]);
+            rows.push(&[d, 1.0, kin.depth_rate_m_per_s[k], 0.0, b[0], b[1], b[2], -x, -y], f_n);
             let v = kin.velocity[k];
             let v_t = v - n * n.dot(v);
             let speed = v_t.length();
@@ -218,7 +251,10 @@ fn rows(kin: &Kinematics, setup: &Setup, shift: usize, stride: usize) -> (Rows, 
             let t1 = n.any_orthonormal_vector();
             for t in [t1, n.cross(t1)] {
                 let b = bias(t);
-                rows.push(&[0.0, 0.0, 0.0, -f_n * t.dot(slide), b[0], b[1], b[2]], t.dot(f));
+                rows.push(
+                    &[0.0, 0.0, 0.0, -f_n * t.dot(slide), b[0], b[1], b[2], 0.0, 0.0],
+                    t.dot(f),
+                );
             }
         }
     }
@@ -232,23 +268,26 @@ pub struct Setup {
     /// The prior's friction ramp, m/s.
     pub smoothing_m_per_s: f64,
     /// Values held instead of fitted, in [`UNKNOWNS`]' order; index 1 holds the offset
-    /// `delta` (m), not `k delta`.
-    pub held: [Option<f64>; 7],
+    /// `delta` (m), not `k delta`, and 7 and 8 the tilts (rad), not `k theta`.
+    pub held: [Option<f64>; P],
 }
 
 /// Rows with the held unknowns moved to the measured side.
 struct HeldRows<'a> {
     rows: Rows,
-    held: &'a [Option<f64>; 7],
+    held: &'a [Option<f64>; P],
 }
 
 impl HeldRows<'_> {
-    fn push(&mut self, a: &[f64; 7], y: f64) {
+    fn push(&mut self, a: &[f64; P], y: f64) {
         let (mut a, mut y) = (*a, y);
-        if let Some(delta) = self.held[1] {
-            // k (d + delta): the offset's column folds into the stiffness's regressor.
-            a[0] += delta * a[1];
-            a[1] = 0.0;
+        for j in [1, 7, 8] {
+            if let Some(v) = self.held[j] {
+                // k (d + delta - theta x): a held offset's or tilt's column folds into the
+                // stiffness's regressor.
+                a[0] += v * a[j];
+                a[j] = 0.0;
+            }
         }
         for j in [0, 2, 3, 4, 5, 6] {
             if let Some(v) = self.held[j] {
@@ -268,9 +307,10 @@ pub fn fit(kin: &Kinematics, period_s: f64, setup: &Setup) -> Result<ContactFit,
     let samples = kin.depth_m.len();
     let max_shift = ((options.max_delay_s / period_s).round() as usize).min(samples / 4);
     let stride = samples.div_ceil(options.search_samples.max(1)).max(1);
+    let centre = lever_centre(kin, options.contact_force_n);
     let mut search = Vec::with_capacity(max_shift + 1);
     for shift in 0..=max_shift {
-        let (r, _) = rows(kin, setup, shift, stride);
+        let (r, _) = rows(kin, setup, centre, shift, stride);
         if let Some(s) = r.solve(4) {
             search.push((shift as f64 * period_s, s.cost / s.rows as f64));
         }
@@ -278,19 +318,19 @@ pub fn fit(kin: &Kinematics, period_s: f64, setup: &Setup) -> Result<ContactFit,
     let best = (0..search.len())
         .min_by(|&a, &b| search[a].1.total_cmp(&search[b].1))
         .ok_or("no sample is in contact with the surface and none is away from it: nothing to fit")?;
-    let (rows_all, counts) = rows(kin, setup, best, 1);
+    let (rows_all, counts) = rows(kin, setup, centre, best, 1);
     let mut solution = rows_all.solve(8).ok_or("fewer usable samples than unknowns")?;
     let mut at_bound = Vec::new();
     let mut held = setup.held;
     for j in [2, 3] {
         if held[j].is_none() && solution.determined[j] && solution.x[j] < 0.0 {
-            at_bound.push((j, solution.x[j], solution.covariance[j * 7 + j].sqrt()));
+            at_bound.push((j, solution.x[j], solution.covariance[j * P + j].sqrt()));
             held[j] = Some(0.0);
         }
     }
     if !at_bound.is_empty() {
         let bounded = Setup { held, ..*setup };
-        let (r, _) = rows(kin, &bounded, best, 1);
+        let (r, _) = rows(kin, &bounded, centre, best, 1);
         solution = r.solve(8).ok_or("fewer usable samples than unknowns")?;
     }
     let (delay_s, delay_std_s) = refine_delay(&search, best, period_s, solution.sigma, solution.rows);
@@ -303,7 +343,27 @@ pub fn fit(kin: &Kinematics, period_s: f64, setup: &Setup) -> Result<ContactFit,
         search,
         held,
         at_bound,
+        flat: kin.flat,
+        lever_centre_m: centre,
     })
+}
+
+/// The mean tilt lever over the samples pressed on the surface (the measured force along the
+/// normal over `contact_force_n`, no shift); zero without any.
+fn lever_centre(kin: &Kinematics, contact_force_n: f64) -> [f64; 2] {
+    let (mut sum, mut count) = ([0.0; 2], 0usize);
+    for k in 0..kin.depth_m.len() {
+        if kin.depth_m[k].is_finite() && kin.normal[k].dot(kin.force_world_n[k]) > contact_force_n {
+            sum[0] += kin.tilt_lever_m[k][0];
+            sum[1] += kin.tilt_lever_m[k][1];
+            count += 1;
+        }
+    }
+    if count == 0 {
+        [0.0; 2]
+    } else {
+        [sum[0] / count as f64, sum[1] / count as f64]
+    }
 }
 
 /// The minimum of the parabola through the costs around `best` (at no delay, the cost

@@ -1,12 +1,12 @@
 //! The fitted scenario: the prior with the identifiable values written in and a comment block
 //! saying what was fitted from which log and how well.
 
-use super::{BIAS, DAMPING, FRICTION, FitError, FitReport, OFFSET, STIFFNESS};
+use super::{BIAS, DAMPING, FRICTION, FitError, FitReport, OFFSET, STIFFNESS, TILT};
 use crate::scenario::LoadedScenario;
 use crate::sim::SimModel;
 
 /// The prior scenario with the identifiable parameters written in (the stiffness made
-/// constant, the surface moved along its normal) and a comment block saying what was fitted
+/// constant, the surface moved along its normal and, for a flat part, its normal turned) and a comment block saying what was fitted
 /// from which log and how well; it is loaded back to check it.
 pub fn fitted_scenario(prior: &LoadedScenario, model: &SimModel, report: &FitReport) -> Result<String, FitError> {
     let parse_error = |message: String| crate::scenario::ScenarioError::Parse {
@@ -34,6 +34,19 @@ pub fn fitted_scenario(prior: &LoadedScenario, model: &SimModel, report: &FitRep
                 placement.insert(
                     "origin_m".into(),
                     toml::Value::Array(origin.to_array().map(toml::Value::from).to_vec()),
+                );
+            }
+            _ if TILT.contains(&p.name.as_str()) => {
+                // Both tilts at once (an unidentifiable one is at its prior 0): the normal
+                // turned towards the prior surface's x and y axes.
+                let surface = &model.environment.surface;
+                let axes = surface.world_from_surface.rotation;
+                let tilt = |i: usize| report.parameter(TILT[i]).map_or(0.0, |q| q.value);
+                let normal =
+                    (surface.nominal_normal_world() + axes.x_axis * tilt(0) + axes.y_axis * tilt(1)).normalize();
+                table(&mut root, &["environment", "placement"])?.insert(
+                    "normal".into(),
+                    toml::Value::Array(normal.to_array().map(toml::Value::from).to_vec()),
                 );
             }
             _ if BIAS.contains(&p.name.as_str()) => {
@@ -117,6 +130,9 @@ fn comment_block(report: &FitReport) -> String {
         report.residual.samples_free,
         report.residual.samples_sliding
     );
+    for note in &report.log_notes {
+        s.push_str(&format!("# The log: {note}.\n"));
+    }
     for p in &report.parameters {
         let line = match p.std {
             Some(std) => format!(

@@ -1,6 +1,6 @@
 //! Fitting the simulation to a measured log (`forcelab fit`): the parameters a user otherwise
-//! guesses (the contact's stiffness, damping and friction, where the surface really is, the
-//! sensor's bias and delay) from a log of the robot, each with its standard deviation, the
+//! guesses (the contact's stiffness, damping and friction, where the surface really is and,
+//! for a flat part, how it is tilted, the sensor's bias and delay) from a log of the robot, each with its standard deviation, the
 //! correlations, and those the log does not excite reported as not identifiable, left at the
 //! prior.
 //!
@@ -44,6 +44,39 @@ pub enum FitError {
     /// The fitted scenario does not load (a fitted value out of its field's range).
     #[error("the fitted scenario: {0}")]
     Scenario(crate::scenario::ScenarioError),
+    /// Stopped (Ctrl-C) before the contact stage had a result: nothing to report.
+    #[error("{log}: interrupted before {phase}: nothing was fitted")]
+    Interrupted {
+        /// The log's file.
+        log: String,
+        /// The phase that was not started.
+        phase: &'static str,
+    },
+}
+
+/// The phases of a fit, in order (what [`fit_with`]'s `go_on` is told before each).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FitPhase {
+    /// The joint rates (the log's own, or its angles filtered and differentiated).
+    Rates,
+    /// The tool's position and the penetration at every sample.
+    Kinematics,
+    /// The contact and sensor stage (the delay search and the robust solve).
+    Contact,
+    /// The joints' friction stage.
+    Joints,
+}
+
+impl FitPhase {
+    /// What the phase does, for a progress line.
+    pub fn text(self) -> &'static str {
+        match self {
+            Self::Rates => "the joint rates",
+            Self::Kinematics => "the kinematics of every sample",
+            Self::Contact => "the contact and sensor stage",
+            Self::Joints => "the joints' friction stage",
+        }
+    }
 }
 
 /// One fitted parameter.
@@ -106,6 +139,8 @@ pub struct FitReport {
     /// The commanded torque's shift against the angles the joints' stage found, samples (None
     /// without torques in the log).
     pub torque_shift_samples: Option<usize>,
+    /// What reading the log chose that a user should know of (the log's own notes).
+    pub log_notes: Vec<String>,
 }
 
 impl FitReport {
@@ -182,12 +217,39 @@ pub const OFFSET: &str = "surface_offset_m";
 pub const BIAS: [&str; 3] = ["sensor.bias_n.0", "sensor.bias_n.1", "sensor.bias_n.2"];
 /// The sensor's delay (no scenario field: reported).
 pub const DELAY: &str = "sensor_delay_s";
+/// A flat part's tilt: its normal turned towards the prior surface's x axis (the path
+/// direction) and y axis, rad (no scenario field: it turns `environment.placement.normal`).
+pub const TILT: [&str; 2] = ["surface_tilt_x_rad", "surface_tilt_y_rad"];
 /// Every parameter the fit reports (what `--fix` takes).
-pub const FIXABLE: [&str; 8] = [STIFFNESS, OFFSET, DAMPING, FRICTION, BIAS[0], BIAS[1], BIAS[2], DELAY];
+pub const FIXABLE: [&str; 10] = [
+    STIFFNESS, OFFSET, DAMPING, FRICTION, BIAS[0], BIAS[1], BIAS[2], TILT[0], TILT[1], DELAY,
+];
 
 /// Fits `model`'s contact, sensor and (with torques in the log) joint friction to `log` (the
 /// equation-error stage).
 pub fn fit(model: &SimModel, log: &MeasuredLog, options: &FitOptions) -> Result<FitReport, FitError> {
+    fit_with(model, log, options, &mut |_| true)
+}
+
+/// [`fit`], telling `go_on` each phase before it starts; `go_on` returning false stops the fit
+/// there (Ctrl-C): before the contact stage with [`FitError::Interrupted`], before the joints'
+/// stage with the contact stage's report (the joints' friction not fitted, the stage says so).
+pub fn fit_with(
+    model: &SimModel,
+    log: &MeasuredLog,
+    options: &FitOptions,
+    go_on: &mut dyn FnMut(FitPhase) -> bool,
+) -> Result<FitReport, FitError> {
+    let mut phase = |p: FitPhase| {
+        if go_on(p) {
+            Ok(())
+        } else {
+            Err(FitError::Interrupted {
+                log: log.source.clone(),
+                phase: p.text(),
+            })
+        }
+    };
     let log_error = |message: String| FitError::Log {
         log: log.source.clone(),
         message,
@@ -205,24 +267,13 @@ pub fn fit(model: &SimModel, log: &MeasuredLog, options: &FitOptions) -> Result<
             arm_joints.join(", ")
         )));
     }
+    phase(FitPhase::Rates)?;
     let rates = joint_rates(log, options.contact.rate_cutoff_hz);
+    phase(FitPhase::Kinematics)?;
     let kin = contact::kinematics(model, log, &rates).map_err(log_error)?;
     let prior = priors(model);
-    let mut held = [None; 7];
-    for (i, name) in NAMES.iter().enumerate() {
-        if options.fixed.iter().any(|f| f == name) {
-            held[i] = Some(prior[i]);
-        }
-    }
-    let mut contact_options = options.contact;
-    if options.fixed.iter().any(|f| f == DELAY) {
-        contact_options.max_delay_s = 0.0;
-    }
-    let setup = contact::Setup {
-        options: contact_options,
-        smoothing_m_per_s: model.environment.params.friction_smoothing_m_per_s,
-        held,
-    };
+    let setup = contact_setup(model, options, &prior);
+    phase(FitPhase::Contact)?;
     let stage = contact::fit(&kin, log.mean_period_s(), &setup).map_err(log_error)?;
     if stage.held[0].is_none()
         && (stage.solution.x[0].is_nan() || stage.solution.x[0] <= 0.0)
@@ -239,11 +290,36 @@ pub fn fit(model: &SimModel, log: &MeasuredLog, options: &FitOptions) -> Result<
         .map(|b| report.parameter(b).map_or(0.0, |p| p.value))
         .collect();
     let bias = glam::DVec3::new(bias[0], bias[1], bias[2]);
+    if log.tau.is_some() && phase(FitPhase::Joints).is_err() {
+        report.stage =
+            "equation error (contact, sensor; interrupted before the joints' friction, which was not fitted)";
+        return Ok(report);
+    }
     if let Some(joint_fit) = joints::fit(model, log, &kin, bias, &options.joints) {
         report.parameters.extend(joint_parameters(model, &joint_fit));
         report.torque_shift_samples = Some(joint_fit.shift);
     }
     Ok(report)
+}
+
+/// The contact stage's setup: the `--fix`ed parameters held at the prior (a fixed delay: no
+/// delay searched), the thresholds, the prior's friction ramp.
+fn contact_setup(model: &SimModel, options: &FitOptions, prior: &[f64; contact::P]) -> contact::Setup {
+    let mut held = [None; contact::P];
+    for (i, name) in NAMES.iter().enumerate() {
+        if options.fixed.iter().any(|f| f == name) {
+            held[i] = Some(prior[i]);
+        }
+    }
+    let mut contact_options = options.contact;
+    if options.fixed.iter().any(|f| f == DELAY) {
+        contact_options.max_delay_s = 0.0;
+    }
+    contact::Setup {
+        options: contact_options,
+        smoothing_m_per_s: model.environment.params.friction_smoothing_m_per_s,
+        held,
+    }
 }
 
 /// The log's joint rates per joint then sample: its own, or its angles low-passed at
@@ -257,8 +333,8 @@ pub fn joint_rates(log: &MeasuredLog, cutoff_hz: f64) -> Vec<Vec<f64>> {
     }
 }
 
-/// The prior's values in [`contact::UNKNOWNS`]' order (the offset's prior is 0).
-fn priors(model: &SimModel) -> [f64; 7] {
+/// The prior's values in [`contact::UNKNOWNS`]' order (the offset's and the tilts' priors are 0).
+fn priors(model: &SimModel) -> [f64; contact::P] {
     let params = model.scenario_params();
     let contact = &model.environment.params;
     let bias = model.sensor.bias_n.unwrap_or([0.0; 3]);
@@ -270,5 +346,86 @@ fn priors(model: &SimModel) -> [f64; 7] {
         bias[0],
         bias[1],
         bias[2],
+        0.0,
+        0.0,
     ]
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    // Test code: a failed unwrap is a test failure with its location.
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use super::*;
+
+    /// A 3-s log of the shipped table scenario (its trace as CSV, read back as a log), with
+    /// the model it came from and its trace.
+    pub(crate) fn log_of_a_run() -> (std::sync::Arc<SimModel>, MeasuredLog, crate::trace::Trace) {
+        let text = include_str!("../../../assets/scenarios/puma-flat-surface.toml")
+            .replace("duration_s = 30.0", "duration_s = 3.0");
+        let loaded = crate::scenario::load_str(&text, "puma-flat-surface.toml", std::path::Path::new(".")).unwrap();
+        let mut sim = crate::sim::Simulation::new(loaded).unwrap();
+        sim.run().unwrap();
+        let trace = &sim.data.trace;
+        let mut csv = trace.csv_header();
+        csv.push('\n');
+        for k in 0..trace.rows.len() {
+            csv.push_str(&trace.csv_row(k));
+            csv.push('\n');
+        }
+        let joints: Vec<String> = sim.model.plant.model.joints.iter().map(|j| j.name.clone()).collect();
+        let log = crate::measured::csv::read(csv.as_bytes(), "run.csv", &joints, &Default::default()).unwrap();
+        let trace = sim.data.trace.clone();
+        (sim.model, log, trace)
+    }
+
+    #[test]
+    fn a_stop_keeps_the_contact_stage_once_it_has_one_and_nothing_before() {
+        let (model, log, _) = log_of_a_run();
+        assert!(log.tau.is_some());
+        let options = FitOptions::default();
+        let whole = fit(&model, &log, &options).unwrap();
+        let mut seen = Vec::new();
+        let stopped = fit_with(&model, &log, &options, &mut |phase| {
+            seen.push(phase);
+            phase != FitPhase::Joints
+        })
+        .unwrap();
+        assert_eq!(
+            seen,
+            [
+                FitPhase::Rates,
+                FitPhase::Kinematics,
+                FitPhase::Contact,
+                FitPhase::Joints
+            ]
+        );
+        assert!(
+            stopped.stage.contains("interrupted before the joints' friction"),
+            "{}",
+            stopped.stage
+        );
+        assert!(
+            whole
+                .parameters
+                .iter()
+                .any(|p| p.name.starts_with("plant.joint_friction"))
+        );
+        assert!(
+            !stopped
+                .parameters
+                .iter()
+                .any(|p| p.name.starts_with("plant.joint_friction"))
+        );
+        // The contact stage's numbers are the whole fit's.
+        assert_eq!(stopped.parameter(STIFFNESS), whole.parameter(STIFFNESS));
+        assert_eq!(stopped.parameter(OFFSET), whole.parameter(OFFSET));
+        for at in [FitPhase::Rates, FitPhase::Kinematics, FitPhase::Contact] {
+            let e = fit_with(&model, &log, &options, &mut |phase| phase != at).unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                format!("run.csv: interrupted before {}: nothing was fitted", at.text())
+            );
+        }
+    }
 }

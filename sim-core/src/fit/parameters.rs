@@ -2,30 +2,39 @@
 //! the prior, whether the log determines it and why not; the correlations.
 
 use super::{
-    BIAS, DAMPING, DELAY, FRICTION, FitOptions, FitParameter, FitReport, OFFSET, Residual, STIFFNESS, contact, joints,
+    BIAS, DAMPING, DELAY, FRICTION, FitOptions, FitParameter, FitReport, OFFSET, Residual, STIFFNESS, TILT, contact,
+    joints,
 };
 use crate::measured::MeasuredLog;
 use crate::sim::SimModel;
 
 /// The contact stage's parameters' names, in [`contact::UNKNOWNS`]' order (the offset for
-/// `k delta`).
-pub(super) const NAMES: [&str; 7] = [STIFFNESS, OFFSET, DAMPING, FRICTION, BIAS[0], BIAS[1], BIAS[2]];
+/// `k delta`, the tilts for `k theta`).
+pub(super) const NAMES: [&str; contact::P] = [
+    STIFFNESS, OFFSET, DAMPING, FRICTION, BIAS[0], BIAS[1], BIAS[2], TILT[0], TILT[1],
+];
 
 /// The units of [`NAMES`].
-const UNITS: [&str; 7] = ["N/m", "m", "N s/m", "1", "N", "N", "N"];
+const UNITS: [&str; contact::P] = ["N/m", "m", "N s/m", "1", "N", "N", "N", "rad", "rad"];
 /// What each parameter's size is judged against (a std under a quarter of it counts).
-const FLOORS: [f64; 7] = [1000.0, 1e-3, 10.0, 0.02, 0.05, 0.05, 0.05];
+const FLOORS: [f64; contact::P] = [1000.0, 1e-3, 10.0, 0.02, 0.05, 0.05, 0.05, 1e-3, 1e-3];
 
 /// The parameters from the solution, the identifiability of each, their correlations.
 pub(super) fn report(
     log: &MeasuredLog,
     stage: &contact::ContactFit,
-    prior: &[f64; 7],
+    prior: &[f64; contact::P],
     options: &FitOptions,
 ) -> FitReport {
     let s = &stage.solution;
     let p = contact::UNKNOWNS.len();
-    let (value, cov) = estimates(stage);
+    // The tilts' identifiability first: an identifiable tilt moves the offset to the origin.
+    let (value, cov) = estimates(stage, &[]);
+    let tilts: Vec<usize> = [7, 8]
+        .into_iter()
+        .filter(|&i| contact_parameter(i, stage, (value[i], cov[i * p + i]), prior[i], options).identifiable)
+        .collect();
+    let (value, cov) = estimates(stage, &tilts);
     let mut parameters: Vec<FitParameter> = (0..p)
         .map(|i| contact_parameter(i, stage, (value[i], cov[i * p + i]), prior[i], options))
         .collect();
@@ -59,13 +68,16 @@ pub(super) fn report(
         },
         lag_s: stage.delay_s,
         torque_shift_samples: None,
+        log_notes: log.notes.clone(),
     }
 }
 
 /// The values in [`NAMES`]' order (held ones at what they were held at) and their covariance:
-/// the offset `delta = (k delta) / k` with its variance by the Jacobian of that change of
-/// variables.
-fn estimates(stage: &contact::ContactFit) -> (Vec<f64>, Vec<f64>) {
+/// the tilts `theta = (k theta) / k`, and the offset at the placement's origin, `(k delta) / k`
+/// (the offset at the contact points' centre `c`) plus `theta . c` for the tilts in `tilts`
+/// (those identifiable: the others are taken as 0), with their variances by the Jacobian of
+/// that change of variables.
+fn estimates(stage: &contact::ContactFit, tilts: &[usize]) -> (Vec<f64>, Vec<f64>) {
     let s = &stage.solution;
     let p = contact::UNKNOWNS.len();
     let k = stage.held[0].unwrap_or(s.x[0]);
@@ -80,14 +92,28 @@ fn estimates(stage: &contact::ContactFit) -> (Vec<f64>, Vec<f64>) {
     for i in 0..p {
         g[i * p + i] = 1.0;
     }
+    // Each ratio x / k: value, and its row of the Jacobian (d/dk where k is fitted).
+    let ratio = |i: usize, g: &mut [f64]| -> f64 {
+        g[i * p + i] = 1.0 / k;
+        if stage.held[0].is_none() {
+            g[i * p] = -s.x[i] / (k * k);
+        }
+        if k != 0.0 { s.x[i] / k } else { f64::NAN }
+    };
+    for i in [7, 8].into_iter().filter(|&i| stage.held[i].is_none()) {
+        value[i] = ratio(i, &mut g);
+    }
     if stage.held[1].is_none() {
-        value[1] = if k != 0.0 { s.x[1] / k } else { f64::NAN };
-        g[p] = if stage.held[0].is_some() {
-            0.0
-        } else {
-            -s.x[1] / (k * k)
-        };
-        g[p + 1] = 1.0 / k;
+        value[1] = ratio(1, &mut g);
+    }
+    // The offset moved from the contact points' centre to the origin along the tilts.
+    let c = stage.lever_centre_m;
+    for &i in tilts {
+        let lever = c[i - 7];
+        value[1] += value[i] * lever;
+        for col in 0..p {
+            g[p + col] += lever * g[i * p + col];
+        }
     }
     (value, transform(&s.covariance, &g, p))
 }
@@ -105,7 +131,7 @@ fn contact_parameter(
     let bound = stage.at_bound.iter().find(|b| b.0 == i);
     let std = bound.map_or(variance.sqrt(), |b| b.2);
     let excited = match i {
-        0..=2 => counts.contact >= 20,
+        0..=2 | 7 | 8 => counts.contact >= 20,
         // A few samples of a transient's slip are not a slide.
         3 => counts.sliding >= 100,
         _ => true,
@@ -126,6 +152,17 @@ fn contact_parameter(
             "{} samples are in contact; the contact needs the tool pressed on the surface",
             counts.contact
         )
+    } else if i >= 7 && !stage.flat {
+        "only a flat part's tilt is fitted".to_string()
+    } else if i >= 7 && !identifiable {
+        let axis = if i == 7 {
+            "x (the path's direction)"
+        } else {
+            "y (across the path)"
+        };
+        format!(
+            "the contact points do not spread along the surface's {axis} (std {std:.3e} rad): the tilt is one with the offset"
+        )
     } else if !identifiable {
         format!(
             "the log does not determine it (std {std:.3e} {} against a scale of {scale:.3e})",
@@ -140,6 +177,8 @@ fn contact_parameter(
         format!("at its bound 0: the free fit gave {free:.4e} +- {free_std:.1e} ({why})")
     } else if i == 1 {
         "moves environment.placement.origin_m along the surface's normal".to_string()
+    } else if i >= 7 {
+        "turns environment.placement.normal (about the placement's origin moved by the offset)".to_string()
     } else {
         String::new()
     };

@@ -1,6 +1,6 @@
 //! The contact law's force along a log before and after its fit (`forcelab fit --report`).
 
-use super::{BIAS, DAMPING, FitError, FitOptions, FitReport, OFFSET, STIFFNESS, contact, joint_rates};
+use super::{BIAS, DAMPING, FitError, FitOptions, FitReport, OFFSET, STIFFNESS, TILT, contact, joint_rates};
 use crate::measured::MeasuredLog;
 use crate::sim::SimModel;
 
@@ -14,7 +14,7 @@ pub struct Prediction {
     pub measured_n: Vec<f64>,
     /// `max(0, k d + c d') + n . R b` with the prior's k, c, b and no offset or delay, N.
     pub prior_n: Vec<f64>,
-    /// The same with the fitted values and offset, from the kinematics `lag_s` earlier, N.
+    /// The same with the fitted values, offset and tilt, from the kinematics `lag_s` earlier, N.
     pub fitted_n: Vec<f64>,
 }
 
@@ -44,7 +44,12 @@ pub fn prediction(
             value(BIAS[2], use_prior),
         );
         let (stiffness, damping) = (value(STIFFNESS, use_prior), value(DAMPING, use_prior));
-        let offset = if use_prior { 0.0 } else { value(OFFSET, false) };
+        let [x, y] = kin.tilt_lever_m[k];
+        let offset = if use_prior {
+            0.0
+        } else {
+            value(OFFSET, false) - value(TILT[0], false) * x - value(TILT[1], false) * y
+        };
         let contact = (stiffness * (kin.depth_m[k] + offset) + damping * kin.depth_rate_m_per_s[k]).max(0.0);
         contact + kin.normal[k].dot(kin.world_from_sensor[k] * bias)
     };

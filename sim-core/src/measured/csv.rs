@@ -55,6 +55,7 @@ pub fn read(
             .wrench_frame
             .clone()
             .map_or(WrenchFrame::Base, WrenchFrame::Link),
+        notes: Vec::new(),
     };
     let mut values = Vec::with_capacity(layout.width);
     for (index, text) in lines.enumerate() {

@@ -2,6 +2,11 @@
 //! `sensor_msgs/msg/JointState` and `geometry_msgs/msg/WrenchStamped` messages of one topic each
 //! (chosen, or found by type), decoded from CDR, joined on their header stamps and resampled
 //! onto one even time grid at the joint states' rate.
+//!
+//! A publisher that leaves `header.stamp` at zero (some drivers and bridges do) gives a stream
+//! with no times of its own: where every message of a stream has a zero stamp, both streams
+//! are timed by the bag's record times instead (one clock for both; the log's notes say so). A
+//! stream with some stamps zero and some not is refused, naming the first zero one.
 
 use std::collections::BTreeSet;
 
@@ -31,6 +36,8 @@ pub fn read(bytes: &[u8], file: &str, joint_names: &[String], options: &LogOptio
     let mut topics: Vec<(String, String)> = Vec::new();
     let mut joints = Vec::new();
     let mut wrenches = Vec::new();
+    // When the bag recorded each message, s (the fallback clock).
+    let (mut joint_log_times, mut wrench_log_times) = (Vec::new(), Vec::new());
     let mut frame_id: Option<String> = None;
     let (joint_topic, wrench_topic) = (options.joint_topic.as_deref(), options.wrench_topic.as_deref());
     for message in stream {
@@ -42,21 +49,61 @@ pub fn read(bytes: &[u8], file: &str, joint_names: &[String], options: &LogOptio
         }
         let wanted = |chosen: Option<&str>, kind: &str| chosen.map_or(schema == kind, |t| t == channel.topic);
         let at = |m: String| bad(format!("topic {} message {}: {m}", channel.topic, message.sequence));
+        let log_time_s = (message.log_time / 1_000_000_000) as f64 + (message.log_time % 1_000_000_000) as f64 * 1e-9;
         if wanted(joint_topic, JOINT_STATE) && schema == JOINT_STATE {
             joints.push(joint_state(&message.data, joint_names).map_err(at)?);
+            joint_log_times.push((log_time_s, message.sequence));
         } else if wanted(wrench_topic, WRENCH) && schema == WRENCH {
             let (t, frame, force, torque) = wrench(&message.data).map_err(at)?;
             frame_id.get_or_insert(frame);
             wrenches.push((t, force, torque));
+            wrench_log_times.push((log_time_s, message.sequence));
         }
     }
     check_topics(&topics, (joint_topic, wrench_topic), (joints.len(), wrenches.len())).map_err(bad)?;
+    let joint_stamps: Vec<f64> = joints.iter().map(|j| j.t).collect();
+    let wrench_stamps: Vec<f64> = wrenches.iter().map(|w| w.0).collect();
+    let joint_zero = zero_stamps(&joint_stamps, &joint_log_times, JOINT_STATE).map_err(bad)?;
+    let wrench_zero = zero_stamps(&wrench_stamps, &wrench_log_times, WRENCH).map_err(bad)?;
+    let mut notes = Vec::new();
+    if joint_zero || wrench_zero {
+        for (j, (t, _)) in joints.iter_mut().zip(&joint_log_times) {
+            j.t = *t;
+        }
+        for (w, (t, _)) in wrenches.iter_mut().zip(&wrench_log_times) {
+            w.0 = *t;
+        }
+        let which = match (joint_zero, wrench_zero) {
+            (true, true) => "neither the joint states nor the wrenches carry",
+            (true, false) => "the joint states do not carry",
+            _ => "the wrenches do not carry",
+        };
+        notes.push(format!(
+            "{which} header stamps (all zero): both streams are timed by when the bag recorded them, which adds the transport's latency and jitter"
+        ));
+    }
     let wrench_frame = match (&options.wrench_frame, frame_id.as_deref()) {
         (Some(link), _) => WrenchFrame::Link(link.clone()),
         (None, None | Some("")) => WrenchFrame::Base,
         (None, Some(frame)) => WrenchFrame::Link(frame.to_string()),
     };
-    resample(file, joint_names, joints, wrenches, wrench_frame)
+    let mut log = resample(file, joint_names, joints, wrenches, wrench_frame)?;
+    log.notes = notes;
+    Ok(log)
+}
+
+/// Whether every stamp of a stream (`kind`) is zero; an error where some are and some are not
+/// (`log_times`: each message's record time and sequence number, for the message).
+fn zero_stamps(stamps: &[f64], log_times: &[(f64, u32)], kind: &str) -> Result<bool, String> {
+    let zeros = stamps.iter().filter(|t| **t == 0.0).count();
+    if zeros == 0 || zeros == stamps.len() {
+        return Ok(zeros > 0);
+    }
+    let first = stamps.iter().position(|t| *t == 0.0).map_or(0, |k| log_times[k].1);
+    Err(format!(
+        "{zeros} of the {} {kind} messages have a zero header stamp (the first: message {first}) and the others not; a stream's stamps must be all set or all zero (then the bag's record times are used)",
+        stamps.len()
+    ))
 }
 
 /// Each stream found, with a message, once: else what the bag has.
@@ -133,6 +180,7 @@ fn resample(
         force_n: [Vec::new(), Vec::new(), Vec::new()],
         torque_nm: Some([Vec::new(), Vec::new(), Vec::new()]),
         wrench_frame,
+        notes: Vec::new(),
     };
     let (mut a, mut b) = (0, 0);
     let lerp = |x0: f64, x1: f64, u: f64| x0 + u * (x1 - x0);

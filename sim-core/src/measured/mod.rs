@@ -9,8 +9,9 @@
 //! (`--map NAME=COLUMN`). A ForceLab trace (`forcelab run --csv`) is a log too: its
 //! `q_<index>_rad` and `tau_<index>_n_m` columns are the joints in order.
 //!
-//! A ROS 2 bag in MCAP ([`mcap`]): its joint states and wrenches, joined on their stamps and
-//! resampled onto one even grid.
+//! A ROS 2 bag in MCAP ([`mcap`]): its joint states and wrenches, joined on their header stamps
+//! (or, where a stream's stamps are all zero, on when the bag recorded them) and resampled onto
+//! one even grid.
 //!
 //! Bad input is refused with the file, the line and what was expected: a missing column, a
 //! value that is not a finite number, a time that does not increase, a joint the URDF does not
@@ -51,6 +52,9 @@ pub struct MeasuredLog {
     pub torque_nm: Option<[Vec<f64>; 3]>,
     /// The axes of the force and moment.
     pub wrench_frame: WrenchFrame,
+    /// Choices made in reading it that a user should know of (e.g. a bag whose messages carry
+    /// no header stamps, timed by when they were recorded); empty for most logs.
+    pub notes: Vec<String>,
 }
 
 impl MeasuredLog {
