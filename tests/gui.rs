@@ -18,6 +18,19 @@ fn session(name: &str) -> Session {
     Session::new(loaded).unwrap()
 }
 
+/// A file dropped on the window (the window opens its path).
+#[derive(Debug)]
+struct Dropped(std::path::PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        Err("not read: the window opens the path".to_string())
+    }
+}
+
 /// The whole window without the GPU viewport (fast, and deterministic on any adapter).
 fn window(name: &str) -> Harness<'static, ForceLabApp> {
     let app = ForceLabApp::new(session(name), Automation::default(), false);
@@ -212,16 +225,6 @@ fn the_controller_selector_switches_the_force_law() {
 /// working, and switches to the generated scenario when it is ready.
 #[test]
 fn a_dropped_urdf_becomes_a_generated_scenario_while_the_window_stays_live() {
-    #[derive(Debug)]
-    struct Dropped(std::path::PathBuf);
-    impl egui::DroppedFile for Dropped {
-        fn path(&self) -> &std::path::Path {
-            &self.0
-        }
-        fn bytes(&self) -> Result<Vec<u8>, String> {
-            Err("not read: the window opens the path".to_string())
-        }
-    }
     let mut h = window("paper-crack-integral");
     h.run_steps(2);
     let urdf = forcelab_tests::asset("puma560.urdf");
@@ -352,4 +355,72 @@ fn the_door_panel_window_before_play_fits_1280x720() {
     );
     let image = h.render().unwrap();
     assert_snapshot("gui-door-panel-start", &image);
+}
+
+/// A log of the robot dropped on the window (here the trace of the scenario's own run, written
+/// by `forcelab run --csv`): read on a thread, drawn in the plots as " (log)" lines, the measured
+/// arm as the 3-D view's ghost; the Compare panel aligns it by the contact onsets and closes it.
+#[test]
+fn a_dropped_log_is_drawn_beside_the_run_with_the_measured_arm_as_a_ghost() {
+    let dir = forcelab_tests::scratch_dir("gui-log");
+    let csv = dir.join("crack.csv");
+    let run = forcelab_tests::forcelab(&["run", "builtin:paper-crack-integral", "--csv", csv.to_str().unwrap()]);
+    assert!(run.success, "{}", run.stderr);
+    // Tall enough for the whole left panel (its Compare section below the gains) to be on screen.
+    let app = ForceLabApp::new(session("paper-crack-integral"), Automation::default(), false);
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 2400.0))
+        .build_ui_state(|ui, app: &mut ForceLabApp| app.window_ui(ui), app);
+    h.run_steps(2);
+    h.input_mut().dropped_files.push(std::sync::Arc::new(Dropped(csv)));
+    h.run_steps(1);
+    let t0 = std::time::Instant::now();
+    while h.state().session().measured.is_none() {
+        assert!(t0.elapsed().as_secs() < 60, "{:?}", h.state().session().messages);
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        h.run_steps(1);
+    }
+    // The run has not touched yet: the log starts at t = 0.
+    assert_eq!(h.state().session().measured.as_ref().unwrap().lag_s, 0.0);
+    h.get_by_label("log: crack.csv (6000 samples)");
+    // Its lines in the plots, read out at the scrubber's time.
+    h.state_mut().playback.cursor_s = Some(0.5);
+    h.run_steps(2);
+    let readouts = h.state().plots.readouts.clone();
+    let force = readouts
+        .iter()
+        .find(|(s, _)| *s == forcelab::gui::signals::Signal::Force)
+        .unwrap();
+    assert!(force.1.contains("measured (log)"), "{}", force.1);
+    assert!(
+        !force.1.contains("desired (log)"),
+        "a log has no desired force: {}",
+        force.1
+    );
+    // Run past the contact; the log is this run, so the ghost is the arm and align finds no lag.
+    {
+        let mut s = h.state().session();
+        while s.main.sim.data.state.time_s < 1.5 {
+            s.main.step();
+        }
+        // The history frame at about 1 s, and the log at that frame's time: the same angles.
+        let frame = s.main.frame_at(1.0).unwrap();
+        let ghost = s.measured.as_ref().unwrap().world_from_body_at(frame.time_s).unwrap();
+        let arm = &frame.world_from_body;
+        assert_eq!(ghost.len(), arm.len());
+        for (g, a) in ghost.iter().zip(arm) {
+            assert!((g.translation - a.translation).length() < 1e-9, "{g:?} {a:?}");
+        }
+        // Its clock moved by hand a quarter second off, for "align" to find it again.
+        s.measured.as_mut().unwrap().set_lag(0.25);
+    }
+    h.state_mut().playback.cursor_s = None;
+    h.run_steps(2);
+    h.get_by_label("align").click();
+    h.run_steps(2);
+    let lag = h.state().session().measured.as_ref().unwrap().lag_s;
+    assert!(lag.abs() < 1e-3, "lag {lag} s: {:?}", h.state().session().messages);
+    h.get_by_label("close log").click();
+    h.run_steps(2);
+    assert!(h.state().session().measured.is_none());
 }

@@ -312,6 +312,40 @@ pub(crate) fn colour(t: f64) -> RGBColor {
     )
 }
 
+/// Boundary curves (label, points in the map's axes; red, then orange) over a heat map, with
+/// their legend; the parts outside the map's ranges are left out.
+fn draw_boundaries<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    boundaries: &[(&str, Vec<(f64, f64)>)],
+    x_range: &std::ops::Range<f64>,
+    y_range: &std::ops::Range<f64>,
+) -> Result<(), String> {
+    let colours = [RED, RGBColor(255, 140, 0)];
+    for (i, (label, line)) in boundaries.iter().enumerate().filter(|(_, (_, l))| !l.is_empty()) {
+        let colour = colours[i % colours.len()];
+        chart
+            .draw_series(LineSeries::new(
+                line.iter()
+                    .copied()
+                    .filter(|(x, y)| x_range.contains(x) && y_range.contains(y)),
+                colour.stroke_width(3),
+            ))
+            .map_err(|e| e.to_string())?
+            .label(*label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
+    }
+    if boundaries.iter().any(|(_, l)| !l.is_empty()) {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
 /// A heat map of `cells` over two parameters, with boundary curves (label, points in the map's
 /// axes; red, then orange) drawn over it; diverged cells are dark grey with a cross.
 pub fn heat_map(
@@ -368,29 +402,7 @@ pub fn heat_map(
                     .map(|c| Cross::new((c.x, c.y), 4, WHITE.stroke_width(1))),
             )
             .map_err(|e| err(e.to_string()))?;
-        let colours = [RED, RGBColor(255, 140, 0)];
-        for (i, (label, line)) in boundaries.iter().enumerate().filter(|(_, (_, l))| !l.is_empty()) {
-            let colour = colours[i % colours.len()];
-            chart
-                .draw_series(LineSeries::new(
-                    line.iter()
-                        .copied()
-                        .filter(|(x, y)| x_range.contains(x) && y_range.contains(y)),
-                    colour.stroke_width(3),
-                ))
-                .map_err(|e| err(e.to_string()))?
-                .label(*label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
-        }
-        if boundaries.iter().any(|(_, l)| !l.is_empty()) {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(|e| err(e.to_string()))?;
-        }
+        draw_boundaries(&mut chart, boundaries, &x_range, &y_range).map_err(&err)?;
         colour_bar(&legend, vlo, vhi.max(vlo + 1e-12), metric).map_err(&err)?;
         root.present().map_err(|e| err(e.to_string()))?;
         Ok(())

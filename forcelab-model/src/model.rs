@@ -18,7 +18,7 @@ use std::collections::BTreeMap;
 
 use glam::DVec3;
 
-use crate::description::{Drive, JointKind, JointType, RobotDescription, Visual};
+use crate::description::{Drive, JointKind, JointType, LinkDesc, RobotDescription, Visual};
 use crate::error::ModelError;
 use crate::linalg::{JointArray, MAX_DOF};
 use crate::spatial::{Iso, RigidInertia, rotation_about_axis};
@@ -258,23 +258,7 @@ impl RobotModel {
                 }
                 None => (above, pose_in_above),
             };
-            let l = &desc.links[link];
-            model.links.push(LinkFrame {
-                name: l.name.clone(),
-                body,
-                body_from_link,
-            });
-            for v in &l.visuals {
-                model.visuals.push(BodyVisual {
-                    body,
-                    body_from_visual: body_from_link.mul(&v.link_from_visual),
-                    visual: v.clone(),
-                });
-            }
-            if let (Some(b), Some(inertia)) = (body, l.inertia) {
-                let merged = model.bodies[b].combined(&inertia.transformed(&body_from_link));
-                model.bodies[b] = merged;
-            }
+            model.add_link(&desc.links[link], body, body_from_link);
             // Children in document order: pushed reversed, popped in order.
             let children: Vec<usize> = desc.child_joints(link).collect();
             for &j in children.iter().rev() {
@@ -297,6 +281,27 @@ impl RobotModel {
         assign_coordinates(desc, options, &mut model, &body_desc_joint)?;
         check_masses(desc, &model)?;
         Ok(model)
+    }
+
+    /// Adds link `l` to `body` (None: the fixed base) at `body_from_link`: its frame, its
+    /// visuals, and its inertia merged into the body's.
+    fn add_link(&mut self, l: &LinkDesc, body: Option<usize>, body_from_link: Iso) {
+        self.links.push(LinkFrame {
+            name: l.name.clone(),
+            body,
+            body_from_link,
+        });
+        for v in &l.visuals {
+            self.visuals.push(BodyVisual {
+                body,
+                body_from_visual: body_from_link.mul(&v.link_from_visual),
+                visual: v.clone(),
+            });
+        }
+        if let (Some(b), Some(inertia)) = (body, l.inertia) {
+            let merged = self.bodies[b].combined(&inertia.transformed(&body_from_link));
+            self.bodies[b] = merged;
+        }
     }
 
     /// `q` of body `b`'s joint from the coordinates.

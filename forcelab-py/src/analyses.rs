@@ -75,6 +75,52 @@ pub(crate) fn stability(py: Python<'_>, scenario: &Scenario) -> PyResult<String>
     serde_json::to_string(&summary).map_err(refused)
 }
 
+/// One evaluated point as JSON: its values by name, objective and verdicts.
+fn evaluation_json(problem: &forcelab_tune::Problem, e: &forcelab_tune::Evaluation) -> serde_json::Value {
+    let values: serde_json::Map<String, serde_json::Value> = problem
+        .spec
+        .vary
+        .iter()
+        .zip(&e.values)
+        .map(|(v, x)| (v.name.clone(), (*x).into()))
+        .collect();
+    serde_json::json!({
+        "values": values,
+        "objective": e.objective,
+        "acceptable": e.acceptable(),
+        "within_margin": e.within_margin,
+        "feasible": e.feasible,
+        "note": e.note,
+    })
+}
+
+/// The search as JSON: the best point, the scenario's own values, every record.
+fn report_json(
+    problem: &forcelab_tune::Problem,
+    own_eval: &forcelab_tune::Evaluation,
+    outcome: &forcelab_tune::search::Outcome,
+) -> serde_json::Value {
+    let best = outcome.best.map(|i| evaluation_json(problem, &outcome.records[i].2));
+    let records: Vec<serde_json::Value> = outcome
+        .records
+        .iter()
+        .map(|(it, k, e)| {
+            let mut v = evaluation_json(problem, e);
+            v["iteration"] = (*it).into();
+            v["index"] = (*k).into();
+            v
+        })
+        .collect();
+    serde_json::json!({
+        "best": best,
+        "own": evaluation_json(problem, own_eval),
+        "points": outcome.records.len(),
+        "runs": outcome.records.len() * problem.runs_per_point(),
+        "iterations": outcome.iterations,
+        "records": records,
+    })
+}
+
 /// The tuner (`forcelab tune`): `vary` as NAME=LOW:HIGH[:log] texts, the rest as the CLI's
 /// options. Returns the search as JSON text.
 #[pyfunction]
@@ -136,45 +182,7 @@ pub(crate) fn tune(
             let own = problem.own_values(&base)?;
             let own_eval = problem.evaluate(&own);
             let outcome = search::run(&problem, method, budget, stop, |_, _| {})?;
-            let evaluation = |e: &forcelab_tune::Evaluation| {
-                let values: serde_json::Map<String, serde_json::Value> = problem
-                    .spec
-                    .vary
-                    .iter()
-                    .zip(&e.values)
-                    .map(|(v, x)| (v.name.clone(), (*x).into()))
-                    .collect();
-                serde_json::json!({
-                    "values": values,
-                    "objective": e.objective,
-                    "acceptable": e.acceptable(),
-                    "within_margin": e.within_margin,
-                    "feasible": e.feasible,
-                    "note": e.note,
-                })
-            };
-            let best = outcome.best.map(|i| evaluation(&outcome.records[i].2));
-            let records: Vec<serde_json::Value> = outcome
-                .records
-                .iter()
-                .map(|(it, k, e)| {
-                    let mut v = evaluation(e);
-                    v["iteration"] = (*it).into();
-                    v["index"] = (*k).into();
-                    v
-                })
-                .collect();
-            Ok((
-                serde_json::json!({
-                    "best": best,
-                    "own": evaluation(&own_eval),
-                    "points": outcome.records.len(),
-                    "runs": outcome.records.len() * problem.runs_per_point(),
-                    "iterations": outcome.iterations,
-                    "records": records,
-                }),
-                outcome.stopped,
-            ))
+            Ok((report_json(&problem, &own_eval, &outcome), outcome.stopped))
         })
     })?
     .map_err(|e| refused(format!("{e:#}")))?;

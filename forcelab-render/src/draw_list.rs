@@ -125,21 +125,13 @@ impl DrawList {
         self.dynamic_mesh.vertices.clear();
         self.dynamic_mesh.indices.clear();
         self.line_data.clear();
-        let mut add = |draws: &mut Vec<Draw>, source, range, world_from_mesh: Mat4, colour, layer| {
-            draws.push(Draw { source, range, layer });
-            self.instance_data.push(MeshInstance {
-                world_from_mesh: world_from_mesh.to_cols_array_2d(),
-                colour,
-            });
-        };
         let body_pose =
             |poses: &[Iso], body: Option<usize>| body.and_then(|b| poses.get(b)).map(mat4).unwrap_or(Mat4::IDENTITY);
         for &(body, body_from_visual, rgba, range) in &scene.visuals {
             let m = body_pose(&view.frame.world_from_body, body) * body_from_visual;
-            add(&mut self.draws, Source::Static, range, m, rgba, Layer::Opaque);
+            self.push_draw(Source::Static, range, m, rgba, Layer::Opaque);
         }
-        add(
-            &mut self.draws,
+        self.push_draw(
             Source::Static,
             scene.surface,
             Mat4::IDENTITY,
@@ -148,8 +140,7 @@ impl DrawList {
         );
         let tip = view.frame.tip_world_m.as_vec3();
         let ball = Mat4::from_translation(tip) * Mat4::from_scale(Vec3::splat(scene.tool_radius_m));
-        add(
-            &mut self.draws,
+        self.push_draw(
             Source::Static,
             scene.unit_sphere,
             ball,
@@ -160,14 +151,7 @@ impl DrawList {
             let p = c.point_world_m.as_vec3();
             let dot =
                 Mat4::from_translation(p) * Mat4::from_scale(Vec3::splat(sim_core::scene::CONTACT_DOT_RADIUS_M as f32));
-            add(
-                &mut self.draws,
-                Source::Static,
-                scene.unit_sphere,
-                dot,
-                CONTACT_RGBA,
-                Layer::Overlay,
-            );
+            self.push_draw(Source::Static, scene.unit_sphere, dot, CONTACT_RGBA, Layer::Overlay);
             let scale = options.arrow_m_per_n;
             // The desired arrow is thinner, so that equal forces stay distinguishable.
             for (force, colour, radius) in [
@@ -181,14 +165,7 @@ impl DrawList {
                     base_vertex: 0,
                 };
                 self.dynamic_mesh.append(&arrow);
-                add(
-                    &mut self.draws,
-                    Source::Dynamic,
-                    range,
-                    Mat4::IDENTITY,
-                    colour,
-                    Layer::Overlay,
-                );
+                self.push_draw(Source::Dynamic, range, Mat4::IDENTITY, colour, Layer::Overlay);
             }
         }
         if let Some(ghost) = view.ghost_world_from_body {
@@ -200,9 +177,24 @@ impl DrawList {
                     0.5 * rgba[2] + 0.45,
                     options.ghost_alpha,
                 ];
-                add(&mut self.draws, Source::Static, range, m, colour, Layer::Translucent);
+                self.push_draw(Source::Static, range, m, colour, Layer::Translucent);
             }
         }
+        self.build_lines(scene, view, options);
+    }
+
+    /// Adds one draw of `range` from `source` at `world_from_mesh` with its instance data.
+    fn push_draw(&mut self, source: Source, range: MeshRange, world_from_mesh: Mat4, colour: [f32; 4], layer: Layer) {
+        self.draws.push(Draw { source, range, layer });
+        self.instance_data.push(MeshInstance {
+            world_from_mesh: world_from_mesh.to_cols_array_2d(),
+            colour,
+        });
+    }
+
+    /// The frame's lines: the grid, the planned path, and the tip's path (in contact in the
+    /// force's colour, elsewhere fading with age).
+    fn build_lines(&mut self, scene: &SceneLayout, view: &SceneView<'_>, options: &DrawOptions) {
         if options.grid {
             self.line_data.extend_from_slice(&scene.grid);
         }

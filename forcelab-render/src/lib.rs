@@ -383,36 +383,7 @@ impl Renderer {
             Some(scene) => self.frame.build(&scene.layout, view, &self.options),
             None => self.frame = DrawList::default(),
         }
-        let eye = camera.eye_world_m();
-        let to_eye = (eye - camera.target_world_m).normalize_or_zero();
-        // The key light follows the camera: from above, 40° to the right of the eye.
-        let side = glam::Quat::from_rotation_z(40f32.to_radians()) * Vec3::new(to_eye.x, to_eye.y, 0.0);
-        let light = (side.normalize_or_zero() + Vec3::new(0.0, 0.0, 1.3)).normalize();
-        let uniform = FrameUniform {
-            clip_from_world: camera.clip_from_world(width, height).to_cols_array_2d(),
-            eye_world: eye.extend(1.0).to_array(),
-            light_dir_world: light.extend(0.0).to_array(),
-            light_levels: [0.28, 0.72, 0.22, 0.25],
-        };
-        self.queue
-            .write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&uniform));
-        self.instances.write(
-            &self.device,
-            &self.queue,
-            bytemuck::cast_slice(&self.frame.instance_data),
-        );
-        self.dynamic_vertices.write(
-            &self.device,
-            &self.queue,
-            bytemuck::cast_slice(&self.frame.dynamic_mesh.vertices),
-        );
-        self.dynamic_indices.write(
-            &self.device,
-            &self.queue,
-            bytemuck::cast_slice(&self.frame.dynamic_mesh.indices),
-        );
-        self.line_vertices
-            .write(&self.device, &self.queue, bytemuck::cast_slice(&self.frame.line_data));
+        self.upload_frame(camera, width, height);
 
         // ensure_targets ran above; the early return only guards the invariant.
         let Some(targets) = self.targets.as_ref() else {
@@ -449,6 +420,47 @@ impl Renderer {
         let Some(scene) = self.scene.as_ref() else {
             return;
         };
+        self.draw_layers(&mut pass, scene);
+    }
+
+    /// Writes the frame's uniform (camera, key light) and its instance, dynamic-mesh and line
+    /// data into their GPU buffers.
+    fn upload_frame(&mut self, camera: &OrbitCamera, width: u32, height: u32) {
+        let eye = camera.eye_world_m();
+        let to_eye = (eye - camera.target_world_m).normalize_or_zero();
+        // The key light follows the camera: from above, 40° to the right of the eye.
+        let side = glam::Quat::from_rotation_z(40f32.to_radians()) * Vec3::new(to_eye.x, to_eye.y, 0.0);
+        let light = (side.normalize_or_zero() + Vec3::new(0.0, 0.0, 1.3)).normalize();
+        let uniform = FrameUniform {
+            clip_from_world: camera.clip_from_world(width, height).to_cols_array_2d(),
+            eye_world: eye.extend(1.0).to_array(),
+            light_dir_world: light.extend(0.0).to_array(),
+            light_levels: [0.28, 0.72, 0.22, 0.25],
+        };
+        self.queue
+            .write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&uniform));
+        self.instances.write(
+            &self.device,
+            &self.queue,
+            bytemuck::cast_slice(&self.frame.instance_data),
+        );
+        self.dynamic_vertices.write(
+            &self.device,
+            &self.queue,
+            bytemuck::cast_slice(&self.frame.dynamic_mesh.vertices),
+        );
+        self.dynamic_indices.write(
+            &self.device,
+            &self.queue,
+            bytemuck::cast_slice(&self.frame.dynamic_mesh.indices),
+        );
+        self.line_vertices
+            .write(&self.device, &self.queue, bytemuck::cast_slice(&self.frame.line_data));
+    }
+
+    /// Records the frame's draws into `pass`: opaque, translucent, then overlay, each draw from
+    /// the static or the dynamic buffers; the lines after the opaque layer.
+    fn draw_layers(&self, pass: &mut wgpu::RenderPass<'_>, scene: &StaticGeometry) {
         pass.set_bind_group(0, &self.frame_bind_group, &[]);
         pass.set_vertex_buffer(1, self.instances.slice());
         for layer in [Layer::Opaque, Layer::Translucent, Layer::Overlay] {

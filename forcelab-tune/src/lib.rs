@@ -350,23 +350,7 @@ impl Problem {
         if let Some(margin) = self.spec.margin {
             // Within the margin: the loop still stable at gamma / margin (one spectral radius
             // per pose and stiffness) and alpha at most margin times its bound.
-            let mut worst_rho = 0.0_f64;
-            let mut worst_alpha = 0.0_f64;
-            for (s, params) in self.samples.iter().zip(&params_per_sample) {
-                let stiffnesses = self.stiffnesses(params);
-                let own;
-                let analysis = match &s.analysis {
-                    Some(a) => a,
-                    None => {
-                        own = PathAnalysis::new(&s.model, params);
-                        &own
-                    }
-                };
-                let gamma = params.control.gamma();
-                worst_rho =
-                    worst_rho.max(analysis.spectral_radius_at_gamma(&s.model, params, &stiffnesses, gamma / margin));
-                worst_alpha = worst_alpha.max(alpha_of_bound(analysis, params));
-            }
+            let (worst_rho, worst_alpha) = self.worst_margin(margin, &params_per_sample);
             eval.margin_used = (f64::NAN, worst_alpha);
             eval.margin_excess = (worst_rho - 1.0).max(0.0) + (worst_alpha - margin).max(0.0);
             if worst_rho >= 1.0 || worst_alpha > margin {
@@ -391,6 +375,47 @@ impl Problem {
                 (sim, result)
             })
             .collect();
+        let objectives = self.judge_runs(finished, &mut eval);
+        if objectives.len() == self.samples.len() {
+            eval.objective = Some(self.spec.aggregate.apply(objectives));
+        } else if eval.note.is_empty() {
+            eval.note = "a sample never moved in contact: the objective is undefined".into();
+        }
+        eval
+    }
+
+    /// The worst spectral radius at gamma / `margin` and the worst alpha over its bound, over
+    /// every sample (its poses and stiffnesses): within the margin, the loop stays stable at
+    /// gamma / margin and alpha is at most margin times its bound.
+    fn worst_margin(&self, margin: f64, params_per_sample: &[sim_core::sim::Params]) -> (f64, f64) {
+        let mut worst_rho = 0.0_f64;
+        let mut worst_alpha = 0.0_f64;
+        for (s, params) in self.samples.iter().zip(params_per_sample) {
+            let stiffnesses = self.stiffnesses(params);
+            let own;
+            let analysis = match &s.analysis {
+                Some(a) => a,
+                None => {
+                    own = PathAnalysis::new(&s.model, params);
+                    &own
+                }
+            };
+            let gamma = params.control.gamma();
+            worst_rho =
+                worst_rho.max(analysis.spectral_radius_at_gamma(&s.model, params, &stiffnesses, gamma / margin));
+            worst_alpha = worst_alpha.max(alpha_of_bound(analysis, params));
+        }
+        (worst_rho, worst_alpha)
+    }
+
+    /// Judges the samples' finished runs in order into `eval` (a divergence, a contact loss
+    /// or a missed requirement makes it infeasible, the first one its note); the objective of
+    /// each sample that has one.
+    fn judge_runs(
+        &self,
+        finished: Vec<(Simulation, Result<(), sim_core::sim::SimError>)>,
+        eval: &mut Evaluation,
+    ) -> Vec<f64> {
         let mut objectives = Vec::with_capacity(self.samples.len());
         for (k, (sim, result)) in finished.into_iter().enumerate() {
             if let Err(e) = result {
@@ -418,12 +443,7 @@ impl Problem {
             }
             eval.runs[k] = Some(metrics);
         }
-        if objectives.len() == self.samples.len() {
-            eval.objective = Some(self.spec.aggregate.apply(objectives));
-        } else if eval.note.is_empty() {
-            eval.note = "a sample never moved in contact: the objective is undefined".into();
-        }
-        eval
+        objectives
     }
 }
 

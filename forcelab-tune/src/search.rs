@@ -112,6 +112,37 @@ impl CostFunction for Cost<'_> {
     }
 }
 
+/// The points of an `n`-per-axis grid over the unit box of `d` axes (at most a million).
+fn grid_points(n: usize, d: usize) -> anyhow::Result<Vec<Vec<f64>>> {
+    let total = n
+        .checked_pow(d as u32)
+        .filter(|t| *t <= 1_000_000)
+        .ok_or_else(|| anyhow::anyhow!("--method grid{n}: {n}^{d} points is more than a million"))?;
+    Ok((0..total)
+        .map(|mut i| {
+            let mut u = vec![0.0; d];
+            for k in (0..d).rev() {
+                u[k] = (i % n) as f64 / (n - 1) as f64;
+                i /= n;
+            }
+            u
+        })
+        .collect())
+}
+
+/// Nelder-Mead's initial simplex: the box's centre and a step of a quarter of the box along
+/// each axis.
+fn initial_simplex(d: usize) -> Vec<Vec<f64>> {
+    let centre = vec![0.5; d];
+    let mut simplex = vec![centre.clone()];
+    for k in 0..d {
+        let mut p = centre.clone();
+        p[k] += 0.25;
+        simplex.push(p);
+    }
+    simplex
+}
+
 /// Runs the search; `progress(records so far, best so far)` after every iteration. `stop`
 /// ends it between iterations, keeping what was found.
 pub fn run(
@@ -132,20 +163,7 @@ pub fn run(
     let mut stopped = false;
     match method {
         Method::Grid(n) => {
-            let total = n
-                .checked_pow(d as u32)
-                .filter(|t| *t <= 1_000_000)
-                .ok_or_else(|| anyhow::anyhow!("--method grid{n}: {n}^{d} points is more than a million"))?;
-            let points: Vec<Vec<f64>> = (0..total)
-                .map(|mut i| {
-                    let mut u = vec![0.0; d];
-                    for k in (0..d).rev() {
-                        u[k] = (i % n) as f64 / (n - 1) as f64;
-                        i /= n;
-                    }
-                    u
-                })
-                .collect();
+            let points = grid_points(n, d)?;
             if let Some(c) = argmin_problem.problem.as_ref() {
                 for chunk in points.chunks(64) {
                     if stop.load(Ordering::SeqCst) {
@@ -175,15 +193,7 @@ pub fn run(
             )?;
         }
         Method::NelderMead => {
-            // The initial simplex: the box's centre and a step of a quarter of the box along
-            // each axis.
-            let centre = vec![0.5; d];
-            let mut simplex = vec![centre.clone()];
-            for k in 0..d {
-                let mut p = centre.clone();
-                p[k] += 0.25;
-                simplex.push(p);
-            }
+            let simplex = initial_simplex(d);
             let mut solver: NelderMead<Vec<f64>, f64> = NelderMead::new(simplex);
             let state: IterState<Vec<f64>, (), (), (), (), f64> = IterState::new();
             // Nelder-Mead stops one point earlier than its d evaluations an iteration would fill.

@@ -19,7 +19,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::trace::Trace;
+use crate::trace::{Trace, TraceRow};
 
 /// The numbers that summarise a run.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -86,6 +86,26 @@ impl Default for MetricsSpec {
     }
 }
 
+/// The time from first contact (the first of `from_contact`) until the force enters the
+/// settling band and stays there for the hold time; None where it never does.
+fn settling_time(from_contact: &[TraceRow], spec: &MetricsSpec, dt: f64) -> Option<f64> {
+    let t_c = from_contact.first()?.time_s;
+    let hold = (spec.settle_hold_s / dt.max(1e-12)).round() as usize;
+    let mut run = 0usize;
+    for (k, r) in from_contact.iter().enumerate() {
+        if (r.force_desired_n - r.force_n).abs() <= spec.settle_band * r.force_desired_n {
+            run += 1;
+            if run >= hold.max(1) {
+                let entered = from_contact[k + 1 - run].time_s;
+                return Some(entered - t_c);
+            }
+        } else {
+            run = 0;
+        }
+    }
+    None
+}
+
 /// Computes the metrics; `moving(t)` says whether the path reference moves at t.
 pub fn compute(trace: &Trace, spec: &MetricsSpec, moving: impl Fn(f64) -> bool) -> Metrics {
     let rows = &trace.rows;
@@ -112,20 +132,7 @@ pub fn compute(trace: &Trace, spec: &MetricsSpec, moving: impl Fn(f64) -> bool) 
         let (peak, f_d_peak) = (peak_row.force_n, peak_row.force_desired_n);
         m.impact_peak_n = Some(peak);
         m.overshoot_percent = Some(100.0 * (peak - f_d_peak) / f_d_peak);
-        let hold = (spec.settle_hold_s / dt.max(1e-12)).round() as usize;
-        let mut run = 0usize;
-        for (k, r) in rows[ci..].iter().enumerate() {
-            if (r.force_desired_n - r.force_n).abs() <= spec.settle_band * r.force_desired_n {
-                run += 1;
-                if run >= hold.max(1) {
-                    let entered = rows[ci + k + 1 - run].time_s;
-                    m.settling_time_s = Some(entered - t_c);
-                    break;
-                }
-            } else {
-                run = 0;
-            }
-        }
+        m.settling_time_s = settling_time(&rows[ci..], spec, dt);
         let from = t_c + m.settling_time_s.unwrap_or(0.5);
         // (error, f_d) of each moving row.
         let errs: Vec<(f64, f64)> = rows[ci..]

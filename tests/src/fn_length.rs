@@ -65,111 +65,130 @@ fn code_only(text: &str) -> String {
     let c: Vec<char> = text.chars().collect();
     let mut out = String::with_capacity(text.len());
     let mut i = 0;
-    let blank = |ch: char| if ch == '\n' { '\n' } else { ' ' };
     while i < c.len() {
-        match c[i] {
+        i = match c[i] {
             '/' if c.get(i + 1) == Some(&'/') => {
                 while i < c.len() && c[i] != '\n' {
                     out.push(' ');
                     i += 1;
                 }
+                i
             }
-            '/' if c.get(i + 1) == Some(&'*') => {
-                let mut depth = 0;
-                while i < c.len() {
-                    if c[i] == '/' && c.get(i + 1) == Some(&'*') {
-                        depth += 1;
-                        out.push_str("  ");
-                        i += 2;
-                    } else if c[i] == '*' && c.get(i + 1) == Some(&'/') {
-                        depth -= 1;
-                        out.push_str("  ");
-                        i += 2;
-                        if depth == 0 {
-                            break;
-                        }
-                    } else {
-                        out.push(blank(c[i]));
-                        i += 1;
-                    }
-                }
-            }
+            '/' if c.get(i + 1) == Some(&'*') => block_comment(&c, i, &mut out),
             'r' if (c.get(i + 1) == Some(&'"') || c.get(i + 1) == Some(&'#'))
                 && (i == 0 || !(c[i - 1].is_alphanumeric() || c[i - 1] == '_')) =>
             {
-                // A raw string r"..." or r#"..."#.
-                let mut j = i + 1;
-                let mut hashes = 0;
-                while c.get(j) == Some(&'#') {
-                    hashes += 1;
-                    j += 1;
-                }
-                if c.get(j) != Some(&'"') {
-                    out.push(c[i]);
-                    i += 1;
-                    continue;
-                }
-                for _ in i..=j {
-                    out.push(' ');
-                }
-                i = j + 1;
-                while i < c.len() {
-                    if c[i] == '"' && (0..hashes).all(|h| c.get(i + 1 + h) == Some(&'#')) {
-                        for _ in 0..=hashes {
-                            out.push(' ');
-                        }
-                        i += 1 + hashes;
-                        break;
-                    }
-                    out.push(blank(c[i]));
-                    i += 1;
-                }
+                raw_string(&c, i, &mut out)
             }
-            '"' => {
-                out.push(' ');
-                i += 1;
-                while i < c.len() && c[i] != '"' {
-                    if c[i] == '\\' && i + 1 < c.len() {
-                        out.push(' ');
-                        out.push(blank(c[i + 1]));
-                        i += 2;
-                        continue;
-                    }
-                    out.push(blank(c[i]));
-                    i += 1;
-                }
-                out.push(' ');
-                i += 1;
-            }
-            '\'' => {
-                // A character literal ('x', '\n', '\u{..}'), not a lifetime ('a).
-                let end = if c.get(i + 1) == Some(&'\\') {
-                    (i + 2..c.len().min(i + 12)).find(|&k| c[k] == '\'')
-                } else if c.get(i + 2) == Some(&'\'') {
-                    Some(i + 2)
-                } else {
-                    None
-                };
-                match end {
-                    Some(e) => {
-                        for _ in i..=e {
-                            out.push(' ');
-                        }
-                        i = e + 1;
-                    }
-                    None => {
-                        out.push('\'');
-                        i += 1;
-                    }
-                }
-            }
+            '"' => string(&c, i, &mut out),
+            '\'' => char_literal(&c, i, &mut out),
             ch => {
                 out.push(ch);
-                i += 1;
+                i + 1
             }
-        }
+        };
     }
     out
+}
+
+/// A character blanked: newlines kept, everything else a space.
+fn blank(ch: char) -> char {
+    if ch == '\n' { '\n' } else { ' ' }
+}
+
+/// Blanks the (nested) block comment that starts at `i`; the index after it.
+fn block_comment(c: &[char], mut i: usize, out: &mut String) -> usize {
+    let mut depth = 0;
+    while i < c.len() {
+        if c[i] == '/' && c.get(i + 1) == Some(&'*') {
+            depth += 1;
+            out.push_str("  ");
+            i += 2;
+        } else if c[i] == '*' && c.get(i + 1) == Some(&'/') {
+            depth -= 1;
+            out.push_str("  ");
+            i += 2;
+            if depth == 0 {
+                break;
+            }
+        } else {
+            out.push(blank(c[i]));
+            i += 1;
+        }
+    }
+    i
+}
+
+/// Blanks the raw string r"..." or r#"..."# that starts at `i` (an `r` that starts none is
+/// kept); the index after it.
+fn raw_string(c: &[char], mut i: usize, out: &mut String) -> usize {
+    let mut j = i + 1;
+    let mut hashes = 0;
+    while c.get(j) == Some(&'#') {
+        hashes += 1;
+        j += 1;
+    }
+    if c.get(j) != Some(&'"') {
+        out.push(c[i]);
+        return i + 1;
+    }
+    for _ in i..=j {
+        out.push(' ');
+    }
+    i = j + 1;
+    while i < c.len() {
+        if c[i] == '"' && (0..hashes).all(|h| c.get(i + 1 + h) == Some(&'#')) {
+            for _ in 0..=hashes {
+                out.push(' ');
+            }
+            return i + 1 + hashes;
+        }
+        out.push(blank(c[i]));
+        i += 1;
+    }
+    i
+}
+
+/// Blanks the string literal that starts at `i` (its escapes included); the index after it.
+fn string(c: &[char], mut i: usize, out: &mut String) -> usize {
+    out.push(' ');
+    i += 1;
+    while i < c.len() && c[i] != '"' {
+        if c[i] == '\\' && i + 1 < c.len() {
+            out.push(' ');
+            out.push(blank(c[i + 1]));
+            i += 2;
+            continue;
+        }
+        out.push(blank(c[i]));
+        i += 1;
+    }
+    out.push(' ');
+    i + 1
+}
+
+/// Blanks the character literal ('x', '\n', '\u{..}') at `i`; a lifetime ('a) is kept. The
+/// index after it.
+fn char_literal(c: &[char], i: usize, out: &mut String) -> usize {
+    let end = if c.get(i + 1) == Some(&'\\') {
+        (i + 2..c.len().min(i + 12)).find(|&k| c[k] == '\'')
+    } else if c.get(i + 2) == Some(&'\'') {
+        Some(i + 2)
+    } else {
+        None
+    };
+    match end {
+        Some(e) => {
+            for _ in i..=e {
+                out.push(' ');
+            }
+            e + 1
+        }
+        None => {
+            out.push('\'');
+            i + 1
+        }
+    }
 }
 
 /// (name, first line, lines) of each function with a body in `text`, outside `#[cfg(test)]`

@@ -407,6 +407,70 @@ pub fn check_tiers(files: &[SourceFile], tiers: &[&[&str]]) -> (Vec<TierViolatio
     (violations, unplaced.into_iter().collect())
 }
 
+/// Tarjan's strongly connected components of a graph given by its out-edges.
+struct Tarjan<'a> {
+    edges: &'a [BTreeSet<usize>],
+    index: Vec<Option<usize>>,
+    low: Vec<usize>,
+    on_stack: Vec<bool>,
+    stack: Vec<usize>,
+    next: usize,
+    out: Vec<Vec<usize>>,
+}
+impl Tarjan<'_> {
+    fn visit(&mut self, v: usize) {
+        self.index[v] = Some(self.next);
+        self.low[v] = self.next;
+        self.next += 1;
+        self.stack.push(v);
+        self.on_stack[v] = true;
+        let edges = self.edges;
+        for &w in &edges[v] {
+            match self.index[w] {
+                None => {
+                    self.visit(w);
+                    self.low[v] = self.low[v].min(self.low[w]);
+                }
+                Some(iw) if self.on_stack[w] => self.low[v] = self.low[v].min(iw),
+                _ => {}
+            }
+        }
+        if Some(self.low[v]) == self.index[v] {
+            let mut component = Vec::new();
+            while let Some(w) = self.stack.pop() {
+                self.on_stack[w] = false;
+                component.push(w);
+                if w == v {
+                    break;
+                }
+            }
+            if component.len() > 1 {
+                self.out.push(component);
+            }
+        }
+    }
+}
+
+/// The strongly connected components of more than one node (the loops) of the graph `edges`.
+fn loops_of(edges: &[BTreeSet<usize>]) -> Vec<Vec<usize>> {
+    let n = edges.len();
+    let mut t = Tarjan {
+        edges,
+        index: vec![None; n],
+        low: vec![0; n],
+        on_stack: vec![false; n],
+        stack: Vec::new(),
+        next: 0,
+        out: Vec::new(),
+    };
+    for v in 0..n {
+        if t.index[v].is_none() {
+            t.visit(v);
+        }
+    }
+    t.out
+}
+
 /// Loops of files that use each other (uses between a module and its ancestors left out):
 /// each loop as its files, relative to `src/`.
 pub fn file_loops(files: &[SourceFile]) -> Vec<Vec<PathBuf>> {
@@ -423,65 +487,7 @@ pub fn file_loops(files: &[SourceFile]) -> Vec<Vec<PathBuf>> {
             edges[a].insert(b);
         }
     }
-    // Tarjan's strongly connected components.
-    struct Tarjan<'a> {
-        edges: &'a [BTreeSet<usize>],
-        index: Vec<Option<usize>>,
-        low: Vec<usize>,
-        on_stack: Vec<bool>,
-        stack: Vec<usize>,
-        next: usize,
-        out: Vec<Vec<usize>>,
-    }
-    impl Tarjan<'_> {
-        fn visit(&mut self, v: usize) {
-            self.index[v] = Some(self.next);
-            self.low[v] = self.next;
-            self.next += 1;
-            self.stack.push(v);
-            self.on_stack[v] = true;
-            let edges = self.edges;
-            for &w in &edges[v] {
-                match self.index[w] {
-                    None => {
-                        self.visit(w);
-                        self.low[v] = self.low[v].min(self.low[w]);
-                    }
-                    Some(iw) if self.on_stack[w] => self.low[v] = self.low[v].min(iw),
-                    _ => {}
-                }
-            }
-            if Some(self.low[v]) == self.index[v] {
-                let mut component = Vec::new();
-                while let Some(w) = self.stack.pop() {
-                    self.on_stack[w] = false;
-                    component.push(w);
-                    if w == v {
-                        break;
-                    }
-                }
-                if component.len() > 1 {
-                    self.out.push(component);
-                }
-            }
-        }
-    }
-    let mut t = Tarjan {
-        edges: &edges,
-        index: vec![None; n],
-        low: vec![0; n],
-        on_stack: vec![false; n],
-        stack: Vec::new(),
-        next: 0,
-        out: Vec::new(),
-    };
-    for v in 0..n {
-        if t.index[v].is_none() {
-            t.visit(v);
-        }
-    }
-    let mut loops: Vec<Vec<PathBuf>> = t
-        .out
+    let mut loops: Vec<Vec<PathBuf>> = loops_of(&edges)
         .into_iter()
         .map(|c| {
             let mut files: Vec<PathBuf> = c.into_iter().map(|i| files[i].rel.clone()).collect();

@@ -3,7 +3,7 @@
 //! report.md with each figure's metrics next to the paper's claims.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
@@ -148,6 +148,32 @@ fn opt(v: Option<f64>, unit: &str) -> String {
     v.map_or_else(|| "-".into(), |x| format!("{x:.3} {unit}"))
 }
 
+/// Draws figure `fig` (of kind `kind`) of run `d` of scenario `name` into `dir`; its path.
+fn draw_figure(dir: &Path, fig: &str, name: &str, kind: &str, d: &Done) -> anyhow::Result<PathBuf> {
+    let what = match kind {
+        "force" => "contact force",
+        "position" => "tip against the wall",
+        "position_time" => "position along the force axis",
+        "part" => "force over the part",
+        _ => "force and position",
+    };
+    let title = if kind == "part" {
+        format!("{name}: {what}")
+    } else {
+        format!("{} ({}): {what}", fig.replace("fig", "Fig. "), name)
+    };
+    let path = dir.join(format!("{fig}.png"));
+    let rows = &d.sim.data.trace.rows;
+    match kind {
+        "force" => crate::plot::force_figure(rows, &title, &path)?,
+        "position" => crate::plot::position_figure(rows, &title, &path)?,
+        "position_time" => crate::plot::position_time_figure(rows, &title, &path)?,
+        "part" => crate::plot_part::force_over_part(&d.sim, &title, &path)?,
+        _ => crate::plot::run_plot(rows, &format!("{} ({name})", fig.replace("fig", "Fig. ")), &path)?,
+    }
+    Ok(path)
+}
+
 pub fn run(dir: &Path, out: &mut impl Write) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create the output directory {}", dir.display()))?;
     let mut names: Vec<&'static str> = FIGURES.iter().map(|f| f.1).collect();
@@ -176,27 +202,7 @@ pub fn run(dir: &Path, out: &mut impl Write) -> anyhow::Result<()> {
     report.push_str("| figure | scenario | first contact | overshoot | settling (5 %) | steady error | RMS error moving | max error moving | contact losses | paper |\n|---|---|---|---|---|---|---|---|---|---|\n");
     for (fig, name, kind, claim) in FIGURES {
         let Some(d) = find(name) else { continue };
-        let what = match *kind {
-            "force" => "contact force",
-            "position" => "tip against the wall",
-            "position_time" => "position along the force axis",
-            "part" => "force over the part",
-            _ => "force and position",
-        };
-        let title = if *kind == "part" {
-            format!("{name}: {what}")
-        } else {
-            format!("{} ({}): {what}", fig.replace("fig", "Fig. "), name)
-        };
-        let path = dir.join(format!("{fig}.png"));
-        let rows = &d.sim.data.trace.rows;
-        match *kind {
-            "force" => crate::plot::force_figure(rows, &title, &path)?,
-            "position" => crate::plot::position_figure(rows, &title, &path)?,
-            "position_time" => crate::plot::position_time_figure(rows, &title, &path)?,
-            "part" => crate::plot_part::force_over_part(&d.sim, &title, &path)?,
-            _ => crate::plot::run_plot(rows, &format!("{} ({name})", fig.replace("fig", "Fig. ")), &path)?,
-        }
+        let path = draw_figure(dir, fig, name, kind, d)?;
         let m = &d.metrics;
         report.push_str(&format!(
             "| [{fig}]({fig}.png) | `{name}` | {} | {} | {} | {:.3} N | {} | {} | {} | {claim} |\n",

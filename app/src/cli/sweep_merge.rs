@@ -46,88 +46,105 @@ fn log_tail(path: &Path, lines: usize) -> String {
     }
 }
 
+/// What the shards read so far hold.
+#[derive(Default)]
+struct Collected {
+    /// The first shard's header, and where its grid-identity columns are.
+    header: Option<csv::StringRecord>,
+    columns: (usize, usize),
+    /// The first row's grid identity (id, points), and where it came from.
+    grid: Option<(String, usize, Origin)>,
+    /// Every row: its grid index, where it came from, the record.
+    rows: Vec<(usize, Origin, csv::StringRecord)>,
+}
+
+/// Reads shard `file` (at path `s`) into `c`, refusing a row that is not of the grid so far.
+fn read_shard(req: &MergeRequest, file: usize, s: &Path, c: &mut Collected) -> anyhow::Result<()> {
+    let reader = std::fs::File::open(s).with_context(|| format!("cannot read shard {}", s.display()))?;
+    let mut reader = csv::ReaderBuilder::new().has_headers(false).from_reader(reader);
+    let mut records = reader.records();
+    let h = match records.next() {
+        None => bail!("{}: empty file, expected a sweep CSV", s.display()),
+        Some(h) => h.with_context(|| format!("{}: line 1", s.display()))?,
+    };
+    match &c.header {
+        None => {
+            let col = |name: &str| {
+                h.iter().position(|c| c == name).with_context(|| {
+                    format!(
+                        "{}: line 1 has no {name:?} column: not a sweep CSV of this version of forcelab",
+                        s.display()
+                    )
+                })
+            };
+            c.columns = (col(GRID_ID_COLUMN)?, col(GRID_POINTS_COLUMN)?);
+            c.header = Some(h);
+        }
+        Some(prev) if *prev != h => bail!(
+            "{}: line 1: its columns differ from those of {} (another grid: other swept parameters)",
+            s.display(),
+            req.shards[0].display()
+        ),
+        _ => {}
+    }
+    let mut shard_of_file: Option<(usize, u64)> = None;
+    for record in records {
+        let record = record.with_context(|| format!("{}: not a sweep CSV", s.display()))?;
+        let line = record.position().map_or(0, csv::Position::line);
+        let index: usize = record
+            .get(0)
+            .and_then(|i| i.parse().ok())
+            .with_context(|| format!("{}:{line}: no grid index in the first column", s.display()))?;
+        let id = record.get(c.columns.0).unwrap_or_default().to_string();
+        let points: usize = record.get(c.columns.1).and_then(|p| p.parse().ok()).with_context(|| {
+            format!(
+                "{}:{line}: no number of grid points in column {GRID_POINTS_COLUMN}",
+                s.display()
+            )
+        })?;
+        match &c.grid {
+            None => c.grid = Some((id, points, Origin { file, line })),
+            Some((id0, points0, o)) if *id0 != id || *points0 != points => bail!(
+                "{}:{line}: a row from another grid (grid_id {id}, {points} points), not the grid of {}:{} (grid_id {id0}, {points0} points): a shard of another scenario, grid or forcelab version",
+                s.display(),
+                req.shards[o.file].display(),
+                o.line
+            ),
+            _ => {}
+        }
+        if index >= points {
+            bail!(
+                "{}:{line}: grid point {index} is outside the grid of {points} points",
+                s.display()
+            );
+        }
+        if let Some(n) = req.shard_count {
+            let shard = index % n + 1;
+            match shard_of_file {
+                None => shard_of_file = Some((shard, line)),
+                Some((first, first_line)) if first != shard => bail!(
+                    "{}:{line}: grid point {index} belongs to shard {shard}/{n}, but line {first_line} to shard {first}/{n}: was this file written with another shard count than --shards {n}?",
+                    s.display()
+                ),
+                _ => {}
+            }
+        }
+        c.rows.push((index, Origin { file, line }, record));
+    }
+    Ok(())
+}
+
 pub fn merge(req: &MergeRequest, out: &mut impl Write) -> anyhow::Result<()> {
     if req.shard_count == Some(0) {
         bail!("--shards 0: expected the number of shards the grid was split into (1 or more)");
     }
-    let mut header: Option<csv::StringRecord> = None;
-    let mut columns = (0, 0);
-    // The first row's grid identity, and where it came from.
-    let mut grid: Option<(String, usize, Origin)> = None;
-    let mut rows: Vec<(usize, Origin, csv::StringRecord)> = Vec::new();
+    let mut collected = Collected::default();
     for (file, s) in req.shards.iter().enumerate() {
-        let reader = std::fs::File::open(s).with_context(|| format!("cannot read shard {}", s.display()))?;
-        let mut reader = csv::ReaderBuilder::new().has_headers(false).from_reader(reader);
-        let mut records = reader.records();
-        let h = match records.next() {
-            None => bail!("{}: empty file, expected a sweep CSV", s.display()),
-            Some(h) => h.with_context(|| format!("{}: line 1", s.display()))?,
-        };
-        match &header {
-            None => {
-                let col = |name: &str| {
-                    h.iter().position(|c| c == name).with_context(|| {
-                        format!(
-                            "{}: line 1 has no {name:?} column: not a sweep CSV of this version of forcelab",
-                            s.display()
-                        )
-                    })
-                };
-                columns = (col(GRID_ID_COLUMN)?, col(GRID_POINTS_COLUMN)?);
-                header = Some(h);
-            }
-            Some(prev) if *prev != h => bail!(
-                "{}: line 1: its columns differ from those of {} (another grid: other swept parameters)",
-                s.display(),
-                req.shards[0].display()
-            ),
-            _ => {}
-        }
-        let mut shard_of_file: Option<(usize, u64)> = None;
-        for record in records {
-            let record = record.with_context(|| format!("{}: not a sweep CSV", s.display()))?;
-            let line = record.position().map_or(0, csv::Position::line);
-            let index: usize = record
-                .get(0)
-                .and_then(|i| i.parse().ok())
-                .with_context(|| format!("{}:{line}: no grid index in the first column", s.display()))?;
-            let id = record.get(columns.0).unwrap_or_default().to_string();
-            let points: usize = record.get(columns.1).and_then(|p| p.parse().ok()).with_context(|| {
-                format!(
-                    "{}:{line}: no number of grid points in column {GRID_POINTS_COLUMN}",
-                    s.display()
-                )
-            })?;
-            match &grid {
-                None => grid = Some((id, points, Origin { file, line })),
-                Some((id0, points0, o)) if *id0 != id || *points0 != points => bail!(
-                    "{}:{line}: a row from another grid (grid_id {id}, {points} points), not the grid of {}:{} (grid_id {id0}, {points0} points): a shard of another scenario, grid or forcelab version",
-                    s.display(),
-                    req.shards[o.file].display(),
-                    o.line
-                ),
-                _ => {}
-            }
-            if index >= points {
-                bail!(
-                    "{}:{line}: grid point {index} is outside the grid of {points} points",
-                    s.display()
-                );
-            }
-            if let Some(n) = req.shard_count {
-                let shard = index % n + 1;
-                match shard_of_file {
-                    None => shard_of_file = Some((shard, line)),
-                    Some((first, first_line)) if first != shard => bail!(
-                        "{}:{line}: grid point {index} belongs to shard {shard}/{n}, but line {first_line} to shard {first}/{n}: was this file written with another shard count than --shards {n}?",
-                        s.display()
-                    ),
-                    _ => {}
-                }
-            }
-            rows.push((index, Origin { file, line }, record));
-        }
+        read_shard(req, file, s, &mut collected)?;
     }
+    let Collected {
+        header, grid, mut rows, ..
+    } = collected;
     let Some((_, total, _)) = grid else {
         bail!("the shards hold no rows: nothing to merge");
     };

@@ -393,10 +393,24 @@ fn write_scenario(
         .collect();
     let tuned = sim_core::scenario::with_overrides(loaded, &named)
         .with_context(|| format!("cannot write the tuned values into {}", loaded.source_name))?;
+    let head = tuned_header(cmd, &loaded.source_name, problem, best, baseline, outcome);
+    crate::export::write_atomic(&cmd.out, format!("{head}{}", tuned.text).as_bytes())
+}
+
+/// The tuned scenario's comment block: what was varied, the objective and how it was
+/// minimised, the requirements, margin and robust samples, and the result.
+fn tuned_header(
+    cmd: &TuneCommand,
+    source_name: &str,
+    problem: &Problem,
+    best: &Evaluation,
+    baseline: &Evaluation,
+    outcome: &Outcome,
+) -> String {
     let spec = &problem.spec;
     let mut head = format!(
         "# Tuned by `forcelab tune` from {}.\n# Varied: {}.\n# Objective: {} ({}), minimised by {} with seed {}: {} points, {} runs.\n",
-        loaded.source_name,
+        source_name,
         spec.vary
             .iter()
             .map(|v| format!(
@@ -456,7 +470,55 @@ fn write_scenario(
         verdict(baseline),
         describe(problem, &best.values)
     );
-    crate::export::write_atomic(&cmd.out, format!("{head}{}", tuned.text).as_bytes())
+    head
+}
+
+/// The best acceptable objective after each point evaluated (from the first acceptable one).
+fn best_so_far(records: &[Record]) -> Vec<(f64, f64)> {
+    let mut best = f64::INFINITY;
+    records
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| {
+            if r.2.acceptable()
+                && let Some(v) = r.2.objective
+            {
+                best = best.min(v);
+            }
+            best.is_finite().then_some(((i + 1) as f64, best))
+        })
+        .collect()
+}
+
+/// The two of the `d` parameters whose values rank most with the objective over the
+/// acceptable points `ok` (Spearman's rank correlation, in size).
+fn most_influential(d: usize, ok: &[&Evaluation]) -> (usize, usize) {
+    let rank = |v: Vec<f64>| -> Vec<f64> {
+        let mut idx: Vec<usize> = (0..v.len()).collect();
+        idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+        let mut r = vec![0.0; v.len()];
+        for (k, &i) in idx.iter().enumerate() {
+            r[i] = k as f64;
+        }
+        r
+    };
+    let objective_rank = rank(ok.iter().filter_map(|e| e.objective).collect());
+    let mut influence: Vec<(usize, f64)> = (0..d)
+        .map(|k| {
+            let xr = rank(ok.iter().map(|e| e.values[k]).collect());
+            let n = xr.len() as f64;
+            let mean = (n - 1.0) / 2.0;
+            let cov: f64 = xr
+                .iter()
+                .zip(&objective_rank)
+                .map(|(a, b)| (a - mean) * (b - mean))
+                .sum();
+            let var: f64 = xr.iter().map(|a| (a - mean).powi(2)).sum();
+            (k, if var > 0.0 { (cov / var).abs() } else { 0.0 })
+        })
+        .collect();
+    influence.sort_by(|a, b| b.1.total_cmp(&a.1));
+    (influence[0].0, influence.get(1).map_or(influence[0].0, |p| p.0))
 }
 
 /// Convergence (best objective against points evaluated) and the acceptable points over the
@@ -469,19 +531,7 @@ fn plot(path: &Path, problem: &Problem, records: &[Record]) -> anyhow::Result<()
         let root = BitMapBackend::new(path, (1200, 500)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
         let (left, right) = root.split_horizontally(600);
-        let mut best = f64::INFINITY;
-        let curve: Vec<(f64, f64)> = records
-            .iter()
-            .enumerate()
-            .filter_map(|(i, r)| {
-                if r.2.acceptable()
-                    && let Some(v) = r.2.objective
-                {
-                    best = best.min(v);
-                }
-                best.is_finite().then_some(((i + 1) as f64, best))
-            })
-            .collect();
+        let curve = best_so_far(records);
         let (ylo, yhi) = curve
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
@@ -507,33 +557,7 @@ fn plot(path: &Path, problem: &Problem, records: &[Record]) -> anyhow::Result<()
             .draw_series(LineSeries::new(curve, BLUE.stroke_width(2)))
             .map_err(|e| err(e.to_string()))?;
         let ok: Vec<&Evaluation> = records.iter().map(|r| &r.2).filter(|e| e.acceptable()).collect();
-        let d = problem.spec.vary.len();
-        let rank = |v: Vec<f64>| -> Vec<f64> {
-            let mut idx: Vec<usize> = (0..v.len()).collect();
-            idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
-            let mut r = vec![0.0; v.len()];
-            for (k, &i) in idx.iter().enumerate() {
-                r[i] = k as f64;
-            }
-            r
-        };
-        let objective_rank = rank(ok.iter().filter_map(|e| e.objective).collect());
-        let mut influence: Vec<(usize, f64)> = (0..d)
-            .map(|k| {
-                let xr = rank(ok.iter().map(|e| e.values[k]).collect());
-                let n = xr.len() as f64;
-                let mean = (n - 1.0) / 2.0;
-                let cov: f64 = xr
-                    .iter()
-                    .zip(&objective_rank)
-                    .map(|(a, b)| (a - mean) * (b - mean))
-                    .sum();
-                let var: f64 = xr.iter().map(|a| (a - mean).powi(2)).sum();
-                (k, if var > 0.0 { (cov / var).abs() } else { 0.0 })
-            })
-            .collect();
-        influence.sort_by(|a, b| b.1.total_cmp(&a.1));
-        let (kx, ky) = (influence[0].0, influence.get(1).map_or(influence[0].0, |p| p.0));
+        let (kx, ky) = most_influential(problem.spec.vary.len(), &ok);
         let (vx, vy) = (&problem.spec.vary[kx], &problem.spec.vary[ky]);
         let (olo, ohi) = ok
             .iter()

@@ -194,10 +194,14 @@ impl ForceLabApp {
         } else {
             Vec::new()
         };
+        // The ghost: the measured arm of a log beside the runs, else the comparison or branch.
         let ghost_run = s.compare.as_ref().map(|(_, r)| r).or(s.branch.as_ref());
-        let ghost = ghost_run
-            .and_then(|r| r.frame_at(until))
-            .map(|f| f.world_from_body.clone());
+        let ghost = match &s.measured {
+            Some(m) => m.world_from_body_at(until),
+            None => ghost_run
+                .and_then(|r| r.frame_at(until))
+                .map(|f| f.world_from_body.clone()),
+        };
         ViewportFrame {
             scene: Arc::clone(&self.scene),
             scene_generation: self.scene_generation,
@@ -311,7 +315,14 @@ impl ForceLabApp {
                 };
                 self.plots.ui(ui, &mut cx);
             });
-        // Minimum sizes bring the panels back after the window was shrunk to a few pixels.
+        self.side_panels_ui(ui, s);
+        self.central_ui(ui, s);
+        self.workflow.help_ui(&ctx);
+    }
+
+    /// The left panel (gains, tuning, compare, workflow, export) and the right one (metrics,
+    /// stability). Minimum sizes bring them back after the window was shrunk to a few pixels.
+    fn side_panels_ui(&mut self, ui: &mut egui::Ui, s: &mut Session) {
         egui::Panel::left("controls")
             .resizable(true)
             .min_size(250.0)
@@ -353,6 +364,10 @@ impl ForceLabApp {
                     self.stability.ui(ui, &mut cx);
                 });
             });
+    }
+
+    /// The 3-D view in the central panel, or a note where there is no GPU renderer.
+    fn central_ui(&mut self, ui: &mut egui::Ui, s: &mut Session) {
         // The viewport covers the central panel: no fill under it (on a software rasterizer
         // every covered pixel costs).
         let central = if self.has_gpu {
@@ -370,7 +385,6 @@ impl ForceLabApp {
                 ui.centered_and_justified(|ui| ui.label("no wgpu renderer: the 3-D view is unavailable"));
             }
         });
-        self.workflow.help_ui(&ctx);
     }
 }
 

@@ -13,6 +13,7 @@ pub mod app;
 mod automation;
 mod decimation;
 mod export_panel;
+pub mod measured;
 pub mod panel;
 pub mod panels;
 pub mod physics;
@@ -118,8 +119,8 @@ pub fn initial_session(cmd: &GuiCommand) -> anyhow::Result<session::Session> {
     Ok(session)
 }
 
-/// Opens the window.
-pub fn run(cmd: GuiCommand, out: &mut impl Write) -> anyhow::Result<()> {
+/// Refuses options out of range (before a window opens) and a machine without a display.
+fn check_options(cmd: &GuiCommand) -> anyhow::Result<()> {
     if let Some(n) = cmd.bench_frames
         && !(1..=n.max(1)).contains(&cmd.bench_rounds)
     {
@@ -136,6 +137,30 @@ pub fn run(cmd: GuiCommand, out: &mut impl Write) -> anyhow::Result<()> {
     {
         bail!("--exit-after {s}: expected seconds >= 0");
     }
+    Ok(())
+}
+
+/// The window: its title and size, the wgpu renderer (without vsync for --bench-frames).
+fn native_options(cmd: &GuiCommand) -> eframe::NativeOptions {
+    let mut wgpu_options = egui_wgpu::WgpuConfiguration::default();
+    if cmd.bench_frames.is_some() {
+        // Frame times, not the display's refresh rate.
+        wgpu_options.surface.present_mode = wgpu::PresentMode::AutoNoVsync;
+    }
+    let (w, h) = cmd.size;
+    eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("ForceLab")
+            .with_inner_size([w as f32, h as f32]),
+        renderer: eframe::Renderer::Wgpu,
+        wgpu_options,
+        ..Default::default()
+    }
+}
+
+/// Opens the window.
+pub fn run(cmd: GuiCommand, out: &mut impl Write) -> anyhow::Result<()> {
+    check_options(&cmd)?;
     let (mut session, layout) = match &cmd.session {
         Some(path) => {
             let (s, layout) = workflow_panel::open_session(path)?;
@@ -162,20 +187,7 @@ pub fn run(cmd: GuiCommand, out: &mut impl Write) -> anyhow::Result<()> {
     if let Some(p) = &cmd.screenshot {
         crate::export::check_writable(p)?;
     }
-    let mut wgpu_options = egui_wgpu::WgpuConfiguration::default();
-    if cmd.bench_frames.is_some() {
-        // Frame times, not the display's refresh rate.
-        wgpu_options.surface.present_mode = wgpu::PresentMode::AutoNoVsync;
-    }
-    let (w, h) = cmd.size;
-    let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default()
-            .with_title("ForceLab")
-            .with_inner_size([w as f32, h as f32]),
-        renderer: eframe::Renderer::Wgpu,
-        wgpu_options,
-        ..Default::default()
-    };
+    let options = native_options(&cmd);
     let bench_result = std::sync::Arc::new(std::sync::Mutex::new(None));
     let bench_slot = std::sync::Arc::clone(&bench_result);
     eframe::run_native(

@@ -9,6 +9,7 @@ use sim_core::metrics::Metrics;
 use sim_core::sim::StabilitySummary;
 use sim_core::tuning::{Axis, Gain, Tunable};
 
+use super::measured::MeasuredOverlay;
 pub use super::panel::{Panel, PanelContext};
 use super::session::{Action, Law, Session};
 
@@ -26,9 +27,93 @@ pub struct PlaybackPanel {
     /// A scenario being loaded on a thread (its model built, or for a URDF the scenario
     /// generated first): what it is, and where the result comes.
     pub pending: Option<(String, std::sync::mpsc::Receiver<Result<Loaded, String>>)>,
+    /// A log being read on a thread (for the scenario's model): its file, and where it comes.
+    pub pending_log: Option<(String, std::sync::mpsc::Receiver<Result<MeasuredOverlay, String>>)>,
 }
 
 impl PlaybackPanel {
+    /// The scenario picker, the file field and its button, and the loading spinner.
+    fn files_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
+        let current = session.base.scenario.name.clone();
+        egui::ComboBox::from_label("scenario")
+            .selected_text(&current)
+            .show_ui(ui, |ui| {
+                for (name, _) in crate::scenarios::BUILTIN {
+                    if ui.selectable_label(*name == current, *name).clicked() {
+                        self.open(ui.ctx(), session, &format!("builtin:{name}"));
+                    }
+                }
+            });
+        let label = ui.label("file");
+        ui.add(
+            egui::TextEdit::singleline(&mut self.open_path)
+                .hint_text("scenario.toml")
+                .desired_width(110.0),
+        )
+        .labelled_by(label.id);
+        if ui
+        .button("open")
+        .on_hover_text("a scenario TOML, a robot's URDF (a crack scenario is generated for it: forcelab scenario new), or a log of the robot (.csv or a ROS 2 bag .mcap, as forcelab fit reads it) to draw beside the runs; files can also be dropped on the window")
+        .clicked()
+        && !self.open_path.trim().is_empty()
+    {
+        let path = self.open_path.trim().to_string();
+        self.open(ui.ctx(), session, &path);
+    }
+        self.poll_pending(session);
+        let loading = (self.pending.as_ref().map(|(w, _)| w)).or(self.pending_log.as_ref().map(|(w, _)| w));
+        if let Some(what) = loading {
+            ui.spinner();
+            ui.label(format!("loading {what}"));
+        }
+    }
+
+    /// The controller picker, play / step / reset, the speed and what the run achieves.
+    fn run_controls_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
+        ui.separator();
+        let law = session.law;
+        egui::ComboBox::from_label("controller")
+            .selected_text(law.label())
+            .show_ui(ui, |ui| {
+                for choice in Law::CHOICES {
+                    if ui.selectable_label(choice == law, choice.label()).clicked() && choice != law {
+                        session.queue(Action::SetLaw(choice));
+                    }
+                }
+            })
+            .response
+            .on_hover_text("the force law; switching starts the run again from t = 0 and keeps the tuned values");
+        ui.separator();
+        let play_label = if session.playing { "pause" } else { "play" };
+        if ui.button(play_label).clicked() {
+            self.toggle_play(session);
+        }
+        if ui.button("step").clicked() {
+            session.playing = false;
+            session.queue(Action::Step);
+        }
+        if ui.button("reset").clicked() {
+            session.queue(Action::Reset);
+        }
+        ui.add(
+            egui::Slider::new(&mut session.speed, 0.1..=10.0)
+                .logarithmic(true)
+                .suffix("x")
+                .text("speed"),
+        )
+        .on_hover_text("simulated seconds per wall second (x real time)");
+        ui.checkbox(&mut session.max_speed, "max")
+            .on_hover_text("as fast as possible: simulate as fast as the physics thread can, ignoring the speed");
+        if session.playing && session.max_speed {
+            ui.label(format!("running at {:.1}x", session.achieved_speed));
+        } else if session.playing && session.achieved_speed + 1e-3 < 0.9 * session.speed {
+            ui.colored_label(
+                Color32::from_rgb(200, 120, 0),
+                format!("running at {:.2}x (the physics cannot keep up)", session.achieved_speed),
+            );
+        }
+    }
+
     /// Play or pause (a finished run starts again); back to live.
     pub fn toggle_play(&mut self, session: &mut Session) {
         if session.main.done() {
@@ -45,6 +130,10 @@ impl PlaybackPanel {
     /// the scenario is read and its model built on a thread, and swapped in when done, so the
     /// window and the physics thread never wait for it; a spinner shows meanwhile.
     pub fn open(&mut self, ctx: &egui::Context, session: &mut Session, source: &str) {
+        if super::measured::is_log(source) {
+            self.open_log(ctx, session, source);
+            return;
+        }
         if let Some((what, _)) = &self.pending {
             session
                 .messages
@@ -75,8 +164,53 @@ impl PlaybackPanel {
         self.pending = Some((source.to_string(), rx));
     }
 
+    /// Reads a log on a thread for the scenario's model; [`Self::poll_pending`] puts it beside
+    /// the runs.
+    fn open_log(&mut self, ctx: &egui::Context, session: &mut Session, source: &str) {
+        let (tx, rx) = std::sync::mpsc::channel();
+        let ctx = ctx.clone();
+        let path = std::path::PathBuf::from(source);
+        let model = std::sync::Arc::clone(&session.model);
+        std::thread::spawn(move || {
+            // The window may have closed meanwhile; nothing waits for the result then.
+            let _ = tx.send(MeasuredOverlay::open(&path, model));
+            ctx.request_repaint();
+        });
+        self.pending_log = Some((source.to_string(), rx));
+    }
+
+    /// Takes a finished log, if any: beside the runs, aligned with the main run by the
+    /// contact onsets where it has touched.
+    fn poll_log(&mut self, session: &mut Session) {
+        let Some((_, rx)) = &self.pending_log else { return };
+        let result = match rx.try_recv() {
+            Err(std::sync::mpsc::TryRecvError::Empty) => return,
+            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                Err("the log reading thread stopped without a result".to_string())
+            }
+            Ok(result) => result,
+        };
+        self.pending_log = None;
+        match result {
+            Ok(mut overlay) if overlay.is_for(&session.model) => {
+                // Not yet touched: the log stays at t = 0 (the Compare panel aligns later).
+                let _ = overlay.align_with(&session.main.sim.data.trace);
+                for note in &overlay.log.notes {
+                    session.messages.push(format!("{}: {note}", overlay.source));
+                }
+                session.measured = Some(overlay);
+            }
+            Ok(overlay) => session.messages.push(format!(
+                "{}: the scenario changed while it was read; open it again",
+                overlay.source
+            )),
+            Err(e) => session.messages.push(e),
+        }
+    }
+
     /// Takes a finished scenario and its model, if any.
     fn poll_pending(&mut self, session: &mut Session) {
+        self.poll_log(session);
         let Some((_, rx)) = &self.pending else { return };
         match rx.try_recv() {
             Ok(Ok(loaded)) => {
@@ -107,79 +241,8 @@ impl Panel for PlaybackPanel {
     fn ui(&mut self, ui: &mut egui::Ui, cx: &mut PanelContext<'_>) {
         let session = &mut *cx.session;
         ui.horizontal_wrapped(|ui| {
-            let current = session.base.scenario.name.clone();
-            egui::ComboBox::from_label("scenario")
-                .selected_text(&current)
-                .show_ui(ui, |ui| {
-                    for (name, _) in crate::scenarios::BUILTIN {
-                        if ui.selectable_label(*name == current, *name).clicked() {
-                            self.open(ui.ctx(), session, &format!("builtin:{name}"));
-                        }
-                    }
-                });
-            let label = ui.label("file");
-            ui.add(
-                egui::TextEdit::singleline(&mut self.open_path)
-                    .hint_text("scenario.toml")
-                    .desired_width(110.0),
-            )
-            .labelled_by(label.id);
-            if ui
-                .button("open")
-                .on_hover_text("a scenario TOML, or a robot's URDF (a crack scenario is generated for it: forcelab scenario new); files can also be dropped on the window")
-                .clicked()
-                && !self.open_path.trim().is_empty()
-            {
-                let path = self.open_path.trim().to_string();
-                self.open(ui.ctx(), session, &path);
-            }
-            self.poll_pending(session);
-            if let Some((what, _)) = &self.pending {
-                ui.spinner();
-                ui.label(format!("loading {what}"));
-            }
-            ui.separator();
-            let law = session.law;
-            egui::ComboBox::from_label("controller")
-                .selected_text(law.label())
-                .show_ui(ui, |ui| {
-                    for choice in Law::CHOICES {
-                        if ui.selectable_label(choice == law, choice.label()).clicked() && choice != law {
-                            session.queue(Action::SetLaw(choice));
-                        }
-                    }
-                })
-                .response
-                .on_hover_text("the force law; switching starts the run again from t = 0 and keeps the tuned values");
-            ui.separator();
-            let play_label = if session.playing { "pause" } else { "play" };
-            if ui.button(play_label).clicked() {
-                self.toggle_play(session);
-            }
-            if ui.button("step").clicked() {
-                session.playing = false;
-                session.queue(Action::Step);
-            }
-            if ui.button("reset").clicked() {
-                session.queue(Action::Reset);
-            }
-            ui.add(
-                egui::Slider::new(&mut session.speed, 0.1..=10.0)
-                    .logarithmic(true)
-                    .suffix("x")
-                    .text("speed"),
-            )
-            .on_hover_text("simulated seconds per wall second (x real time)");
-            ui.checkbox(&mut session.max_speed, "max")
-                .on_hover_text("as fast as possible: simulate as fast as the physics thread can, ignoring the speed");
-            if session.playing && session.max_speed {
-                ui.label(format!("running at {:.1}x", session.achieved_speed));
-            } else if session.playing && session.achieved_speed + 1e-3 < 0.9 * session.speed {
-                ui.colored_label(
-                    Color32::from_rgb(200, 120, 0),
-                    format!("running at {:.2}x (the physics cannot keep up)", session.achieved_speed),
-                );
-            }
+            self.files_ui(ui, session);
+            self.run_controls_ui(ui, session);
         });
         ui.horizontal(|ui| {
             let now = session.main.sim.data.state.time_s;
@@ -399,6 +462,7 @@ impl Panel for ComparePanel {
                     }
                 }
             });
+        log_ui(ui, session);
         ui.horizontal(|ui| {
             if ui
                 .button("branch here")
@@ -414,6 +478,41 @@ impl Panel for ComparePanel {
                 }
             }
         });
+    }
+}
+
+/// A log beside the runs: its file, its lag (set by hand or by the contact onsets), close.
+fn log_ui(ui: &mut egui::Ui, session: &mut Session) {
+    let Some(m) = session.measured.as_mut() else {
+        ui.weak("a log of the robot (.csv, .mcap): open it as a scenario is opened, or drop it");
+        return;
+    };
+    let name = std::path::Path::new(&m.source)
+        .file_name()
+        .map_or(m.source.clone(), |n| n.to_string_lossy().into_owned());
+    ui.label(format!("log: {name} ({} samples)", m.log.len()))
+        .on_hover_text(&m.source);
+    let mut lag = m.lag_s;
+    let mut close = false;
+    ui.horizontal(|ui| {
+        let r = ui
+            .add(egui::DragValue::new(&mut lag).speed(0.001).suffix(" s").prefix("lag "))
+            .on_hover_text("the log's time minus the lag is the run's");
+        if r.changed() && lag.is_finite() {
+            m.set_lag(lag);
+        }
+        if ui
+            .button("align")
+            .on_hover_text("by the contact onsets and the force's cross-correlation, as forcelab compare aligns")
+            .clicked()
+            && let Err(e) = m.align_with(&session.main.sim.data.trace)
+        {
+            session.messages.push(e);
+        }
+        close = ui.button("close log").clicked();
+    });
+    if close {
+        session.measured = None;
     }
 }
 

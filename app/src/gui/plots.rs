@@ -30,6 +30,25 @@ pub struct Series<'a> {
     /// Which run this is (changes when the run is replaced: a reset, a new branch), so that
     /// the decimation summaries kept for it are dropped.
     pub run_id: u64,
+    /// A log of the robot: only the lines a log has, the force and position in their own
+    /// colour.
+    pub log: bool,
+}
+
+impl Series<'_> {
+    /// Whether this series draws `line`.
+    fn draws(&self, line: &PlotLine) -> bool {
+        (self.suffix.is_empty() || !line.main_only) && (!self.log || line.measured)
+    }
+
+    /// The colour of `line` in this series on a plot of `signal`.
+    fn colour(&self, line: &PlotLine, signal: Signal) -> Color32 {
+        if self.log && !matches!(signal, Signal::Torques | Signal::Joints) {
+            LOG
+        } else {
+            colour(line.colour, self.dim)
+        }
+    }
 }
 
 fn colour(base: Color32, dim: bool) -> Color32 {
@@ -37,7 +56,7 @@ fn colour(base: Color32, dim: bool) -> Color32 {
 }
 
 pub use super::signals::{ERROR_PLOT_SERIES, PlotLine, PlotSeries, RowValue, Signal};
-use super::signals::{GREY, ORANGE};
+use super::signals::{GREY, LOG, ORANGE};
 
 /// What the plots panel shows: saved with a session.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -114,6 +133,31 @@ fn time_marks(input: GridInput) -> Vec<GridMark> {
 fn time_label(value_s: f64, step_s: f64) -> String {
     let decimals = (-step_s.log10().floor()).clamp(0.0, 6.0) as usize;
     format!("{:.*}", decimals, value_s + 0.0)
+}
+
+/// The plot's frame: linked time axes and cursors, the time marks, axis labels, no fill.
+fn plot_frame(signal: Signal, width: f32, height: f32) -> Plot<'static> {
+    let group = egui::Id::NULL.with("forcelab plots");
+    Plot::new(signal.title())
+        .width(width)
+        .height(height)
+        .link_cursor(group, [true, false])
+        .link_axis(group, [true, false])
+        .x_grid_spacer(time_marks)
+        // No value lines closer than GRID_MIN_POINTS: the same saving as the time
+        // axis's (see `time_marks`).
+        .grid_spacing(GRID_MIN_POINTS..=300.0)
+        .x_axis_formatter(|mark, _| time_label(mark.value, mark.step_size))
+        .x_axis_label("time (s)")
+        .y_axis_label(signal.y_label())
+        .allow_double_click_reset(false)
+        // The time axis starts at 0 and spans at least the first second, also before play
+        // (an empty plot would otherwise pick an arbitrary range).
+        .include_x(0.0)
+        .include_x(1.0)
+        // The frame without a fill (drawn below): on a software rasterizer every filled
+        // pixel costs, and the plot's own fill is only a shade off the panel's.
+        .show_background(false)
 }
 
 /// The row at (or just before) `time_s`.
@@ -218,9 +262,61 @@ impl PlotsPanel {
         let dof = runs.first().map_or(0, |r| r.trace.dof);
         let lines = signal.lines(dof);
         let key = |l: &PlotLine| format!("{}/{}", signal.title(), l.name);
+        self.header_ui(ui, signal, &lines);
+        let readout = self.readout(signal, runs, &lines, cursor_s);
+        ui.add(egui::Label::new(RichText::new(&readout).small()).truncate());
+        self.readouts.push((signal, readout));
+        let buckets = (width.max(50.0) as usize).min(2000);
+        let response = plot_frame(signal, width, height).show(ui, |p| {
+            for s in runs {
+                for l in lines.iter().filter(|l| !self.layout.hidden.contains(&key(l))) {
+                    if !s.draws(l) {
+                        continue;
+                    }
+                    let style = if l.dashed { LineStyle::dashed_loose() } else { s.style };
+                    let key = (signal, l.name.clone(), s.run_id);
+                    self.drawn.insert(key.clone());
+                    let cache = self.caches.entry(key).or_default();
+                    let points = cache.points(&s.trace.rows, buckets, |k| (l.value)(s.trace, k));
+                    p.line(
+                        Line::new(format!("{}{}", l.name, s.suffix), PlotPoints::new(points))
+                            .color(s.colour(l, signal))
+                            .style(style),
+                    );
+                }
+            }
+            for (t, label) in markers {
+                p.vline(VLine::new(label.clone(), *t).color(GREY.gamma_multiply(0.6)).width(1.0));
+            }
+            if let Some(t) = cursor_s {
+                p.vline(VLine::new("cursor", t).color(ORANGE).width(1.5));
+            }
+            if let Some(t) = self.hover_time_s {
+                p.vline(VLine::new("pointer", t).color(GREY).width(1.0));
+            }
+            p.response()
+                .hovered()
+                .then(|| p.pointer_coordinate().map(|c| c.x))
+                .flatten()
+        });
+        ui.painter().rect_stroke(
+            response.response.rect,
+            2,
+            ui.visuals().widgets.noninteractive.bg_stroke,
+            egui::StrokeKind::Inside,
+        );
+        if response.response.double_clicked() {
+            self.toggle_enlarged(signal);
+        }
+        response.inner
+    }
+
+    /// The plot's header: its title, a toggle per line, and the enlarge button.
+    fn header_ui(&mut self, ui: &mut egui::Ui, signal: Signal, lines: &[PlotLine]) {
+        let key = |l: &PlotLine| format!("{}/{}", signal.title(), l.name);
         ui.horizontal_wrapped(|ui| {
             ui.strong(signal.title());
-            for l in &lines {
+            for l in lines {
                 let on = !self.layout.hidden.contains(&key(l));
                 let text = RichText::new(if l.dashed {
                     format!("- - {}", l.name)
@@ -243,10 +339,14 @@ impl PlotsPanel {
                 .on_hover_text("or double-click the plot")
                 .clicked()
             {
-                self.layout.enlarged = if enlarged { None } else { Some(signal) };
+                self.toggle_enlarged(signal);
             }
         });
-        // The readout: every line's value at the hovered time (or the scrubber's, or now).
+    }
+
+    /// The readout: every shown line's value at the hovered time (or the scrubber's, or now).
+    fn readout(&self, signal: Signal, runs: &[Series<'_>], lines: &[PlotLine], cursor_s: Option<f64>) -> String {
+        let key = |l: &PlotLine| format!("{}/{}", signal.title(), l.name);
         let readout_t = self.hover_time_s.or(cursor_s);
         let mut readout = String::new();
         // Only where a run has a value (not before play, not past the run's time).
@@ -255,7 +355,7 @@ impl PlotsPanel {
             for s in runs {
                 let Some(k) = row_at(&s.trace.rows, t) else { continue };
                 for l in lines.iter().filter(|l| !self.layout.hidden.contains(&key(l))) {
-                    if l.main_only && !s.suffix.is_empty() {
+                    if !s.draws(l) {
                         continue;
                     }
                     // Rounded first, so that a tiny negative value reads 0, not -0.0000.
@@ -264,76 +364,16 @@ impl PlotsPanel {
                 }
             }
         }
-        ui.add(egui::Label::new(RichText::new(&readout).small()).truncate());
-        self.readouts.push((signal, readout));
-        let buckets = (width.max(50.0) as usize).min(2000);
-        let group = egui::Id::NULL.with("forcelab plots");
-        let response = Plot::new(signal.title())
-            .width(width)
-            .height(height)
-            .link_cursor(group, [true, false])
-            .link_axis(group, [true, false])
-            .x_grid_spacer(time_marks)
-            // No value lines closer than GRID_MIN_POINTS: the same saving as the time
-            // axis's (see `time_marks`).
-            .grid_spacing(GRID_MIN_POINTS..=300.0)
-            .x_axis_formatter(|mark, _| time_label(mark.value, mark.step_size))
-            .x_axis_label("time (s)")
-            .y_axis_label(signal.y_label())
-            .allow_double_click_reset(false)
-            // The time axis starts at 0 and spans at least the first second, also before play
-            // (an empty plot would otherwise pick an arbitrary range).
-            .include_x(0.0)
-            .include_x(1.0)
-            // The frame without a fill (drawn below): on a software rasterizer every filled
-            // pixel costs, and the plot's own fill is only a shade off the panel's.
-            .show_background(false)
-            .show(ui, |p| {
-                for s in runs {
-                    for l in lines.iter().filter(|l| !self.layout.hidden.contains(&key(l))) {
-                        if l.main_only && !s.suffix.is_empty() {
-                            continue;
-                        }
-                        let style = if l.dashed { LineStyle::dashed_loose() } else { s.style };
-                        let key = (signal, l.name.clone(), s.run_id);
-                        self.drawn.insert(key.clone());
-                        let cache = self.caches.entry(key).or_default();
-                        let points = cache.points(&s.trace.rows, buckets, |k| (l.value)(s.trace, k));
-                        p.line(
-                            Line::new(format!("{}{}", l.name, s.suffix), PlotPoints::new(points))
-                                .color(colour(l.colour, s.dim))
-                                .style(style),
-                        );
-                    }
-                }
-                for (t, label) in markers {
-                    p.vline(VLine::new(label.clone(), *t).color(GREY.gamma_multiply(0.6)).width(1.0));
-                }
-                if let Some(t) = cursor_s {
-                    p.vline(VLine::new("cursor", t).color(ORANGE).width(1.5));
-                }
-                if let Some(t) = self.hover_time_s {
-                    p.vline(VLine::new("pointer", t).color(GREY).width(1.0));
-                }
-                p.response()
-                    .hovered()
-                    .then(|| p.pointer_coordinate().map(|c| c.x))
-                    .flatten()
-            });
-        ui.painter().rect_stroke(
-            response.response.rect,
-            2,
-            ui.visuals().widgets.noninteractive.bg_stroke,
-            egui::StrokeKind::Inside,
-        );
-        if response.response.double_clicked() {
-            self.layout.enlarged = if self.layout.enlarged == Some(signal) {
-                None
-            } else {
-                Some(signal)
-            };
-        }
-        response.inner
+        readout
+    }
+
+    /// Shows `signal` alone, or all plots again where it already is.
+    fn toggle_enlarged(&mut self, signal: Signal) {
+        self.layout.enlarged = if self.layout.enlarged == Some(signal) {
+            None
+        } else {
+            Some(signal)
+        };
     }
 }
 
@@ -348,6 +388,7 @@ impl Panel for PlotsPanel {
             style: LineStyle::Solid,
             dim: false,
             run_id: 3 * s.generation,
+            log: false,
         }];
         if let Some((kind, run)) = &s.compare {
             runs.push(Series {
@@ -360,6 +401,7 @@ impl Panel for PlotsPanel {
                 style: LineStyle::dashed_dense(),
                 dim: true,
                 run_id: 3 * s.generation + 1,
+                log: false,
             });
         }
         if let Some(run) = &s.branch {
@@ -370,6 +412,18 @@ impl Panel for PlotsPanel {
                 dim: true,
                 // A new branch replaces the run at another time.
                 run_id: 3 * (s.generation ^ s.branch_time_s.to_bits()) + 2,
+                log: false,
+            });
+        }
+        if let Some(m) = &s.measured {
+            runs.push(Series {
+                trace: &m.trace,
+                suffix: " (log)",
+                style: LineStyle::Solid,
+                dim: false,
+                // Apart from the runs' ids (those are multiples of 3 plus 0..2).
+                run_id: u64::MAX - m.revision,
+                log: true,
             });
         }
         let markers: Vec<(f64, String)> = s

@@ -197,6 +197,8 @@ pub struct Session {
     pub model_builds: u64,
     /// The changes made, undo and redo, and the replay log of the current runs.
     pub log: SessionLog,
+    /// A log of the user's robot drawn beside the runs.
+    pub measured: Option<super::measured::MeasuredOverlay>,
     pending: Vec<Action>,
 }
 
@@ -256,6 +258,7 @@ impl Session {
             generation: 0,
             model_builds: 1,
             log: SessionLog::default(),
+            measured: None,
             pending: Vec::new(),
         })
     }
@@ -371,12 +374,25 @@ impl Session {
         Ok(())
     }
 
-    /// Applies the queued actions (this is a step boundary).
+    /// Applies the queued actions (this is a step boundary); a log beside the runs is made
+    /// again through a new model (a new scenario or control rate), or closed where it does not
+    /// fit the new arm.
     pub fn apply_pending(&mut self) {
         let actions = std::mem::take(&mut self.pending);
         for action in actions {
             if let Err(e) = self.apply(action) {
                 self.note(format!("{e:#}"));
+            }
+        }
+        if let Some(m) = &self.measured
+            && !m.is_for(&self.model)
+        {
+            match m.remade_for(Arc::clone(&self.model)) {
+                Ok(remade) => self.measured = Some(remade),
+                Err(e) => {
+                    self.note(format!("the log is closed: {e}"));
+                    self.measured = None;
+                }
             }
         }
     }

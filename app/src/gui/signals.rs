@@ -11,6 +11,8 @@ pub(super) const GREEN: Color32 = Color32::from_rgb(44, 160, 44);
 pub(super) const GREY: Color32 = Color32::from_rgb(110, 110, 110);
 pub(super) const ORANGE: Color32 = Color32::from_rgb(255, 127, 14);
 pub(super) const PURPLE: Color32 = Color32::from_rgb(148, 103, 189);
+/// A log's lines (the measured force and tool position): near black.
+pub(super) const LOG: Color32 = Color32::from_rgb(30, 30, 30);
 /// One colour per joint.
 pub(super) const JOINTS: [Color32; 8] = [
     Color32::from_rgb(31, 119, 180),
@@ -86,6 +88,7 @@ impl Signal {
             colour: c,
             dashed: false,
             main_only: false,
+            measured: false,
             value: Box::new(move |t: &Trace, k: usize| f(&t.rows[k])),
         };
         let joint = |j: usize, prefix: &str, dashed: bool, pick: fn(&Trace, usize, usize) -> f64| PlotLine {
@@ -93,6 +96,7 @@ impl Signal {
             colour: JOINTS[j % JOINTS.len()],
             dashed,
             main_only: false,
+            measured: false,
             value: Box::new(move |t: &Trace, k: usize| pick(t, k, j)),
         };
         match self {
@@ -101,7 +105,10 @@ impl Signal {
                     dashed: true,
                     ..row("desired", RED, |r| r.force_desired_n)
                 },
-                row("measured", BLUE, |r| r.force_n),
+                PlotLine {
+                    measured: true,
+                    ..row("measured", BLUE, |r| r.force_n)
+                },
             ],
             Signal::Error => ERROR_PLOT_SERIES.iter().map(|(n, c, f)| row(n, *c, *f)).collect(),
             Signal::Position => vec![
@@ -114,10 +121,16 @@ impl Signal {
                     dashed: true,
                     ..row("estimated wall", GREY, |r| r.wall_estimate_m)
                 },
-                row("tip", BLUE, |r| r.tip_force_axis_m),
+                PlotLine {
+                    measured: true,
+                    ..row("tip", BLUE, |r| r.tip_force_axis_m)
+                },
             ],
             Signal::Torques => (0..dof)
-                .map(|j| joint(j, "tau", false, |t, k, j| t.joints(k).tau_n_m[j]))
+                .map(|j| PlotLine {
+                    measured: true,
+                    ..joint(j, "tau", false, |t, k, j| t.joints(k).tau_n_m[j])
+                })
                 .collect(),
             Signal::Tde => (0..dof)
                 .flat_map(|j| {
@@ -129,7 +142,10 @@ impl Signal {
                 .collect(),
             Signal::Manipulability => vec![row("manipulability", PURPLE, |r| r.manipulability_m3)],
             Signal::Joints => (0..dof)
-                .map(|j| joint(j, "q", false, |t, k, j| t.joints(k).q_rad[j]))
+                .map(|j| PlotLine {
+                    measured: true,
+                    ..joint(j, "q", false, |t, k, j| t.joints(k).q_rad[j])
+                })
                 .collect(),
         }
     }
@@ -148,6 +164,9 @@ pub struct PlotLine {
     pub dashed: bool,
     /// Drawn for the main run only (the walls).
     pub main_only: bool,
+    /// A log of the robot has it (drawn for a log beside the runs): the measured force, the
+    /// tool's position, the joints' torques and angles.
+    pub measured: bool,
     /// The value at row k.
     pub value: RowValue,
 }

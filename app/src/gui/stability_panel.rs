@@ -155,56 +155,7 @@ impl Panel for StabilityPanel {
             ui.weak("updating...");
         }
         let s = &a.summary;
-        ui.label(format!(
-            "continuous: gamma < lambda b / m = {:.4}",
-            s.gamma_bound_continuous
-        ));
-        match s.gamma_bound {
-            Some(GammaBound::Bounded { gamma_max, .. }) => {
-                ui.label(format!(
-                    "small-signal (whole loop, standing in contact): gamma < {gamma_max:.4}"
-                ));
-            }
-            Some(GammaBound::UnstableWithoutIntegral { stiffness_n_per_m }) => {
-                ui.colored_label(
-                    Color32::RED,
-                    format!("small-signal: unstable for every gamma at k_e = {stiffness_n_per_m:.0} N/m"),
-                );
-            }
-            None => {
-                if let Some(e) = &s.small_signal_error {
-                    ui.weak(format!("small-signal bound: none ({e})"));
-                }
-            }
-        }
-        match s.bouncing {
-            Some(BouncingBound { gamma_max: Some(g), .. }) if g.is_finite() => {
-                ui.label(format!("bouncing (the approach, simulated): gamma < {g:.4}"));
-            }
-            Some(BouncingBound { gamma_max: None, .. }) => {
-                ui.colored_label(Color32::RED, "bouncing: the approach loses contact for every gamma");
-            }
-            _ => {}
-        }
-        if let Some(alpha) = s.alpha {
-            ui.label(format!(
-                "alpha = {alpha:.3}, bound {:.3} at the start",
-                s.alpha_bound_at_start
-            ));
-            if alpha >= s.alpha_bound_at_start {
-                ui.colored_label(Color32::RED, "WARNING: alpha is beyond the TDE's stability bound");
-            }
-            match s.alpha_range_small_signal {
-                Some((lo, hi)) => {
-                    ui.label(format!("whole loop in contact: stable for {lo:.3} < alpha < {hi:.3}"));
-                }
-                // Only where the loop could be analysed at all (not the conventional law, and settled).
-                None if s.gamma_bound.is_some() => {
-                    ui.colored_label(Color32::RED, "whole loop in contact: unstable at this alpha");
-                }
-                None => {}
-            }
-        }
+        bounds_ui(ui, s);
         if let Some(g) = gamma {
             let line = verdict(g, s);
             ui.colored_label(if line.0 { Color32::DARK_GREEN } else { Color32::RED }, line.1);
@@ -212,41 +163,99 @@ impl Panel for StabilityPanel {
         if a.map.is_empty() {
             return;
         }
-        let top = a.map.iter().map(|p| p.1).fold(0.0, f64::max).max(gamma.unwrap_or(0.0)) * 1.3 + 1e-3;
-        let boundary: Vec<[f64; 2]> = a.map.iter().map(|&(k, g)| [k.log10(), g]).collect();
-        Plot::new("stability map")
-            .height(160.0)
-            .legend(Legend::default())
-            .x_axis_label("log10 k_e (N/m)")
-            .y_axis_label("gamma")
-            .allow_drag(false)
-            .allow_zoom(false)
-            .allow_scroll(false)
-            .show(ui, |p| {
-                // The region above the bound, one convex quad per segment (egui fills convex
-                // polygons only).
-                for w in boundary.windows(2) {
-                    p.polygon(
-                        Polygon::new(
-                            "unstable",
-                            PlotPoints::new(vec![w[0], w[1], [w[1][0], top], [w[0][0], top]]),
-                        )
-                        .fill_color(Color32::from_rgba_unmultiplied(214, 39, 40, 50))
-                        .stroke(egui::Stroke::NONE),
-                    );
-                }
-                p.line(
-                    Line::new("small-signal bound", PlotPoints::new(boundary)).color(Color32::from_rgb(214, 39, 40)),
-                );
-                if let Some(g) = gamma {
-                    p.points(
-                        Points::new("current", vec![[stiffness.log10(), g]])
-                            .radius(4.0)
-                            .color(Color32::from_rgb(31, 119, 180)),
-                    );
-                }
-            });
+        map_ui(ui, &a.map, gamma, stiffness);
     }
+}
+
+/// The bounds of the summary: continuous, small-signal, bouncing, and alpha's.
+fn bounds_ui(ui: &mut egui::Ui, s: &StabilitySummary) {
+    ui.label(format!(
+        "continuous: gamma < lambda b / m = {:.4}",
+        s.gamma_bound_continuous
+    ));
+    match s.gamma_bound {
+        Some(GammaBound::Bounded { gamma_max, .. }) => {
+            ui.label(format!(
+                "small-signal (whole loop, standing in contact): gamma < {gamma_max:.4}"
+            ));
+        }
+        Some(GammaBound::UnstableWithoutIntegral { stiffness_n_per_m }) => {
+            ui.colored_label(
+                Color32::RED,
+                format!("small-signal: unstable for every gamma at k_e = {stiffness_n_per_m:.0} N/m"),
+            );
+        }
+        None => {
+            if let Some(e) = &s.small_signal_error {
+                ui.weak(format!("small-signal bound: none ({e})"));
+            }
+        }
+    }
+    match s.bouncing {
+        Some(BouncingBound { gamma_max: Some(g), .. }) if g.is_finite() => {
+            ui.label(format!("bouncing (the approach, simulated): gamma < {g:.4}"));
+        }
+        Some(BouncingBound { gamma_max: None, .. }) => {
+            ui.colored_label(Color32::RED, "bouncing: the approach loses contact for every gamma");
+        }
+        _ => {}
+    }
+    if let Some(alpha) = s.alpha {
+        ui.label(format!(
+            "alpha = {alpha:.3}, bound {:.3} at the start",
+            s.alpha_bound_at_start
+        ));
+        if alpha >= s.alpha_bound_at_start {
+            ui.colored_label(Color32::RED, "WARNING: alpha is beyond the TDE's stability bound");
+        }
+        match s.alpha_range_small_signal {
+            Some((lo, hi)) => {
+                ui.label(format!("whole loop in contact: stable for {lo:.3} < alpha < {hi:.3}"));
+            }
+            // Only where the loop could be analysed at all (not the conventional law, and settled).
+            None if s.gamma_bound.is_some() => {
+                ui.colored_label(Color32::RED, "whole loop in contact: unstable at this alpha");
+            }
+            None => {}
+        }
+    }
+}
+
+/// The small-signal bound over the stiffness (`map`: stiffness in N/m, gamma bound), the region
+/// above it shaded, and the current point.
+fn map_ui(ui: &mut egui::Ui, map: &[(f64, f64)], gamma: Option<f64>, stiffness: f64) {
+    let top = map.iter().map(|p| p.1).fold(0.0, f64::max).max(gamma.unwrap_or(0.0)) * 1.3 + 1e-3;
+    let boundary: Vec<[f64; 2]> = map.iter().map(|&(k, g)| [k.log10(), g]).collect();
+    Plot::new("stability map")
+        .height(160.0)
+        .legend(Legend::default())
+        .x_axis_label("log10 k_e (N/m)")
+        .y_axis_label("gamma")
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .show(ui, |p| {
+            // The region above the bound, one convex quad per segment (egui fills convex
+            // polygons only).
+            for w in boundary.windows(2) {
+                p.polygon(
+                    Polygon::new(
+                        "unstable",
+                        PlotPoints::new(vec![w[0], w[1], [w[1][0], top], [w[0][0], top]]),
+                    )
+                    .fill_color(Color32::from_rgba_unmultiplied(214, 39, 40, 50))
+                    .stroke(egui::Stroke::NONE),
+                );
+            }
+            p.line(Line::new("small-signal bound", PlotPoints::new(boundary)).color(Color32::from_rgb(214, 39, 40)));
+            if let Some(g) = gamma {
+                p.points(
+                    Points::new("current", vec![[stiffness.log10(), g]])
+                        .radius(4.0)
+                        .color(Color32::from_rgb(31, 119, 180)),
+                );
+            }
+        });
 }
 
 #[cfg(test)]

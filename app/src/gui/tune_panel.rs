@@ -224,29 +224,9 @@ impl TunePanel {
             }
         }
     }
-}
 
-impl Panel for TunePanel {
-    /// The panel.
-    fn ui(&mut self, ui: &mut egui::Ui, cx: &mut PanelContext<'_>) {
-        let session = &mut *cx.session;
-        self.poll(session);
-        ui.heading("Tune");
-        if self.selected.is_empty() {
-            ui.label("tick the parameters to tune beside their sliders");
-        } else {
-            let names: Vec<&str> = self.selected.iter().map(|t| t.path()).collect();
-            ui.label(format!("tuning {} (x1/3 .. x3 of now)", names.join(", ")));
-        }
-        egui::ComboBox::from_label("objective")
-            .selected_text(self.objective.name())
-            .show_ui(ui, |ui| {
-                for (name, m) in Metric::NAMES {
-                    ui.selectable_value(&mut self.objective, m, name);
-                }
-            });
-        ui.add(egui::Slider::new(&mut self.margin, 0.3..=1.0).text("margin (of the bounds)"));
-        ui.add(egui::Slider::new(&mut self.max_points, 10..=300).text("points"));
+    /// Tune, stop, and apply the best point so far.
+    fn buttons_ui(&mut self, ui: &mut egui::Ui, session: &mut Session) {
         ui.horizontal(|ui| {
             let can_start = !self.running() && !self.selected.is_empty();
             if ui.add_enabled(can_start, egui::Button::new("Tune")).clicked() {
@@ -274,6 +254,10 @@ impl Panel for TunePanel {
                 }
             }
         });
+    }
+
+    /// A running search's points, best value and convergence curve.
+    fn progress_ui(&self, ui: &mut egui::Ui) {
         if let Some(job) = &self.job {
             let p = job.progress.lock().unwrap_or_else(|e| e.into_inner()).clone();
             ui.label(format!(
@@ -294,6 +278,32 @@ impl Panel for TunePanel {
                 });
             ui.ctx().request_repaint();
         }
+    }
+}
+
+impl Panel for TunePanel {
+    /// The panel.
+    fn ui(&mut self, ui: &mut egui::Ui, cx: &mut PanelContext<'_>) {
+        let session = &mut *cx.session;
+        self.poll(session);
+        ui.heading("Tune");
+        if self.selected.is_empty() {
+            ui.label("tick the parameters to tune beside their sliders");
+        } else {
+            let names: Vec<&str> = self.selected.iter().map(|t| t.path()).collect();
+            ui.label(format!("tuning {} (x1/3 .. x3 of now)", names.join(", ")));
+        }
+        egui::ComboBox::from_label("objective")
+            .selected_text(self.objective.name())
+            .show_ui(ui, |ui| {
+                for (name, m) in Metric::NAMES {
+                    ui.selectable_value(&mut self.objective, m, name);
+                }
+            });
+        ui.add(egui::Slider::new(&mut self.margin, 0.3..=1.0).text("margin (of the bounds)"));
+        ui.add(egui::Slider::new(&mut self.max_points, 10..=300).text("points"));
+        self.buttons_ui(ui, session);
+        self.progress_ui(ui);
         if let Some(r) = self.result.clone() {
             let better = r.start_objective.map_or(String::new(), |s| {
                 format!(" ({:+.1} % vs now)", 100.0 * (r.objective / s - 1.0))

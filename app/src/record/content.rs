@@ -111,18 +111,13 @@ pub(super) fn blueprint(setup: &Setup) -> Blueprint {
         )
 }
 
-/// Scenario text, run info, axes, the arm's visuals, the series' names, the surface.
-pub(super) fn log_static_scene(rec: &rerun::RecordingStream, setup: &Setup) -> anyhow::Result<()> {
-    rec.log_static("info/scenario", &rerun::TextDocument::new(setup.scenario_text.as_str()))?;
-    rec.log_static("info/run", &rerun::TextDocument::new(setup.run_info.as_str()))?;
-    rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
-    // The arm: per body, its visuals tessellated into one mesh in the body's frame, logged on
-    // the body's own entity (which carries its per-frame transform). One entity and one chunk per
-    // body rather than per visual primitive: writing a recording costs mostly per chunk and per
-    // entity and component (the footer's index), not per byte.
+/// The arm: per body, its visuals tessellated into one mesh in the body's frame, logged on
+/// the body's own entity (which carries its per-frame transform). One entity and one chunk per
+/// body rather than per visual primitive: writing a recording costs mostly per chunk and per
+/// entity and component (the footer's index), not per byte.
+fn log_arm(rec: &rerun::RecordingStream, setup: &Setup, scene: &sim_core::scene::SceneStatic) -> anyhow::Result<()> {
     // Index 0: the fixed base; b + 1: moving body b.
     let mut meshes = vec![(crate::render::geometry::MeshData::default(), Vec::new()); setup.body_paths.len() + 1];
-    let scene = setup.model.scene_static();
     for visual in &scene.visuals {
         let body_from_mesh = crate::render::mat4(&visual.body_from_visual);
         for (mut part, rgba) in crate::render::visual_parts(&visual.shape, visual.rgba, visual.rgba_from_urdf) {
@@ -152,6 +147,16 @@ pub(super) fn log_static_scene(rec: &rerun::RecordingStream, setup: &Setup) -> a
                 ),
         )?;
     }
+    Ok(())
+}
+
+/// Scenario text, run info, axes, the arm's visuals, the series' names, the surface.
+pub(super) fn log_static_scene(rec: &rerun::RecordingStream, setup: &Setup) -> anyhow::Result<()> {
+    rec.log_static("info/scenario", &rerun::TextDocument::new(setup.scenario_text.as_str()))?;
+    rec.log_static("info/run", &rerun::TextDocument::new(setup.run_info.as_str()))?;
+    rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+    let scene = setup.model.scene_static();
+    log_arm(rec, setup, &scene)?;
     for series in &SERIES {
         rec.log_static(
             series.path,

@@ -8,6 +8,43 @@ use super::{Ctx, EXTENSION_NAMESPACE, Extensions};
 use crate::description::{Drive, JointDesc, JointKind};
 use crate::error::ModelError;
 
+/// A `forcelab:drive` element's data (`what` names it in errors), each value in its range.
+fn read_drive(ctx: &Ctx<'_>, ext: roxmltree::Node<'_, '_>, what: &str) -> Result<Drive, ModelError> {
+    let drive = Drive {
+        motor_inertia_kg_m2: ctx.attr_f64(ext, "motor_inertia", what)?,
+        gear_ratio: ctx.attr_f64(ext, "gear_ratio", what)?,
+        motor_viscous_n_m_s_per_rad: ctx.attr_f64(ext, "motor_viscous", what)?,
+        motor_coulomb_pos_n_m: ctx.attr_f64(ext, "motor_coulomb_pos", what)?,
+        motor_coulomb_neg_n_m: ctx.attr_f64(ext, "motor_coulomb_neg", what)?,
+    };
+    let checks = [
+        (
+            (0.0..=1.0).contains(&drive.motor_inertia_kg_m2),
+            "motor_inertia must be from 0 to 1 kg m^2 (a motor's rotor, not the arm)",
+        ),
+        (
+            drive.gear_ratio != 0.0 && drive.gear_ratio.abs() <= 1e4,
+            "gear_ratio must be non-zero and at most 10000 in size",
+        ),
+        (
+            (0.0..=1e3).contains(&drive.motor_viscous_n_m_s_per_rad),
+            "motor_viscous must be from 0 to 1000 N m s/rad",
+        ),
+        (
+            (0.0..=1e4).contains(&drive.motor_coulomb_pos_n_m),
+            "motor_coulomb_pos must be from 0 to 10000 N m",
+        ),
+        (
+            (-1e4..=0.0).contains(&drive.motor_coulomb_neg_n_m),
+            "motor_coulomb_neg must be from -10000 to 0 N m",
+        ),
+    ];
+    if let Some((_, msg)) = checks.iter().find(|(ok, _)| !ok) {
+        return Err(ctx.invalid(ctx.line(ext), format!("{what}: {msg}")));
+    }
+    Ok(drive)
+}
+
 /// The ForceLab extension elements: drive data per joint, and inertia exemptions (with their
 /// reasons).
 pub(super) fn read_extensions(
@@ -39,38 +76,7 @@ pub(super) fn read_extensions(
                     ));
                 }
                 let what = format!("forcelab:drive for joint '{joint_name}'");
-                let drive = Drive {
-                    motor_inertia_kg_m2: ctx.attr_f64(ext, "motor_inertia", &what)?,
-                    gear_ratio: ctx.attr_f64(ext, "gear_ratio", &what)?,
-                    motor_viscous_n_m_s_per_rad: ctx.attr_f64(ext, "motor_viscous", &what)?,
-                    motor_coulomb_pos_n_m: ctx.attr_f64(ext, "motor_coulomb_pos", &what)?,
-                    motor_coulomb_neg_n_m: ctx.attr_f64(ext, "motor_coulomb_neg", &what)?,
-                };
-                let checks = [
-                    (
-                        (0.0..=1.0).contains(&drive.motor_inertia_kg_m2),
-                        "motor_inertia must be from 0 to 1 kg m^2 (a motor's rotor, not the arm)",
-                    ),
-                    (
-                        drive.gear_ratio != 0.0 && drive.gear_ratio.abs() <= 1e4,
-                        "gear_ratio must be non-zero and at most 10000 in size",
-                    ),
-                    (
-                        (0.0..=1e3).contains(&drive.motor_viscous_n_m_s_per_rad),
-                        "motor_viscous must be from 0 to 1000 N m s/rad",
-                    ),
-                    (
-                        (0.0..=1e4).contains(&drive.motor_coulomb_pos_n_m),
-                        "motor_coulomb_pos must be from 0 to 10000 N m",
-                    ),
-                    (
-                        (-1e4..=0.0).contains(&drive.motor_coulomb_neg_n_m),
-                        "motor_coulomb_neg must be from -10000 to 0 N m",
-                    ),
-                ];
-                if let Some((_, msg)) = checks.iter().find(|(ok, _)| !ok) {
-                    return Err(ctx.invalid(line, format!("{what}: {msg}")));
-                }
+                let drive = read_drive(ctx, ext, &what)?;
                 if drives[j].replace(drive).is_some() {
                     return Err(ctx.invalid(line, format!("{what}: a second forcelab:drive for the same joint")));
                 }

@@ -399,29 +399,8 @@ fn read_visual(
         },
         urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius_m: *radius },
         urdf_rs::Geometry::Mesh { filename, scale } => {
-            let path = ctx.resolve.resolve(filename).map_err(|tried| {
-                let list: Vec<String> = tried.iter().map(|p| format!("  {}", p.display())).collect();
-                ctx.invalid(
-                    line,
-                    format!(
-                        "link '{}', visual '{name}': mesh '{filename}' not found; tried:\n{}\n(give the package's folder with --package-path NAME=DIR, or set ROS_PACKAGE_PATH / AMENT_PREFIX_PATH)",
-                        link.name,
-                        if list.is_empty() { "  (nothing: the URI names no package)".to_string() } else { list.join("\n") }
-                    ),
-                )
-            })?;
-            let mesh = crate::mesh_file::load_mesh_file(&path).map_err(|e| {
-                ctx.invalid(
-                    line,
-                    format!("link '{}', visual '{name}': mesh '{filename}': {e}", link.name),
-                )
-            })?;
-            Shape::Mesh {
-                uri: filename.clone(),
-                path,
-                scale: scale.map_or([1.0; 3], |s| *s),
-                mesh,
-            }
+            let what = format!("link '{}', visual '{name}'", link.name);
+            read_mesh(ctx, &what, filename, scale.map_or([1.0; 3], |s| *s), line)?
         }
         other => {
             return Err(ctx.invalid(
@@ -473,6 +452,29 @@ fn read_visual(
         shape,
         rgba: urdf_rgba.unwrap_or([0.6, 0.6, 0.6, 1.0]),
         rgba_from_urdf: urdf_rgba.is_some(),
+    })
+}
+
+/// A mesh visual's shape: the file found through the package paths and loaded (`what` names
+/// the link and visual in errors).
+fn read_mesh(ctx: &Ctx<'_>, what: &str, filename: &str, scale: [f64; 3], line: u32) -> Result<Shape, ModelError> {
+    let path = ctx.resolve.resolve(filename).map_err(|tried| {
+        let list: Vec<String> = tried.iter().map(|p| format!("  {}", p.display())).collect();
+        ctx.invalid(
+            line,
+            format!(
+                "{what}: mesh '{filename}' not found; tried:\n{}\n(give the package's folder with --package-path NAME=DIR, or set ROS_PACKAGE_PATH / AMENT_PREFIX_PATH)",
+                if list.is_empty() { "  (nothing: the URI names no package)".to_string() } else { list.join("\n") }
+            ),
+        )
+    })?;
+    let mesh = crate::mesh_file::load_mesh_file(&path)
+        .map_err(|e| ctx.invalid(line, format!("{what}: mesh '{filename}': {e}")))?;
+    Ok(Shape::Mesh {
+        uri: filename.to_string(),
+        path,
+        scale,
+        mesh,
     })
 }
 

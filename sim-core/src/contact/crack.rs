@@ -26,6 +26,42 @@ pub(crate) struct Crack {
     groups: [[Piece; 2]; 2],
 }
 
+/// The four pieces of a crack centred at `x0` with half-width `w` and depth `d` in a wall of
+/// thickness `t` over `x_range`, `half_extent_y` wide each side of the path.
+fn pieces(x0: f64, w: f64, d: f64, t: f64, x_range: [f64; 2], half_extent_y: f64) -> [[Piece; 2]; 2] {
+    let slab = |x_from: f64, x_to: f64| Piece {
+        cuboid: Cuboid::new(DVec3::new(0.5 * (x_to - x_from), half_extent_y, 0.5 * t)),
+        pose: Pose::from_translation(DVec3::new(0.5 * (x_from + x_to), 0.0, -0.5 * t)),
+        x_from,
+        x_to,
+    };
+    let len = w.hypot(d);
+    let depth_of_slope_box = t - d;
+    // A cuboid whose top face is the slope segment from `a` to `b` (local x-z), going down
+    // perpendicular to it. Its local x is along the slope, its local z the slope's normal.
+    let slope = |a: DVec3, b: DVec3, normal: DVec3| {
+        let along = (b - a) / len;
+        let angle = -along.z.atan2(along.x); // rotation about +y that takes x to `along`
+        let rotation = Rot3::from_rotation_y(angle);
+        let centre = (a + b) * 0.5 - normal * (0.5 * depth_of_slope_box);
+        Piece {
+            cuboid: Cuboid::new(DVec3::new(0.5 * len, half_extent_y, 0.5 * depth_of_slope_box)),
+            pose: Pose::from_parts(centre, rotation),
+            x_from: a.x,
+            x_to: b.x,
+        }
+    };
+    let left_lip = DVec3::new(x0 - w, 0.0, 0.0);
+    let bottom = DVec3::new(x0, 0.0, -d);
+    let right_lip = DVec3::new(x0 + w, 0.0, 0.0);
+    let n_left = DVec3::new(d, 0.0, w) / len;
+    let n_right = DVec3::new(-d, 0.0, w) / len;
+    [
+        [slab(x_range[0], x0 - w), slope(left_lip, bottom, n_left)],
+        [slope(bottom, right_lip, n_right), slab(x0 + w, x_range[1])],
+    ]
+}
+
 impl Crack {
     pub(crate) fn new(
         center_x_m: f64,
@@ -71,38 +107,7 @@ impl Crack {
                 0.5 * half_width_m
             ),
         )?;
-        let (x0, w, d, t) = (center_x_m, half_width_m, depth_m, thickness_m);
-        let slab = |x_from: f64, x_to: f64| Piece {
-            cuboid: Cuboid::new(DVec3::new(0.5 * (x_to - x_from), half_extent_y, 0.5 * t)),
-            pose: Pose::from_translation(DVec3::new(0.5 * (x_from + x_to), 0.0, -0.5 * t)),
-            x_from,
-            x_to,
-        };
-        let len = w.hypot(d);
-        let depth_of_slope_box = t - d;
-        // A cuboid whose top face is the slope segment from `a` to `b` (local x-z), going down
-        // perpendicular to it. Its local x is along the slope, its local z the slope's normal.
-        let slope = |a: DVec3, b: DVec3, normal: DVec3| {
-            let along = (b - a) / len;
-            let angle = -along.z.atan2(along.x); // rotation about +y that takes x to `along`
-            let rotation = Rot3::from_rotation_y(angle);
-            let centre = (a + b) * 0.5 - normal * (0.5 * depth_of_slope_box);
-            Piece {
-                cuboid: Cuboid::new(DVec3::new(0.5 * len, half_extent_y, 0.5 * depth_of_slope_box)),
-                pose: Pose::from_parts(centre, rotation),
-                x_from: a.x,
-                x_to: b.x,
-            }
-        };
-        let left_lip = DVec3::new(x0 - w, 0.0, 0.0);
-        let bottom = DVec3::new(x0, 0.0, -d);
-        let right_lip = DVec3::new(x0 + w, 0.0, 0.0);
-        let n_left = DVec3::new(d, 0.0, w) / len;
-        let n_right = DVec3::new(-d, 0.0, w) / len;
-        let groups = [
-            [slab(x_range[0], x0 - w), slope(left_lip, bottom, n_left)],
-            [slope(bottom, right_lip, n_right), slab(x0 + w, x_range[1])],
-        ];
+        let groups = pieces(center_x_m, half_width_m, depth_m, thickness_m, x_range, half_extent_y);
         Ok(Self {
             center_x_m,
             half_width_m,

@@ -250,60 +250,10 @@ impl Surface {
         prefix: &str,
         workpiece: Option<Arc<Workpiece>>,
     ) -> Result<Self, EnvironmentError> {
-        if let Some(w) = &workpiece {
-            let (lo, hi) = w.bounds_m;
-            if placement.x_range_m.iter().all(|v| v.is_nan()) {
-                placement.x_range_m = [lo.x, hi.x];
-            }
-            if placement.half_width_m.is_nan() {
-                placement.half_width_m = lo.y.abs().max(hi.y.abs());
-            }
-        }
-        for (name, missing) in [
-            ("x_range_m", placement.x_range_m.iter().all(|v| v.is_nan())),
-            ("half_width_m", placement.half_width_m.is_nan()),
-        ] {
-            if missing {
-                return Err(EnvironmentError::new(
-                    format!("{prefix}.placement.{name}"),
-                    "(missing)",
-                    "the surface's extent (only a mesh surface takes it from its file)",
-                ));
-            }
-        }
+        complete_extent(&mut placement, workpiece.as_deref(), prefix)?;
         let field = |f: &str| format!("{prefix}.placement.{f}");
-        let surface_prefix = format!("{prefix}.surface");
-        let prefix = surface_prefix.as_str();
+        let world_from_surface = world_from_placement(&placement, &field)?;
         let p = &placement;
-        for (name, v) in [
-            ("origin_m", p.origin_m),
-            ("normal", p.normal),
-            ("path_direction", p.path_direction),
-        ] {
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(EnvironmentError::new(field(name), format!("{v:?}"), "finite numbers"));
-            }
-        }
-        let normal = DVec3::from_array(p.normal);
-        require(
-            normal.length() > 1e-9,
-            &field("normal"),
-            normal.length(),
-            "a non-zero vector",
-        )?;
-        let normal = normal.normalize();
-        let dir = DVec3::from_array(p.path_direction);
-        let dir = dir - normal * dir.dot(normal);
-        if dir.length() < 1e-6 {
-            return Err(EnvironmentError::new(
-                field("path_direction"),
-                format!("{:?}", p.path_direction),
-                "a direction not parallel to the normal",
-            ));
-        }
-        let x_axis = dir.normalize();
-        let y_axis = normal.cross(x_axis);
-        let world_from_surface = Iso::new(DMat3::from_cols(x_axis, y_axis, normal), DVec3::from_array(p.origin_m));
         let [x_min, x_max] = p.x_range_m;
         if !(x_min.is_finite() && x_max.is_finite() && x_min < x_max) {
             return Err(EnvironmentError::new(
@@ -324,48 +274,7 @@ impl Surface {
             tool_radius_m,
             "a positive radius",
         )?;
-        let geometry = match &kind {
-            SurfaceKind::Flat => Geometry::Flat(HalfSpace::new(DVec3::Z)),
-            SurfaceKind::Crack {
-                center_x_m,
-                half_width_m,
-                depth_m,
-                thickness_m,
-            } => Geometry::Crack(Crack::new(
-                *center_x_m,
-                *half_width_m,
-                *depth_m,
-                *thickness_m,
-                [x_min, x_max],
-                p.half_width_m,
-                tool_radius_m,
-                prefix,
-            )?),
-            SurfaceKind::Sinusoid {
-                amplitude_m,
-                wavelength_m,
-                phase_rad,
-            } => Geometry::Sinusoid(Sinusoid::new(
-                *amplitude_m,
-                *wavelength_m,
-                *phase_rad,
-                tool_radius_m,
-                prefix,
-            )?),
-            SurfaceKind::CurvedSheet { radius_m, center_x_m } => {
-                Geometry::Curved(CurvedSheet::new(*radius_m, *center_x_m, [x_min, x_max], prefix)?)
-            }
-            SurfaceKind::Mesh { .. } => match workpiece {
-                Some(w) => Geometry::Mesh(w),
-                None => {
-                    return Err(EnvironmentError::new(
-                        format!("{prefix}.file"),
-                        "(not loaded)",
-                        "a mesh surface built through Surface::new_in or Surface::from_workpiece",
-                    ));
-                }
-            },
-        };
+        let geometry = geometry(&kind, p, tool_radius_m, &format!("{prefix}.surface"), workpiece)?;
         Ok(Self {
             kind,
             placement,
@@ -560,4 +469,125 @@ impl Surface {
             SurfaceKind::Flat | SurfaceKind::Mesh { .. } => 0.02,
         }
     }
+}
+
+/// A mesh surface's extent from its file where the placement leaves it out; an error where
+/// the extent is still missing (only a mesh surface takes it from its file).
+fn complete_extent(
+    placement: &mut SurfacePlacement,
+    workpiece: Option<&Workpiece>,
+    prefix: &str,
+) -> Result<(), EnvironmentError> {
+    if let Some(w) = workpiece {
+        let (lo, hi) = w.bounds_m;
+        if placement.x_range_m.iter().all(|v| v.is_nan()) {
+            placement.x_range_m = [lo.x, hi.x];
+        }
+        if placement.half_width_m.is_nan() {
+            placement.half_width_m = lo.y.abs().max(hi.y.abs());
+        }
+    }
+    for (name, missing) in [
+        ("x_range_m", placement.x_range_m.iter().all(|v| v.is_nan())),
+        ("half_width_m", placement.half_width_m.is_nan()),
+    ] {
+        if missing {
+            return Err(EnvironmentError::new(
+                format!("{prefix}.placement.{name}"),
+                "(missing)",
+                "the surface's extent (only a mesh surface takes it from its file)",
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The surface frame of a placement: origin, the normal as z, the path direction (made
+/// perpendicular to the normal) as x; `field` names a placement field for the errors.
+fn world_from_placement(p: &SurfacePlacement, field: &dyn Fn(&str) -> String) -> Result<Iso, EnvironmentError> {
+    for (name, v) in [
+        ("origin_m", p.origin_m),
+        ("normal", p.normal),
+        ("path_direction", p.path_direction),
+    ] {
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(EnvironmentError::new(field(name), format!("{v:?}"), "finite numbers"));
+        }
+    }
+    let normal = DVec3::from_array(p.normal);
+    require(
+        normal.length() > 1e-9,
+        &field("normal"),
+        normal.length(),
+        "a non-zero vector",
+    )?;
+    let normal = normal.normalize();
+    let dir = DVec3::from_array(p.path_direction);
+    let dir = dir - normal * dir.dot(normal);
+    if dir.length() < 1e-6 {
+        return Err(EnvironmentError::new(
+            field("path_direction"),
+            format!("{:?}", p.path_direction),
+            "a direction not parallel to the normal",
+        ));
+    }
+    let x_axis = dir.normalize();
+    let y_axis = normal.cross(x_axis);
+    Ok(Iso::new(
+        DMat3::from_cols(x_axis, y_axis, normal),
+        DVec3::from_array(p.origin_m),
+    ))
+}
+
+/// The shape of a surface kind in its own frame, checked (`prefix` is the surface's section).
+fn geometry(
+    kind: &SurfaceKind,
+    p: &SurfacePlacement,
+    tool_radius_m: f64,
+    prefix: &str,
+    workpiece: Option<Arc<Workpiece>>,
+) -> Result<Geometry, EnvironmentError> {
+    let [x_min, x_max] = p.x_range_m;
+    Ok(match kind {
+        SurfaceKind::Flat => Geometry::Flat(HalfSpace::new(DVec3::Z)),
+        SurfaceKind::Crack {
+            center_x_m,
+            half_width_m,
+            depth_m,
+            thickness_m,
+        } => Geometry::Crack(Crack::new(
+            *center_x_m,
+            *half_width_m,
+            *depth_m,
+            *thickness_m,
+            [x_min, x_max],
+            p.half_width_m,
+            tool_radius_m,
+            prefix,
+        )?),
+        SurfaceKind::Sinusoid {
+            amplitude_m,
+            wavelength_m,
+            phase_rad,
+        } => Geometry::Sinusoid(Sinusoid::new(
+            *amplitude_m,
+            *wavelength_m,
+            *phase_rad,
+            tool_radius_m,
+            prefix,
+        )?),
+        SurfaceKind::CurvedSheet { radius_m, center_x_m } => {
+            Geometry::Curved(CurvedSheet::new(*radius_m, *center_x_m, [x_min, x_max], prefix)?)
+        }
+        SurfaceKind::Mesh { .. } => match workpiece {
+            Some(w) => Geometry::Mesh(w),
+            None => {
+                return Err(EnvironmentError::new(
+                    format!("{prefix}.file"),
+                    "(not loaded)",
+                    "a mesh surface built through Surface::new_in or Surface::from_workpiece",
+                ));
+            }
+        },
+    })
 }

@@ -85,13 +85,9 @@ pub(crate) struct Repaired {
     pub report: RepairReport,
 }
 
-/// Checks and repairs a triangle soup already in metres; `up` is the direction an open piece
-/// should face (local +z).
-pub(crate) fn repair(positions: &[DVec3], triangles: &[[u32; 3]], up: DVec3) -> Result<Repaired, MeshRejected> {
-    let mut report = RepairReport {
-        triangles_in: triangles.len(),
-        ..RepairReport::default()
-    };
+/// Refuses a soup that is empty, too large, not finite, indexed out of range, or of a size
+/// no workpiece has; else its lowest corner and its extent (the largest side of its box), m.
+fn check_soup(positions: &[DVec3], triangles: &[[u32; 3]]) -> Result<(DVec3, f64), MeshRejected> {
     if triangles.is_empty() || positions.is_empty() {
         return Err(MeshRejected("the mesh holds no triangles".into()));
     }
@@ -130,6 +126,17 @@ pub(crate) fn repair(positions: &[DVec3], triangles: &[[u32; 3]], up: DVec3) -> 
             "the part is {extent:.2e} m across after scaling, less than {MIN_EXTENT_M} m: is the scale right?"
         )));
     }
+    Ok((lo, extent))
+}
+
+/// Checks and repairs a triangle soup already in metres; `up` is the direction an open piece
+/// should face (local +z).
+pub(crate) fn repair(positions: &[DVec3], triangles: &[[u32; 3]], up: DVec3) -> Result<Repaired, MeshRejected> {
+    let mut report = RepairReport {
+        triangles_in: triangles.len(),
+        ..RepairReport::default()
+    };
+    let (lo, extent) = check_soup(positions, triangles)?;
 
     // Weld: vertices that round to the same cell of 1e-9 of the extent are one.
     let cell = extent * 1e-9;

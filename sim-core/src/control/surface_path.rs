@@ -247,6 +247,60 @@ pub struct ToolAxis {
     pub axis_in_sensor: DVec3,
 }
 
+/// The sample count of a segment `length_m` long at `spacing_m`, after `so_far` samples;
+/// an error where the path would pass `MAX_PATH_SAMPLES`.
+fn segment_steps(length_m: f64, spacing_m: f64, so_far: usize) -> Result<usize, EnvironmentError> {
+    // Checked as a float first: a huge pattern would overflow the count.
+    let steps_f = (length_m / spacing_m).ceil().max(1.0);
+    if !(steps_f.is_finite() && so_far as f64 + steps_f + 1.0 <= MAX_PATH_SAMPLES as f64) {
+        return Err(invalid(
+            "sample_spacing_m",
+            spacing_m,
+            format!("a path of at most {MAX_PATH_SAMPLES} samples"),
+        ));
+    }
+    Ok(steps_f as usize)
+}
+
+/// Tangents within a segment's samples (one-sided at its ends), in the tangent plane, and
+/// their rates along the path.
+fn segment_tangents(seg_samples: &mut [PathSample]) {
+    let m = seg_samples.len();
+    for k in 0..m {
+        let (a, b) = (
+            seg_samples[k.saturating_sub(1)].centre,
+            seg_samples[(k + 1).min(m - 1)].centre,
+        );
+        let n = seg_samples[k].normal;
+        let d = b - a;
+        seg_samples[k].tangent = (d - n * d.dot(n)).try_normalize().unwrap_or(n.any_orthonormal_vector());
+    }
+    for k in 0..m {
+        let (a, b) = (&seg_samples[k.saturating_sub(1)], &seg_samples[(k + 1).min(m - 1)]);
+        let ds = b.s_m - a.s_m;
+        if ds > 1e-12 {
+            seg_samples[k].tangent_rate_per_m = (b.tangent - a.tangent) / ds;
+        }
+    }
+}
+
+/// The tool's angular rate along the path at each sample (forward differences; a repeated
+/// point keeps the rate before it).
+fn angular_rates(samples: &mut [PathSample]) {
+    for k in 0..samples.len() {
+        let j = (k + 1).min(samples.len() - 1);
+        let (a, b) = (samples[k], samples[j]);
+        let ds = b.s_m - a.s_m;
+        if ds > 1e-12 {
+            let r = (b.orientation * a.orientation.inverse()).normalize();
+            let r = if r.w < 0.0 { -r } else { r };
+            samples[k].omega_per_m = r.to_scaled_axis() / ds;
+        } else if k > 0 {
+            samples[k].omega_per_m = samples[k - 1].omega_per_m;
+        }
+    }
+}
+
 /// Projects and resamples `spec` on `surface` for a ball of `tool_radius_m`.
 pub fn build_surface_path(
     spec: &SurfacePathSpec,
@@ -289,16 +343,7 @@ pub fn build_surface_path(
     let mut stops_m = Vec::new();
     let mut s = 0.0;
     for (i, seg) in vertices.windows(2).enumerate() {
-        // Checked as a float first: a huge pattern would overflow the count.
-        let steps_f = ((seg[1] - seg[0]).length() / spec.sample_spacing_m).ceil().max(1.0);
-        if !(steps_f.is_finite() && samples.len() as f64 + steps_f + 1.0 <= MAX_PATH_SAMPLES as f64) {
-            return Err(invalid(
-                "sample_spacing_m",
-                spec.sample_spacing_m,
-                format!("a path of at most {MAX_PATH_SAMPLES} samples"),
-            ));
-        }
-        let steps = steps_f as usize;
+        let steps = segment_steps((seg[1] - seg[0]).length(), spec.sample_spacing_m, samples.len())?;
         let first = samples.len();
         let mut prev: Option<DVec3> = None;
         for k in 0..=steps {
@@ -320,39 +365,10 @@ pub fn build_surface_path(
                 omega_per_m: DVec3::ZERO,
             });
         }
-        // Tangents within the segment (one-sided at its ends), in the tangent plane.
-        let seg_samples = &mut samples[first..];
-        let m = seg_samples.len();
-        for k in 0..m {
-            let (a, b) = (
-                seg_samples[k.saturating_sub(1)].centre,
-                seg_samples[(k + 1).min(m - 1)].centre,
-            );
-            let n = seg_samples[k].normal;
-            let d = b - a;
-            seg_samples[k].tangent = (d - n * d.dot(n)).try_normalize().unwrap_or(n.any_orthonormal_vector());
-        }
-        for k in 0..m {
-            let (a, b) = (&seg_samples[k.saturating_sub(1)], &seg_samples[(k + 1).min(m - 1)]);
-            let ds = b.s_m - a.s_m;
-            if ds > 1e-12 {
-                seg_samples[k].tangent_rate_per_m = (b.tangent - a.tangent) / ds;
-            }
-        }
+        segment_tangents(&mut samples[first..]);
         stops_m.push(s);
     }
-    for k in 0..samples.len() {
-        let j = (k + 1).min(samples.len() - 1);
-        let (a, b) = (samples[k], samples[j]);
-        let ds = b.s_m - a.s_m;
-        if ds > 1e-12 {
-            let r = (b.orientation * a.orientation.inverse()).normalize();
-            let r = if r.w < 0.0 { -r } else { r };
-            samples[k].omega_per_m = r.to_scaled_axis() / ds;
-        } else if k > 0 {
-            samples[k].omega_per_m = samples[k - 1].omega_per_m;
-        }
-    }
+    angular_rates(&mut samples);
     Ok(SurfacePath {
         length_m: s,
         samples,

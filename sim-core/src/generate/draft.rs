@@ -42,19 +42,13 @@ pub(super) fn write_draft(d: &DraftInputs<'_>) -> String {
     t
 }
 
-/// The header and the `[robot]` section.
-fn write_header_and_robot(t: &mut String, d: &DraftInputs<'_>) {
+/// The header: what generated the file, the scenario's name and description, its length.
+fn write_header(t: &mut String, d: &DraftInputs<'_>) {
     let DraftInputs {
         urdf_name,
         options,
         tool_name,
         n,
-        locks,
-        q0,
-        start_tip,
-        gap,
-        tool_offset,
-        radius,
         ..
     } = *d;
     let _ = writeln!(
@@ -77,6 +71,23 @@ fn write_header_and_robot(t: &mut String, d: &DraftInputs<'_>) {
         "duration_s = 6.0                     # [paper] the Section 4 runs span 6 s"
     );
     let _ = writeln!(t, "seed = 1\n");
+}
+
+/// The header and the `[robot]` section.
+fn write_header_and_robot(t: &mut String, d: &DraftInputs<'_>) {
+    let DraftInputs {
+        options,
+        tool_name,
+        n,
+        locks,
+        q0,
+        start_tip,
+        gap,
+        tool_offset,
+        radius,
+        ..
+    } = *d;
+    write_header(t, d);
     let _ = writeln!(t, "[robot]");
     // The checks below load the draft from here with the URDF's absolute path; the file names
     // it as the caller asked (relative to where it is written).
@@ -300,6 +311,50 @@ pub(super) fn named(mut e: GenerateError, urdf_in_scenario: &str) -> GenerateErr
 /// How long the check run goes on standing after the scenario's duration, s.
 const STANDING_CHECK_S: f64 = 2.0;
 
+/// The integral gain for the generated scenario: the paper's, or half the small-signal bound
+/// where that is lower, with a note saying which; `loadable_text` is the probe draft with the
+/// URDF's path, `probe_text` the draft kept with an error.
+fn choose_gamma(loadable_text: &str, probe_text: &str, gamma_paper: f64) -> Result<(f64, String), GenerateError> {
+    let probe = crate::scenario::load_str(loadable_text, "generated.toml", Path::new("."));
+    match probe.map(crate::sim::SimModel::new) {
+        Ok(Ok(sim_model)) => {
+            let params = sim_model.scenario_params();
+            let summary = crate::sim::stability_summary(&sim_model, &params);
+            match summary.gamma_bound {
+                Some(crate::stability::GammaBound::Bounded { gamma_max, .. }) if 0.5 * gamma_max < gamma_paper => {
+                    Ok((0.5 * gamma_max, format!("half the small-signal bound {gamma_max:.4}")))
+                }
+                Some(crate::stability::GammaBound::Bounded { gamma_max, .. }) => Ok((
+                    gamma_paper,
+                    format!("[paper]; the small-signal bound is {gamma_max:.4}"),
+                )),
+                Some(crate::stability::GammaBound::UnstableWithoutIntegral { stiffness_n_per_m }) => {
+                    // A run that stands still long enough in contact would diverge (a 6-s check
+                    // run can end before it shows: the UR5's alpha I TDE ran away at 9.9 s
+                    // standing at the path's end); the caller tries the next inner loop.
+                    Err(GenerateError::with_draft(
+                        format!(
+                            "the small-signal analysis (the whole loop linearised standing in contact along the path) finds the loop unstable at {stiffness_n_per_m:.0} N/m even without the integral"
+                        ),
+                        probe_text,
+                    ))
+                }
+                None => Ok((
+                    gamma_paper,
+                    format!(
+                        "[paper]; the small-signal bound was not found ({})",
+                        summary.small_signal_error.as_deref().unwrap_or("no analysis")
+                    ),
+                )),
+            }
+        }
+        Ok(Err(e)) | Err(e) => Err(GenerateError::with_draft(
+            format!("the generated scenario does not build: {e}"),
+            probe_text,
+        )),
+    }
+}
+
 pub(super) fn finish(
     draft: &str,
     inner_line: &str,
@@ -314,46 +369,7 @@ pub(super) fn finish(
     let loadable = |text: &str| text.replace("URDF_PATH", &absolute);
     let base_dir = Path::new(".");
     let probe_text = t.replace("GAMMA", &format!("{gamma_paper}"));
-    let probe = crate::scenario::load_str(&loadable(&probe_text), "generated.toml", base_dir);
-    let (gamma, gamma_note) = match probe.map(crate::sim::SimModel::new) {
-        Ok(Ok(sim_model)) => {
-            let params = sim_model.scenario_params();
-            let summary = crate::sim::stability_summary(&sim_model, &params);
-            match summary.gamma_bound {
-                Some(crate::stability::GammaBound::Bounded { gamma_max, .. }) if 0.5 * gamma_max < gamma_paper => {
-                    (0.5 * gamma_max, format!("half the small-signal bound {gamma_max:.4}"))
-                }
-                Some(crate::stability::GammaBound::Bounded { gamma_max, .. }) => (
-                    gamma_paper,
-                    format!("[paper]; the small-signal bound is {gamma_max:.4}"),
-                ),
-                Some(crate::stability::GammaBound::UnstableWithoutIntegral { stiffness_n_per_m }) => {
-                    // A run that stands still long enough in contact would diverge (a 6-s check
-                    // run can end before it shows: the UR5's alpha I TDE ran away at 9.9 s
-                    // standing at the path's end); the caller tries the next inner loop.
-                    return Err(GenerateError::with_draft(
-                        format!(
-                            "the small-signal analysis (the whole loop linearised standing in contact along the path) finds the loop unstable at {stiffness_n_per_m:.0} N/m even without the integral"
-                        ),
-                        &probe_text,
-                    ));
-                }
-                None => (
-                    gamma_paper,
-                    format!(
-                        "[paper]; the small-signal bound was not found ({})",
-                        summary.small_signal_error.as_deref().unwrap_or("no analysis")
-                    ),
-                ),
-            }
-        }
-        Ok(Err(e)) | Err(e) => {
-            return Err(GenerateError::with_draft(
-                format!("the generated scenario does not build: {e}"),
-                &probe_text,
-            ));
-        }
-    };
+    let (gamma, gamma_note) = choose_gamma(&loadable(&probe_text), &probe_text, gamma_paper)?;
     let mut t = t.replace("gamma = GAMMA }", &format!("gamma = {gamma:.4} }}   # {gamma_note}"));
     // The check that matters: the whole run, simulated. A failure is an error that keeps the
     // draft for hand tuning.

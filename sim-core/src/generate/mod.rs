@@ -34,6 +34,7 @@ use glam::DVec3;
 
 use crate::control::{AlphaRule, TaskSpace, alpha_rule};
 use crate::dynamics::{DynamicsWorkspace, crba};
+use crate::linalg::JointMatrix;
 use crate::model::{ModelOptions, RobotModel};
 
 /// Points along the path at which the placement is checked by inverse kinematics.
@@ -129,25 +130,12 @@ pub fn new_scenario(
     } = load_arm(urdf_path, options)?;
     let ((w_min, c, q0), tool_offset, tool_point) = place_probe(&model, &frame, tool_body, options.task)?;
     // Start 2 cm off the surface (plus the ball's radius) along the normal.
-    let radius = 0.005;
-    let gap = 0.02;
+    let (radius, gap) = (0.005, 0.02);
     let start_tip = c.start + c.normal * (gap + radius);
     let surface_point = c.start + c.path_dir * (0.5 * c.length_m);
-    // The arm along the force axis at the start pose: effective inertia and |J# u|^2.
-    let task = TaskSpace::for_arm(n).map_err(|e| e.to_string())?;
-    let u = -c.normal;
-    let AlphaRule {
-        alpha,
-        m_eff_kg: m_eff,
-        lambda_min,
-        ..
-    } = alpha_rule(&model, task, &q0[..n], (tool_body, tool_point), u)?;
-    let mut ws = DynamicsWorkspace::new(&model);
-    let m = crba(&model, &mut ws, &q0[..n]).clone();
-    let mass = (m_eff * 100.0).round() / 100.0;
-    let mass = mass.max(0.01);
+    let (task, rule, m, mass) = arm_along_force(&model, n, tool_body, &q0[..n], tool_point, -c.normal)?;
+    let (alpha, m_eff) = (rule.alpha, rule.m_eff_kg);
     let gamma_paper = if options.task == NewTask::Sinusoid { 0.2 } else { 0.3 };
-
     let t = draft::write_draft(&draft::DraftInputs {
         urdf_name: &desc.name,
         options,
@@ -176,9 +164,7 @@ pub fn new_scenario(
     // far too slow), the nominal-model TDE, and the scenario says why.
     let m_min = (0..n).map(|i| m.get(i, i)).fold(f64::INFINITY, f64::min);
     let m_max = (0..n).map(|i| m.get(i, i)).fold(0.0_f64, f64::max);
-    let tde_line = format!(
-        "inner_loop = {{ kind = \"tde\", alpha = {alpha:.5} }}   # alpha |J# u|^2 = m_eff ({m_eff:.3} kg), at most lambda_min(M(q0)) = {lambda_min:.4}"
-    );
+    let tde_line = tde_line(&rule);
     let absolute = urdf_path.canonicalize().unwrap_or_else(|_| urdf_path.to_path_buf());
     let checked = RateCheck {
         tde_line: &tde_line,
@@ -207,6 +193,33 @@ pub fn new_scenario(
     ];
     let text = text.replace("URDF_PATH", &format!("{urdf_in_scenario:?}"));
     Ok(Generated { toml: text, summary })
+}
+
+/// The arm along the force axis `u` at the start pose `q0`: the alpha rule (effective inertia
+/// and |J# u|^2), the joint-space inertia, and the impedance mass (m_eff to 10 g, at least 10 g).
+fn arm_along_force(
+    model: &RobotModel,
+    n: usize,
+    tool_body: usize,
+    q0: &[f64],
+    tool_point: DVec3,
+    u: DVec3,
+) -> Result<(TaskSpace, AlphaRule, JointMatrix, f64), GenerateError> {
+    let task = TaskSpace::for_arm(n).map_err(|e| e.to_string())?;
+    let rule = alpha_rule(model, task, q0, (tool_body, tool_point), u)?;
+    let mut ws = DynamicsWorkspace::new(model);
+    let m = crba(model, &mut ws, q0).clone();
+    let mass = (rule.m_eff_kg * 100.0).round() / 100.0;
+    let mass = mass.max(0.01);
+    Ok((task, rule, m, mass))
+}
+
+/// The scenario's line for the paper's inner loop, TDE with Dbar = alpha I.
+fn tde_line(rule: &AlphaRule) -> String {
+    format!(
+        "inner_loop = {{ kind = \"tde\", alpha = {:.5} }}   # alpha |J# u|^2 = m_eff ({:.3} kg), at most lambda_min(M(q0)) = {:.4}",
+        rule.alpha, rule.m_eff_kg, rule.lambda_min
+    )
 }
 
 /// The locked joints' names for the summary ("none" without any).

@@ -224,18 +224,8 @@ fn nearest_seeds(sampled: &[(JointArray, DVec3, DVec3)], c: &Candidate, seeds: &
         .collect()
 }
 
-/// The best placement of `task` for the tool point on `tool_body` (the module's rule), or
-/// every candidate with the reason it failed.
-pub(super) fn find_placement(
-    model: &RobotModel,
-    tool_body: usize,
-    tool_point: DVec3,
-    body_from_link_rotation: DMat3,
-    task: NewTask,
-    reach: f64,
-    shoulder: DVec3,
-) -> Result<(f64, Candidate, JointArray), String> {
-    // Seeds: mid-range, zeros, and seeded random poses within the limits.
+/// The IK's seeds: mid-range, zeros, and seeded random poses within the limits.
+fn seed_poses(model: &RobotModel) -> Vec<JointArray> {
     let mut seeds = Vec::new();
     let mid: JointArray = std::array::from_fn(|i| {
         model.joints.get(i).map_or(0.0, |j| {
@@ -259,6 +249,55 @@ pub(super) fn find_placement(
             })
         }));
     }
+    seeds
+}
+
+/// The heights of the candidates, in reaches: with sampled seeds also higher tables (up to
+/// the shoulder's height), for an arm on a tabletop whose shoulder cannot pitch below
+/// horizontal (the Z1).
+fn heights(near_seeds: bool) -> &'static [f64] {
+    if near_seeds {
+        &[0.0, 0.15, -0.15, 0.3, 0.45, 0.6]
+    } else {
+        &[0.0, 0.15, -0.15, 0.3]
+    }
+}
+
+/// A candidate at distance `d` and height `h` (in reaches `reach`) from the shoulder, its path
+/// `length_m` long: the wall in front of the shoulder (+x) with the path down it, or the table
+/// below the shoulder with the path along +x.
+fn candidate(task: NewTask, shoulder: DVec3, reach: f64, d: f64, h: f64, length: f64) -> Candidate {
+    if task.is_wall() {
+        // The wall at distance d R in front of the shoulder (+x), the path down it.
+        Candidate {
+            start: shoulder + DVec3::new(d * reach, 0.0, h * reach + 0.5 * length),
+            path_dir: DVec3::NEG_Z,
+            normal: DVec3::NEG_X,
+            length_m: length,
+        }
+    } else {
+        // The table below the shoulder, the path along +x.
+        Candidate {
+            start: shoulder + DVec3::new(d * reach - 0.5 * length, 0.0, -0.3 * reach + h * reach),
+            path_dir: DVec3::X,
+            normal: DVec3::Z,
+            length_m: length,
+        }
+    }
+}
+
+/// The best placement of `task` for the tool point on `tool_body` (the module's rule), or
+/// every candidate with the reason it failed.
+pub(super) fn find_placement(
+    model: &RobotModel,
+    tool_body: usize,
+    tool_point: DVec3,
+    body_from_link_rotation: DMat3,
+    task: NewTask,
+    reach: f64,
+    shoulder: DVec3,
+) -> Result<(f64, Candidate, JointArray), String> {
+    let seeds = seed_poses(model);
     // Candidates: the paper's geometry at distances and heights scaled by the reach; the tool's
     // x along the path first, then (only where no candidate works so) turned about the normal
     // by a quarter, a half and three quarters of a turn (a wrist joint at its limit, e.g. the
@@ -283,31 +322,8 @@ pub(super) fn find_placement(
         }
         'lengths: for length in [0.22, 0.15, 0.10] {
             for d in [0.55, 0.45, 0.65, 0.35] {
-                // With sampled seeds also higher tables (up to the shoulder's height): an arm on
-                // a tabletop whose shoulder cannot pitch below horizontal (the Z1).
-                let heights: &[f64] = if near_seeds {
-                    &[0.0, 0.15, -0.15, 0.3, 0.45, 0.6]
-                } else {
-                    &[0.0, 0.15, -0.15, 0.3]
-                };
-                for &h in heights {
-                    let c = if task.is_wall() {
-                        // The wall at distance d R in front of the shoulder (+x), the path down it.
-                        Candidate {
-                            start: shoulder + DVec3::new(d * reach, 0.0, h * reach + 0.5 * length),
-                            path_dir: DVec3::NEG_Z,
-                            normal: DVec3::NEG_X,
-                            length_m: length,
-                        }
-                    } else {
-                        // The table below the shoulder, the path along +x.
-                        Candidate {
-                            start: shoulder + DVec3::new(d * reach - 0.5 * length, 0.0, -0.3 * reach + h * reach),
-                            path_dir: DVec3::X,
-                            normal: DVec3::Z,
-                            length_m: length,
-                        }
-                    };
+                for &h in heights(near_seeds) {
+                    let c = candidate(task, shoulder, reach, d, h, length);
                     let candidate_seeds = if near_seeds {
                         let sampled =
                             sampled.get_or_init(|| sample_poses(model, tool_body, tool_point, body_from_link_rotation));

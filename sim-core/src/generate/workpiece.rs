@@ -60,6 +60,40 @@ pub(super) fn apply(
         .sum();
     let duration = (1.0 + moving_s + 2.0).ceil();
 
+    let raster = Raster {
+        origin,
+        centre: (cx, cy),
+        half_x,
+        half_y,
+        speed,
+        passes,
+        step_over,
+        duration,
+    };
+    Ok(rewrite(draft, option, &raster))
+}
+
+/// The raster over the middle of the part that `apply` writes into the draft.
+struct Raster {
+    /// The part's origin in the world, m.
+    origin: DVec3,
+    /// The middle of the part's bounds in its own x and y, m.
+    centre: (f64, f64),
+    /// Half the raster's length and width, m.
+    half_x: f64,
+    half_y: f64,
+    /// The tool's speed along the path, m/s.
+    speed: f64,
+    /// How many passes, and the step between them, m.
+    passes: f64,
+    step_over: f64,
+    /// The run's length, s.
+    duration: f64,
+}
+
+/// The draft with its surface, placement, duration and path lines replaced by the part's.
+fn rewrite(draft: &str, option: &WorkpieceOption, r: &Raster) -> String {
+    let (cx, cy) = r.centre;
     let mut out = String::new();
     let mut skip = false;
     for line in draft.lines() {
@@ -82,7 +116,7 @@ pub(super) fn apply(
             let _ = writeln!(
                 out,
                 "origin_m = [{:.4}, {:.4}, {:.4}]   # the part's own origin: the top of its middle at the surface point",
-                origin.x, origin.y, origin.z
+                r.origin.x, r.origin.y, r.origin.z
             );
             continue;
         }
@@ -95,23 +129,25 @@ pub(super) fn apply(
         if line.starts_with("duration_s = ") {
             let _ = writeln!(
                 out,
-                "duration_s = {duration:.1}                    # the raster, at rest at every turn"
+                "duration_s = {:.1}                    # the raster, at rest at every turn",
+                r.duration
             );
             continue;
         }
         if line.starts_with("path = { start_time_s") {
-            let _ = writeln!(out, "path = {{ start_time_s = 1.0, speed_m_per_s = {speed:.7} }}");
+            let _ = writeln!(out, "path = {{ start_time_s = 1.0, speed_m_per_s = {:.7} }}", r.speed);
             let _ = writeln!(
                 out,
-                "\n[task.surface_path]                  # over the middle of the part, the tool along its normal\npattern = {{ kind = \"raster\", x_range_m = [{:.4}, {:.4}], y_range_m = [{:.4}, {:.4}], step_over_m = {step_over:.4} }}\nacceleration_m_per_s2 = {ACCELERATION_M_PER_S2}",
-                cx - half_x,
-                cx + half_x,
-                cy - if passes > 1.0 { half_y } else { 0.0 },
-                cy + if passes > 1.0 { half_y } else { 0.0 },
+                "\n[task.surface_path]                  # over the middle of the part, the tool along its normal\npattern = {{ kind = \"raster\", x_range_m = [{:.4}, {:.4}], y_range_m = [{:.4}, {:.4}], step_over_m = {:.4} }}\nacceleration_m_per_s2 = {ACCELERATION_M_PER_S2}",
+                cx - r.half_x,
+                cx + r.half_x,
+                cy - if r.passes > 1.0 { r.half_y } else { 0.0 },
+                cy + if r.passes > 1.0 { r.half_y } else { 0.0 },
+                r.step_over,
             );
             continue;
         }
         let _ = writeln!(out, "{line}");
     }
-    Ok(out)
+    out
 }

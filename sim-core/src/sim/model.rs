@@ -87,68 +87,12 @@ impl SimModel {
         };
         let q0 = initial_pose(&loaded, &nominal, &tool, surface_path.as_deref())?;
 
-        // The task frame from the surface the controller is told about (its nominal plane), or
-        // the surface path's frame at its start.
         let mut ws = DynamicsWorkspace::new(&nominal);
         forward_kinematics(&nominal, &mut ws, &q0);
         let tip0 = ws.world_from_body[tool.body].transform_point(tool.ball_centre_in_body);
         let orientation_world = ws.world_from_body[tool.body].rotation * tool.body_from_sensor;
-        let (frame, path) = match &surface_path {
-            None => {
-                let u = -environment.surface.nominal_normal_world();
-                let path_dir = environment.surface.path_direction_world();
-                let lateral = path_dir.cross(u);
-                let surface_origin = DVec3::from_array(s.environment.placement.origin_m);
-                let frame = TaskFrame {
-                    world_from_task: DMat3::from_cols(u, lateral, path_dir),
-                    wall_estimate_m: u.dot(surface_origin) - s.robot.tool_radius_m + s.task.wall_estimate_offset_m,
-                    lateral_m: lateral.dot(tip0),
-                    orientation_world,
-                };
-                let path = PathPlan {
-                    start_m: path_dir.dot(tip0),
-                    start_time_s: s.task.path.start_time_s,
-                    length_m: s.task.path.length_m.unwrap_or(0.0),
-                    acceleration_m_per_s2: f64::INFINITY,
-                    from_rest: true,
-                };
-                (frame, path)
-            }
-            Some(p) => {
-                let start = p.point_at(0.0);
-                let t = start.world_from_task;
-                let frame = TaskFrame {
-                    world_from_task: t,
-                    wall_estimate_m: t.x_axis.dot(start.centre) + p.wall_offset_m,
-                    lateral_m: t.y_axis.dot(start.centre),
-                    orientation_world,
-                };
-                let path = PathPlan {
-                    start_m: 0.0,
-                    start_time_s: s.task.path.start_time_s,
-                    length_m: p.length_m,
-                    acceleration_m_per_s2: p.acceleration_m_per_s2,
-                    from_rest: true,
-                };
-                (frame, path)
-            }
-        };
-        let inner_loop = s.controller.inner_loop.resolve(|| {
-            crate::control::alpha_rule(
-                &nominal,
-                task_space,
-                &q0,
-                (tool.body, tool.ball_centre_in_body),
-                frame.world_from_task.x_axis,
-            )
-            .map(|rule| rule.alpha)
-            .map_err(|e| {
-                loaded.invalid(
-                    "controller.inner_loop.alpha",
-                    format!("left out, so derived from the arm at its start pose, but {e}"),
-                )
-            })
-        })?;
+        let (frame, path) = task_frame_and_path(s, &environment, surface_path.as_deref(), tip0, orientation_world);
+        let inner_loop = resolve_inner_loop(&loaded, &nominal, task_space, &q0, &tool, &frame)?;
         let dt_secs = 1.0 / s.controller.control_rate_hz;
         let substeps = (s.simulation.physics_rate_hz / s.controller.control_rate_hz).round() as u32;
         let physics_dt_secs = dt_secs / f64::from(substeps);
@@ -405,6 +349,86 @@ fn check_joint_count(loaded: &LoadedScenario, nominal: &RobotModel) -> Result<()
 
 /// How far above the surface (along its normal) the ball starts on a surface path, m.
 pub const APPROACH_CLEARANCE_M: f64 = 0.005;
+
+/// The inner loop's settings, its alpha derived from the arm at its start pose where the
+/// scenario leaves it out.
+fn resolve_inner_loop(
+    loaded: &LoadedScenario,
+    nominal: &RobotModel,
+    task_space: TaskSpace,
+    q0: &JointArray,
+    tool: &ToolMount,
+    frame: &TaskFrame,
+) -> Result<InnerLoop, ScenarioError> {
+    loaded.scenario.controller.inner_loop.resolve(|| {
+        crate::control::alpha_rule(
+            nominal,
+            task_space,
+            q0,
+            (tool.body, tool.ball_centre_in_body),
+            frame.world_from_task.x_axis,
+        )
+        .map(|rule| rule.alpha)
+        .map_err(|e| {
+            loaded.invalid(
+                "controller.inner_loop.alpha",
+                format!("left out, so derived from the arm at its start pose, but {e}"),
+            )
+        })
+    })
+}
+
+/// The task frame from the surface the controller is told about (its nominal plane), or the
+/// surface path's frame at its start; and the path along it. `tip0` is the ball's centre and
+/// `orientation_world` the sensor's axes at the start pose.
+fn task_frame_and_path(
+    s: &crate::scenario::Scenario,
+    environment: &Environment,
+    surface_path: Option<&SurfacePath>,
+    tip0: DVec3,
+    orientation_world: DMat3,
+) -> (TaskFrame, PathPlan) {
+    match surface_path {
+        None => {
+            let u = -environment.surface.nominal_normal_world();
+            let path_dir = environment.surface.path_direction_world();
+            let lateral = path_dir.cross(u);
+            let surface_origin = DVec3::from_array(s.environment.placement.origin_m);
+            let frame = TaskFrame {
+                world_from_task: DMat3::from_cols(u, lateral, path_dir),
+                wall_estimate_m: u.dot(surface_origin) - s.robot.tool_radius_m + s.task.wall_estimate_offset_m,
+                lateral_m: lateral.dot(tip0),
+                orientation_world,
+            };
+            let path = PathPlan {
+                start_m: path_dir.dot(tip0),
+                start_time_s: s.task.path.start_time_s,
+                length_m: s.task.path.length_m.unwrap_or(0.0),
+                acceleration_m_per_s2: f64::INFINITY,
+                from_rest: true,
+            };
+            (frame, path)
+        }
+        Some(p) => {
+            let start = p.point_at(0.0);
+            let t = start.world_from_task;
+            let frame = TaskFrame {
+                world_from_task: t,
+                wall_estimate_m: t.x_axis.dot(start.centre) + p.wall_offset_m,
+                lateral_m: t.y_axis.dot(start.centre),
+                orientation_world,
+            };
+            let path = PathPlan {
+                start_m: 0.0,
+                start_time_s: s.task.path.start_time_s,
+                length_m: p.length_m,
+                acceleration_m_per_s2: p.acceleration_m_per_s2,
+                from_rest: true,
+            };
+            (frame, path)
+        }
+    }
+}
 
 /// The surface path, projected on the surface, with the tool orientation of the scenario's
 /// seed pose as its start.

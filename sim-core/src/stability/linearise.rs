@@ -8,7 +8,7 @@ use glam::DVec3;
 use super::{InnerModel, tde_alpha_bound};
 use crate::control::{TaskSpace, ToolMount};
 use crate::dynamics::{DynamicsWorkspace, crba, forward_kinematics, frame_jacobian};
-use crate::linalg::MAX_DOF;
+use crate::linalg::{JointMatrix, MAX_DOF};
 use crate::plant::Plant;
 
 /// The true arm linearised along the force axis `u` at one pose.
@@ -28,6 +28,44 @@ pub struct ForceAxisLinearisation {
     pub joint_path_speed_rad_per_s: Vec<f64>,
 }
 
+/// TDE's bound on alpha for the joint-space inertia `d`. Above an elastic joint's resonance
+/// TDE pushes its drive alone: the bound's inertia is the drive's there (the link block stays
+/// for rigid joints).
+fn alpha_bound(plant: &Plant, d: &JointMatrix) -> f64 {
+    let n = plant.model.dof();
+    match &plant.compliance {
+        None => tde_alpha_bound(d),
+        Some(c) => {
+            let mut high_frequency = d.clone();
+            for i in (0..n).filter(|&i| c.is_elastic(i)) {
+                for j in 0..n {
+                    high_frequency.set(i, j, 0.0);
+                    high_frequency.set(j, i, 0.0);
+                }
+                high_frequency.set(i, i, c.drive_inertia_kg_m2[i]);
+            }
+            tde_alpha_bound(&high_frequency)
+        }
+    }
+}
+
+/// The joints' friction along the force axis, N s/m: each joint's slope at its path speed
+/// `qd_path` (None where the speed is not known: the viscous part alone) through `jinv_u`.
+/// With a Stribeck term the slope at path speed can be negative (it feeds stick-slip).
+fn friction_damping(plant: &Plant, qd_path: Option<&[f64]>, jinv_u: &[f64]) -> f64 {
+    let smoothing = plant.friction_smoothing_rad_per_s;
+    (0..jinv_u.len())
+        .map(|j| {
+            let f = &plant.friction[j];
+            let slope = match qd_path {
+                Some(qd) => f.slope_n_m_s_per_rad(qd[j], smoothing, &plant.stribeck),
+                None => f.viscous_n_m_s_per_rad,
+            };
+            slope * jinv_u[j] * jinv_u[j]
+        })
+        .sum()
+}
+
 /// Linearises `plant` at `q` with the tool moving at `path_velocity_world` along the surface.
 pub fn linearise(
     plant: &Plant,
@@ -42,22 +80,7 @@ pub fn linearise(
     let u = force_axis;
     let mut ws = DynamicsWorkspace::new(model);
     let d = crba(model, &mut ws, &q[..n]).clone();
-    // Above an elastic joint's resonance TDE pushes its drive alone: the bound's inertia is
-    // the drive's there (the link block stays for rigid joints).
-    let alpha_bound = match &plant.compliance {
-        None => tde_alpha_bound(&d),
-        Some(c) => {
-            let mut high_frequency = d.clone();
-            for i in (0..n).filter(|&i| c.is_elastic(i)) {
-                for j in 0..n {
-                    high_frequency.set(i, j, 0.0);
-                    high_frequency.set(j, i, 0.0);
-                }
-                high_frequency.set(i, i, c.drive_inertia_kg_m2[i]);
-            }
-            tde_alpha_bound(&high_frequency)
-        }
-    };
+    let alpha_bound = alpha_bound(plant, &d);
     forward_kinematics(model, &mut ws, &q[..n]);
     let jac = frame_jacobian(model, &ws, tool.body, tool.ball_centre_in_body);
     let mut jt_u = [0.0; MAX_DOF];
@@ -95,19 +118,7 @@ pub fn linearise(
             false
         }
     };
-    // With a Stribeck term the slope at path speed can be negative (it feeds stick-slip).
-    let smoothing = plant.friction_smoothing_rad_per_s;
-    let friction_damping_n_s_per_m = (0..n)
-        .map(|j| {
-            let f = &plant.friction[j];
-            let slope = if joint_speed_known {
-                f.slope_n_m_s_per_rad(qd_path[j], smoothing, &plant.stribeck)
-            } else {
-                f.viscous_n_m_s_per_rad
-            };
-            slope * jinv_u[j] * jinv_u[j]
-        })
-        .sum();
+    let friction_damping_n_s_per_m = friction_damping(plant, joint_speed_known.then_some(&qd_path[..n]), &jinv_u[..n]);
     ForceAxisLinearisation {
         effective_inertia_kg,
         task_inverse_norm2,
