@@ -16,6 +16,7 @@ mod sweep_cmd;
 mod sweep_merge;
 pub use sweep_cmd::parse_grid;
 mod tune_cmd;
+mod tune_plot;
 mod tune_robust;
 mod workpiece_cmd;
 
