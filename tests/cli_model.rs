@@ -249,3 +249,75 @@ fn scenario_new_writes_a_runnable_scenario_for_the_puma() {
         task.stderr
     );
 }
+
+/// A vendor file's inertia that breaks the triangle inequality (the UR5e's link 2 made so: its
+/// small moment a fifth of what it is): `model inspect` loads the nearest physical inertia and
+/// says so, in the table and the JSON; `--strict-inertia` refuses it, in `model` and in
+/// `scenario new`; a run of a scenario on it prints the warning.
+#[test]
+fn an_unphysical_inertia_loads_with_a_warning_and_strict_refuses_it() {
+    let dir = scratch_dir("model-inertia-repair");
+    let text = std::fs::read_to_string(forcelab_tests::asset("ur5e.urdf")).unwrap();
+    let broken = text.replace(
+        r#"<inertia ixx="0.0145044" ixy="0" ixz="0" iyy="0.1285418875""#,
+        r#"<inertia ixx="0.0145044" ixy="0" ixz="0" iyy="0.01""#,
+    );
+    assert_ne!(broken, text);
+    let urdf = dir.join("vendor.urdf");
+    std::fs::write(&urdf, &broken).unwrap();
+    let u = urdf.to_str().unwrap();
+    let inspect = forcelab(&["model", "inspect", u]);
+    assert!(inspect.success, "{}", inspect.stderr);
+    assert!(
+        inspect.stdout.contains("warning: ")
+            && inspect.stdout.contains("link 'link2'")
+            && inspect.stdout.contains("loaded as"),
+        "{}",
+        inspect.stdout
+    );
+    let json = forcelab(&["model", "inspect", u, "--json"]);
+    let v: Value = serde_json::from_str(&json.stdout).unwrap();
+    assert_eq!(
+        v["load_warnings"].as_array().unwrap().len(),
+        1,
+        "{}",
+        v["load_warnings"]
+    );
+    let strict = forcelab(&["model", "inspect", u, "--strict-inertia"]);
+    assert!(
+        !strict.success && strict.stderr.contains("--strict-inertia") && strict.stderr.contains("link 'link2'"),
+        "{}",
+        strict.stderr
+    );
+    let out = dir.join("crack.toml");
+    let new = forcelab(&[
+        "scenario",
+        "new",
+        "--urdf",
+        u,
+        "--task",
+        "crack",
+        "--strict-inertia",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        !new.success && new.stderr.contains("--strict-inertia"),
+        "{}",
+        new.stderr
+    );
+    // A scenario on the file runs, and says what was changed.
+    let scenario = std::fs::read_to_string(forcelab_tests::asset("scenarios/ur5e-crack-integral.toml"))
+        .unwrap()
+        .replace(r#"urdf = "builtin:ur5e""#, &format!("urdf = {:?}", u))
+        .replace("duration_s = 6.0", "duration_s = 0.5");
+    let path = dir.join("run.toml");
+    std::fs::write(&path, scenario).unwrap();
+    let run = forcelab(&["run", path.to_str().unwrap()]);
+    assert!(run.success, "{}", run.stderr);
+    assert!(
+        run.stderr.contains("warning: ") && run.stderr.contains("link 'link2'"),
+        "{}",
+        run.stderr
+    );
+}

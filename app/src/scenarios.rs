@@ -25,6 +25,10 @@ pub fn build(path: &Path, set: &[(String, f64)]) -> anyhow::Result<Simulation> {
     let loaded = load(path)?;
     let sim = sim_core::tuning::run_with_overrides(&loaded, set)?;
     check_size(&sim)?;
+    // What the URDF loader changed or left out (a repaired inertia, an ignored mimic).
+    for w in &sim.model.plant.model.load_warnings {
+        eprintln!("warning: {w}");
+    }
     Ok(sim)
 }
 

@@ -2,6 +2,7 @@
 //! data, before any joint is locked or any fixed link merged. [`crate::urdf`] produces it;
 //! [`crate::RobotModel::from_description`] turns it into the constant model the algorithms use.
 
+use crate::error::ModelError;
 use crate::spatial::{Iso, RigidInertia};
 
 /// A visual primitive from a URDF `<visual>`.
@@ -192,9 +193,51 @@ pub struct RobotDescription {
     pub drives: Vec<Option<Drive>>,
     /// Links whose inertia may break the triangle inequality, with the file's reason.
     pub triangle_exemptions: Vec<(String, String)>,
+    /// What the loader changed or left out to load the file as Pinocchio, PyBullet and the
+    /// Rerun viewer do, each with the file's line (`model inspect` lists them; a strict load
+    /// refuses an inertia repair: [`Self::strict_inertia`]).
+    pub warnings: Vec<LoadWarning>,
+}
+
+/// One thing the loader changed or left out.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadWarning {
+    /// What kind of change.
+    pub kind: WarningKind,
+    /// The file's line of the element.
+    pub line: u32,
+    /// What was changed and why, naming the link or joint.
+    pub message: String,
+}
+
+/// The kinds of [`LoadWarning`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WarningKind {
+    /// An inertia that breaks the triangle inequality, moved to the nearest physical one (its
+    /// principal moments changed by the least, its axes kept), as MuJoCo's `balanceinertia`
+    /// makes it physical.
+    InertiaRepaired,
+    /// A `<mimic>` on a fixed joint (nothing to mimic), left out.
+    MimicIgnored,
 }
 
 impl RobotDescription {
+    /// Refuses a description whose inertia the loader had to repair (`--strict-inertia`),
+    /// naming each link; the other warnings pass.
+    pub fn strict_inertia(&self) -> Result<(), ModelError> {
+        match self.warnings.iter().find(|w| w.kind == WarningKind::InertiaRepaired) {
+            None => Ok(()),
+            Some(w) => Err(ModelError::Invalid {
+                source_name: self.source_name.clone(),
+                line: w.line,
+                what: format!(
+                    "{} (refused: --strict-inertia; add <forcelab:inertia_exemption link=... check=\"triangle_inequality\" reason=...> to load it unchanged)",
+                    w.message
+                ),
+            }),
+        }
+    }
+
     /// Index of the link called `name`.
     pub fn link_index(&self, name: &str) -> Option<usize> {
         self.links.iter().position(|l| l.name == name)

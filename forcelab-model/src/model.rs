@@ -174,6 +174,9 @@ pub struct RobotModel {
     pub rotor_inertia_data: JointArray,
     /// Joints locked when building, with their values (mimic followers of locked joints included).
     pub locked_joints: Vec<(String, f64)>,
+    /// What the URDF loader changed or left out (its description's warnings, as text with the
+    /// file's line): `model inspect` lists them, `forcelab run` prints them.
+    pub load_warnings: Vec<String>,
     /// Whether every body is a serial chain's next link driven 1:1 by its own coordinate
     /// (`tree[b].parent == b - 1`, `coord == b`): the algorithms take their chain fast path.
     pub(crate) serial: bool,
@@ -224,6 +227,9 @@ impl RobotModel {
             armature: [0.0; MAX_DOF],
             rotor_inertia_data: [0.0; MAX_DOF],
             locked_joints: locks.iter().map(|(n, v)| (n.to_string(), *v)).collect(),
+            load_warnings: (desc.warnings.iter())
+                .map(|w| format!("{}:{}: {}", desc.source_name, w.line, w.message))
+                .collect(),
             serial: true,
             z_chain: None,
         };

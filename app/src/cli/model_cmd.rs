@@ -112,6 +112,10 @@ pub struct ModelArgs {
     /// ROS_PACKAGE_PATH, AMENT_PREFIX_PATH and the folders above the URDF); repeat for several.
     #[arg(long = "package-path", value_name = "NAME=DIR")]
     package_paths: Vec<String>,
+    /// Refuse a link whose inertia breaks the triangle inequality instead of loading the
+    /// nearest physical inertia with a warning.
+    #[arg(long)]
+    strict_inertia: bool,
 }
 
 impl ModelArgs {
@@ -139,7 +143,7 @@ impl ModelArgs {
         if let Some(r) = rotor {
             options.rotor_inertia = r;
         }
-        load_model(&self.urdf, &options, &self.package_paths)
+        load_model(&self.urdf, &options, &self.package_paths, self.strict_inertia)
     }
 }
 
@@ -152,8 +156,16 @@ pub fn parse_package_paths(args: &[String]) -> anyhow::Result<Vec<(String, PathB
         .collect()
 }
 
-fn load_model(path: &Path, options: &ModelOptions, package_paths: &[String]) -> anyhow::Result<RobotModel> {
+fn load_model(
+    path: &Path,
+    options: &ModelOptions,
+    package_paths: &[String],
+    strict_inertia: bool,
+) -> anyhow::Result<RobotModel> {
     let desc = sim_core::urdf::load_urdf_file_with(path, parse_package_paths(package_paths)?)?;
+    if strict_inertia {
+        desc.strict_inertia()?;
+    }
     Ok(RobotModel::from_description(&desc, options)?)
 }
 

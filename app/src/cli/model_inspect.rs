@@ -62,6 +62,8 @@ struct Inspect<'a> {
     moving_mass_kg: f64,
     gravity_m_per_s2: [f64; 3],
     locked_joints: &'a [(String, f64)],
+    /// What the loader changed or left out (a repaired inertia, an ignored mimic).
+    load_warnings: &'a [String],
     joints: Vec<JointInfo<'a>>,
     bodies: Vec<BodyInfo<'a>>,
     links: Vec<LinkInfo<'a>>,
@@ -75,6 +77,7 @@ pub(super) fn inspect(model: &RobotModel, json: bool, out: &mut impl Write) -> a
         moving_mass_kg: model.moving_mass_kg(),
         gravity_m_per_s2: model.gravity_world.to_array(),
         locked_joints: &model.locked_joints,
+        load_warnings: &model.load_warnings,
         joints: (0..model.joints.len()).map(|i| joint_info(model, i)).collect(),
         bodies: model
             .bodies
@@ -148,6 +151,9 @@ fn write_inspect_text(info: &Inspect<'_>, out: &mut impl Write) -> anyhow::Resul
     )?;
     for (name, angle) in info.locked_joints {
         writeln!(out, "locked: {name} at {angle} rad")?;
+    }
+    for w in info.load_warnings {
+        writeln!(out, "warning: {w}")?;
     }
     let width = info.joints.iter().map(|j| j.name.len()).max().unwrap_or(5).max(10);
     writeln!(

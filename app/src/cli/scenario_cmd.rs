@@ -36,6 +36,10 @@ pub enum ScenarioCommand {
         /// The workpiece file's units in metres (0.001 for millimetres).
         #[arg(long, default_value_t = 1.0, requires = "workpiece")]
         workpiece_scale: f64,
+        /// Refuse a link whose inertia breaks the triangle inequality instead of loading the
+        /// nearest physical inertia with a warning.
+        #[arg(long)]
+        strict_inertia: bool,
         /// The scenario file to write.
         #[arg(long)]
         out: PathBuf,
@@ -52,6 +56,7 @@ pub fn run(cmd: ScenarioCommand, out: &mut impl Write) -> anyhow::Result<()> {
         package_paths,
         workpiece,
         workpiece_scale,
+        strict_inertia,
         out: path,
     } = cmd;
     if !(force_desired.is_finite() && force_desired > 0.0) {
@@ -82,6 +87,7 @@ pub fn run(cmd: ScenarioCommand, out: &mut impl Write) -> anyhow::Result<()> {
         force_desired_n: force_desired,
         package_paths,
         workpiece,
+        strict_inertia,
     };
     let generated = match new_scenario(&urdf, &urdf_in_scenario, &options) {
         Ok(g) => g,
@@ -109,6 +115,9 @@ pub fn run(cmd: ScenarioCommand, out: &mut impl Write) -> anyhow::Result<()> {
     writeln!(out, "wrote {}", path.display())?;
     for line in &generated.summary {
         writeln!(out, "  {line}")?;
+    }
+    for w in &generated.warnings {
+        writeln!(out, "  warning: {w}")?;
     }
     Ok(())
 }

@@ -281,6 +281,7 @@ fn generate_for(urdf: &std::path::Path) -> Result<sim_core::scenario::LoadedScen
         force_desired_n: 20.0,
         package_paths: Vec::new(),
         workpiece: None,
+        strict_inertia: false,
     };
     let generated = new_scenario(&absolute, &absolute.display().to_string(), &options)
         .map_err(|e| format!("{}: cannot generate a scenario: {}", urdf.display(), e.message))?;

@@ -4,7 +4,7 @@
 use glam::DVec3;
 
 use super::Ctx;
-use crate::description::{JointDesc, JointKind, JointType, Mimic};
+use crate::description::{JointDesc, JointKind, JointType, LoadWarning, Mimic, WarningKind};
 use crate::error::ModelError;
 
 /// A joint's kind: fixed, or revolute / continuous / prismatic with a unit axis and limits
@@ -77,18 +77,26 @@ pub(super) fn read_joint_kind(
 
 /// The `<mimic>` couplings: each names an existing moving joint that does not itself follow
 /// another (chains of mimics are refused: no common description uses them) and is not the
-/// joint itself; multiplier and offset are finite.
+/// joint itself; multiplier and offset are finite. A mimic on a fixed joint is left out, with a
+/// warning.
 pub(super) fn resolve_mimics(
     ctx: &Ctx<'_>,
     robot: &urdf_rs::Robot,
     joints: &mut [JointDesc],
+    warnings: &mut Vec<LoadWarning>,
 ) -> Result<(), ModelError> {
     for (j, joint) in robot.joints.iter().enumerate() {
         let Some(m) = &joint.mimic else { continue };
         let line = joints[j].line;
         let what = format!("joint '{}' <mimic joint=\"{}\">", joint.name, m.joint);
         if !joints[j].kind.is_moving() {
-            return Err(ctx.invalid(line, format!("{what}: a fixed joint cannot mimic another")));
+            // A fixed joint has nothing to mimic (a humanoid's gripper): left out, said.
+            warnings.push(LoadWarning {
+                kind: WarningKind::MimicIgnored,
+                line,
+                message: format!("{what}: a fixed joint cannot mimic another; the <mimic> is left out"),
+            });
+            continue;
         }
         let Some(leader) = joints.iter().position(|o| o.name == m.joint) else {
             return Err(ctx.invalid(line, format!("{what}: no joint of that name")));

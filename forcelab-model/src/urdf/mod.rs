@@ -160,15 +160,23 @@ pub fn load_urdf_str_with(
     })?;
 
     let (link_nodes, joint_nodes) = element_nodes(&ctx, root)?;
-    let (links, link_index) = read_links(&ctx, &robot, &link_nodes)?;
+    let (mut links, link_index) = read_links(&ctx, &robot, &link_nodes)?;
     let (mut joints, parent_of) = read_joints(&ctx, &robot, &joint_nodes, &link_index, links.len())?;
-    resolve_mimics(&ctx, &robot, &mut joints)?;
+    let mut warnings = Vec::new();
+    resolve_mimics(&ctx, &robot, &mut joints, &mut warnings)?;
 
     let root_link = find_root(&ctx, root, &links, &joints, &parent_of)?;
 
     let (drives, triangle_exemptions) = read_extensions(&ctx, root, &joints, &link_index)?;
 
-    check_inertials(&ctx, &links, &joints, &parent_of, &triangle_exemptions)?;
+    check_inertials(
+        &ctx,
+        &mut links,
+        &joints,
+        &parent_of,
+        &triangle_exemptions,
+        &mut warnings,
+    )?;
 
     Ok(RobotDescription {
         name: robot.name.clone(),
@@ -178,6 +186,7 @@ pub fn load_urdf_str_with(
         root: root_link,
         drives,
         triangle_exemptions,
+        warnings,
     })
 }
 

@@ -117,19 +117,105 @@ fn rejects_indefinite_inertia() {
     assert_mentions(&msg, &["link 'lower'", "not positive semi-definite"]);
 }
 
+/// The principal moments of a link's inertia in the loaded description, ascending.
+fn moments_of(desc: &RobotDescription, link: &str) -> (glam::DMat3, Vec<f64>) {
+    let tensor = desc.links[desc.link_index(link).unwrap()]
+        .inertia
+        .unwrap()
+        .inertia_about_com;
+    let mut m = crate::linalg::JointMatrix::zeros(3);
+    for r in 0..3 {
+        for c in 0..3 {
+            m.set(r, c, tensor.col(c)[r]);
+        }
+    }
+    (tensor, m.symmetric_eigenvalues())
+}
+
 #[test]
-fn rejects_triangle_inequality_unless_exempted() {
+fn an_inertia_breaking_the_triangle_inequality_loads_repaired_with_a_warning_unless_strict_or_exempted() {
+    // Principal moments 0.001, 0.001, 0.01 about axes turned 30 degrees about z (ixy set):
+    // 0.001 + 0.001 < 0.01.
+    let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+    let r = glam::DMat3::from_cols(
+        glam::DVec3::new(c, s, 0.0),
+        glam::DVec3::new(-s, c, 0.0),
+        glam::DVec3::Z,
+    );
+    let given = r * glam::DMat3::from_diagonal(glam::DVec3::new(0.001, 0.01, 0.001)) * r.transpose();
     let broken = GOOD.replace(
         r#"ixx="0.005" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01""#,
-        r#"ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.01""#,
+        &format!(
+            r#"ixx="{}" ixy="{}" ixz="0" iyy="{}" iyz="0" izz="{}""#,
+            given.x_axis.x, given.y_axis.x, given.y_axis.y, given.z_axis.z
+        ),
     );
-    let msg = err_of(&broken);
-    assert_mentions(&msg, &["link 'lower'", "triangle inequality"]);
+    let desc = load_urdf_str(&broken, "vendor.urdf").unwrap();
+    assert_eq!(desc.warnings.len(), 1, "{:?}", desc.warnings);
+    let w = &desc.warnings[0];
+    assert_eq!(w.kind, crate::description::WarningKind::InertiaRepaired);
+    assert_mentions(&w.message, &["link 'lower'", "triangle inequality", "loaded as"]);
+    // The nearest physical moments: each moved by a third of the excess 0.008, about the same
+    // axes (the repaired tensor commutes with the given one).
+    let (repaired, moments) = moments_of(&desc, "lower");
+    let third = 0.008 / 3.0;
+    for (got, want) in moments.iter().zip([0.001 + third, 0.001 + third, 0.01 - third]) {
+        assert!((got - want).abs() < 1e-15, "{moments:?}");
+    }
+    assert!((moments[0] + moments[1] - moments[2]).abs() < 1e-15);
+    let commutator = repaired * given - given * repaired;
+    assert!(
+        commutator.to_cols_array().iter().all(|v| v.abs() < 1e-17),
+        "{commutator:?}"
+    );
+    // The model carries the warning with the file's line.
+    let model = crate::model::RobotModel::from_description(&desc, &crate::model::ModelOptions::default()).unwrap();
+    assert_eq!(model.load_warnings.len(), 1);
+    assert!(
+        model.load_warnings[0].starts_with(&format!("vendor.urdf:{}: link 'lower'", w.line)),
+        "{:?}",
+        model.load_warnings
+    );
+    // Strict: refused, naming the link and how to load it unchanged.
+    let strict = desc.strict_inertia().unwrap_err().to_string();
+    assert_mentions(
+        &strict,
+        &["vendor.urdf", "link 'lower'", "--strict-inertia", "inertia_exemption"],
+    );
+    // Exempted: loaded unchanged, no warning.
     let exempt = broken.replace(
         "</robot>",
         r#"<forcelab:inertia_exemption link="lower" check="triangle_inequality" reason="test data"/></robot>"#,
     );
-    assert!(load_urdf_str(&exempt, "ok.urdf").is_ok());
+    let desc = load_urdf_str(&exempt, "ok.urdf").unwrap();
+    assert!(desc.warnings.is_empty() && desc.strict_inertia().is_ok());
+    let unchanged = moments_of(&desc, "lower").0 - given;
+    assert!(
+        unchanged.to_cols_array().iter().all(|v| v.abs() < 1e-18),
+        "{unchanged:?}"
+    );
+    // A physical inertia is left exactly as given.
+    let good = load_urdf_str(GOOD, "good.urdf").unwrap();
+    assert!(good.warnings.is_empty());
+    assert_eq!(
+        moments_of(&good, "lower").0,
+        glam::DMat3::from_diagonal(glam::DVec3::new(0.005, 0.01, 0.01))
+    );
+}
+
+#[test]
+fn a_mimic_on_a_fixed_joint_is_left_out_with_a_warning() {
+    let text = GOOD.replace(
+        r#"<parent link="lower"/><child link="tool"/><origin xyz="0.3 0 0" rpy="0 0 0"/>"#,
+        r#"<parent link="lower"/><child link="tool"/><origin xyz="0.3 0 0" rpy="0 0 0"/><mimic joint="elbow" multiplier="1"/>"#,
+    );
+    assert_ne!(text, GOOD);
+    let desc = load_urdf_str(&text, "gripper.urdf").unwrap();
+    assert_eq!(desc.warnings.len(), 1, "{:?}", desc.warnings);
+    assert_eq!(desc.warnings[0].kind, crate::description::WarningKind::MimicIgnored);
+    assert_mentions(&desc.warnings[0].message, &["joint 'tool_mount'", "left out"]);
+    // Not an inertia repair: a strict load takes it.
+    assert!(desc.strict_inertia().is_ok());
 }
 
 #[test]

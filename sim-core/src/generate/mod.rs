@@ -95,6 +95,8 @@ pub struct NewScenarioOptions {
     pub package_paths: Vec<(String, PathBuf)>,
     /// The user's part instead of the task's analytic surface.
     pub workpiece: Option<WorkpieceOption>,
+    /// Refuse a URDF whose inertia the loader would repair (`--strict-inertia`).
+    pub strict_inertia: bool,
 }
 
 /// A generated scenario.
@@ -104,6 +106,8 @@ pub struct Generated {
     pub toml: String,
     /// What was chosen, one line each (the CLI prints it).
     pub summary: Vec<String>,
+    /// What the URDF loader changed or left out (the model's load warnings).
+    pub warnings: Vec<String>,
 }
 
 mod draft;
@@ -134,7 +138,7 @@ pub fn new_scenario(
     let start_tip = c.start + c.normal * (gap + radius);
     let surface_point = c.start + c.path_dir * (0.5 * c.length_m);
     let (task, rule, m, mass) = arm_along_force(&model, n, tool_body, &q0[..n], tool_point, -c.normal)?;
-    let (alpha, m_eff) = (rule.alpha, rule.m_eff_kg);
+    let m_eff = rule.m_eff_kg;
     let gamma_paper = if options.task == NewTask::Sinusoid { 0.2 } else { 0.3 };
     let t = draft::write_draft(&draft::DraftInputs {
         urdf_name: &desc.name,
@@ -162,20 +166,8 @@ pub fn new_scenario(
     // it unstable standing in contact, or its run diverges (an arm whose joint inertias span too
     // wide a range for one alpha: alpha below the lightest joint's bound leaves the heavy joints
     // far too slow), the nominal-model TDE, and the scenario says why.
-    let m_min = (0..n).map(|i| m.get(i, i)).fold(f64::INFINITY, f64::min);
-    let m_max = (0..n).map(|i| m.get(i, i)).fold(0.0_f64, f64::max);
-    let tde_line = tde_line(&rule);
-    let absolute = urdf_path.canonicalize().unwrap_or_else(|_| urdf_path.to_path_buf());
-    let checked = RateCheck {
-        tde_line: &tde_line,
-        alpha,
-        joint_inertias: (m_min, m_max),
-        gamma_paper,
-        absolute: &absolute,
-        urdf_in_scenario,
-        force_desired_n: options.force_desired_n,
-    };
-    let (text, gamma, gamma_note, check, inner_note) = checked.first_stable_rate(&t)?;
+    let (text, gamma, gamma_note, check, inner_note) =
+        first_stable_rate((urdf_path, urdf_in_scenario), options, &rule, (&m, n), gamma_paper, &t)?;
     let summary = vec![
         format!(
             "tool link {tool_name} (body of joint '{}'), {n} joints",
@@ -192,7 +184,11 @@ pub fn new_scenario(
         check,
     ];
     let text = text.replace("URDF_PATH", &format!("{urdf_in_scenario:?}"));
-    Ok(Generated { toml: text, summary })
+    Ok(Generated {
+        toml: text,
+        summary,
+        warnings: model.load_warnings,
+    })
 }
 
 /// The arm along the force axis `u` at the start pose `q0`: the alpha rule (effective inertia
@@ -212,6 +208,34 @@ fn arm_along_force(
     let mass = (rule.m_eff_kg * 100.0).round() / 100.0;
     let mass = mass.max(0.01);
     Ok((task, rule, m, mass))
+}
+
+/// The draft `t` checked at the control rates in turn, the paper's inner loop first (the
+/// alpha rule `rule`, the joint-space inertia `m` of `n` joints at the start for the nominal
+/// model's fallback): the first rate whose run works (the scenario text, gamma, its note, the
+/// check, the inner loop's note).
+fn first_stable_rate(
+    (urdf_path, urdf_in_scenario): (&Path, &str),
+    options: &NewScenarioOptions,
+    rule: &AlphaRule,
+    (m, n): (&JointMatrix, usize),
+    gamma_paper: f64,
+    t: &str,
+) -> Result<(String, f64, String, String, String), GenerateError> {
+    let m_min = (0..n).map(|i| m.get(i, i)).fold(f64::INFINITY, f64::min);
+    let m_max = (0..n).map(|i| m.get(i, i)).fold(0.0_f64, f64::max);
+    let tde_line = tde_line(rule);
+    let absolute = urdf_path.canonicalize().unwrap_or_else(|_| urdf_path.to_path_buf());
+    let checked = RateCheck {
+        tde_line: &tde_line,
+        alpha: rule.alpha,
+        joint_inertias: (m_min, m_max),
+        gamma_paper,
+        absolute: &absolute,
+        urdf_in_scenario,
+        force_desired_n: options.force_desired_n,
+    };
+    checked.first_stable_rate(t)
 }
 
 /// The scenario's line for the paper's inner loop, TDE with Dbar = alpha I.
@@ -246,6 +270,9 @@ struct Arm {
 /// Loads the URDF and chooses the tool link; refuses a chain of fewer than 3 moving joints.
 fn load_arm(urdf_path: &Path, options: &NewScenarioOptions) -> Result<Arm, GenerateError> {
     let desc = crate::urdf::load_urdf_file_with(urdf_path, options.package_paths.clone()).map_err(|e| e.to_string())?;
+    if options.strict_inertia {
+        desc.strict_inertia().map_err(|e| e.to_string())?;
+    }
     let (tool_link, locks) = placement::choose_tool(&desc, options.tool_link.as_deref())?;
     let model = RobotModel::from_description(
         &desc,
