@@ -219,6 +219,9 @@ pub enum WarningKind {
     InertiaRepaired,
     /// A `<mimic>` on a fixed joint (nothing to mimic), left out.
     MimicIgnored,
+    /// A namespace prefix used without its `xmlns:` declaration, declared on `<robot>`
+    /// (`forcelab:` as ForceLab's extensions, any other as a namespace of its own).
+    UndeclaredPrefix,
 }
 
 impl RobotDescription {

@@ -18,7 +18,7 @@ use std::path::Path;
 
 use glam::{DMat3, DVec3};
 
-use crate::description::{Drive, JointDesc, LinkDesc, RobotDescription, Shape, Visual};
+use crate::description::{Drive, JointDesc, LinkDesc, LoadWarning, RobotDescription, Shape, Visual, WarningKind};
 use crate::error::ModelError;
 use crate::spatial::{Iso, RigidInertia};
 
@@ -137,6 +137,8 @@ pub fn load_urdf_str_with(
     source_name: &str,
     resolve: &ResolveOptions,
 ) -> Result<RobotDescription, ModelError> {
+    let (declared, mut warnings) = declare_undeclared_prefixes(text);
+    let text = declared.as_str();
     let doc = roxmltree::Document::parse(text).map_err(|e| ModelError::Xml {
         source_name: source_name.to_string(),
         message: e.to_string(),
@@ -162,7 +164,6 @@ pub fn load_urdf_str_with(
     let (link_nodes, joint_nodes) = element_nodes(&ctx, root)?;
     let (mut links, link_index) = read_links(&ctx, &robot, &link_nodes)?;
     let (mut joints, parent_of) = read_joints(&ctx, &robot, &joint_nodes, &link_index, links.len())?;
-    let mut warnings = Vec::new();
     resolve_mimics(&ctx, &robot, &mut joints, &mut warnings)?;
 
     let root_link = find_root(&ctx, root, &links, &joints, &parent_of)?;
@@ -188,6 +189,55 @@ pub fn load_urdf_str_with(
         triangle_exemptions,
         warnings,
     })
+}
+
+/// The text with each namespace prefix it uses undeclared (a vendor file's `forcelab:drive`
+/// without `xmlns:forcelab`) declared on its `<robot>` tag, on the same line (so every line
+/// number stays), and a warning for each; the text unchanged where every prefix is declared or
+/// the XML has another error (which the parse then reports).
+fn declare_undeclared_prefixes(text: &str) -> (String, Vec<LoadWarning>) {
+    let mut out = text.to_string();
+    let mut warnings = Vec::new();
+    for _ in 0..16 {
+        let Err(roxmltree::Error::UnknownNamespace(prefix, pos)) = roxmltree::Document::parse(&out) else {
+            break;
+        };
+        let Some(at) = robot_tag_end_of_name(&out) else {
+            break;
+        };
+        let namespace = if prefix == "forcelab" {
+            EXTENSION_NAMESPACE.to_string()
+        } else {
+            format!("urn:forcelab:undeclared:{prefix}")
+        };
+        out.insert_str(at, &format!(" xmlns:{prefix}=\"{namespace}\""));
+        let meaning = if prefix == "forcelab" {
+            "read as ForceLab's extensions"
+        } else {
+            "declared as a namespace of its own (its elements are not read)"
+        };
+        warnings.push(LoadWarning {
+            kind: WarningKind::UndeclaredPrefix,
+            line: pos.row,
+            message: format!(
+                "the prefix '{prefix}:' is used but not declared (no xmlns:{prefix} on <robot>); {meaning}"
+            ),
+        });
+    }
+    (out, warnings)
+}
+
+/// Where the root `<robot` tag's name ends (the place for an attribute), if there is one.
+fn robot_tag_end_of_name(text: &str) -> Option<usize> {
+    let mut from = 0;
+    while let Some(i) = text[from..].find("<robot") {
+        let end = from + i + "<robot".len();
+        if text[end..].starts_with(|c: char| c.is_whitespace() || c == '>' || c == '/') {
+            return Some(end);
+        }
+        from = end;
+    }
+    None
 }
 
 /// Elements by their `name` attribute.

@@ -448,3 +448,49 @@ fn rejects_malformed_xml_and_bad_extensions() {
     let msg = err_of(&GOOD.replace("<forcelab:drive", "<forcelab:motor"));
     assert_mentions(&msg, &["unknown ForceLab extension element <forcelab:motor>"]);
 }
+
+/// What vendor files do that other tools load: an upper-case mesh extension (`.STL`), link
+/// names with `/`, and the `forcelab:` prefix used without its namespace declared.
+#[test]
+fn descriptions_as_vendors_write_them_load() {
+    let dir = std::env::temp_dir().join(format!("forcelab-urdf-vendor-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("TOOL.STL"),
+        "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid t\n",
+    )
+    .unwrap();
+    let text = GOOD
+        .replace(
+            r#"<link name="tool"/>"#,
+            r#"<link name="gripper/tool"><visual><geometry><mesh filename="TOOL.STL" scale="0.001 0.001 0.001"/></geometry></visual></link>"#,
+        )
+        .replace(r#"<child link="tool"/>"#, r#"<child link="gripper/tool"/>"#)
+        .replace(r#"<link name="lower">"#, r#"<link name="arm/lower">"#)
+        .replace(r#"<child link="lower"/>"#, r#"<child link="arm/lower"/>"#)
+        .replace(r#"<parent link="lower"/>"#, r#"<parent link="arm/lower"/>"#)
+        .replace(r#" xmlns:forcelab="urn:forcelab:urdf-extensions:1""#, "");
+    assert!(!text.contains("xmlns:forcelab"));
+    let opts = ResolveOptions {
+        base_dir: Some(dir.clone()),
+        ..ResolveOptions::default()
+    };
+    let d = load_urdf_str_with(&text, "vendor.urdf", &opts).unwrap();
+    let tool = &d.links[d.link_index("gripper/tool").unwrap()];
+    match &tool.visuals[0].shape {
+        Shape::Mesh { mesh, scale, .. } => assert_eq!((mesh.triangle_count(), *scale), (1, [0.001; 3])),
+        other => panic!("{other:?}"),
+    }
+    assert!(d.link_index("arm/lower").is_some());
+    // The undeclared prefix is read as ForceLab's, and said so.
+    assert!(d.drives.iter().any(Option::is_some), "the drive was read");
+    assert!(
+        d.warnings
+            .iter()
+            .any(|w| w.message.contains("forcelab:") && w.message.contains("not declared")),
+        "{:?}",
+        d.warnings
+    );
+    let model = crate::model::RobotModel::from_description(&d, &crate::model::ModelOptions::default()).unwrap();
+    assert_eq!(model.dof(), 2);
+}
