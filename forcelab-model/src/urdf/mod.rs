@@ -18,7 +18,7 @@ use std::path::Path;
 
 use glam::{DMat3, DVec3};
 
-use crate::description::{Drive, JointDesc, LinkDesc, LoadWarning, RobotDescription, Shape, Visual, WarningKind};
+use crate::description::{Drive, JointDesc, LinkDesc, RobotDescription, Shape, Visual};
 use crate::error::ModelError;
 use crate::spatial::{Iso, RigidInertia};
 
@@ -28,11 +28,13 @@ pub const EXTENSION_NAMESPACE: &str = "urn:forcelab:urdf-extensions:1";
 mod extensions;
 mod inertia;
 mod joints;
+mod namespaces;
 mod resolve;
 
 use extensions::read_extensions;
 use inertia::check_inertials;
 use joints::{read_joint_kind, resolve_mimics};
+use namespaces::declare_undeclared_prefixes;
 
 pub use resolve::ResolveOptions;
 
@@ -189,55 +191,6 @@ pub fn load_urdf_str_with(
         triangle_exemptions,
         warnings,
     })
-}
-
-/// The text with each namespace prefix it uses undeclared (a vendor file's `forcelab:drive`
-/// without `xmlns:forcelab`) declared on its `<robot>` tag, on the same line (so every line
-/// number stays), and a warning for each; the text unchanged where every prefix is declared or
-/// the XML has another error (which the parse then reports).
-fn declare_undeclared_prefixes(text: &str) -> (String, Vec<LoadWarning>) {
-    let mut out = text.to_string();
-    let mut warnings = Vec::new();
-    for _ in 0..16 {
-        let Err(roxmltree::Error::UnknownNamespace(prefix, pos)) = roxmltree::Document::parse(&out) else {
-            break;
-        };
-        let Some(at) = robot_tag_end_of_name(&out) else {
-            break;
-        };
-        let namespace = if prefix == "forcelab" {
-            EXTENSION_NAMESPACE.to_string()
-        } else {
-            format!("urn:forcelab:undeclared:{prefix}")
-        };
-        out.insert_str(at, &format!(" xmlns:{prefix}=\"{namespace}\""));
-        let meaning = if prefix == "forcelab" {
-            "read as ForceLab's extensions"
-        } else {
-            "declared as a namespace of its own (its elements are not read)"
-        };
-        warnings.push(LoadWarning {
-            kind: WarningKind::UndeclaredPrefix,
-            line: pos.row,
-            message: format!(
-                "the prefix '{prefix}:' is used but not declared (no xmlns:{prefix} on <robot>); {meaning}"
-            ),
-        });
-    }
-    (out, warnings)
-}
-
-/// Where the root `<robot` tag's name ends (the place for an attribute), if there is one.
-fn robot_tag_end_of_name(text: &str) -> Option<usize> {
-    let mut from = 0;
-    while let Some(i) = text[from..].find("<robot") {
-        let end = from + i + "<robot".len();
-        if text[end..].starts_with(|c: char| c.is_whitespace() || c == '>' || c == '/') {
-            return Some(end);
-        }
-        from = end;
-    }
-    None
 }
 
 /// Elements by their `name` attribute.
