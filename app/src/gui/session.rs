@@ -241,7 +241,7 @@ impl Session {
         let params = model.scenario_params();
         let law = Law::of(&params);
         let main = Run::new(Simulation::with_params(model.clone(), params));
-        Ok(Self {
+        let mut session = Self {
             base,
             model,
             overrides: BTreeMap::new(),
@@ -260,7 +260,17 @@ impl Session {
             log: SessionLog::default(),
             measured: None,
             pending: Vec::new(),
-        })
+        };
+        session.note_load_warnings();
+        Ok(session)
+    }
+
+    /// What the URDF loader changed or left out (a repaired inertia, an ignored mimic), among
+    /// the messages, as the CLI prints it.
+    fn note_load_warnings(&mut self) {
+        for w in self.model.plant.model.load_warnings.clone() {
+            self.note(format!("warning: {w}"));
+        }
     }
 
     /// Applies parameters given by name at t = 0 (`forcelab gui --set`): a run parameter
@@ -371,6 +381,7 @@ impl Session {
             (self.base, self.model, self.overrides) = previous;
             return Err(e);
         }
+        self.note_load_warnings();
         Ok(())
     }
 

@@ -276,3 +276,29 @@ fn save_as_scenario_writes_the_tuned_values_and_says_what_changed() {
     assert_eq!(Tunable::Gamma.value(&sim), Some(0.2));
     assert_eq!(Tunable::Gain(Axis::Force, Gain::B).value(&sim), Some(300.0));
 }
+
+/// A scenario on a URDF whose inertia the loader repaired (the UR5e's link 2 made unphysical):
+/// the session says so among its messages, as the CLI prints it.
+#[test]
+fn a_repaired_inertia_is_among_the_messages() {
+    let dir = std::env::temp_dir().join(format!("forcelab-gui-inertia-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = include_str!("../../../assets/ur5e.urdf").replace(
+        r#"<inertia ixx="0.0145044" ixy="0" ixz="0" iyy="0.1285418875""#,
+        r#"<inertia ixx="0.0145044" ixy="0" ixz="0" iyy="0.01""#,
+    );
+    std::fs::write(dir.join("vendor.urdf"), urdf).unwrap();
+    let text = include_str!("../../../assets/scenarios/ur5e-crack-integral.toml")
+        .replace(r#"urdf = "builtin:ur5e""#, r#"urdf = "vendor.urdf""#);
+    let loaded = sim_core::scenario::load_str(&text, "vendor.toml", &dir).unwrap();
+    let s = Session::new(loaded).unwrap();
+    assert!(
+        s.messages
+            .iter()
+            .any(|m| m.starts_with("warning: ") && m.contains("link 'link2'")),
+        "{:?}",
+        s.messages
+    );
+    // A shipped arm has none.
+    assert!(session().messages.is_empty());
+}
