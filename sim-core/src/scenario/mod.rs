@@ -70,6 +70,10 @@ pub struct RobotSpec {
     /// Include the drives' rotor inertia in the arm (the real PUMA has it).
     #[serde(default = "yes")]
     pub rotor_inertia: bool,
+    /// Refuse a URDF whose inertia the loader would repair (one that breaks the triangle
+    /// inequality) instead of loading the nearest physical inertia with a warning.
+    #[serde(default)]
+    pub strict_inertia: bool,
     /// Initial joint angles (moving joints), rad; the IK seed when `initial_tip_m` is given.
     pub initial_q_rad: Vec<f64>,
     /// Where the ball centre starts, world frame, m (solved by IK from `initial_q_rad`).

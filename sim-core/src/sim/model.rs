@@ -184,6 +184,10 @@ fn build_robot(loaded: &LoadedScenario) -> Result<(RobotModel, Plant), ScenarioE
         crate::urdf::load_urdf_file_with(&loaded.base_dir.join(&s.robot.urdf), package_paths)
     }
     .map_err(|e| model_error(loaded, "robot.urdf", e))?;
+    if s.robot.strict_inertia {
+        desc.strict_inertia()
+            .map_err(|e| model_error(loaded, "robot.strict_inertia", e))?;
+    }
     let options = ModelOptions {
         locked_joints: s.robot.locked_joints.iter().map(|(k, v)| (k.clone(), *v)).collect(),
         rotor_inertia: s.robot.rotor_inertia,
@@ -499,4 +503,36 @@ fn build_environment(
         s.robot.tool_radius_m,
         "environment.contact",
     )
+}
+
+#[cfg(test)]
+mod tests {
+    // Test code: a failed unwrap is a test failure with its location.
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use super::*;
+
+    /// `robot.strict_inertia`: a scenario on a URDF whose inertia breaks the triangle
+    /// inequality (the UR5e's link 2 made so) builds with the repair and its warning, or, strict,
+    /// is refused by the field.
+    #[test]
+    fn a_strict_scenario_refuses_a_repaired_inertia() {
+        let dir = std::env::temp_dir().join(format!("forcelab-strict-inertia-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let urdf = include_str!("../../../assets/ur5e.urdf").replace(
+            r#"<inertia ixx="0.0145044" ixy="0" ixz="0" iyy="0.1285418875""#,
+            r#"<inertia ixx="0.0145044" ixy="0" ixz="0" iyy="0.01""#,
+        );
+        std::fs::write(dir.join("vendor.urdf"), urdf).unwrap();
+        let text = include_str!("../../../assets/scenarios/ur5e-crack-integral.toml")
+            .replace(r#"urdf = "builtin:ur5e""#, r#"urdf = "vendor.urdf""#);
+        let lenient = crate::scenario::load_str(&text, "vendor.toml", &dir).unwrap();
+        let model = SimModel::new(lenient).unwrap();
+        assert_eq!(model.plant.model.load_warnings.len(), 1);
+        let strict_text = text.replace("[robot]\n", "[robot]\nstrict_inertia = true\n");
+        assert_ne!(strict_text, text);
+        let strict = crate::scenario::load_str(&strict_text, "vendor.toml", &dir).unwrap();
+        let e = SimModel::new(strict).unwrap_err().to_string();
+        assert!(e.contains("robot.strict_inertia") && e.contains("link 'link2'"), "{e}");
+    }
 }
