@@ -5,6 +5,7 @@
 //! real window under Xvfb (`gui_window`), the Slurm scripts on a one-node cluster started by
 //! the test (`cli_slurm`, with its harness `forcelab_tests::slurm_cluster`). Filter by module: `cargo test -p forcelab-tests gui::`.
 
+mod cli_compare;
 mod cli_fit;
 mod cli_model;
 mod cli_render;
