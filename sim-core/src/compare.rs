@@ -262,7 +262,7 @@ fn refine_lag(
 }
 
 /// `(times, values)` at `t` by linear interpolation; None outside.
-pub(crate) fn interpolate((times, values): (&[f64], &[f64]), t: f64) -> Option<f64> {
+fn interpolate((times, values): (&[f64], &[f64]), t: f64) -> Option<f64> {
     let (first, last) = (*times.first()?, *times.last()?);
     if !(t >= first && t <= last) {
         return None;

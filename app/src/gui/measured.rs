@@ -30,6 +30,8 @@ pub struct MeasuredOverlay {
     pub revision: u64,
     /// The model the trace was made through (its arm and surface).
     model: Arc<SimModel>,
+    /// The ghost's kinematics scratch pad, kept so that a frame allocates none.
+    workspace: std::sync::Mutex<DynamicsWorkspace>,
 }
 
 impl MeasuredOverlay {
@@ -44,6 +46,7 @@ impl MeasuredOverlay {
             revision: 0,
             log,
             trace,
+            workspace: std::sync::Mutex::new(DynamicsWorkspace::new(&model.plant.model)),
             model,
         };
         overlay.set_lag(overlay.log.time_s[0]);
@@ -65,6 +68,7 @@ impl MeasuredOverlay {
             trace,
             lag_s: 0.0,
             revision: self.revision + 1,
+            workspace: std::sync::Mutex::new(DynamicsWorkspace::new(&model.plant.model)),
             model,
         };
         overlay.set_lag(self.lag_s);
@@ -104,7 +108,8 @@ impl MeasuredOverlay {
         }
         let k = rows.partition_point(|r| r.time_s <= time_s).saturating_sub(1);
         let arm = &self.model.plant.model;
-        let mut ws = DynamicsWorkspace::new(arm);
+        // A poisoned lock only means another frame panicked mid-update; the pad is rewritten whole.
+        let mut ws = self.workspace.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         forward_kinematics(arm, &mut ws, self.trace.joints(k).q_rad);
         Some(ws.world_from_body.clone())
     }

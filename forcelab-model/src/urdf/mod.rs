@@ -139,9 +139,17 @@ pub fn load_urdf_str_with(
     source_name: &str,
     resolve: &ResolveOptions,
 ) -> Result<RobotDescription, ModelError> {
-    let (declared, mut warnings) = declare_undeclared_prefixes(text);
-    let text = declared.as_str();
-    let doc = roxmltree::Document::parse(text).map_err(|e| ModelError::Xml {
+    // Parsed once; only a file with an undeclared prefix is parsed again, declared.
+    let declared: String;
+    let mut warnings = Vec::new();
+    let (text, doc) = match roxmltree::Document::parse(text) {
+        Err(roxmltree::Error::UnknownNamespace(..)) => {
+            (declared, warnings) = declare_undeclared_prefixes(text);
+            (declared.as_str(), roxmltree::Document::parse(&declared))
+        }
+        parsed => (text, parsed),
+    };
+    let doc = doc.map_err(|e| ModelError::Xml {
         source_name: source_name.to_string(),
         message: e.to_string(),
     })?;
