@@ -122,6 +122,8 @@ fn a_seed_gives_the_same_search_on_any_thread_count() {
     let a = tune(
         &dir,
         &[
+            "--method",
+            "swarm",
             "--max-points",
             "18",
             "--seed",
@@ -137,6 +139,8 @@ fn a_seed_gives_the_same_search_on_any_thread_count() {
     let b = tune(
         &dir,
         &[
+            "--method",
+            "swarm",
             "--max-points",
             "18",
             "--seed",
@@ -151,7 +155,18 @@ fn a_seed_gives_the_same_search_on_any_thread_count() {
     );
     let c = tune(
         &dir,
-        &["--max-points", "18", "--seed", "8", "--csv", "c.csv", "--out", "c.toml"],
+        &[
+            "--method",
+            "swarm",
+            "--max-points",
+            "18",
+            "--seed",
+            "8",
+            "--csv",
+            "c.csv",
+            "--out",
+            "c.toml",
+        ],
     );
     for o in [&a, &b, &c] {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -248,4 +263,92 @@ fn robust_tuning_finds_gains_stable_at_every_sample() {
         table.iter().any(|r| r.split('|').nth(2).unwrap().contains("UNSTABLE")),
         "the paper's gains fail somewhere"
     );
+}
+
+/// The objective of the scenario's own values, from the first line.
+fn own_objective(stdout: &str) -> f64 {
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("scenario's own values:"))
+        .expect("an own-values line");
+    let after = line.split("objective ").nth(1).expect("acceptable own values");
+    after.split_whitespace().next().unwrap().parse().unwrap()
+}
+
+/// The search starts from the scenario's own values (the first row of its CSV) and never hands
+/// back worse than them when they are acceptable; the default search (Nelder-Mead) ends on its
+/// convergence test, which it names, not on its budget. Three scenarios, the defaults
+/// otherwise; and the issue's case, the swarm with a 36-point budget that handed back 0.5815 N
+/// against the own values' 0.5556 N before the own values were its first candidate.
+#[test]
+fn the_tuner_never_returns_worse_than_an_acceptable_start() {
+    let dir = scratch_dir("tune-start");
+    // The box of the issue that found the swarm handing back worse than the own gains.
+    let crack_box = [
+        "--vary",
+        "controller.gamma=0.01:0.6",
+        "--vary",
+        "controller.alpha=0.5:4",
+        "--vary",
+        "controller.gains.force.b=100:1000",
+    ];
+    let swarm_36 = [&crack_box[..], &["--method", "swarm", "--max-points", "36"]].concat();
+    let cases: [(&str, &[&str]); 4] = [
+        ("builtin:paper-crack-integral", &crack_box),
+        (
+            "builtin:sweep-flat-wall",
+            &[
+                "--vary",
+                "controller.gamma=0.05:0.5",
+                "--vary",
+                "controller.gains.force.b=100:1000:log",
+            ],
+        ),
+        (
+            "builtin:ur5e-crack-integral",
+            &[
+                "--vary",
+                "controller.gamma=0.02:0.6:log",
+                "--vary",
+                "controller.gains.force.b=300:3000:log",
+            ],
+        ),
+        ("builtin:paper-crack-integral", &swarm_36),
+    ];
+    for (k, (scenario, args)) in cases.iter().enumerate() {
+        let csv = format!("s{k}.csv");
+        let out = Command::new(forcelab_bin())
+            .current_dir(&dir)
+            .args(["tune", scenario])
+            .args(*args)
+            .args(["--margin", "0.9", "--out", &format!("s{k}.toml"), "--csv", &csv])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+        println!("{scenario} {args:?}:\n{text}");
+        let (own, best) = (own_objective(&text), best_objective(&text));
+        assert!(
+            best <= own,
+            "{scenario}: best {best} above the own values' {own}\n{text}"
+        );
+        if k < 3 {
+            assert!(
+                text.contains(", converged: the best fell by less than 0.1 % over the last"),
+                "{text}"
+            );
+        } else {
+            assert!(
+                text.contains("NOT converged: stopped at the budget of 36 points"),
+                "{text}"
+            );
+        }
+        // The first record is the start, judged like the rest.
+        let rows = std::fs::read_to_string(dir.join(&csv)).unwrap();
+        let first: Vec<&str> = rows.lines().nth(1).unwrap().split(',').collect();
+        assert_eq!(&first[..2], &["0", "0"], "{rows}");
+        let objective_col = first.len() - 2;
+        let own_csv: f64 = first[objective_col].parse().unwrap();
+        assert!((own_csv - own).abs() < 1e-4, "{own_csv} vs {own}");
+    }
 }

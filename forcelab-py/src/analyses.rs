@@ -99,6 +99,7 @@ fn report_json(
     problem: &forcelab_tune::Problem,
     own_eval: &forcelab_tune::Evaluation,
     outcome: &forcelab_tune::search::Outcome,
+    max_points: usize,
 ) -> serde_json::Value {
     let best = outcome.best.map(|i| evaluation_json(problem, &outcome.records[i].2));
     let records: Vec<serde_json::Value> = outcome
@@ -117,6 +118,8 @@ fn report_json(
         "points": outcome.records.len(),
         "runs": outcome.records.len() * problem.runs_per_point(),
         "iterations": outcome.iterations,
+        "ending": outcome.ending.describe(max_points),
+        "converged": matches!(outcome.ending, forcelab_tune::search::Ending::Converged { .. }),
         "records": records,
     })
 }
@@ -124,7 +127,7 @@ fn report_json(
 /// The tuner (`forcelab tune`): `vary` as NAME=LOW:HIGH[:log] texts, the rest as the CLI's
 /// options. Returns the search as JSON text.
 #[pyfunction]
-#[pyo3(signature = (scenario, vary, objective, require, margin, stiffness_range, robust, robust_samples, aggregate, method, max_points, particles, seed, jobs))]
+#[pyo3(signature = (scenario, vary, objective, require, margin, stiffness_range, robust, robust_samples, aggregate, method, max_points, particles, seed, jobs, tolerance, patience))]
 pub(crate) fn tune(
     py: Python<'_>,
     scenario: &Scenario,
@@ -141,6 +144,8 @@ pub(crate) fn tune(
     particles: usize,
     seed: u64,
     jobs: Option<usize>,
+    tolerance: f64,
+    patience: usize,
 ) -> PyResult<String> {
     use forcelab_tune::{Aggregate, Objective, Problem, Requirement, TuneSpec, Vary, search};
     let (base, fixed) = scenario.split()?;
@@ -171,18 +176,26 @@ pub(crate) fn tune(
         .num_threads(jobs.unwrap_or(0))
         .build()
         .map_err(refused)?;
+    if !(tolerance >= 0.0 && tolerance.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "tolerance {tolerance}: expected a fraction >= 0 (e.g. 0.001)"
+        )));
+    }
     let budget = search::Budget {
         max_points,
         particles,
         seed,
+        tolerance,
+        patience,
     };
     let (report, stopped) = interruptible(py, |stop| {
         pool.install(|| -> anyhow::Result<(serde_json::Value, bool)> {
             let problem = Problem::new(&base, spec)?;
             let own = problem.own_values(&base)?;
             let own_eval = problem.evaluate(&own);
-            let outcome = search::run(&problem, method, budget, stop, |_, _| {})?;
-            Ok((report_json(&problem, &own_eval, &outcome), outcome.stopped))
+            // The own values are the first candidate: the result is never worse.
+            let outcome = search::run(&problem, method, budget, Some(&own_eval), stop, |_, _| {})?;
+            Ok((report_json(&problem, &own_eval, &outcome, max_points), outcome.stopped))
         })
     })?
     .map_err(|e| refused(format!("{e:#}")))?;

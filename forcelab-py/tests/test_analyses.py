@@ -74,6 +74,10 @@ def test_tune_never_reports_an_unacceptable_point_and_judges_the_scenarios_own()
     assert r["best"] is not None and r["best"]["acceptable"]
     acceptable = [x["objective"] for x in r["records"] if x["acceptable"]]
     assert r["best"]["objective"] == min(acceptable)
+    # The own values are the first candidate; an 8-point budget is too small to converge.
+    assert r["records"][0]["values"] == r["own"]["values"]
+    assert r["best"]["objective"] <= r["own"]["objective"]
+    assert r["converged"] is False and r["ending"].startswith("NOT converged: stopped at the budget of 8 points")
     s = forcelab.Scenario.load("builtin:sweep-flat-wall")
     for name, value in r["best"]["values"].items():
         s.set(name, value)

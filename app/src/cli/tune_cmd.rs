@@ -51,13 +51,21 @@ pub struct TuneCommand {
     /// How the variations' objectives combine: worst, or qNN (a percentile).
     #[arg(long, default_value = "worst")]
     pub aggregate: String,
-    /// swarm (argmin's particle swarm), nelder-mead, or gridN (every point of a grid of N
-    /// values per parameter).
-    #[arg(long, default_value = "swarm")]
+    /// nelder-mead (from the scenario's own values), swarm (argmin's particle swarm), or gridN
+    /// (every point of a grid of N values per parameter).
+    #[arg(long, default_value = "nelder-mead")]
     pub method: String,
-    /// Most points to evaluate.
-    #[arg(long, default_value_t = 36)]
+    /// Most points to evaluate: a cap; the search ends when it converges (--tolerance).
+    #[arg(long, default_value_t = 400)]
     pub max_points: usize,
+    /// Converged when the best objective falls by less than this fraction of itself over the
+    /// last --patience points.
+    #[arg(long, default_value_t = 1e-3)]
+    pub tolerance: f64,
+    /// Points the convergence test looks back over (default 10 per simplex vertex: 10 (d + 1)
+    /// for d varied parameters).
+    #[arg(long)]
+    pub patience: Option<usize>,
     /// Particles of the swarm.
     #[arg(long, default_value_t = 6)]
     pub particles: usize,
@@ -145,6 +153,12 @@ pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
     if cmd.max_points < 2 {
         bail!("--max-points {}: at least 2", cmd.max_points);
     }
+    if !(cmd.tolerance >= 0.0 && cmd.tolerance.is_finite()) {
+        bail!("--tolerance {}: expected a fraction >= 0 (e.g. 0.001)", cmd.tolerance);
+    }
+    if cmd.patience == Some(0) {
+        bail!("--patience 0: expected at least 1 point");
+    }
     let loaded = crate::scenarios::load(&cmd.scenario)?;
     let problem = checked_problem(&cmd, &loaded, spec)?;
     let pool = super::worker_pool(cmd.jobs)?;
@@ -161,19 +175,16 @@ pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
         describe(&problem, &own),
         verdict(&baseline)
     )?;
-    let outcome = pool.install(|| search_with_progress(&problem, method, &cmd))?;
+    // The own values are the search's first candidate: it never returns worse than them.
+    let outcome = pool.install(|| search_with_progress(&problem, method, &baseline, &cmd))?;
     let wall = t0.elapsed().as_secs_f64();
     let runs = outcome.records.len() * problem.runs_per_point();
     writeln!(
         out,
-        "{} points ({runs} runs, {} iterations) in {wall:.1} s{}",
+        "{} points ({runs} runs, {} iterations) in {wall:.1} s, {}",
         outcome.records.len(),
         outcome.iterations,
-        if outcome.stopped {
-            ", stopped by Ctrl-C: the best so far"
-        } else {
-            ""
-        }
+        outcome.ending.describe(cmd.max_points)
     )?;
     if let Some(csv) = &cmd.csv {
         write_csv(csv, &problem, &outcome.records)?;
@@ -189,7 +200,13 @@ pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
     }
     let best = &best;
     writeln!(out, "best: {}: {}", describe(&problem, &best.values), verdict(best))?;
-    if let (Some(b), Some(own_value)) = (best.objective, baseline.objective.filter(|_| baseline.acceptable())) {
+    if best.values == own && baseline.acceptable() {
+        writeln!(
+            out,
+            "no point of the search beat the scenario's own values ({}): they are kept",
+            fmt_objective(baseline.objective)
+        )?;
+    } else if let (Some(b), Some(own_value)) = (best.objective, baseline.objective.filter(|_| baseline.acceptable())) {
         writeln!(
             out,
             "{:.1} % {} than the scenario's own values ({own_value:.4} -> {b:.4})",
@@ -255,7 +272,12 @@ fn best_or_why(problem: &Problem, outcome: &Outcome) -> anyhow::Result<Evaluatio
 
 /// The search, with a progress bar on a terminal (a line per iteration otherwise); Ctrl-C ends
 /// it between iterations with the best so far.
-fn search_with_progress(problem: &Problem, method: Method, cmd: &TuneCommand) -> anyhow::Result<Outcome> {
+fn search_with_progress(
+    problem: &Problem,
+    method: Method,
+    start: &Evaluation,
+    cmd: &TuneCommand,
+) -> anyhow::Result<Outcome> {
     let stop = interrupt_flag();
     let terminal = std::io::stderr().is_terminal();
     let bar = indicatif::ProgressBar::new(cmd.max_points as u64);
@@ -266,8 +288,10 @@ fn search_with_progress(problem: &Problem, method: Method, cmd: &TuneCommand) ->
         max_points: cmd.max_points,
         particles: cmd.particles,
         seed: cmd.seed,
+        tolerance: cmd.tolerance,
+        patience: cmd.patience.unwrap_or(0),
     };
-    let outcome = search::run(problem, method, budget, &stop, |points, best| {
+    let outcome = search::run(problem, method, budget, Some(start), &stop, |points, best| {
         bar.set_position(points as u64);
         let best_text = best
             .and_then(|b| b.objective)
@@ -470,4 +494,8 @@ fn tuned_header(
         describe(problem, &best.values)
     );
     head
+}
+
+fn fmt_objective(v: Option<f64>) -> String {
+    v.map_or_else(|| "undefined".into(), |v| format!("{v:.4}"))
 }

@@ -27,8 +27,8 @@ pub struct TuneResult {
     pub start_objective: Option<f64>,
     /// Points evaluated.
     pub points: usize,
-    /// Stopped before its budget.
-    pub stopped: bool,
+    /// Why the search ended (converged, the budget, stopped).
+    pub ending: String,
 }
 
 /// A search's progress, shared with its thread.
@@ -82,6 +82,57 @@ impl Default for TunePanel {
 
 /// The box searched around a parameter's current value: a factor of 3 either way on a log
 /// scale (a zero value: the slider's range).
+/// The search on its thread: Nelder-Mead from the sliders' values (the first candidate),
+/// reporting into `progress`; the best acceptable point.
+fn search_thread(
+    base: &sim_core::scenario::LoadedScenario,
+    spec: TuneSpec,
+    start: &[f64],
+    max_points: usize,
+    stop: &AtomicBool,
+    progress: &Mutex<Progress>,
+    chosen: &[Tunable],
+) -> anyhow::Result<TuneResult> {
+    let problem = Problem::new(base, spec)?;
+    let start_eval = problem.evaluate(start);
+    let budget = Budget {
+        max_points,
+        particles: 6,
+        seed: 1,
+        tolerance: 1e-3,
+        patience: 0,
+    };
+    let outcome = search::run(
+        &problem,
+        Method::NelderMead,
+        budget,
+        Some(&start_eval),
+        stop,
+        |points, best| {
+            // A poisoned lock only means a panicking reader; the values are still valid.
+            let mut p = progress.lock().unwrap_or_else(|e| e.into_inner());
+            p.points = points;
+            if let Some(b) = best.and_then(|b| b.objective.map(|o| (b.values.clone(), o))) {
+                p.curve.push([points as f64, b.1]);
+                p.best = Some(b);
+            }
+        },
+    )?;
+    let best = outcome.best.map(|i| &outcome.records[i].2).ok_or_else(|| {
+        anyhow::anyhow!(
+            "no point within the {:.0} % margin was found",
+            100.0 * problem.spec.margin.unwrap_or(1.0)
+        )
+    })?;
+    Ok(TuneResult {
+        values: chosen.iter().copied().zip(best.values.iter().copied()).collect(),
+        objective: best.objective.unwrap_or(f64::NAN),
+        start_objective: start_eval.acceptable().then_some(start_eval.objective).flatten(),
+        points: outcome.records.len(),
+        ending: outcome.ending.describe(max_points),
+    })
+}
+
 fn box_around(t: Tunable, value: f64) -> Vary {
     let (lo, hi) = if value > 0.0 {
         (value / 3.0, value * 3.0)
@@ -150,37 +201,7 @@ impl TunePanel {
         let (stop_t, progress_t, chosen) = (stop.clone(), progress.clone(), tunables.clone());
         let max_points = self.max_points;
         std::thread::spawn(move || {
-            let result = (|| -> anyhow::Result<TuneResult> {
-                let problem = Problem::new(&base, spec)?;
-                let start_eval = problem.evaluate(&start);
-                let budget = Budget {
-                    max_points,
-                    particles: 6,
-                    seed: 1,
-                };
-                let outcome = search::run(&problem, Method::NelderMead, budget, &stop_t, |points, best| {
-                    // A poisoned lock only means a panicking reader; the values are still valid.
-                    let mut p = progress_t.lock().unwrap_or_else(|e| e.into_inner());
-                    p.points = points;
-                    if let Some(b) = best.and_then(|b| b.objective.map(|o| (b.values.clone(), o))) {
-                        p.curve.push([points as f64, b.1]);
-                        p.best = Some(b);
-                    }
-                })?;
-                let best = outcome.best.map(|i| &outcome.records[i].2).ok_or_else(|| {
-                    anyhow::anyhow!(
-                        "no point within the {:.0} % margin was found",
-                        100.0 * problem.spec.margin.unwrap_or(1.0)
-                    )
-                })?;
-                Ok(TuneResult {
-                    values: chosen.iter().copied().zip(best.values.iter().copied()).collect(),
-                    objective: best.objective.unwrap_or(f64::NAN),
-                    start_objective: start_eval.acceptable().then_some(start_eval.objective).flatten(),
-                    points: outcome.records.len(),
-                    stopped: outcome.stopped,
-                })
-            })();
+            let result = search_thread(&base, spec, &start, max_points, &stop_t, &progress_t, &chosen);
             // The window may have closed: nobody to tell.
             let _ = tx.send(result.map_err(|e| format!("{e:#}")));
         });
@@ -301,7 +322,7 @@ impl Panel for TunePanel {
                 }
             });
         ui.add(egui::Slider::new(&mut self.margin, 0.3..=1.0).text("margin (of the bounds)"));
-        ui.add(egui::Slider::new(&mut self.max_points, 10..=300).text("points"));
+        ui.add(egui::Slider::new(&mut self.max_points, 10..=300).text("most points"));
         self.buttons_ui(ui, session);
         self.progress_ui(ui);
         if let Some(r) = self.result.clone() {
@@ -309,11 +330,11 @@ impl Panel for TunePanel {
                 format!(" ({:+.1} % vs now)", 100.0 * (r.objective / s - 1.0))
             });
             ui.label(format!(
-                "best {}: {:.4}{better} in {} points{}",
+                "best {}: {:.4}{better} in {} points, {}",
                 self.objective.name(),
                 r.objective,
                 r.points,
-                if r.stopped { ", stopped" } else { "" }
+                r.ending
             ));
             for (t, v) in &r.values {
                 ui.label(format!(

@@ -186,16 +186,21 @@ def tune(
     robust: Optional[Mapping[str, Tuple[float, float]]] = None,
     robust_samples: int = 6,
     aggregate: str = "worst",
-    method: str = "swarm",
-    max_points: int = 36,
+    method: str = "nelder-mead",
+    max_points: int = 400,
     particles: int = 6,
     seed: int = 1,
     jobs: Optional[int] = None,
+    tolerance: float = 1e-3,
+    patience: Optional[int] = None,
 ) -> dict:
     """Searches the named parameters (``forcelab tune``): ``vary`` maps names to (low, high) or
-    (low, high, "log"). Returns ``best`` (values, objective, or None when no point was
-    acceptable), ``own`` (the scenario's own values judged the same way), and every evaluated
-    point in ``records``. Apply the best with ``scenario.set(name, value)``."""
+    (low, high, "log"). The search starts from the scenario's own values (its first record) and
+    ends when the best falls by less than ``tolerance`` of itself over the last ``patience``
+    points (default 10 (d + 1)), or at ``max_points``. Returns ``best`` (values, objective, or
+    None when no point was acceptable), ``own`` (the scenario's own values judged the same way),
+    ``ending`` and ``converged``, and every evaluated point in ``records``. Apply the best with
+    ``scenario.set(name, value)``."""
     texts = []
     for name, r in vary.items():
         if len(r) == 3:
@@ -221,5 +226,7 @@ def tune(
             particles,
             seed,
             jobs,
+            tolerance,
+            patience or 0,
         )
     )

@@ -139,4 +139,6 @@ def tune(
     particles: int,
     seed: int,
     jobs: Optional[int],
+    tolerance: float,
+    patience: int,
 ) -> str: ...
