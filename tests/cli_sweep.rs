@@ -154,6 +154,68 @@ fn sweep_rows_mark_divergence_and_the_map_is_drawn() {
     assert!(png.starts_with(b"\x89PNG") && png.len() > 10_000);
 }
 
+/// The fourth status: gamma 0.5 at 60 kN/m keeps contact (no loss, no separation) but its
+/// force oscillates without ringing down once the path stops (0.73 N RMS over the last 0.25 s,
+/// 0.70 N the 0.25 s before; gamma 0.3 rings down to 0.0004 N): `oscillating`, with the
+/// oscillation in its own column and the message, a magenta ring on the heat map and its
+/// legend, and the count in the summary. Before this status both were `stable`.
+#[test]
+fn an_oscillation_that_does_not_ring_down_has_its_own_status() {
+    let dir = scratch_dir("sweep-oscillating");
+    let (out, map) = (dir.join("r.csv"), dir.join("map.png"));
+    let r = forcelab(&[
+        "sweep",
+        SCENARIO,
+        "--grid",
+        "controller.gamma=0.3:0.5:0.2",
+        "--grid",
+        "environment.stiffness=60000:61000:1000",
+        "--out",
+        out.to_str().unwrap(),
+        "--plot",
+        map.to_str().unwrap(),
+    ]);
+    assert!(r.success, "{}", r.stderr);
+    assert!(r.stdout.contains("stable 2, oscillating 2, bouncing 0"), "{}", r.stdout);
+    let mut reader = csv::Reader::from_path(&out).unwrap();
+    let header = reader.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    for row in reader.records() {
+        let row = row.unwrap();
+        let gamma: f64 = row[col("controller.gamma")].parse().unwrap();
+        let oscillation: f64 = row[col("standing_oscillation_n")].parse().unwrap();
+        assert_eq!(&row[col("contact_losses")], "0");
+        assert_eq!(&row[col("separations")], "0");
+        if gamma > 0.4 {
+            assert_eq!(&row[col("status")], "oscillating", "{row:?}");
+            assert!(oscillation > 0.5, "{row:?}");
+            assert!(row[col("message")].contains("it does not ring down"), "{row:?}");
+        } else {
+            assert_eq!(&row[col("status")], "stable", "{row:?}");
+            assert!(oscillation < 0.01, "{row:?}");
+        }
+    }
+    // The ring's magenta, in the cells and in the legend.
+    let png = image::open(&map).unwrap().to_rgb8();
+    let magenta = png.pixels().filter(|p| p.0 == [230, 0, 230]).count();
+    assert!(magenta > 50, "{magenta} magenta pixels");
+    // And `forcelab run` says so in a line.
+    let run = forcelab(&[
+        "run",
+        SCENARIO,
+        "--set",
+        "controller.gamma=0.5",
+        "--set",
+        "environment.stiffness=60000",
+    ]);
+    assert!(
+        run.stdout
+            .contains("does NOT ring down: a limit cycle or a growing oscillation"),
+        "{}",
+        run.stdout
+    );
+}
+
 /// The same parameter change by `sweep --grid` and by `run --set` gives the same run: every
 /// metric of the sweep's row equals the run's, printed the same way.
 #[test]

@@ -89,7 +89,7 @@ const MODULE_TIERS: &[(&str, &[&[&str]])] = &[
         &[
             &["args", "export", "scenarios", "tip_path"],
             &["plot", "record"],
-            &["plot_part", "gui"],
+            &["plot_part", "plot_map", "gui"],
             &["cli"],
         ],
     ),

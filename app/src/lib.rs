@@ -12,6 +12,7 @@ pub mod cli;
 pub mod export;
 pub mod gui;
 pub mod plot;
+pub mod plot_map;
 pub mod plot_part;
 pub mod record;
 pub mod scenarios;

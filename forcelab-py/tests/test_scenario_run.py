@@ -29,7 +29,7 @@ def test_a_file_loads_and_bad_sources_are_refused_by_name(repo, tmp_path):
         forcelab.Scenario.load(tmp_path / "missing.toml")
     bad = tmp_path / "bad.toml"
     bad.write_text((repo / "assets" / "scenarios" / "sweep-flat-wall.toml").read_text().replace(
-        "duration_s = 1.0", "duration_s = -1.0"))
+        "duration_s = 1.5", "duration_s = -1.0"))
     with pytest.raises(forcelab.ForceLabError, match=r"bad.toml:\d+:\d+: duration_s"):
         forcelab.Scenario.load(bad)
 

@@ -16,6 +16,13 @@
 //!   at 80 kN/m: the true force 0-56 N at about 30 Hz) can keep the controller's detector, which
 //!   reads the filtered measured force, in contact: contact losses 0, separations in the
 //!   hundreds.
+//! - standing oscillation: over the run's standing end (the trailing rows in contact where the
+//!   path reference no longer moves, from 0.3 s after first contact, at least
+//!   [`MIN_STANDING_S`] long), the RMS of the measured force about its least-squares line in
+//!   the first and in the second half. A stable loop with a constant reference rings down:
+//!   the second half's RMS falls below the first's. One that does not
+//!   ([`StandingOscillation::sustained`]: a limit cycle, or a small-signal instability growing)
+//!   is what the sweep's `oscillating` status and `forcelab run` report.
 
 use serde::{Deserialize, Serialize};
 
@@ -51,6 +58,92 @@ pub struct Metrics {
     /// The smallest manipulability `sqrt(det(J J^T))` of the task Jacobian over the run, m^3
     /// (how close the path came to a singularity).
     pub min_manipulability_m3: Option<f64>,
+    /// The force's oscillation over the standing end of the run (None: the run does not end
+    /// standing in contact for [`MIN_STANDING_S`]).
+    pub standing_oscillation: Option<StandingOscillation>,
+}
+
+/// The shortest standing end the oscillation is judged on, s.
+pub const MIN_STANDING_S: f64 = 0.2;
+/// A standing oscillation is sustained when its second half's RMS is at least this fraction of
+/// the first half's (it decayed by less than a fifth over half the stretch).
+pub const SUSTAINED_RATIO: f64 = 0.8;
+
+/// The force's oscillation over the standing end of a run: RMS about a least-squares line in
+/// each half of the stretch.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct StandingOscillation {
+    /// When the stretch starts, s.
+    pub from_s: f64,
+    /// Its length, s.
+    pub length_s: f64,
+    /// RMS of the first half, N.
+    pub early_rms_n: f64,
+    /// RMS of the second half, N.
+    pub late_rms_n: f64,
+}
+
+impl StandingOscillation {
+    /// Does not ring down: the second half's RMS above `floor_n` (what sensor noise and
+    /// rounding leave: [`oscillation_floor_n`]) and at least [`SUSTAINED_RATIO`] of the first's.
+    pub fn sustained(&self, floor_n: f64) -> bool {
+        self.late_rms_n > floor_n && self.late_rms_n >= SUSTAINED_RATIO * self.early_rms_n
+    }
+}
+
+/// The RMS a standing loop may keep without oscillating: 0.5 % of f_d, or three times the
+/// sensor's noise standard deviation where that is more.
+pub fn oscillation_floor_n(force_desired_n: f64, noise_std_n: f64) -> f64 {
+    (0.005 * force_desired_n.abs()).max(3.0 * noise_std_n)
+}
+
+/// RMS of `y` about its least-squares line over `t`.
+fn detrended_rms(t: &[f64], y: &[f64]) -> f64 {
+    let n = t.len() as f64;
+    let (tm, ym) = (t.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let stt: f64 = t.iter().map(|a| (a - tm) * (a - tm)).sum();
+    let sty: f64 = t.iter().zip(y).map(|(a, b)| (a - tm) * (b - ym)).sum();
+    let slope = if stt > 0.0 { sty / stt } else { 0.0 };
+    let ss: f64 = t
+        .iter()
+        .zip(y)
+        .map(|(a, b)| {
+            let r = b - ym - slope * (a - tm);
+            r * r
+        })
+        .sum();
+    (ss / n).sqrt()
+}
+
+/// The standing end of `rows` (see the module's definitions), from `earliest_s` on.
+fn standing_oscillation(
+    rows: &[TraceRow],
+    earliest_s: f64,
+    moving: impl Fn(f64) -> bool,
+) -> Option<StandingOscillation> {
+    let tail = rows
+        .iter()
+        .rev()
+        .take_while(|r| r.time_s >= earliest_s && r.in_contact && r.touching && !moving(r.time_s))
+        .count();
+    let stretch = &rows[rows.len() - tail..];
+    let (first, last) = (stretch.first()?, stretch.last()?);
+    let length_s = last.time_s - first.time_s;
+    if length_s < MIN_STANDING_S || stretch.len() < 8 {
+        return None;
+    }
+    let (early, late) = stretch.split_at(stretch.len() / 2);
+    let rms = |part: &[TraceRow]| {
+        let t: Vec<f64> = part.iter().map(|r| r.time_s).collect();
+        let f: Vec<f64> = part.iter().map(|r| r.force_n).collect();
+        detrended_rms(&t, &f)
+    };
+    Some(StandingOscillation {
+        from_s: first.time_s,
+        length_s,
+        early_rms_n: rms(early),
+        late_rms_n: rms(late),
+    })
 }
 
 /// Windows of the metrics (a scenario's `[metrics]`).
@@ -160,6 +253,7 @@ pub fn compute(trace: &Trace, spec: &MetricsSpec, moving: impl Fn(f64) -> bool) 
             .windows(2)
             .filter(|w| w[0].touching && !w[1].touching)
             .count();
+        m.standing_oscillation = standing_oscillation(&rows[ci..], t_c + 0.3, &moving);
     }
     let t_end = rows.last().map_or(0.0, |r| r.time_s);
     let tail: Vec<f64> = rows
@@ -286,5 +380,47 @@ mod tests {
             compute(&Trace::default(), &MetricsSpec::default(), |_| true),
             Metrics::default()
         );
+    }
+
+    /// The standing end: a 40-Hz ring that decays (time constant 0.1 s) is not sustained; one of
+    /// constant amplitude, or growing, is; noise below the floor is not; a run that moves to
+    /// its end has no standing stretch.
+    #[test]
+    fn a_standing_oscillation_that_does_not_ring_down_is_sustained() {
+        use std::f64::consts::TAU;
+        let stands_after = |t: f64| (0.2..1.0).contains(&t);
+        let ring = |envelope: fn(f64) -> f64| {
+            move |t: f64| {
+                if t < 0.1 {
+                    0.0
+                } else {
+                    20.0 + envelope(t) * (TAU * 40.0 * t).sin()
+                }
+            }
+        };
+        let floor = oscillation_floor_n(20.0, 0.0);
+        assert_eq!(floor, 0.1);
+        let judge = |force: &dyn Fn(f64) -> f64| {
+            let m = compute(&trace(1.5, |_| 20.0, force), &MetricsSpec::default(), stands_after);
+            m.standing_oscillation.expect("a standing end from 1.0 to 1.5 s")
+        };
+        let decaying = judge(&ring(|t| 2.0 * (-(t - 1.0) / 0.1).exp()));
+        assert!((decaying.from_s - 1.0).abs() < 1e-9 && (decaying.length_s - 0.499).abs() < 1e-9);
+        assert!(decaying.late_rms_n < 0.2 * decaying.early_rms_n, "{decaying:?}");
+        assert!(!decaying.sustained(floor));
+        let constant = judge(&ring(|_| 0.74));
+        assert!((constant.late_rms_n - 0.74 / 2f64.sqrt()).abs() < 0.01, "{constant:?}");
+        assert!(constant.sustained(floor));
+        let growing = judge(&ring(|t| 0.5 * ((t - 1.0) / 0.3).exp()));
+        assert!(growing.sustained(floor), "{growing:?}");
+        let tiny = judge(&ring(|_| 0.05));
+        assert!(!tiny.sustained(floor), "{tiny:?}");
+        // A ramp in the mean (the integral still converging) is not an oscillation.
+        let ramp = judge(&|t: f64| if t < 0.1 { 0.0 } else { 20.0 + 0.5 * t });
+        assert!(ramp.late_rms_n < 1e-9 && !ramp.sustained(floor), "{ramp:?}");
+        let moving_to_the_end = compute(&trace(1.5, |_| 20.0, ring(|_| 0.74)), &MetricsSpec::default(), |t| {
+            t > 0.2
+        });
+        assert_eq!(moving_to_the_end.standing_oscillation, None);
     }
 }

@@ -21,7 +21,7 @@ pub struct SweepAxis {
 }
 
 /// The metric columns of a row, in order.
-pub const METRICS: [&str; 10] = [
+pub const METRICS: [&str; 11] = [
     "first_contact_time_s",
     "impact_peak_n",
     "overshoot_percent",
@@ -31,6 +31,7 @@ pub const METRICS: [&str; 10] = [
     "max_abs_error_moving_n",
     "contact_losses",
     "separations",
+    "standing_oscillation_n",
     "wall_s",
 ];
 
@@ -41,7 +42,9 @@ pub struct SweepRow {
     pub index: usize,
     /// Its value on each axis.
     pub params: Vec<f64>,
-    /// `stable`, `bouncing` (the tool left the wall), `diverged` (the run stopped) or
+    /// `stable`, `oscillating` (in contact throughout, but the force's oscillation does not
+    /// ring down over the run's standing end: a limit cycle or a growing small-signal
+    /// instability), `bouncing` (the tool left the wall), `diverged` (the run stopped) or
     /// `invalid` (a value was refused before the run).
     pub status: &'static str,
     /// [`METRICS`] in order (None where the run gave none).
@@ -162,6 +165,18 @@ pub fn run_point(plan: &SweepPlan, axes: &[SweepAxis], index: usize) -> SweepRow
     if row.status == "stable" && (m.contact_losses > 0 || m.separations > 0) {
         row.status = "bouncing";
     }
+    if row.status == "stable"
+        && let Some(o) = sim.sustained_oscillation(&m)
+    {
+        row.status = "oscillating";
+        row.message = format!(
+            "the force oscillates {:.3} N RMS over the last {:.2} s standing ({:.3} N over the {:.2} s before): it does not ring down",
+            o.late_rms_n,
+            0.5 * o.length_s,
+            o.early_rms_n,
+            0.5 * o.length_s
+        );
+    }
     row.metrics = [
         m.first_contact_time_s,
         m.impact_peak_n,
@@ -172,6 +187,7 @@ pub fn run_point(plan: &SweepPlan, axes: &[SweepAxis], index: usize) -> SweepRow
         m.max_abs_error_moving_n,
         Some(m.contact_losses as f64),
         Some(m.separations as f64),
+        m.standing_oscillation.map(|o| o.late_rms_n),
         Some(t0.elapsed().as_secs_f64()),
     ];
     row
@@ -233,8 +249,8 @@ mod tests {
         let fixed = [("task.force_desired_n".to_string(), 30.0)];
         let plan = SweepPlan::new(&base, &fixed, &axes).unwrap();
         assert_ne!(
-            run_point(&plan, &axes, 0).metrics[..9],
-            good.metrics[..9],
+            run_point(&plan, &axes, 0).metrics[..10],
+            good.metrics[..10],
             "wall_s aside"
         );
         let model_field = [("controller.control_rate_hz".to_string(), 500.0)];

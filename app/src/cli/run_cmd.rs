@@ -33,6 +33,9 @@ struct RunReport<'a> {
     frames_logged: Option<usize>,
     frames_s: Option<f64>,
     metrics: &'a Metrics,
+    /// Whether the standing end's oscillation does not ring down (None: the run does not end
+    /// standing in contact; `metrics.standing_oscillation` has the numbers).
+    standing_oscillation_sustained: Option<bool>,
     /// TDE's alpha where the scenario left it out (derived from the arm at its start pose by
     /// `sim_core::control::alpha_rule`), kg m^2.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -330,6 +333,9 @@ fn report_of<'a>(
         frames_logged,
         frames_s,
         metrics,
+        standing_oscillation_sustained: metrics
+            .standing_oscillation
+            .map(|_| sim.sustained_oscillation(metrics).is_some()),
         derived_alpha_kg_m2: matches!(
             sim.model.loaded.scenario.controller.inner_loop,
             sim_core::control::InnerLoopSpec::Tde { alpha: None }
@@ -394,6 +400,20 @@ fn print_report(r: &RunReport<'_>, out: &mut impl Write) -> anyhow::Result<()> {
         "separations            {} (the tool leaving the surface)",
         m.separations
     )?;
+    if let (Some(o), Some(sustained)) = (m.standing_oscillation, r.standing_oscillation_sustained) {
+        let half = 0.5 * o.length_s;
+        writeln!(
+            out,
+            "standing oscillation   {:.4} N RMS over the last {half:.2} s standing ({:.4} N the {half:.2} s before): {}",
+            o.late_rms_n,
+            o.early_rms_n,
+            if sustained {
+                "does NOT ring down: a limit cycle or a growing oscillation"
+            } else {
+                "rings down"
+            }
+        )?;
+    }
     writeln!(
         out,
         "min manipulability     {}",

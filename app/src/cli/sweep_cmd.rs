@@ -302,8 +302,9 @@ fn write_summary(
     )?;
     writeln!(
         out,
-        "stable {}, bouncing {}, diverged {}, invalid {}",
+        "stable {}, oscillating {}, bouncing {}, diverged {}, invalid {}",
         count("stable"),
+        count("oscillating"),
         count("bouncing"),
         count("diverged"),
         count("invalid")
@@ -324,16 +325,21 @@ fn write_map(
 ) -> anyhow::Result<()> {
     let boundaries = stability_boundaries(base, axes);
     let metric_col = METRICS.iter().position(|m| *m == metric).unwrap_or(5);
-    let cells: Vec<crate::plot::Cell> = rows
+    use crate::plot_map::{Cell, CellStatus};
+    let cells: Vec<Cell> = rows
         .iter()
-        .map(|r| crate::plot::Cell {
+        .map(|r| Cell {
             x: r.params[0],
             y: r.params[1],
             value: r.metrics[metric_col],
-            diverged: matches!(r.status, "diverged" | "bouncing" | "invalid"),
+            status: match r.status {
+                "stable" => CellStatus::Stable,
+                "oscillating" => CellStatus::Oscillating,
+                _ => CellStatus::Failed,
+            },
         })
         .collect();
-    crate::plot::heat_map(&cells, (&axes[0].name, &axes[1].name, metric), &boundaries, p)?;
+    crate::plot_map::heat_map(&cells, (&axes[0].name, &axes[1].name, metric), &boundaries, p)?;
     writeln!(
         out,
         "map: {}{}",
@@ -424,6 +430,7 @@ mod tests {
                 None,
                 Some(3.0),
                 Some(7.0),
+                None,
                 Some(0.01),
             ],
             message: message.into(),

@@ -147,6 +147,14 @@ impl Simulation {
         })
     }
 
+    /// The standing end's oscillation of `metrics` (this run's) when it does not ring down
+    /// ([`crate::metrics::StandingOscillation::sustained`], above the floor that this run's f_d
+    /// and sensor noise give).
+    pub fn sustained_oscillation(&self, metrics: &Metrics) -> Option<crate::metrics::StandingOscillation> {
+        let floor = crate::metrics::oscillation_floor_n(metrics.force_desired_n, self.params.sensor_noise_std_n);
+        metrics.standing_oscillation.filter(|o| o.sustained(floor))
+    }
+
     /// The stability analysis ([`stability_summary`]): the small-signal bound of the whole
     /// loop, the bouncing boundary, and the force-axis model along the path. Simulates (tens of
     /// milliseconds to a second), so it is computed on request.
