@@ -12,6 +12,7 @@ mod cli_render;
 mod cli_rerun;
 mod cli_run;
 mod cli_slurm;
+mod cli_stability;
 mod cli_sweep;
 mod cli_tune;
 mod function_length;

@@ -16,7 +16,7 @@ use std::sync::Arc;
 
 use anyhow::{Context, bail};
 use sim_core::scenario::LoadedScenario;
-use sim_core::sim::{PathAnalysis, SimModel, Simulation};
+use sim_core::sim::{PathAnalysis, SimModel, Simulation, small_signal};
 use sim_core::tuning::{Resolved, resolve};
 use sim_core::tuning::{apply_overrides, build_model, split_overrides};
 
@@ -112,7 +112,8 @@ struct Sample {
 pub struct SampleReport {
     /// The sample's variations.
     pub variations: Vec<(String, f64)>,
-    /// The discrete force-axis loop's worst spectral radius over poses and stiffnesses.
+    /// The whole loop's worst growth at the point's gamma over the stops and stiffnesses
+    /// ([`small_signal::worst_growth_at`]; >= 1: unstable).
     pub spectral_radius: f64,
     /// alpha over its bound.
     pub alpha_of_bound: f64,
@@ -252,8 +253,10 @@ impl Problem {
         stiffnesses
     }
 
-    /// gamma and alpha as fractions of their discrete bounds, the worst over the samples and
-    /// stiffnesses (a bisection per case: for reports, not for every point).
+    /// gamma as a fraction of the small-signal bound (the whole loop standing in contact at the
+    /// path's stops, the bound `forcelab stability` reports) and alpha of its TDE bound, the
+    /// worst over the samples and stiffnesses (a bisection per case: for reports, not for every
+    /// point).
     pub fn margin_used(&self, values: &[f64]) -> anyhow::Result<(f64, f64)> {
         let named = self.named(values);
         let (mut g, mut a) = (0.0_f64, 0.0_f64);
@@ -261,8 +264,13 @@ impl Problem {
             let params = self.sample_params(s, &named)?;
             let analysis = PathAnalysis::new(&s.model, &params);
             let gamma = params.control.gamma();
+            let cases =
+                small_signal::loop_cases(&s.model, &params, &self.stiffnesses(&params), small_signal::PATH_STOPS)
+                    .map_err(|e| {
+                        anyhow::anyhow!("the loop could not be settled: at t = {:.4} s {}", e.time_s, e.what)
+                    })?;
             g = g.max(
-                match analysis.gamma_bound(&s.model, &params, &self.stiffnesses(&params)) {
+                match sim_core::stability::GammaBound::over(cases.iter().map(|c| (c.stiffness_n_per_m, c.gamma_max))) {
                     Some(b) if b.limit() > 0.0 => gamma / b.limit(),
                     Some(_) => f64::INFINITY,
                     None => 0.0,
@@ -286,7 +294,14 @@ impl Problem {
                 let params = self.sample_params(s, &named)?;
                 let analysis = PathAnalysis::new(&s.model, &params);
                 let stiffnesses = self.stiffnesses(&params);
-                let rho = analysis.spectral_radius_at_gamma(&s.model, &params, &stiffnesses, params.control.gamma());
+                let rho = small_signal::worst_growth_at(
+                    &s.model,
+                    &params,
+                    &stiffnesses,
+                    small_signal::PATH_STOPS,
+                    params.control.gamma(),
+                )
+                .unwrap_or(f64::INFINITY);
                 let alpha_ratio = alpha_of_bound(&analysis, &params);
                 let mut sim = Simulation::with_params(s.model.clone(), params);
                 let result = sim.run();
@@ -357,7 +372,7 @@ impl Problem {
                 eval.within_margin = false;
                 eval.feasible = false;
                 eval.note = format!(
-                    "outside the margin: spectral radius {worst_rho:.4} at gamma / {margin} (must stay below 1 at every pose and stiffness), alpha at {:.0} % of its bound",
+                    "outside the margin: the whole loop's growth {worst_rho:.4} at gamma / {margin} (must stay below 1 at every stop along the path and every stiffness), alpha at {:.0} % of its bound",
                     100.0 * worst_alpha
                 );
                 return eval;
@@ -384,9 +399,12 @@ impl Problem {
         eval
     }
 
-    /// The worst spectral radius at gamma / `margin` and the worst alpha over its bound, over
-    /// every sample (its poses and stiffnesses): within the margin, the loop stays stable at
-    /// gamma / margin and alpha is at most margin times its bound.
+    /// The worst growth of the whole loop at gamma / `margin` ([`small_signal::worst_growth_at`]:
+    /// the linearised spectral radius, or the probe's where the friction differs by direction;
+    /// infinite where the loop cannot be settled) and the worst alpha over its bound, over every
+    /// sample (its stops and stiffnesses): within the margin, the loop stays stable at gamma /
+    /// margin by the rule the reported small-signal bound is bisected with, and alpha is at most
+    /// margin times its bound.
     fn worst_margin(&self, margin: f64, params_per_sample: &[sim_core::sim::Params]) -> (f64, f64) {
         let mut worst_rho = 0.0_f64;
         let mut worst_alpha = 0.0_f64;
@@ -401,8 +419,10 @@ impl Problem {
                 }
             };
             let gamma = params.control.gamma();
-            worst_rho =
-                worst_rho.max(analysis.spectral_radius_at_gamma(&s.model, params, &stiffnesses, gamma / margin));
+            let growth =
+                small_signal::worst_growth_at(&s.model, params, &stiffnesses, small_signal::PATH_STOPS, gamma / margin)
+                    .unwrap_or(f64::INFINITY);
+            worst_rho = worst_rho.max(growth);
             worst_alpha = worst_alpha.max(alpha_of_bound(analysis, params));
         }
         (worst_rho, worst_alpha)

@@ -12,6 +12,7 @@ mod model_tools;
 pub mod render_cmd;
 pub mod run_cmd;
 mod scenario_cmd;
+mod stability_cmd;
 mod sweep_cmd;
 mod sweep_merge;
 pub use sweep_cmd::parse_grid;
@@ -113,6 +114,13 @@ enum Command {
         /// Set a parameter first, NAME=VALUE (as `run --set`); repeatable.
         #[arg(long = "set", value_name = "NAME=VALUE", value_parser = crate::args::parse_name_value)]
         set: Vec<(String, f64)>,
+        /// Check the small-signal bound by long simulated runs of this many seconds at the
+        /// case that decides it: at 0.9x the bound the loop must ring down, at 1.1x not.
+        #[arg(long, value_name = "SECONDS")]
+        verify_s: Option<f64>,
+        /// With --verify-s: also bisect the loop's own boundary with such runs.
+        #[arg(long, requires = "verify_s")]
+        own: bool,
     },
 }
 
@@ -174,6 +182,12 @@ pub fn run(cli: Cli, out: &mut impl Write) -> anyhow::Result<()> {
         Command::Figures { out: dir } => figures_cmd::run(&dir, out),
         Command::Fit(cmd) => fit_cmd::run(cmd, out),
         Command::Compare(cmd) => compare_cmd::run(cmd, out),
-        Command::Stability { scenario, json, set } => run_cmd::stability(&scenario, &set, json, out),
+        Command::Stability {
+            scenario,
+            json,
+            set,
+            verify_s,
+            own,
+        } => stability_cmd::stability(&scenario, &set, json, verify_s.map(|s| (s, own)), out),
     }
 }

@@ -344,10 +344,15 @@ fn describe(problem: &Problem, values: &[f64]) -> String {
 fn verdict(e: &Evaluation) -> String {
     let margin = if e.margin_used.0.is_nan() {
         String::new()
-    } else {
+    } else if e.margin_used.0.is_finite() {
         format!(
             " (gamma at {:.0} %, alpha at {:.0} % of their bounds)",
             100.0 * e.margin_used.0,
+            100.0 * e.margin_used.1
+        )
+    } else {
+        format!(
+            " (no small-signal bound on gamma at some sample: the loop is unstable there even at a tiny gamma; alpha at {:.0} % of its bound)",
             100.0 * e.margin_used.1
         )
     };

@@ -66,11 +66,10 @@ pub fn verdict(gamma: f64, s: &StabilitySummary) -> (bool, String) {
         (None, None) => return (false, format!("gamma = {gamma:.3}: no bound could be found")),
     };
     if gamma < limit {
-        // The small-signal bound on an arm whose friction differs by direction was measured
-        // 23-37 % too high on the flat table (docs/integral-gain.md): the line says so rather
-        // than promise.
+        // On an arm whose friction differs by direction the bound is the simulated probe's
+        // (the linearisation read 23-37 % high there): the line says which it is.
         let caveat = if which == "small-signal bound" && s.friction_direction_dependent {
-            " (this arm's friction differs by direction: the bound is good to about 30 %)"
+            " (by simulated probes: this arm's friction differs by direction)"
         } else {
             ""
         };
@@ -306,17 +305,23 @@ mod tests {
         assert!(!verdict(1.01 * small, &s).0);
     }
 
-    /// On the PUMA experiments (the toolbox's motor friction differs by direction) a stable
-    /// verdict on the small-signal bound says how far to trust it; the sweep arm's symmetric
-    /// friction gets no such note (above).
+    /// On the PUMA experiments (the toolbox's motor friction differs by direction) the bound is
+    /// the simulated probe's, and a stable verdict on it says so; the sweep arm's symmetric
+    /// friction gets the linearised bound and no such note (above). The probe's bound there,
+    /// 0.0950, is within 3 % of the loop's own by 12-s runs (0.0973), where the linearised one
+    /// read 0.1230.
     #[test]
-    fn the_verdict_says_when_direction_dependent_friction_blurs_the_bound() {
+    fn the_verdict_on_direction_dependent_friction_uses_the_probed_bound() {
+        use sim_core::sim::small_signal::BoundMethod;
         let base = crate::scenarios::load(std::path::Path::new("builtin:puma-flat-surface")).unwrap();
         let s = Simulation::new(base).unwrap().stability();
         assert!(s.friction_direction_dependent);
+        assert!(s.small_signal.iter().all(|c| c.method == BoundMethod::SimulatedProbe));
+        let bound = s.gamma_bound.unwrap().limit();
+        assert!((bound - 0.095).abs() < 0.005, "{bound}");
         let (ok, line) = verdict(s.gamma, &s);
         assert!(
-            ok && line.contains("differs by direction: the bound is good to about 30 %"),
+            ok && line.contains("by simulated probes: this arm's friction differs by direction"),
             "{line}"
         );
     }

@@ -21,7 +21,6 @@ use super::small_signal::{self, LoopCase};
 use super::{Params, SimModel};
 use crate::control::{ForceLaw, PathPlan};
 use crate::linalg::JointArray;
-use crate::plant::JointFriction;
 use crate::stability::{ForceAxisLinearisation, ForceLoop, GammaBound, InnerModel, linearise};
 
 /// The path's points are projected onto the surface from this far outside it along the force
@@ -337,8 +336,8 @@ impl PathAnalysis {
             joint_path_speed_rad_per_s: lin.map_or_else(Vec::new, |l| l.joint_path_speed_rad_per_s.clone()),
             path_position_m,
             along_path: along,
-            friction_direction_dependent: model.plant.friction_smoothing_rad_per_s > 0.0
-                && model.plant.friction.iter().any(JointFriction::is_direction_dependent),
+            friction_direction_dependent: small_signal::BoundMethod::for_model(model)
+                == small_signal::BoundMethod::SimulatedProbe,
         }
     }
 }

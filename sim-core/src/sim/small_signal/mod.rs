@@ -24,9 +24,14 @@ use crate::stability::spectral_radius_by_powers;
 
 mod bouncing;
 mod probe;
+mod verify;
 
 pub use bouncing::{IMPACT_WINDOW_S, bounces, bouncing_gamma_bound};
-pub use probe::{simulated_gamma_bound, simulated_unstable};
+pub use probe::{
+    GAP_FLOOR_N, RINGS_DOWN_BELOW, gap_growth, long_run_gamma_bound, rings_down, simulated_gamma_bound,
+    simulated_unstable,
+};
+pub use verify::{BoundCheck, check_bound, worst_growth_at};
 
 /// How long the loop settles in contact before a probe, s.
 pub const SETTLE_S: f64 = 1.5;
@@ -37,6 +42,12 @@ pub const SETTLE_GAMMA: f64 = 0.02;
 pub const NUDGE_RAD_PER_S: f64 = 1e-4;
 /// How long a simulated probe watches the loop after the nudge, s.
 pub const PROBE_S: f64 = 1.2;
+/// How long each probe of the [`BoundMethod::SimulatedProbe`] bound runs, s, judged by
+/// [`rings_down`] and bracketed about the linearised bound ([`long_run_gamma_bound`]): a
+/// standing joint whose friction differs by direction creeps and switches slope over seconds,
+/// and a 1.2-s probe judged on growth alone read the turbine blade's bound 12 % low and the
+/// limit-cycle sheet's 17 % high against 12-s runs, a 6-s one the weld plate's 23 % high.
+pub const PROBED_BOUND_S: f64 = 12.0;
 /// Bisection steps on gamma (the bracket shrinks by 2^-n).
 pub const BISECTION_STEPS: usize = 14;
 /// The smallest gamma a bound's search judges the loop at. The integral's pole sits about
@@ -255,6 +266,38 @@ pub const PATH_STOPS: usize = 3;
 /// How long the loop stands at each later stop before it is linearised, s.
 pub const STAND_S: f64 = 0.5;
 
+/// How a case's bound on gamma is found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundMethod {
+    /// The linearised loop's spectral radius: the loop's own boundary wherever the loop is
+    /// smooth about the settled state (to 1e-4 against probes on the sweep arm).
+    Linearised,
+    /// The simulated two-copy probe ([`simulated_unstable`]): where a joint's Coulomb friction
+    /// differs by direction, a standing joint's friction slope switches with the sign of its
+    /// creep and the linearisation, which averages the two slopes, read 23-37 % above the
+    /// loop's own boundary (the PUMA's drives); the probe lives through the switching.
+    SimulatedProbe,
+}
+
+impl BoundMethod {
+    /// The probe where the plant's friction differs by direction on a joint (inside a smoothing
+    /// ramp), else the linearisation.
+    pub fn for_model(model: &SimModel) -> Self {
+        if model.plant.friction_smoothing_rad_per_s > 0.0
+            && model
+                .plant
+                .friction
+                .iter()
+                .any(crate::plant::JointFriction::is_direction_dependent)
+        {
+            Self::SimulatedProbe
+        } else {
+            Self::Linearised
+        }
+    }
+}
+
 /// The whole loop at one stiffness and one stop along the path.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct LoopCase {
@@ -265,8 +308,11 @@ pub struct LoopCase {
     /// The largest stable gamma (None: unstable even near gamma = 0; infinite: stable up to
     /// 64 x the continuous bound).
     pub gamma_max: Option<f64>,
-    /// The spectral radius of one control period at the parameters' gamma.
+    /// The spectral radius of one control period at the parameters' gamma (the linearised
+    /// loop's, whichever method found `gamma_max`).
     pub spectral_radius: f64,
+    /// How `gamma_max` was found.
+    pub method: BoundMethod,
 }
 
 /// States settled in contact, standing, at `stops` stops along the path (the start, then evenly
@@ -320,7 +366,7 @@ pub fn gamma_bound_at_stiffness(model: &SimModel, params: &Params, k_e: f64) -> 
 
 /// The whole-loop analysis over `stiffnesses` at `stops` stops along the path ([`PATH_STOPS`]
 /// for the full analysis; 1, the start alone, where it must be quick: a divergence's likely
-/// cause).
+/// cause), each case's bound by the model's [`BoundMethod`].
 pub fn loop_cases(
     model: &SimModel,
     params: &Params,
@@ -328,225 +374,55 @@ pub fn loop_cases(
     stops: usize,
 ) -> Result<Vec<LoopCase>, SimError> {
     let gamma_now = params.control.gamma();
-    let mut out = Vec::new();
+    let method = BoundMethod::for_model(model);
+    let mut settled = Vec::new();
     for &k_e in stiffnesses {
         for (s, p, at) in settled_along_path(model, params, k_e, stops)? {
-            let gamma_max = gamma_edge(model, params, |gamma| {
-                Ok(spectral_radius_at(model, &p, &at, gamma)? >= 1.0)
-            })?;
-            out.push(LoopCase {
-                stiffness_n_per_m: k_e,
-                path_position_m: s,
-                gamma_max,
-                spectral_radius: spectral_radius_at(model, &p, &at, gamma_now)?,
-            });
+            settled.push((k_e, s, p, at));
         }
     }
-    Ok(out)
+    // Each case on a thread of its own where the probe bisects (seconds of simulation per
+    // case; the cases are independent, so the result does not depend on the threads).
+    let case = |(k_e, s, p, at): (f64, f64, Params, SimData)| -> Result<LoopCase, SimError> {
+        let spectral_radius = spectral_radius_at(model, &p, &at, gamma_now)?;
+        let linear = gamma_edge(model, params, |gamma| {
+            Ok(spectral_radius_at(model, &p, &at, gamma)? >= 1.0)
+        })?;
+        let gamma_max = match (method, linear) {
+            // The probe's edge, bracketed about the linearised one (not from gamma = 0,
+            // where the integral's slow pole does not ring down within a long probe).
+            (BoundMethod::SimulatedProbe, Some(guess)) if guess.is_finite() => {
+                long_run_gamma_bound(model, &(p, at), guess, PROBED_BOUND_S).or(Some(guess))
+            }
+            _ => linear,
+        };
+        Ok(LoopCase {
+            stiffness_n_per_m: k_e,
+            path_position_m: s,
+            gamma_max,
+            spectral_radius,
+            method,
+        })
+    };
+    if method == BoundMethod::Linearised {
+        return settled.into_iter().map(case).collect();
+    }
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = settled.into_iter().map(|c| scope.spawn(move || case(c))).collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    Err(SimError {
+                        time_s: 0.0,
+                        what: "a probe's thread panicked".into(),
+                        likely_cause: String::new(),
+                    })
+                })
+            })
+            .collect()
+    })
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::scenario::load_str;
-    use crate::sim::Simulation;
-
-    fn sweep_at(k_e: f64) -> Simulation {
-        let text = include_str!("../../../../assets/scenarios/sweep-flat-wall.toml");
-        let base = load_str(text, "sweep.toml", std::path::Path::new(".")).unwrap();
-        crate::tuning::run_with_overrides(&base, &[("environment.stiffness".into(), k_e)]).unwrap()
-    }
-
-    /// The linearised whole loop predicts the boundary that simulated probes find (nudge the
-    /// settled loop, watch it grow or decay), within 5 %, over 10-200 kN/m on the sweep
-    /// scenario's arm with the paper's friction. Measured: they agree to 0.03 % or better
-    /// (docs/integral-gain.md has the table).
-    #[test]
-    fn the_linearised_loop_predicts_the_simulated_small_signal_boundary() {
-        for k_e in [10_000.0, 40_000.0, 100_000.0, 200_000.0] {
-            let sim = sweep_at(k_e);
-            let (m, p) = (&sim.model, &sim.params);
-            let linear = linear_gamma_bound(m, p).unwrap().unwrap();
-            let simulated = simulated_gamma_bound(m, p).unwrap().unwrap();
-            assert!(
-                (linear - simulated).abs() < 0.05 * simulated,
-                "k_e {k_e}: linearised {linear}, simulated {simulated}"
-            );
-            // And the probe itself tells the two sides apart (it is not always "stable").
-            let settled = settle_in_contact(m, p).unwrap();
-            assert!(!simulated_unstable(m, &settled, 0.9 * simulated), "k_e {k_e}");
-            assert!(simulated_unstable(m, &settled, 1.1 * simulated), "k_e {k_e}");
-        }
-    }
-
-    /// With elastic joints the drive side is part of the linearised state, and the two ways
-    /// still agree; the springs move the boundary, so they are not left out. Measured: 0.1665
-    /// both ways at 1e6 N m/rad, against 0.1793 for the rigid arm at the same alpha.
-    #[test]
-    fn elastic_joints_keep_the_linearisation_and_the_probes_in_agreement() {
-        const STIFFNESS: f64 = 1e6;
-        let text = include_str!("../../../../assets/scenarios/sweep-flat-wall.toml");
-        let mut base = load_str(text, "sweep.toml", std::path::Path::new(".")).unwrap();
-        // TDE now sees the drive's inertia above the joints' resonance (0.58 kg m^2 at joint
-        // 3): alpha must stay under about twice it; the scenario's 2.0 diverges.
-        let alpha = [("controller.inner_loop.alpha".to_string(), 0.5)];
-        let rigid = crate::tuning::run_with_overrides(&base, &alpha).unwrap();
-        base.scenario.plant.joint_stiffness_n_m_per_rad = Some(vec![STIFFNESS; 3]);
-        let sim = crate::tuning::run_with_overrides(&base, &alpha).unwrap();
-        let (m, p) = (&sim.model, &sim.params);
-        assert!(m.plant.compliance.is_some());
-        let linear = linear_gamma_bound(m, p).unwrap().unwrap();
-        let simulated = simulated_gamma_bound(m, p).unwrap().unwrap();
-        assert!(
-            (linear - simulated).abs() < 0.05 * simulated,
-            "linearised {linear}, simulated {simulated}"
-        );
-        let stiff = linear_gamma_bound(&rigid.model, &rigid.params).unwrap().unwrap();
-        assert!((linear - stiff).abs() > 0.02 * stiff, "elastic {linear}, rigid {stiff}");
-    }
-
-    /// Elastic joints' options are checked where the scenario is read, with the field named.
-    #[test]
-    fn elastic_joint_options_are_checked() {
-        let text = include_str!("../../../../assets/scenarios/sweep-flat-wall.toml");
-        let with = |lines: &str| -> String {
-            let t = text.replacen("[plant]", &format!("[plant]\n{lines}"), 1);
-            match load_str(&t, "sweep.toml", std::path::Path::new(".")) {
-                Ok(l) => Simulation::new(l).map(|_| ()).unwrap_err().to_string(),
-                Err(e) => e.to_string(),
-            }
-        };
-        let e = with("joint_stiffness_n_m_per_rad = [1e5, 1e5]");
-        assert!(
-            e.contains("plant.joint_stiffness_n_m_per_rad: has 2 values; the arm has 3 joints"),
-            "{e}"
-        );
-        let e = with("joint_stiffness_n_m_per_rad = [1e5, -1.0, 1e5]");
-        assert!(
-            e.contains("plant.joint_stiffness_n_m_per_rad.1: -1 is not a positive stiffness"),
-            "{e}"
-        );
-        let e = with("joint_damping_ratio = 0.05");
-        assert!(e.contains("plant.joint_damping_ratio: damps elastic joints"), "{e}");
-        let t = text
-            .replacen("[plant]", "[plant]\njoint_stiffness_n_m_per_rad = [1e5, 1e5, 1e5]", 1)
-            .replacen("integrator = \"semi_implicit_euler\"", "integrator = \"rk4\"", 1);
-        let e = load_str(&t, "sweep.toml", std::path::Path::new("."))
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("simulation.integrator: elastic joints"), "{e}");
-        // inf keeps a joint rigid.
-        let t = text.replacen("[plant]", "[plant]\njoint_stiffness_n_m_per_rad = [1e6, inf, 1e6]", 1);
-        let sim = Simulation::new(load_str(&t, "sweep.toml", std::path::Path::new(".")).unwrap()).unwrap();
-        assert_eq!(
-            sim.model.plant.compliance.as_ref().unwrap().stiffness_n_m_per_rad[1],
-            f64::INFINITY
-        );
-        // The scenario's alpha = 2 is above twice the drives' inertia: the run diverges and
-        // says why.
-        let t = text.replacen("[plant]", "[plant]\njoint_stiffness_n_m_per_rad = [1e6, 1e6, 1e6]", 1);
-        let mut sim = Simulation::new(load_str(&t, "sweep.toml", std::path::Path::new(".")).unwrap()).unwrap();
-        let e = sim.run().unwrap_err();
-        assert!(e.time_s < 0.1, "{e:?}");
-        let cause = super::super::analysis::likely_cause(&sim.model, &sim.params);
-        assert!(
-            cause.contains("alpha = 2 is above") && cause.contains("elastic joints"),
-            "{cause}"
-        );
-    }
-
-    /// The Jacobian by central differences matches a one-sided one (the map is smooth where it
-    /// is taken), and without the integral the loop in contact is stable.
-    #[test]
-    fn the_step_jacobian_is_consistent_and_the_loop_without_integral_is_stable() {
-        let sim = sweep_at(40_000.0);
-        let (m, p) = (&sim.model, &sim.params);
-        let (p, at) = settle_in_contact(m, p).unwrap();
-        let a = step_jacobian(m, &p, &at).unwrap();
-        let n = m.dof();
-        let x0 = pack(&at, n, false);
-        let mut d = without_trace(&at);
-        step(m, &p, &mut d).unwrap();
-        let f0 = pack(&d, n, false);
-        let j = n + 1; // a joint rate
-        let h = 1e-6;
-        let mut d = without_trace(&at);
-        let mut x = x0.clone();
-        x[j] += h;
-        unpack(&mut d, n, &x, false);
-        step(m, &p, &mut d).unwrap();
-        let f1 = pack(&d, n, false);
-        for i in 0..x0.len() {
-            let one_sided = (f1[i] - f0[i]) / h;
-            assert!(
-                (one_sided - a[i][j]).abs() <= 1e-3 * a[i][j].abs().max(1.0),
-                "entry ({i}, {j}): {one_sided} vs {}",
-                a[i][j]
-            );
-        }
-        // At gamma = 0 exactly the integral's term is a constant state (eigenvalue 1, the
-        // estimate lands within rounding either side of it): the loop is judged at the gamma
-        // the bound's search starts from, as `gamma_edge` does.
-        let rho = spectral_radius_at(m, &p, &at, GAMMA_FLOOR).unwrap();
-        assert!(rho < 1.0, "spectral radius {rho}");
-    }
-
-    /// A loop that is stable at every gamma from the floor up to its bound gets a bound at every
-    /// stop, not "unstable without the integral": the flat table at alpha = 0.03 read a spectral
-    /// radius of 1.0000001 at gamma = 1e-6 at the path's end (central-difference noise on the
-    /// integral's pole), 0.99989 at [`GAMMA_FLOOR`], and stays below 1 up to gamma = 0.2 there.
-    #[test]
-    fn a_stable_loop_is_not_judged_by_the_jacobians_rounding() {
-        let text = include_str!("../../../../assets/scenarios/puma-flat-surface.toml");
-        let base = load_str(text, "puma-flat-surface.toml", std::path::Path::new(".")).unwrap();
-        let mut sim = crate::tuning::run_with_overrides(&base, &[]).unwrap();
-        sim.params.control.inner_loop = crate::control::InnerLoop::Tde { alpha: 0.03 };
-        let (m, p) = (&sim.model, &sim.params);
-        let cases = loop_cases(m, p, &[100_000.0], 3).unwrap();
-        assert_eq!(cases.len(), 3);
-        for c in &cases {
-            assert!(c.gamma_max.is_some_and(|g| g > 0.05), "{c:?}");
-            assert!(c.spectral_radius < 1.0, "{c:?}");
-        }
-    }
-
-    /// The simulated probe watches the gap between a nudged and an un-nudged copy, so that the
-    /// sensor's noise (the same draws in both), its bias and quantisation-free angles leave it
-    /// a clean response: on the curved-sheet experiment (noise 0.05 N, a 100 Hz filter, one
-    /// period of delay) it finds a boundary, and is decided on either side of it. Watching the
-    /// force's own sample-to-sample change instead, it called the loop unstable at gamma = 1e-4
-    /// (the noise's steps are as large late as early).
-    #[test]
-    fn the_simulated_probe_sees_through_sensor_noise() {
-        let text = include_str!("../../../../assets/scenarios/puma-curved-sheet.toml");
-        let base = load_str(text, "puma-curved-sheet.toml", std::path::Path::new(".")).unwrap();
-        let sim = crate::tuning::run_with_overrides(&base, &[]).unwrap();
-        let (m, p) = (&sim.model, &sim.params);
-        let bound = simulated_gamma_bound(m, p)
-            .unwrap()
-            .expect("a boundary above the floor");
-        assert!(bound > 0.02, "{bound}");
-        let settled = settle_in_contact(m, p).unwrap();
-        assert!(!simulated_unstable(m, &settled, 0.5 * bound));
-        assert!(simulated_unstable(m, &settled, 2.0 * bound));
-    }
-
-    /// The bouncing boundary is the scenario's own: just below it the full run keeps contact,
-    /// just above it the run loses contact after impact.
-    #[test]
-    fn the_bouncing_boundary_separates_runs_that_keep_contact() {
-        let sim = sweep_at(80_000.0);
-        let (m, p) = (&sim.model, &sim.params);
-        let window = m.loaded.scenario.duration_s;
-        let bound = bouncing_gamma_bound(m, p, window).unwrap().unwrap();
-        let run = |gamma: f64| {
-            let mut s = sim.clone();
-            s.params.control.law = ForceLaw::Proposed { gamma };
-            let ok = s.run().is_ok();
-            (ok, s.metrics().contact_losses)
-        };
-        assert_eq!(run(0.98 * bound), (true, 0), "below {bound}");
-        let (ok, losses) = run(1.02 * bound);
-        assert!(!ok || losses > 0, "above {bound}: ok {ok}, losses {losses}");
-    }
-}
+mod tests;
