@@ -15,6 +15,7 @@ mod cli_slurm;
 mod cli_stability;
 mod cli_sweep;
 mod cli_tune;
+mod cli_xacro;
 mod function_length;
 mod fuzz;
 mod gui;

@@ -71,7 +71,7 @@ pub const ARMS: [Arm; 6] = [
 /// What a fetch script gives (its printed path), from `env` when set, else by running
 /// `scripts/SCRIPT`; None when the script cannot run here (an error under
 /// FORCELAB_REQUIRE_ROBOTS=1, which `scripts/test-all.sh` sets).
-fn fetched(env: &str, script: &str) -> Option<PathBuf> {
+pub(crate) fn fetched(env: &str, script: &str) -> Option<PathBuf> {
     if let Some(p) = std::env::var_os(env) {
         return Some(PathBuf::from(p));
     }

@@ -41,6 +41,14 @@ pub enum ModelError {
         /// What is wrong, naming the link or joint.
         what: String,
     },
+    /// A xacro file that could not be expanded (no `xacro` program, or xacro's own error).
+    #[error("{path}: {message}")]
+    Xacro {
+        /// The xacro file.
+        path: PathBuf,
+        /// What went wrong and what to do.
+        message: String,
+    },
     /// A request on a built model that does not fit it (unknown link, joint to lock, ...).
     #[error("{0}")]
     Request(String),

@@ -100,7 +100,7 @@ fn parse_integrator(text: &str) -> Result<Integrator, String> {
 
 #[derive(Debug, Args)]
 pub struct ModelArgs {
-    /// The URDF file.
+    /// The URDF file, or a xacro file (`.xacro`, expanded by the `xacro` program).
     urdf: PathBuf,
     /// Lock a joint at an angle (rad), e.g. --lock joint4=0; repeat for several.
     #[arg(long = "lock", value_name = "JOINT=RAD")]
@@ -116,6 +116,9 @@ pub struct ModelArgs {
     /// nearest physical inertia with a warning.
     #[arg(long)]
     strict_inertia: bool,
+    /// An argument for a xacro file, NAME:=VALUE (as `xacro` takes it); repeat for several.
+    #[arg(long = "xacro-arg", value_name = "NAME:=VALUE")]
+    xacro_args: Vec<String>,
 }
 
 impl ModelArgs {
@@ -143,8 +146,27 @@ impl ModelArgs {
         if let Some(r) = rotor {
             options.rotor_inertia = r;
         }
-        load_model(&self.urdf, &options, &self.package_paths, self.strict_inertia)
+        let source = Source {
+            package_paths: &self.package_paths,
+            xacro_args: &self.xacro_args,
+        };
+        load_model(&self.urdf, &options, &source, self.strict_inertia)
     }
+}
+
+/// Where a description's files come from: the `--package-path` and `--xacro-arg` texts.
+pub struct Source<'a> {
+    /// `NAME=DIR` texts.
+    pub package_paths: &'a [String],
+    /// `NAME:=VALUE` texts.
+    pub xacro_args: &'a [String],
+}
+
+/// Parses the `--xacro-arg NAME:=VALUE` arguments.
+pub fn parse_xacro_args(args: &[String]) -> anyhow::Result<Vec<(String, String)>> {
+    args.iter()
+        .map(|a| sim_core::urdf::parse_xacro_arg(a).map_err(|e| anyhow::anyhow!("--xacro-arg {e}")))
+        .collect()
 }
 
 /// Parses the `--package-path NAME=DIR` arguments.
@@ -159,10 +181,14 @@ pub fn parse_package_paths(args: &[String]) -> anyhow::Result<Vec<(String, PathB
 fn load_model(
     path: &Path,
     options: &ModelOptions,
-    package_paths: &[String],
+    source: &Source<'_>,
     strict_inertia: bool,
 ) -> anyhow::Result<RobotModel> {
-    let desc = sim_core::urdf::load_urdf_file_with(path, parse_package_paths(package_paths)?)?;
+    let desc = sim_core::urdf::load_description_file(
+        path,
+        parse_package_paths(source.package_paths)?,
+        &parse_xacro_args(source.xacro_args)?,
+    )?;
     if strict_inertia {
         desc.strict_inertia()?;
     }

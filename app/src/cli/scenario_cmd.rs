@@ -40,6 +40,10 @@ pub enum ScenarioCommand {
         /// nearest physical inertia with a warning.
         #[arg(long)]
         strict_inertia: bool,
+        /// An argument for a xacro description, NAME:=VALUE; repeat for several (written into
+        /// the scenario as `robot.xacro_args`).
+        #[arg(long = "xacro-arg", value_name = "NAME:=VALUE")]
+        xacro_args: Vec<String>,
         /// The scenario file to write.
         #[arg(long)]
         out: PathBuf,
@@ -57,6 +61,7 @@ pub fn run(cmd: ScenarioCommand, out: &mut impl Write) -> anyhow::Result<()> {
         workpiece,
         workpiece_scale,
         strict_inertia,
+        xacro_args,
         out: path,
     } = cmd;
     if !(force_desired.is_finite() && force_desired > 0.0) {
@@ -86,6 +91,7 @@ pub fn run(cmd: ScenarioCommand, out: &mut impl Write) -> anyhow::Result<()> {
         tool_link,
         force_desired_n: force_desired,
         package_paths,
+        xacro_args: super::model_cmd::parse_xacro_args(&xacro_args)?,
         workpiece,
         strict_inertia,
     };
@@ -104,10 +110,12 @@ pub fn run(cmd: ScenarioCommand, out: &mut impl Write) -> anyhow::Result<()> {
     let mut text = generated.toml;
     if !package_in_scenario.is_empty() {
         // The generator wrote the folders as given; the scenario needs them relative to itself.
-        for ((_, given), (_, rel)) in options.package_paths.iter().zip(&package_in_scenario) {
+        // The entry whole (`"NAME" = "DIR"`): a folder spelled as its package's name must not
+        // rewrite the name too.
+        for ((name, given), (_, rel)) in options.package_paths.iter().zip(&package_in_scenario) {
             text = text.replace(
-                &format!("{:?}", given.display().to_string()),
-                &format!("{:?}", rel.display().to_string()),
+                &format!("{name:?} = {:?}", given.display().to_string()),
+                &format!("{name:?} = {:?}", rel.display().to_string()),
             );
         }
     }

@@ -280,6 +280,7 @@ fn generate_for(urdf: &std::path::Path) -> Result<sim_core::scenario::LoadedScen
         tool_link: None,
         force_desired_n: 20.0,
         package_paths: Vec::new(),
+        xacro_args: Vec::new(),
         workpiece: None,
         strict_inertia: false,
     };

@@ -30,6 +30,7 @@ mod inertia;
 mod joints;
 mod namespaces;
 mod resolve;
+mod xacro;
 
 use extensions::read_extensions;
 use inertia::check_inertials;
@@ -37,6 +38,7 @@ use joints::{read_joint_kind, resolve_mimics};
 use namespaces::declare_undeclared_prefixes;
 
 pub use resolve::ResolveOptions;
+pub use xacro::{expand_xacro, is_xacro, parse_xacro_arg};
 
 /// Reads and validates a URDF file; mesh URIs resolve from its folder and the ROS variables.
 pub fn load_urdf_file(path: &Path) -> Result<RobotDescription, ModelError> {
@@ -48,15 +50,36 @@ pub fn load_urdf_file_with(
     path: &Path,
     package_paths: Vec<(String, std::path::PathBuf)>,
 ) -> Result<RobotDescription, ModelError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    load_urdf_str_with(
-        &text,
-        &path.display().to_string(),
-        &ResolveOptions::for_file(path, package_paths),
-    )
+    load_description_file(path, package_paths, &[])
+}
+
+/// [`load_urdf_file_with`] for a URDF or a xacro file (`.xacro`: expanded first by the `xacro`
+/// program with `xacro_args`, `NAME:=VALUE`; [`expand_xacro`]). Messages about the expanded
+/// text name the file "FILE (expanded by xacro)" with the expanded text's line numbers.
+pub fn load_description_file(
+    path: &Path,
+    package_paths: Vec<(String, std::path::PathBuf)>,
+    xacro_args: &[(String, String)],
+) -> Result<RobotDescription, ModelError> {
+    let (text, source_name) = if is_xacro(path) {
+        (
+            expand_xacro(path, xacro_args, &package_paths)?,
+            format!("{} (expanded by xacro)", path.display()),
+        )
+    } else {
+        if let Some((name, _)) = xacro_args.first() {
+            return Err(ModelError::Request(format!(
+                "{}: xacro argument '{name}' given, but the file is not a .xacro file",
+                path.display()
+            )));
+        }
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        (text, path.display().to_string())
+    };
+    load_urdf_str_with(&text, &source_name, &ResolveOptions::for_file(path, package_paths))
 }
 /// The largest offset an `<origin>` may have, m (no arm is a kilometre long: a larger one is a
 /// unit error or garbage).

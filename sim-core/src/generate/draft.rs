@@ -100,6 +100,14 @@ fn write_header_and_robot(t: &mut String, d: &DraftInputs<'_>) {
             .collect();
         let _ = writeln!(t, "package_paths = {{ {} }}", entries.join(", "));
     }
+    if !options.xacro_args.is_empty() {
+        let entries: Vec<String> = options
+            .xacro_args
+            .iter()
+            .map(|(k, v)| format!("{k:?} = {v:?}"))
+            .collect();
+        let _ = writeln!(t, "xacro_args = {{ {} }}", entries.join(", "));
+    }
     if locks.is_empty() {
         let _ = writeln!(
             t,

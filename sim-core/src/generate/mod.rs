@@ -93,6 +93,8 @@ pub struct NewScenarioOptions {
     pub force_desired_n: f64,
     /// `NAME=DIR` package folders for the URDF's mesh URIs.
     pub package_paths: Vec<(String, PathBuf)>,
+    /// `NAME:=VALUE` arguments for a xacro description (written into the scenario).
+    pub xacro_args: Vec<(String, String)>,
     /// The user's part instead of the task's analytic surface.
     pub workpiece: Option<WorkpieceOption>,
     /// Refuse a URDF whose inertia the loader would repair (`--strict-inertia`).
@@ -269,7 +271,8 @@ struct Arm {
 
 /// Loads the URDF and chooses the tool link; refuses a chain of fewer than 3 moving joints.
 fn load_arm(urdf_path: &Path, options: &NewScenarioOptions) -> Result<Arm, GenerateError> {
-    let desc = crate::urdf::load_urdf_file_with(urdf_path, options.package_paths.clone()).map_err(|e| e.to_string())?;
+    let desc = crate::urdf::load_description_file(urdf_path, options.package_paths.clone(), &options.xacro_args)
+        .map_err(|e| e.to_string())?;
     if options.strict_inertia {
         desc.strict_inertia().map_err(|e| e.to_string())?;
     }

@@ -64,6 +64,10 @@ pub struct RobotSpec {
     /// above the URDF).
     #[serde(default)]
     pub package_paths: BTreeMap<String, String>,
+    /// Arguments for a xacro description (`urdf` ending in `.xacro`), NAME = "VALUE", passed to
+    /// the `xacro` program as `NAME:=VALUE` (`forcelab_model::urdf::expand_xacro`).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub xacro_args: BTreeMap<String, String>,
     /// Joints held at fixed angles, rad (the paper's three-link arm locks joints 4-6).
     #[serde(default)]
     pub locked_joints: BTreeMap<String, f64>,

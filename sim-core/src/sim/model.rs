@@ -181,7 +181,9 @@ fn build_robot(loaded: &LoadedScenario) -> Result<(RobotModel, Plant), ScenarioE
             .iter()
             .map(|(name, dir)| (name.clone(), loaded.base_dir.join(dir)))
             .collect();
-        crate::urdf::load_urdf_file_with(&loaded.base_dir.join(&s.robot.urdf), package_paths)
+        let xacro_args: Vec<(String, String)> =
+            s.robot.xacro_args.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+        crate::urdf::load_description_file(&loaded.base_dir.join(&s.robot.urdf), package_paths, &xacro_args)
     }
     .map_err(|e| model_error(loaded, "robot.urdf", e))?;
     if s.robot.strict_inertia {
