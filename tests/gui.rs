@@ -424,3 +424,53 @@ fn a_dropped_log_is_drawn_beside_the_run_with_the_measured_arm_as_a_ghost() {
     h.run_steps(2);
     assert!(h.state().session().measured.is_none());
 }
+
+/// The Compare panel's log options are the CLI's `--map` and `--wrench-frame`: a log whose time
+/// column is named `stamp` opens with the map `time_s=stamp` typed in, and without it (or with a
+/// map entry that is not CHANNEL=COLUMN) it is refused with the reason among the messages.
+#[test]
+fn the_log_options_map_a_logs_columns_as_the_cli_does() {
+    let dir = forcelab_tests::scratch_dir("gui-log-map");
+    let csv = dir.join("crack.csv");
+    let run = forcelab_tests::forcelab(&["run", "builtin:paper-crack-integral", "--csv", csv.to_str().unwrap()]);
+    assert!(run.success, "{}", run.stderr);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let stamped = dir.join("stamped.csv");
+    std::fs::write(&stamped, text.replacen("time_s,", "stamp,", 1)).unwrap();
+    let app = ForceLabApp::new(session("paper-crack-integral"), Automation::default(), false);
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 2400.0))
+        .build_ui_state(|ui, app: &mut ForceLabApp| app.window_ui(ui), app);
+    h.run_steps(2);
+    let drop = |h: &mut Harness<'_, ForceLabApp>, messages_before: usize| {
+        h.input_mut()
+            .dropped_files
+            .push(std::sync::Arc::new(Dropped(stamped.clone())));
+        h.run_steps(1);
+        let t0 = std::time::Instant::now();
+        while h.state().session().measured.is_none() && h.state().session().messages.len() == messages_before {
+            assert!(t0.elapsed().as_secs() < 60);
+            std::thread::sleep(std::time::Duration::from_millis(20));
+            h.run_steps(1);
+        }
+    };
+    let before = h.state().session().messages.len();
+    drop(&mut h, before);
+    assert!(h.state().session().measured.is_none());
+    let last = h.state().session().messages.last().cloned().unwrap_or_default();
+    assert!(last.contains("time_s"), "{last}");
+    h.state().session().log_options.map = "time_s".into();
+    let before = h.state().session().messages.len();
+    drop(&mut h, before);
+    let last = h.state().session().messages.last().cloned().unwrap_or_default();
+    assert!(
+        last.contains("not opened: log column map: \"time_s\": expected CHANNEL=COLUMN"),
+        "{last}"
+    );
+    h.state().session().log_options.map = "time_s=stamp".into();
+    let before = h.state().session().messages.len();
+    drop(&mut h, before);
+    let m = h.state().session().measured.as_ref().map(|m| m.log.len());
+    assert_eq!(m, Some(6000), "{:?}", h.state().session().messages);
+    h.get_by_label("how to read the next log");
+}

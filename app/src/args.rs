@@ -31,6 +31,16 @@ pub fn parse_name_value(text: &str) -> Result<(String, f64), String> {
     Ok((name.trim().to_string(), value))
 }
 
+/// A log's `CHANNEL=COLUMN` (`--map` of `fit` and `compare`, the GUI's log options).
+pub fn parse_map(text: &str) -> Result<(String, String), String> {
+    match text.split_once('=') {
+        Some((channel, column)) if !channel.trim().is_empty() && !column.trim().is_empty() => {
+            Ok((channel.trim().to_string(), column.trim().to_string()))
+        }
+        _ => Err(format!("{text:?}: expected CHANNEL=COLUMN, such as q_elbow=pos_2")),
+    }
+}
+
 /// The long help (`--help`) of `--set`, `--grid`, `--vary` and `--robust`: every parameter name
 /// with its unit and rule, from the one table (`sim_core::fields`).
 pub fn names_long_help() -> &'static str {

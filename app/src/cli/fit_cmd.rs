@@ -54,7 +54,7 @@ pub struct FitCommand {
 #[derive(Debug, clap::Args)]
 pub(crate) struct LogArgs {
     /// A log column with another name: CHANNEL=COLUMN (`time_s=stamp`, `q_elbow=pos_2`).
-    #[arg(long = "map", value_name = "CHANNEL=COLUMN", value_parser = parse_map)]
+    #[arg(long = "map", value_name = "CHANNEL=COLUMN", value_parser = crate::args::parse_map)]
     map: Vec<(String, String)>,
     /// The link the force sensor is fixed to, when the log's wrench is in its axes (default:
     /// the robot's base frame).
@@ -77,15 +77,6 @@ impl LogArgs {
             joint_topic: self.joint_topic.clone(),
             wrench_topic: self.wrench_topic.clone(),
         }
-    }
-}
-
-pub(crate) fn parse_map(text: &str) -> Result<(String, String), String> {
-    match text.split_once('=') {
-        Some((channel, column)) if !channel.trim().is_empty() && !column.trim().is_empty() => {
-            Ok((channel.trim().to_string(), column.trim().to_string()))
-        }
-        _ => Err(format!("{text:?}: expected CHANNEL=COLUMN, such as q_elbow=pos_2")),
     }
 }
 

@@ -35,10 +35,11 @@ pub struct MeasuredOverlay {
 }
 
 impl MeasuredOverlay {
-    /// Reads the log at `path` for `model`'s arm; it starts at the run's t = 0.
-    pub fn open(path: &Path, model: Arc<SimModel>) -> Result<Self, String> {
+    /// Reads the log at `path` for `model`'s arm, as `options` say; it starts at the run's
+    /// t = 0.
+    pub fn open(path: &Path, model: Arc<SimModel>, options: &LogOptions) -> Result<Self, String> {
         let joints: Vec<String> = model.plant.model.joints.iter().map(|j| j.name.clone()).collect();
-        let log = sim_core::measured::read_log(path, &joints, &LogOptions::default()).map_err(|e| e.to_string())?;
+        let log = sim_core::measured::read_log(path, &joints, options).map_err(|e| e.to_string())?;
         let trace = log_trace(&model, &log, &CompareOptions::default()).map_err(|e| format!("{}: {e}", log.source))?;
         let mut overlay = Self {
             source: log.source.clone(),

@@ -13,6 +13,7 @@ pub mod app;
 mod automation;
 mod decimation;
 mod export_panel;
+pub mod log_options;
 pub mod measured;
 pub mod panel;
 pub mod panels;

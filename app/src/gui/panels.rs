@@ -125,7 +125,7 @@ impl PlaybackPanel {
         self.cursor_s = None;
     }
 
-    /// Opens a scenario (a file or builtin:NAME), or a URDF: then the paper's crack task is
+    /// Opens a scenario (a file or builtin:NAME), or a URDF or xacro file: then the paper's crack task is
     /// generated for that arm (the placement search and the check run take seconds). Either way
     /// the scenario is read and its model built on a thread, and swapped in when done, so the
     /// window and the physics thread never wait for it; a spinner shows meanwhile.
@@ -142,7 +142,8 @@ impl PlaybackPanel {
         }
         let is_urdf = std::path::Path::new(source)
             .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
+            .is_some_and(|e| e.eq_ignore_ascii_case("urdf"))
+            || sim_core::urdf::is_xacro(std::path::Path::new(source));
         let (tx, rx) = std::sync::mpsc::channel();
         let ctx = ctx.clone();
         let path = std::path::PathBuf::from(source);
@@ -167,13 +168,20 @@ impl PlaybackPanel {
     /// Reads a log on a thread for the scenario's model; [`Self::poll_pending`] puts it beside
     /// the runs.
     fn open_log(&mut self, ctx: &egui::Context, session: &mut Session, source: &str) {
+        let options = match session.log_options.options() {
+            Ok(o) => o,
+            Err(e) => {
+                session.messages.push(format!("{source}: not opened: {e}"));
+                return;
+            }
+        };
         let (tx, rx) = std::sync::mpsc::channel();
         let ctx = ctx.clone();
         let path = std::path::PathBuf::from(source);
         let model = std::sync::Arc::clone(&session.model);
         std::thread::spawn(move || {
             // The window may have closed meanwhile; nothing waits for the result then.
-            let _ = tx.send(MeasuredOverlay::open(&path, model));
+            let _ = tx.send(MeasuredOverlay::open(&path, model, &options));
             ctx.request_repaint();
         });
         self.pending_log = Some((source.to_string(), rx));
@@ -485,6 +493,7 @@ impl Panel for ComparePanel {
 
 /// A log beside the runs: its file, its lag (set by hand or by the contact onsets), close.
 fn log_ui(ui: &mut egui::Ui, session: &mut Session) {
+    session.log_options.options_ui(ui);
     let Some(m) = session.measured.as_mut() else {
         ui.weak("a log of the robot (.csv, .mcap): open it as a scenario is opened, or drop it");
         return;

@@ -199,6 +199,8 @@ pub struct Session {
     pub log: SessionLog,
     /// A log of the user's robot drawn beside the runs.
     pub measured: Option<super::measured::MeasuredOverlay>,
+    /// How the next log is read (its column map, the sensor's frame, a bag's topics).
+    pub log_options: super::log_options::LogOptionsText,
     pending: Vec<Action>,
 }
 
@@ -259,6 +261,7 @@ impl Session {
             model_builds: 1,
             log: SessionLog::default(),
             measured: None,
+            log_options: Default::default(),
             pending: Vec::new(),
         };
         session.note_load_warnings();
