@@ -370,7 +370,26 @@ pub fn likely_cause(model: &SimModel, params: &Params) -> String {
         );
     }
     if let ForceLaw::Proposed { gamma } = params.control.law {
-        let start = small_signal::loop_cases(model, params, &params.stiffness_values(), 1)
+        let cases = small_signal::loop_cases(model, params, &params.stiffness_values(), 1);
+        // A loop that cannot even stand in contact with a small gamma: the integral is not the
+        // cause, the inner loop (or the contact) is.
+        if let Err(e) = &cases
+            && !e.what.starts_with(small_signal::NOT_SETTLED)
+        {
+            let inner = match params.control.inner_loop {
+                crate::control::InnerLoop::Tde { alpha } => format!(
+                    "TDE's alpha = {alpha:.5} kg m^2, inside its 2 lambda_min(D) bound, is still unstable in this loop: try another alpha (`forcelab stability` looks for its stable range) or the nominal-model TDE"
+                ),
+                _ => "look at the inner loop's model of the arm and at the contact's stiffness".to_string(),
+            };
+            return format!(
+                "the loop diverges even standing in contact at the start of the path with gamma at most {} (the settling run stopped at t = {:.4} s: {}); {inner}",
+                small_signal::SETTLE_GAMMA,
+                e.time_s,
+                e.what
+            );
+        }
+        let start = cases
             .ok()
             .and_then(|cases| GammaBound::over(cases.iter().map(|c| (c.stiffness_n_per_m, c.gamma_max))));
         // The small-signal bound where the loop could be settled, else the force-axis model's.

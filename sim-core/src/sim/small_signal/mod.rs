@@ -33,6 +33,9 @@ pub use probe::{
 };
 pub use verify::{BoundCheck, check_bound, worst_growth_at};
 
+/// How [`settle_in_contact`]'s error starts when the run kept going but out of contact (not a
+/// divergence).
+pub const NOT_SETTLED: &str = "the tool did not settle in contact within";
 /// How long the loop settles in contact before a probe, s.
 pub const SETTLE_S: f64 = 1.5;
 /// The gamma it settles with: small enough to be stable on any wall the analysis meets.
@@ -115,7 +118,7 @@ pub fn settle_in_contact(model: &SimModel, params: &Params) -> Result<(Params, S
     if !(data.last_control.in_contact && data.last_reaction.in_contact()) {
         return Err(SimError {
             time_s: data.state.time_s,
-            what: format!("the tool did not settle in contact within {SETTLE_S} s"),
+            what: format!("{NOT_SETTLED} {SETTLE_S} s"),
             likely_cause: "the start pose is too far from the surface, or the wall estimate lies outside it".into(),
         });
     }

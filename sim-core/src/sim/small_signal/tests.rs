@@ -203,3 +203,26 @@ fn the_bouncing_boundary_separates_runs_that_keep_contact() {
     let (ok, losses) = run(1.02 * bound);
     assert!(!ok || losses > 0, "above {bound}: ok {ok}, losses {losses}");
 }
+
+/// A divergence the integral cannot have caused gets that said, not "none of the quickly checked
+/// bounds is violated": the UR5e with TDE at its derived alpha (0.00037 kg m^2, inside 2
+/// lambda_min(D) = 0.0007) spins its wrist past joint 4's limit at 0.503 s, and the loop cannot
+/// even stand in contact with gamma 0.02; the message says so and names alpha.
+#[test]
+fn a_loop_that_cannot_stand_in_contact_is_named_as_the_cause() {
+    let text = include_str!("../../../../assets/scenarios/ur5e-crack-integral.toml");
+    let start = text.find("inner_loop = ").unwrap();
+    let end = start + text[start..].find('\n').unwrap();
+    let text = format!("{}inner_loop = {{ kind = \"tde\" }}{}", &text[..start], &text[end..]);
+    let base = load_str(&text, "ur5e-tde.toml", std::path::Path::new(".")).unwrap();
+    let mut sim = Simulation::new(base).unwrap();
+    let e = sim.run().unwrap_err();
+    assert!(e.what.contains("joint 'joint4' reached"), "{e}");
+    assert!(
+        e.likely_cause
+            .starts_with("the loop diverges even standing in contact at the start of the path with gamma at most 0.02")
+            && e.likely_cause.contains("TDE's alpha = 0.00037 kg m^2"),
+        "{}",
+        e.likely_cause
+    );
+}
