@@ -26,6 +26,9 @@ pub struct Analysis {
     /// (k_e N/m, small-signal gamma bound; 0 where no gamma is stable) over a range of
     /// stiffnesses (those where the loop could be settled).
     pub map: Vec<(f64, f64)>,
+    /// Whether the map is in (the summary comes first: on an arm whose bound is probed by
+    /// simulation, the map's nine stiffnesses take several times the summary's time).
+    pub complete: bool,
 }
 
 /// Stiffnesses of the map, N/m (log-spaced, 5e3..3e5).
@@ -38,20 +41,28 @@ pub fn small_signal_bound_at(model: &SimModel, params: &Params, k_e: f64) -> Opt
     small_signal::gamma_bound_at_stiffness(model, params, k_e).map(|b| b.limit())
 }
 
-/// The summary and the map (the whole loop settled and linearised at each map stiffness, in
-/// parallel).
-fn analyse(model: Arc<SimModel>, params: Params) -> Analysis {
+/// The summary, handed to `send` at once, then with the map (the whole loop settled at each map
+/// stiffness, in parallel).
+fn analyse(model: Arc<SimModel>, params: Params, send: impl Fn(Analysis)) {
     let summary = stability_summary(&model, &params);
+    send(Analysis {
+        model: model.clone(),
+        params: params.clone(),
+        summary: summary.clone(),
+        map: Vec::new(),
+        complete: false,
+    });
     let map = map_stiffnesses()
         .into_par_iter()
         .filter_map(|k| Some((k, small_signal_bound_at(&model, &params, k)?)))
         .collect();
-    Analysis {
+    send(Analysis {
         model,
         params,
         summary,
         map,
-    }
+        complete: true,
+    });
 }
 
 /// The verdict on `gamma`: (stable, the line to show). Stable only below both the small-signal
@@ -101,11 +112,15 @@ impl StabilityPanel {
     /// picks up a finished one. The thread asks `ctx` for a repaint when it is done, so that the
     /// result shows without user input.
     pub fn update(&mut self, ctx: &egui::Context, model: &Arc<SimModel>, params: &Params) {
-        if let Some((_, _, rx)) = &self.pending
-            && let Ok(done) = rx.try_recv()
-        {
-            self.latest = Some(done);
-            self.pending = None;
+        if let Some((_, _, rx)) = &self.pending {
+            while let Ok(a) = rx.try_recv() {
+                let complete = a.complete;
+                self.latest = Some(a);
+                if complete {
+                    self.pending = None;
+                    break;
+                }
+            }
         }
         let current = self
             .pending
@@ -122,19 +137,25 @@ impl StabilityPanel {
         let (m, p) = (model.clone(), params.clone());
         let ctx = ctx.clone();
         std::thread::spawn(move || {
-            // The receiver may be gone (the panel moved on); nothing to do then.
-            let _ = tx.send(analyse(m, p));
-            ctx.request_repaint();
+            analyse(m, p, |a| {
+                // The receiver may be gone (the panel moved on); nothing to do then.
+                let _ = tx.send(a);
+                ctx.request_repaint();
+            });
         });
         self.pending = Some((model.clone(), params.clone(), rx));
     }
 
-    /// Waits for the analysis in progress (tests and screenshots).
+    /// Waits for the analysis in progress to complete, map included (tests and screenshots).
     pub fn wait(&mut self) {
-        if let Some((_, _, rx)) = self.pending.take()
-            && let Ok(done) = rx.recv()
-        {
-            self.latest = Some(done);
+        if let Some((_, _, rx)) = self.pending.take() {
+            while let Ok(a) = rx.recv() {
+                let complete = a.complete;
+                self.latest = Some(a);
+                if complete {
+                    break;
+                }
+            }
         }
     }
 }
@@ -158,6 +179,10 @@ impl Panel for StabilityPanel {
         if let Some(g) = gamma {
             let line = verdict(g, s);
             ui.colored_label(if line.0 { Color32::DARK_GREEN } else { Color32::RED }, line.1);
+        }
+        if !a.complete {
+            ui.weak("the gamma-stiffness map: computing...");
+            return;
         }
         if a.map.is_empty() {
             return;
@@ -269,7 +294,14 @@ mod tests {
     fn the_map_agrees_with_a_rebuilt_scenario_at_its_own_stiffness() {
         let base = crate::scenarios::load(std::path::Path::new("builtin:sweep-flat-wall")).unwrap();
         let sim = Simulation::new(base.clone()).unwrap();
-        let a = analyse(sim.model.clone(), sim.params.clone());
+        // The summary comes first, then the map (on a probed arm the map takes the longer).
+        let sent = std::sync::Mutex::new(Vec::new());
+        analyse(sim.model.clone(), sim.params.clone(), |a| sent.lock().unwrap().push(a));
+        let mut sent = sent.into_inner().unwrap();
+        assert_eq!(sent.len(), 2);
+        assert!(!sent[0].complete && sent[0].map.is_empty());
+        assert!(sent[1].complete && sent[0].summary == sent[1].summary);
+        let a = sent.pop().unwrap();
         assert_eq!(a.map.len(), map_stiffnesses().len());
         let k3 = map_stiffnesses()[3];
         let rebuilt = sim_core::tuning::run_with_overrides(&base, &[(Tunable::Stiffness.path().into(), k3)]).unwrap();
