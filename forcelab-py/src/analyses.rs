@@ -195,7 +195,10 @@ pub(crate) fn tune(
             let own_eval = problem.evaluate(&own);
             // The own values are the first candidate: the result is never worse.
             let outcome = search::run(&problem, method, budget, Some(&own_eval), stop, |_, _| {})?;
-            Ok((report_json(&problem, &own_eval, &outcome, max_points), outcome.stopped))
+            Ok((
+                report_json(&problem, &own_eval, &outcome, max_points),
+                outcome.ending == search::Ending::Stopped,
+            ))
         })
     })?
     .map_err(|e| refused(format!("{e:#}")))?;

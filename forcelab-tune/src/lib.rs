@@ -479,6 +479,7 @@ fn alpha_of_bound(analysis: &PathAnalysis, params: &sim_core::sim::Params) -> f6
     })
 }
 
-fn fmt_opt(v: Option<f64>) -> String {
+/// A metric to four decimals, or "undefined".
+pub fn fmt_opt(v: Option<f64>) -> String {
     v.map_or_else(|| "undefined".into(), |v| format!("{v:.4}"))
 }

@@ -107,8 +107,6 @@ pub struct Outcome {
     pub best: Option<usize>,
     /// Why it ended.
     pub ending: Ending,
-    /// Stopped early by the stop flag.
-    pub stopped: bool,
     /// Iterations run.
     pub iterations: usize,
 }
@@ -264,7 +262,6 @@ pub fn run(
     Ok(Outcome {
         best: best_index(&records),
         records,
-        stopped: ending == Ending::Stopped,
         ending,
         iterations,
     })

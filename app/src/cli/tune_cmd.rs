@@ -204,7 +204,7 @@ pub fn run(cmd: TuneCommand, out: &mut impl Write) -> anyhow::Result<()> {
         writeln!(
             out,
             "no point of the search beat the scenario's own values ({}): they are kept",
-            fmt_objective(baseline.objective)
+            crate::tune::fmt_opt(baseline.objective)
         )?;
     } else if let (Some(b), Some(own_value)) = (best.objective, baseline.objective.filter(|_| baseline.acceptable())) {
         writeln!(
@@ -499,8 +499,4 @@ fn tuned_header(
         describe(problem, &best.values)
     );
     head
-}
-
-fn fmt_objective(v: Option<f64>) -> String {
-    v.map_or_else(|| "undefined".into(), |v| format!("{v:.4}"))
 }
