@@ -383,7 +383,8 @@ fn stability_boundaries(base: &LoadedScenario, axes: &[SweepAxis]) -> Vec<(&'sta
         .par_iter()
         .map(|&k| {
             let params = sim.params.with_constant_stiffness(k);
-            let small = small_signal::gamma_bound_at_stiffness(&sim.model, &params, k).and_then(|b| b.gamma_max());
+            let small =
+                small_signal::gamma_bound_at_stiffness(&sim.model, &params, k, None).and_then(|b| b.gamma_max());
             let bounce = small_signal::bouncing_gamma_bound(&sim.model, &params, window_s)
                 .ok()
                 .flatten();

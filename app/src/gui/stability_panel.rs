@@ -12,7 +12,8 @@ use std::sync::{Arc, mpsc};
 use egui::Color32;
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points, Polygon};
 use rayon::prelude::*;
-use sim_core::sim::{BouncingBound, Params, SimModel, StabilitySummary, small_signal, stability_summary};
+use sim_core::sim::small_signal::BoundCache;
+use sim_core::sim::{BouncingBound, Params, SimModel, StabilitySummary, small_signal, stability_summary_cached};
 use sim_core::stability::GammaBound;
 
 /// The analysis of one parameter set.
@@ -36,15 +37,17 @@ pub fn map_stiffnesses() -> Vec<f64> {
     (0..9).map(|i| 5e3 * (60.0f64).powf(f64::from(i) / 8.0)).collect()
 }
 
-/// The small-signal bound at one constant stiffness (None where the loop cannot be settled).
-pub fn small_signal_bound_at(model: &SimModel, params: &Params, k_e: f64) -> Option<f64> {
-    small_signal::gamma_bound_at_stiffness(model, params, k_e).map(|b| b.limit())
+/// The small-signal bound at one constant stiffness (None where the loop cannot be settled),
+/// from `cache` where it was found before with these parameters but for gamma.
+pub fn small_signal_bound_at(model: &SimModel, params: &Params, k_e: f64, cache: Option<&BoundCache>) -> Option<f64> {
+    small_signal::gamma_bound_at_stiffness(model, params, k_e, cache).map(|b| b.limit())
 }
 
 /// The summary, handed to `send` at once, then with the map (the whole loop settled at each map
-/// stiffness, in parallel).
-fn analyse(model: Arc<SimModel>, params: Params, send: impl Fn(Analysis)) {
-    let summary = stability_summary(&model, &params);
+/// stiffness, in parallel), both through `cache` (a gamma that changes alone, or the scenario's
+/// stiffness, finds the settled cases and their bounds there).
+fn analyse(model: Arc<SimModel>, params: Params, cache: &BoundCache, send: impl Fn(Analysis)) {
+    let summary = stability_summary_cached(&model, &params, Some(cache));
     send(Analysis {
         model: model.clone(),
         params: params.clone(),
@@ -54,7 +57,7 @@ fn analyse(model: Arc<SimModel>, params: Params, send: impl Fn(Analysis)) {
     });
     let map = map_stiffnesses()
         .into_par_iter()
-        .filter_map(|k| Some((k, small_signal_bound_at(&model, &params, k)?)))
+        .filter_map(|k| Some((k, small_signal_bound_at(&model, &params, k, Some(cache))?)))
         .collect();
     send(Analysis {
         model,
@@ -99,12 +102,15 @@ pub fn verdict(gamma: f64, s: &StabilitySummary) -> (bool, String) {
     }
 }
 
-/// The panel's state: the latest analysis and the one being computed.
+/// The panel's state: the latest analysis, the one being computed, and the cache of the
+/// analysis's costly parts for the current model (a new model starts a new one).
 #[derive(Default)]
 pub struct StabilityPanel {
     /// The latest finished analysis.
     pub latest: Option<Analysis>,
     pending: Option<(Arc<SimModel>, Params, mpsc::Receiver<Analysis>)>,
+    /// The model the cache serves, and the cache.
+    cache: Option<(Arc<SimModel>, Arc<BoundCache>)>,
 }
 
 impl StabilityPanel {
@@ -135,15 +141,33 @@ impl StabilityPanel {
         }
         let (tx, rx) = mpsc::channel();
         let (m, p) = (model.clone(), params.clone());
+        let cache = self.cache_for(model);
         let ctx = ctx.clone();
         std::thread::spawn(move || {
-            analyse(m, p, |a| {
+            analyse(m, p, &cache, |a| {
                 // The receiver may be gone (the panel moved on); nothing to do then.
                 let _ = tx.send(a);
                 ctx.request_repaint();
             });
         });
         self.pending = Some((model.clone(), params.clone(), rx));
+    }
+
+    /// The cache of `model`'s analyses (a new one when the model changed).
+    fn cache_for(&mut self, model: &Arc<SimModel>) -> Arc<BoundCache> {
+        match &self.cache {
+            Some((m, c)) if Arc::ptr_eq(m, model) => c.clone(),
+            _ => {
+                let c = Arc::new(BoundCache::default());
+                self.cache = Some((model.clone(), c.clone()));
+                c
+            }
+        }
+    }
+
+    /// How many of the current model's lookups were served by the cache (tests).
+    pub fn cache_hits(&self) -> usize {
+        self.cache.as_ref().map_or(0, |(_, c)| c.hits())
     }
 
     /// Waits for the analysis in progress to complete, map included (tests and screenshots).
@@ -296,8 +320,22 @@ mod tests {
         let sim = Simulation::new(base.clone()).unwrap();
         // The summary comes first, then the map (on a probed arm the map takes the longer).
         let sent = std::sync::Mutex::new(Vec::new());
-        analyse(sim.model.clone(), sim.params.clone(), |a| sent.lock().unwrap().push(a));
+        let cache = BoundCache::default();
+        analyse(sim.model.clone(), sim.params.clone(), &cache, |a| {
+            sent.lock().unwrap().push(a)
+        });
         let mut sent = sent.into_inner().unwrap();
+        // A gamma moved alone: the cache serves every settled case (the summary's and the
+        // map's) and the bouncing boundary, and the bounds are the same.
+        let mut moved = sim.params.clone();
+        moved.control.law = sim_core::control::ForceLaw::Proposed { gamma: 0.31 };
+        let again = std::sync::Mutex::new(Vec::new());
+        analyse(sim.model.clone(), moved, &cache, |a| again.lock().unwrap().push(a));
+        let again = again.into_inner().unwrap();
+        assert_eq!(cache.hits(), 1 + 1 + map_stiffnesses().len());
+        assert_eq!(again[1].summary.gamma_bound, sent[1].summary.gamma_bound);
+        assert_eq!(again[1].summary.bouncing, sent[1].summary.bouncing);
+        assert_eq!(again[1].map, sent[1].map);
         assert_eq!(sent.len(), 2);
         assert!(!sent[0].complete && sent[0].map.is_empty());
         assert!(sent[1].complete && sent[0].summary == sent[1].summary);

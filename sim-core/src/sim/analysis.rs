@@ -104,12 +104,24 @@ pub const BOUNCING_WINDOW_MAX_S: f64 = 3.0;
 /// and the bouncing boundary. Simulates: tens of milliseconds to a second, depending on the
 /// scenario.
 pub fn stability_summary(model: &SimModel, params: &Params) -> StabilitySummary {
+    stability_summary_cached(model, params, None)
+}
+
+/// [`stability_summary`], its costly gamma-independent parts (the settled cases and their
+/// bounds, the bouncing boundary) taken from `cache` where it holds them
+/// ([`small_signal::BoundCache`]: the GUI's panel, as the user drags a slider).
+pub fn stability_summary_cached(
+    model: &SimModel,
+    params: &Params,
+    cache: Option<&small_signal::BoundCache>,
+) -> StabilitySummary {
     let mut s = PathAnalysis::new(model, params).summary(model, params);
     if !matches!(params.control.law, ForceLaw::Proposed { .. }) {
         s.small_signal_error = Some("the conventional law has no integral gain to bound".into());
         return s;
     }
-    match small_signal::loop_cases(model, params, &params.stiffness_values(), small_signal::PATH_STOPS) {
+    let stiffnesses = params.stiffness_values();
+    match small_signal::loop_cases_cached(model, params, &stiffnesses, small_signal::PATH_STOPS, cache) {
         Ok(cases) => {
             s.gamma_bound = GammaBound::over(cases.iter().map(|c| (c.stiffness_n_per_m, c.gamma_max)));
             s.small_signal = cases;
@@ -123,9 +135,12 @@ pub fn stability_summary(model: &SimModel, params: &Params) -> StabilitySummary 
     }
     s.alpha_range_small_signal = small_signal::linear_alpha_range(model, params).ok().flatten();
     let window_s = model.loaded.scenario.duration_s.min(BOUNCING_WINDOW_MAX_S);
-    s.bouncing = small_signal::bouncing_gamma_bound(model, params, window_s)
-        .ok()
-        .map(|gamma_max| BouncingBound { gamma_max, window_s });
+    let bouncing = || small_signal::bouncing_gamma_bound(model, params, window_s);
+    let bouncing = match cache {
+        Some(c) => c.bouncing(small_signal::bouncing_key(params, window_s), bouncing),
+        None => bouncing(),
+    };
+    s.bouncing = bouncing.ok().map(|gamma_max| BouncingBound { gamma_max, window_s });
     s
 }
 

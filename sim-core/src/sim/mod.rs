@@ -27,7 +27,7 @@ use std::sync::Arc;
 
 pub use analysis::{
     ANALYSIS_POSES, BOUNCING_WINDOW_MAX_S, BouncingBound, PathAnalysis, PathSample, StabilitySummary, StiffnessCase,
-    likely_cause, path_poses, stability_summary,
+    likely_cause, path_poses, stability_summary, stability_summary_cached,
 };
 pub use data::SimData;
 pub use model::{RUNAWAY_FORCE_FACTOR, RUNAWAY_FORCE_FLOOR_N, SimModel};

@@ -23,10 +23,12 @@ use crate::control::ForceLaw;
 use crate::stability::spectral_radius_by_powers;
 
 mod bouncing;
+mod cache;
 mod probe;
 mod verify;
 
 pub use bouncing::{IMPACT_WINDOW_S, bounces, bouncing_gamma_bound};
+pub use cache::{BoundCache, SettledCases, bouncing_key, cases_key};
 pub use probe::{
     GAP_FLOOR_N, RINGS_DOWN_BELOW, gap_growth, long_run_gamma_bound, rings_down, simulated_gamma_bound,
     simulated_unstable,
@@ -360,10 +362,16 @@ pub fn settled_along_path(
 
 /// The small-signal bound of gamma at one constant stiffness `k_e` over the path's stops (None
 /// where the loop cannot be settled there): one point of a gamma-vs-k_e map (the GUI's
-/// stability panel, the sweep's boundary line).
-pub fn gamma_bound_at_stiffness(model: &SimModel, params: &Params, k_e: f64) -> Option<crate::stability::GammaBound> {
+/// stability panel, the sweep's boundary line). With a `cache`, found there when it was asked
+/// before with the same parameters but for gamma ([`BoundCache`]).
+pub fn gamma_bound_at_stiffness(
+    model: &SimModel,
+    params: &Params,
+    k_e: f64,
+    cache: Option<&BoundCache>,
+) -> Option<crate::stability::GammaBound> {
     let p = params.with_constant_stiffness(k_e);
-    let cases = loop_cases(model, &p, &[k_e], PATH_STOPS).ok()?;
+    let cases = loop_cases_cached(model, &p, &[k_e], PATH_STOPS, cache).ok()?;
     crate::stability::GammaBound::over(cases.iter().map(|c| (k_e, c.gamma_max)))
 }
 
@@ -376,54 +384,116 @@ pub fn loop_cases(
     stiffnesses: &[f64],
     stops: usize,
 ) -> Result<Vec<LoopCase>, SimError> {
+    loop_cases_cached(model, params, stiffnesses, stops, None)
+}
+
+/// [`loop_cases`], the settled states and their bounds taken from `cache` where it holds them
+/// (only each case's spectral radius at the parameters' gamma is computed again) and kept there
+/// where it did not.
+pub fn loop_cases_cached(
+    model: &SimModel,
+    params: &Params,
+    stiffnesses: &[f64],
+    stops: usize,
+    cache: Option<&BoundCache>,
+) -> Result<Vec<LoopCase>, SimError> {
     let gamma_now = params.control.gamma();
     let method = BoundMethod::for_model(model);
+    // (k_e, its key, its stops: found in the cache with their bounds, or to be bounded).
     let mut settled = Vec::new();
     for &k_e in stiffnesses {
-        for (s, p, at) in settled_along_path(model, params, k_e, stops)? {
-            settled.push((k_e, s, p, at));
+        let key = cases_key(params, k_e, stops);
+        let (stops_here, known) = match cache.and_then(|c| c.cases(&key)) {
+            Some(found) => (found, true),
+            None => {
+                let fresh = settled_along_path(model, params, k_e, stops)?;
+                (fresh.into_iter().map(|(s, p, at)| (s, p, at, None)).collect(), false)
+            }
+        };
+        for (s, p, at, bound) in stops_here {
+            settled.push((k_e, key.clone(), known, s, p, at, bound));
         }
     }
     // Each case on a thread of its own where the probe bisects (seconds of simulation per
     // case; the cases are independent, so the result does not depend on the threads).
-    let case = |(k_e, s, p, at): (f64, f64, Params, SimData)| -> Result<LoopCase, SimError> {
-        let spectral_radius = spectral_radius_at(model, &p, &at, gamma_now)?;
-        let linear = gamma_edge(model, params, |gamma| {
-            Ok(spectral_radius_at(model, &p, &at, gamma)? >= 1.0)
-        })?;
-        let gamma_max = match (method, linear) {
-            // The probe's edge, bracketed about the linearised one (not from gamma = 0,
-            // where the integral's slow pole does not ring down within a long probe).
-            (BoundMethod::SimulatedProbe, Some(guess)) if guess.is_finite() => {
-                long_run_gamma_bound(model, &(p, at), guess, PROBED_BOUND_S).or(Some(guess))
-            }
-            _ => linear,
+    let case =
+        |(k_e, key, known, s, p, at, bound): CaseInput| -> Result<(String, bool, LoopCase, SettledCase), SimError> {
+            let spectral_radius = spectral_radius_at(model, &p, &at, gamma_now)?;
+            let gamma_max = if known {
+                bound
+            } else {
+                case_bound(model, params, method, &p, &at)?
+            };
+            let case = LoopCase {
+                stiffness_n_per_m: k_e,
+                path_position_m: s,
+                gamma_max,
+                spectral_radius,
+                method,
+            };
+            Ok((key, known, case, (s, p, at, gamma_max)))
         };
-        Ok(LoopCase {
-            stiffness_n_per_m: k_e,
-            path_position_m: s,
-            gamma_max,
-            spectral_radius,
-            method,
-        })
-    };
-    if method == BoundMethod::Linearised {
-        return settled.into_iter().map(case).collect();
-    }
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = settled.into_iter().map(|c| scope.spawn(move || case(c))).collect();
-        handles
-            .into_iter()
-            .map(|h| {
-                h.join().unwrap_or_else(|_| {
-                    Err(SimError {
-                        time_s: 0.0,
-                        what: "a probe's thread panicked".into(),
-                        likely_cause: String::new(),
+    let done: Vec<_> = if method == BoundMethod::Linearised || settled.iter().all(|c| c.2) {
+        settled.into_iter().map(case).collect::<Result<_, _>>()?
+    } else {
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = settled.into_iter().map(|c| scope.spawn(move || case(c))).collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join().unwrap_or_else(|_| {
+                        Err(SimError {
+                            time_s: 0.0,
+                            what: "a probe's thread panicked".into(),
+                            likely_cause: String::new(),
+                        })
                     })
                 })
-            })
-            .collect()
+                .collect::<Result<_, _>>()
+        })?
+    };
+    if let Some(cache) = cache {
+        let mut fresh: Vec<(String, SettledCases)> = Vec::new();
+        for (key, known, _, settled_case) in &done {
+            if *known {
+                continue;
+            }
+            match fresh.iter_mut().find(|(k, _)| k == key) {
+                Some((_, cases)) => cases.push(settled_case.clone()),
+                None => fresh.push((key.clone(), vec![settled_case.clone()])),
+            }
+        }
+        for (key, cases) in fresh {
+            cache.keep_cases(key, cases);
+        }
+    }
+    Ok(done.into_iter().map(|(_, _, case, _)| case).collect())
+}
+
+/// One case to bound: (k_e, its cache key, whether its bound came from the cache, m along the
+/// path, the standing parameters, the settled loop, the cached bound).
+type CaseInput = (f64, String, bool, f64, Params, SimData, Option<f64>);
+/// What the cache keeps of a case (see [`cache::SettledCases`]).
+type SettledCase = (f64, Params, SimData, Option<f64>);
+
+/// One case's bound on gamma by `method`, at the settled loop `at` (standing with `p`).
+fn case_bound(
+    model: &SimModel,
+    params: &Params,
+    method: BoundMethod,
+    p: &Params,
+    at: &SimData,
+) -> Result<Option<f64>, SimError> {
+    let linear = gamma_edge(model, params, |gamma| {
+        Ok(spectral_radius_at(model, p, at, gamma)? >= 1.0)
+    })?;
+    Ok(match (method, linear) {
+        // The probe's edge, bracketed about the linearised one (not from gamma = 0, where the
+        // integral's slow pole does not ring down within a long probe).
+        (BoundMethod::SimulatedProbe, Some(guess)) if guess.is_finite() => {
+            long_run_gamma_bound(model, &(p.clone(), at.clone()), guess, PROBED_BOUND_S).or(Some(guess))
+        }
+        _ => linear,
     })
 }
 
