@@ -57,3 +57,38 @@ fn the_reported_bound_is_the_loops_own_by_long_runs() {
         r.stderr
     );
 }
+
+/// A loop that rings down to its own rounding is called so, also where its forces round at more
+/// than 1e-9 N: on the PUMA's generated flat task (no drive friction: the linearised bound) at
+/// 0.9x the bound the gap falls from 2.9e-2 N to about 1e-9 N within 20 s and stays there, and a
+/// 60-s check read that rounding's late-to-early ratio (1.5) as "does not ring down" until the
+/// floor was made relative to the nudge's own response (1e-6 of it).
+#[test]
+fn a_gap_at_rounding_level_rings_down_over_a_long_check() {
+    let dir = forcelab_tests::scratch_dir("stability-rounding");
+    let scenario = dir.join("puma-flat.toml");
+    let urdf = forcelab_tests::asset("puma560.urdf");
+    let made = forcelab(&[
+        "scenario",
+        "new",
+        "--urdf",
+        urdf.to_str().unwrap(),
+        "--task",
+        "flat",
+        "--out",
+        scenario.to_str().unwrap(),
+    ]);
+    assert!(made.success, "{}", made.stderr);
+    let r = forcelab(&["stability", scenario.to_str().unwrap(), "--verify-s", "60", "--json"]);
+    assert!(r.success, "{}", r.stderr);
+    let json: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    let c = &json["check"];
+    assert_eq!(json["summary"]["small_signal"][0]["method"], "linearised");
+    // The ratio itself is rounding noise's (above the 0.5 threshold), the verdict the floor's.
+    assert!(c["growth_below"].as_f64().unwrap() > 0.5, "{c}");
+    assert_eq!(
+        (c["rings_down_below"].as_bool(), c["rings_down_above"].as_bool()),
+        (Some(true), Some(false)),
+        "{c}"
+    );
+}

@@ -30,8 +30,8 @@ mod verify;
 pub use bouncing::{IMPACT_WINDOW_S, bounces, bouncing_gamma_bound};
 pub use cache::{BoundCache, SettledCases, bouncing_key, cases_key};
 pub use probe::{
-    GAP_FLOOR_N, RINGS_DOWN_BELOW, gap_growth, long_run_gamma_bound, rings_down, simulated_gamma_bound,
-    simulated_unstable,
+    GAP_FLOOR_N, GAP_FLOOR_RELATIVE, RINGS_DOWN_BELOW, gap_growth, long_run_gamma_bound, rings_down,
+    simulated_gamma_bound, simulated_unstable,
 };
 pub use verify::{BoundCheck, check_bound, worst_growth_at};
 

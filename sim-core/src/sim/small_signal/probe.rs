@@ -20,9 +20,9 @@ pub fn gap_growth(model: &SimModel, settled: &(Params, SimData), gamma: f64, pro
     gap_growth_and_peak(model, settled, gamma, probe_s).0
 }
 
-/// [`gap_growth`] and the last fifth's peak gap, N (infinite where a copy diverged or lost
-/// contact).
-fn gap_growth_and_peak(model: &SimModel, settled: &(Params, SimData), gamma: f64, probe_s: f64) -> (f64, f64) {
+/// [`gap_growth`], the last fifth's peak gap, N, and the first fifth's (the nudge's own
+/// response), N (infinite where a copy diverged or lost contact).
+fn gap_growth_and_peak(model: &SimModel, settled: &(Params, SimData), gamma: f64, probe_s: f64) -> (f64, f64, f64) {
     let (p, at) = settled;
     let mut p = p.clone();
     p.control.law = ForceLaw::Proposed { gamma };
@@ -37,13 +37,14 @@ fn gap_growth_and_peak(model: &SimModel, settled: &(Params, SimData), gamma: f64
     for _ in 0..steps {
         for d in [&mut nudged, &mut reference] {
             if step_with(model, &p, d, Encoders::Exact).is_err() || !d.last_reaction.in_contact() {
-                return (f64::INFINITY, f64::INFINITY);
+                return (f64::INFINITY, f64::INFINITY, f64::INFINITY);
             }
         }
         gap.push((nudged.last_control.force_n - reference.last_control.force_n).abs());
     }
     let fifth = steps / 5;
     let peak = |w: &[f64]| w.iter().copied().fold(0.0, f64::max);
+    let first = peak(&gap[..fifth]);
     let early = peak(&gap[fifth..2 * fifth]);
     let late = peak(&gap[4 * fifth..]);
     let growth = if early > 0.0 {
@@ -53,7 +54,7 @@ fn gap_growth_and_peak(model: &SimModel, settled: &(Params, SimData), gamma: f64
     } else {
         0.0
     };
-    (growth, late)
+    (growth, late, first)
 }
 
 /// True when the loop, settled in contact, grows away from `gamma` after a nudge (or
@@ -80,12 +81,19 @@ pub const RINGS_DOWN_BELOW: f64 = 0.5;
 /// decays fast reaches it within seconds, where late and early are both rounding and their
 /// ratio means nothing).
 pub const GAP_FLOOR_N: f64 = 1e-9;
+/// Or below this fraction of the first fifth's peak (the nudge's own response): the gap fell
+/// by six orders of magnitude to the rounding of a loop whose forces round at more than
+/// [`GAP_FLOOR_N`] (the generated PUMA flat task at gamma 0.43: from 2.9e-2 N to about 1e-9 N
+/// within 20 s, where it stays; its late-to-early ratio of rounding noise, 1.5 over 60 s, said
+/// "does not ring down").
+pub const GAP_FLOOR_RELATIVE: f64 = 1e-6;
 
 /// Whether the loop rings down from the nudge over a long probe of `probe_s` at `gamma`
-/// ([`RINGS_DOWN_BELOW`], [`GAP_FLOOR_N`]).
+/// ([`RINGS_DOWN_BELOW`], [`GAP_FLOOR_N`], [`GAP_FLOOR_RELATIVE`]).
 pub fn rings_down(model: &SimModel, settled: &(Params, SimData), gamma: f64, probe_s: f64) -> (bool, f64) {
-    let (growth, late_peak_n) = gap_growth_and_peak(model, settled, gamma, probe_s);
-    (growth < RINGS_DOWN_BELOW || late_peak_n < GAP_FLOOR_N, growth)
+    let (growth, late_peak_n, first_peak_n) = gap_growth_and_peak(model, settled, gamma, probe_s);
+    let at_rounding = late_peak_n < GAP_FLOOR_N.max(GAP_FLOOR_RELATIVE * first_peak_n);
+    (growth < RINGS_DOWN_BELOW || at_rounding, growth)
 }
 
 /// The loop's own boundary at a settled state near a reported `bound`, by long probes of
