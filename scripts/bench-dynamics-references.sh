@@ -18,7 +18,7 @@ cd "$(dirname "$0")/.."
 rounds="${ROUNDS:-3}"
 robots="$(scripts/fetch-robots.sh)"
 pin_python="$(scripts/fetch-pinocchio.sh)"
-prefix="$(dirname "$pin_python")/../lib/python3.11/site-packages/cmeel.prefix"
+prefix="$("$pin_python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/cmeel.prefix"
 work="${XDG_CACHE_HOME:-$HOME/.cache}/forcelab/dynamics-references"
 mkdir -p "$work/dynibo/src"
 

@@ -165,11 +165,6 @@ impl StabilityPanel {
         }
     }
 
-    /// How many of the current model's lookups were served by the cache (tests).
-    pub fn cache_hits(&self) -> usize {
-        self.cache.as_ref().map_or(0, |(_, c)| c.hits())
-    }
-
     /// Waits for the analysis in progress to complete, map included (tests and screenshots).
     pub fn wait(&mut self) {
         if let Some((_, _, rx)) = self.pending.take() {

@@ -74,7 +74,7 @@ impl BoundCache {
         map.insert(key, cases);
     }
 
-    /// The bouncing boundary under `key`, or `compute`'s (kept when it is `Some`).
+    /// The bouncing boundary under `key`, or `compute`'s (kept when it succeeds).
     pub fn bouncing<E>(&self, key: String, compute: impl FnOnce() -> Result<Option<f64>, E>) -> Result<Option<f64>, E> {
         if let Some(found) = lock(&self.bouncing).get(&key).copied() {
             self.hits.fetch_add(1, Ordering::Relaxed);

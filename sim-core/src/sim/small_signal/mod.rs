@@ -399,8 +399,9 @@ pub fn loop_cases_cached(
 ) -> Result<Vec<LoopCase>, SimError> {
     let gamma_now = params.control.gamma();
     let method = BoundMethod::for_model(model);
-    // (k_e, its key, its stops: found in the cache with their bounds, or to be bounded).
-    let mut settled = Vec::new();
+    // Per stiffness: its cache key and whether its stops came from the cache with their bounds.
+    let mut groups: Vec<(String, bool)> = Vec::with_capacity(stiffnesses.len());
+    let mut settled: Vec<CaseInput> = Vec::new();
     for &k_e in stiffnesses {
         let key = cases_key(params, k_e, stops);
         let (stops_here, known) = match cache.and_then(|c| c.cases(&key)) {
@@ -410,33 +411,33 @@ pub fn loop_cases_cached(
                 (fresh.into_iter().map(|(s, p, at)| (s, p, at, None)).collect(), false)
             }
         };
-        for (s, p, at, bound) in stops_here {
-            settled.push((k_e, key.clone(), known, s, p, at, bound));
-        }
+        let group = groups.len();
+        groups.push((key, known));
+        settled.extend(stops_here.into_iter().map(|stop| (k_e, group, stop)));
     }
     // Each case on a thread of its own where the probe bisects (seconds of simulation per
     // case; the cases are independent, so the result does not depend on the threads).
-    let case =
-        |(k_e, key, known, s, p, at, bound): CaseInput| -> Result<(String, bool, LoopCase, SettledCase), SimError> {
-            let spectral_radius = spectral_radius_at(model, &p, &at, gamma_now)?;
-            let gamma_max = if known {
-                bound
-            } else {
-                case_bound(model, params, method, &p, &at)?
-            };
-            let case = LoopCase {
-                stiffness_n_per_m: k_e,
-                path_position_m: s,
-                gamma_max,
-                spectral_radius,
-                method,
-            };
-            Ok((key, known, case, (s, p, at, gamma_max)))
+    let case = |(k_e, group, (s, p, at, bound)): CaseInput| -> Result<(usize, LoopCase, SettledCase), SimError> {
+        let spectral_radius = spectral_radius_at(model, &p, &at, gamma_now)?;
+        let gamma_max = if groups[group].1 {
+            bound
+        } else {
+            case_bound(model, params, method, &p, &at)?
         };
-    let done: Vec<_> = if method == BoundMethod::Linearised || settled.iter().all(|c| c.2) {
+        let case = LoopCase {
+            stiffness_n_per_m: k_e,
+            path_position_m: s,
+            gamma_max,
+            spectral_radius,
+            method,
+        };
+        Ok((group, case, (s, p, at, gamma_max)))
+    };
+    let done: Vec<_> = if method == BoundMethod::Linearised || groups.iter().all(|g| g.1) {
         settled.into_iter().map(case).collect::<Result<_, _>>()?
     } else {
         std::thread::scope(|scope| {
+            let case = &case;
             let handles: Vec<_> = settled.into_iter().map(|c| scope.spawn(move || case(c))).collect();
             handles
                 .into_iter()
@@ -453,26 +454,20 @@ pub fn loop_cases_cached(
         })?
     };
     if let Some(cache) = cache {
-        let mut fresh: Vec<(String, SettledCases)> = Vec::new();
-        for (key, known, _, settled_case) in &done {
-            if *known {
-                continue;
+        // The cases come one stiffness after another, in order.
+        for stiffness in done.chunk_by(|a, b| a.0 == b.0) {
+            let (key, known) = &groups[stiffness[0].0];
+            if !known {
+                cache.keep_cases(key.clone(), stiffness.iter().map(|c| c.2.clone()).collect());
             }
-            match fresh.iter_mut().find(|(k, _)| k == key) {
-                Some((_, cases)) => cases.push(settled_case.clone()),
-                None => fresh.push((key.clone(), vec![settled_case.clone()])),
-            }
-        }
-        for (key, cases) in fresh {
-            cache.keep_cases(key, cases);
         }
     }
-    Ok(done.into_iter().map(|(_, _, case, _)| case).collect())
+    Ok(done.into_iter().map(|(_, case, _)| case).collect())
 }
 
-/// One case to bound: (k_e, its cache key, whether its bound came from the cache, m along the
-/// path, the standing parameters, the settled loop, the cached bound).
-type CaseInput = (f64, String, bool, f64, Params, SimData, Option<f64>);
+/// One case to bound: (k_e, its stiffness's index in the call, its stop: m along the path, the
+/// standing parameters, the settled loop, the cached bound).
+type CaseInput = (f64, usize, SettledCase);
 /// What the cache keeps of a case (see [`cache::SettledCases`]).
 type SettledCase = (f64, Params, SimData, Option<f64>);
 
