@@ -183,6 +183,61 @@ fn a_forcelab_log_with_hidden_values_is_recovered_and_the_fitted_scenario_reprod
     );
 }
 
+/// A sensor with a 30-Hz low-pass (the prior knows it): the equation-error stage reads the
+/// filter's lag as negative damping and holds the damping at 0; the output-error refinement,
+/// which simulates the filter along the log's motion, recovers it.
+#[test]
+fn a_filtered_sensors_damping_is_recovered_by_the_output_error_refinement() {
+    let dir = scratch_dir("fit-filtered");
+    let (prior, truth) = scenarios(&dir);
+    for path in [&prior, &truth] {
+        let text = std::fs::read_to_string(path).unwrap();
+        std::fs::write(path, text.replace("# no low-pass", "cutoff_hz = 30.0")).unwrap();
+    }
+    let log = dir.join("truth.csv");
+    run_csv(&truth, &log);
+    let first = fit_json(&log, &prior, &["--equation-error-only"]);
+    assert!(
+        first["stage"].as_str().unwrap().starts_with("equation error"),
+        "{}",
+        first["stage"]
+    );
+    let d = parameter(&first, "environment.contact.damping_n_s_per_m");
+    assert!(
+        d["value"] == 0.0 && d["note"].as_str().unwrap().starts_with("at its bound 0"),
+        "{d}"
+    );
+    let refined = fit_json(&log, &prior, &[]);
+    assert!(
+        refined["stage"].as_str().unwrap().starts_with("output error"),
+        "{}",
+        refined["stage"]
+    );
+    let value = |name: &str| parameter(&refined, name)["value"].as_f64().unwrap();
+    let d = parameter(&refined, "environment.contact.damping_n_s_per_m");
+    assert!(
+        d["note"].as_str().unwrap().contains("the equation-error stage gave 0"),
+        "{d}"
+    );
+    for (name, truth, tolerance) in [
+        ("environment.contact.damping_n_s_per_m", DAMPING, 0.02 * DAMPING),
+        ("environment.contact.stiffness", STIFFNESS, 0.01 * STIFFNESS),
+        ("surface_offset_m", HEIGHT_M, 0.01 * HEIGHT_M),
+        ("sensor.bias_n.0", BIAS[0], 0.01 * BIAS[0].abs()),
+        ("sensor_delay_s", 0.0, 2e-4),
+    ] {
+        let v = value(name);
+        assert!((v - truth).abs() <= tolerance, "{name} = {v}, truth {truth}");
+    }
+    let rms = |r: &serde_json::Value| r["residual"]["rms_n"].as_f64().unwrap();
+    assert!(
+        rms(&refined) <= rms(&first),
+        "{} against {}",
+        rms(&refined),
+        rms(&first)
+    );
+}
+
 /// A table tilted by 4 mrad along the path (its normal turned towards +x) beside a prior that
 /// has it level: the fit finds the tilt along the path, reports the one across it (the path is a
 /// line along x) not identifiable, and the fitted scenario presses as the log does.

@@ -211,7 +211,7 @@ pub(crate) fn tune(
 /// The fit of a measured log (`forcelab fit`) to the scenario as written: the report as JSON
 /// and the fitted scenario's text.
 #[pyfunction]
-#[pyo3(signature = (scenario, log, map, wrench_frame, joint_topic, wrench_topic, fix, max_delay_s, contact_threshold_n, rate_cutoff_hz))]
+#[pyo3(signature = (scenario, log, map, wrench_frame, joint_topic, wrench_topic, fix, max_delay_s, contact_threshold_n, rate_cutoff_hz, equation_error_only))]
 #[allow(clippy::too_many_arguments)] // the CLI's options, spelled out
 pub(crate) fn fit(
     py: Python<'_>,
@@ -225,6 +225,7 @@ pub(crate) fn fit(
     max_delay_s: f64,
     contact_threshold_n: f64,
     rate_cutoff_hz: f64,
+    equation_error_only: bool,
 ) -> PyResult<(String, String)> {
     if !scenario.overrides.is_empty() {
         return Err(PyValueError::new_err(
@@ -233,6 +234,7 @@ pub(crate) fn fit(
     }
     let mut options = sim_core::fit::FitOptions {
         fixed: fix,
+        equation_error_only,
         ..Default::default()
     };
     options.contact.max_delay_s = max_delay_s;

@@ -172,6 +172,11 @@ def test_forcelab_fit_gives_the_clis_report_and_refuses_bad_logs(repo, tmp_path,
     assert result["fitted_scenario"].startswith("# Fitted by `forcelab fit`")
     k = next(p for p in result["parameters"] if p["name"] == "environment.contact.stiffness")
     assert k["identifiable"] and abs(k["value"] - 33000.0) < 330.0
+    assert result["stage"].startswith("output error")
+    first = forcelab.fit(trace, prior, equation_error_only=True)
+    cli = subprocess.run([str(forcelab_bin), "fit", str(trace), "--scenario", str(prior), "--json", "--equation-error-only"],
+                         capture_output=True, text=True, check=True)
+    assert first["stage"].startswith("equation error") and first["parameters"] == json.loads(cli.stdout)["parameters"]
 
     bad = tmp_path / "bad.csv"
     bad.write_text(trace.read_text().replace("\n0.001,", "\n0.001x,", 1))

@@ -148,6 +148,11 @@ def test_the_fit_recovers_a_mujoco_arms_contact_sensor_and_friction(tmp_path, fo
     for joint in joints:
         v = value(f"plant.joint_friction.{joint}.viscous_n_m_s_per_rad")
         assert abs(v - VISCOUS_N_M_S) <= 0.30 * VISCOUS_N_M_S, (joint, v)
+    # The output-error refinement does not trade the delay against a damping the wall does not
+    # have (with the delay interpolated between samples, which smooths the encoders' steps by an
+    # amount that changes with the delay, it read 14.4 N s/m and 3.48 ms; docs/fitting.md).
+    assert p["environment.contact.damping_n_s_per_m"]["value"] / STIFFNESS_N_PER_M < 2e-4, p["environment.contact.damping_n_s_per_m"]
+    assert abs(value("sensor_delay_s") - DELAY_STEPS * 1e-3) <= 2e-4
 
     # The same log as a ROS 2 bag (written by mcap-ros2-support): the same parameters.
     bag = tmp_path / "mujoco.mcap"

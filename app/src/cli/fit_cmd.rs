@@ -1,5 +1,6 @@
 //! `forcelab fit LOG --scenario PRIOR --out FITTED.toml`: the contact and the sensor fitted to a
-//! log of the robot (sim-core's `fit`, the equation-error stage), printed as a table or JSON,
+//! log of the robot (sim-core's `fit`: the equation-error stage, then the output-error
+//! refinement of the contact and the sensor), printed as a table or JSON,
 //! and the prior scenario written with the fitted values.
 
 use std::io::Write;
@@ -48,6 +49,10 @@ pub struct FitCommand {
     /// A sample with more force than this along the normal is in contact, N.
     #[arg(long, default_value_t = 2.0)]
     contact_threshold_n: f64,
+    /// Only the equation-error stage: no output-error refinement (the contact law and the
+    /// sensor simulated along the log's motion) of the contact and the sensor.
+    #[arg(long)]
+    equation_error_only: bool,
 }
 
 /// How to read a log: the options `fit` and `compare` share.
@@ -97,6 +102,7 @@ fn fit_options(cmd: &FitCommand) -> anyhow::Result<FitOptions> {
     }
     let mut fit_options = FitOptions {
         fixed: cmd.fix.clone(),
+        equation_error_only: cmd.equation_error_only,
         ..FitOptions::default()
     };
     fit_options.contact.max_delay_s = cmd.max_delay_ms * 1e-3;

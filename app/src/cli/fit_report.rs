@@ -62,7 +62,7 @@ fn markdown(report: &FitReport, prior: &str, (before, after): (f64, f64)) -> Str
     let _ = writeln!(md, "# Fit of {} to {prior}\n", report.log);
     let _ = writeln!(
         md,
-        "{} samples, {} stage. The contact law's normal force differs from the log's by {before:.4} N RMS with the prior's values and by {after:.4} N RMS with the fitted ones (force_fit.png, residual.png).\n",
+        "{} samples, {} stage. The model's normal force (the contact law, the bias, the sensor's filter and delay, along the log's motion) differs from the log's by {before:.4} N RMS with the prior's values and by {after:.4} N RMS with the fitted ones (force_fit.png, residual.png).\n",
         report.samples, report.stage
     );
     let r = &report.residual;

@@ -146,13 +146,15 @@ def fit(
     contact_threshold_n: float = 2.0,
     rate_cutoff_hz: float = 200.0,
     out: Optional[Union[str, "os.PathLike[str]"]] = None,
+    equation_error_only: bool = False,
 ) -> dict:
     """Fits the prior ``scenario`` (as written: no values set on it) to a log of the robot
     (``forcelab fit``): a CSV (or a ForceLab trace) or a ROS 2 bag (``.mcap``). Returns the
     ``--json`` report (``parameters``: name, value, std, prior, identifiable, unit, note;
     ``correlation``, ``residual``, ``lag_s``) with ``fitted_scenario``, the prior's text with the
     fitted values, which ``out`` also writes. ``map`` gives other column names (channel ->
-    column); the other options are the CLI's. docs/fitting.md says what each parameter needs."""
+    column); the other options are the CLI's (``equation_error_only``: ``--equation-error-only``,
+    no output-error refinement). docs/fitting.md says what each parameter needs."""
     report, fitted = _forcelab.fit(
         _scenario(scenario),
         os.fspath(log),
@@ -164,6 +166,7 @@ def fit(
         max_delay_ms * 1e-3,
         contact_threshold_n,
         rate_cutoff_hz,
+        equation_error_only,
     )
     result = json.loads(report)
     result["fitted_scenario"] = fitted

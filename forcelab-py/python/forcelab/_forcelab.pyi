@@ -123,6 +123,7 @@ def fit(
     max_delay_s: float,
     contact_threshold_n: float,
     rate_cutoff_hz: float,
+    equation_error_only: bool,
 ) -> Tuple[str, str]: ...
 def tune(
     scenario: Scenario,

@@ -4,16 +4,19 @@
 //! correlations, and those the log does not excite reported as not identifiable, left at the
 //! prior.
 //!
-//! This is the equation-error stage: no simulation. [`contact`]: the measured force against
-//! the penetration computed from the measured joint angles; [`joints`]: each joint's friction
-//! from the commanded torque minus the rigid-body model, when the log has torques. Its rows are solved robustly
-//! ([`lsq`]); the joint rates come from the log or from its angles filtered and differentiated
-//! without lag ([`signal`]).
+//! Two stages. The equation-error stage, no simulation: [`contact`], the measured force against
+//! the penetration computed from the measured joint angles; [`joints`], each joint's friction
+//! from the commanded torque minus the rigid-body model, when the log has torques. Its rows are
+//! solved robustly ([`lsq`]); the joint rates come from the log or from its angles filtered and
+//! differentiated without lag ([`signal`]). Then the output-error refinement of the contact and
+//! the sensor ([`output_error`]): the contact law, the sensor's filter and delay simulated along
+//! the log's motion from the first stage's answer until the simulated force matches the log's.
 
 pub mod contact;
 mod fitted;
 pub mod joints;
 pub mod lsq;
+pub mod output_error;
 mod parameters;
 mod prediction;
 pub mod signal;
@@ -63,6 +66,8 @@ pub enum FitPhase {
     Kinematics,
     /// The contact and sensor stage (the delay search and the robust solve).
     Contact,
+    /// The output-error refinement of the contact and the sensor.
+    Refinement,
     /// The joints' friction stage.
     Joints,
 }
@@ -74,6 +79,7 @@ impl FitPhase {
             Self::Rates => "the joint rates",
             Self::Kinematics => "the kinematics of every sample",
             Self::Contact => "the contact and sensor stage",
+            Self::Refinement => "the output-error refinement",
             Self::Joints => "the joints' friction stage",
         }
     }
@@ -159,6 +165,8 @@ pub struct FitOptions {
     pub fixed: Vec<String>,
     /// The joints' stage's settings.
     pub joints: joints::JointFitOptions,
+    /// Only the equation-error stage (no output-error refinement of the contact and sensor).
+    pub equation_error_only: bool,
 }
 
 impl FitOptions {
@@ -226,26 +234,29 @@ pub const FIXABLE: [&str; 10] = [
 ];
 
 /// Fits `model`'s contact, sensor and (with torques in the log) joint friction to `log` (the
-/// equation-error stage).
+/// equation-error stage, then the output-error refinement of the contact and the sensor unless
+/// [`FitOptions::equation_error_only`]).
 pub fn fit(model: &SimModel, log: &MeasuredLog, options: &FitOptions) -> Result<FitReport, FitError> {
     fit_with(model, log, options, &mut |_| true)
 }
 
-/// [`fit`], telling `go_on` each phase before it starts; `go_on` returning false stops the fit
-/// there (Ctrl-C): before the contact stage with [`FitError::Interrupted`], before the joints'
-/// stage with the contact stage's report (the joints' friction not fitted, the stage says so).
+/// [`fit`], telling `go_on` each phase before it starts (and the refinement before each of its
+/// steps); `go_on` returning false stops the fit there (Ctrl-C): before the contact stage with
+/// [`FitError::Interrupted`], before or during the refinement and before the joints' stage
+/// with the contact stage's report so far (the joints' friction not fitted, the stage says so).
 pub fn fit_with(
     model: &SimModel,
     log: &MeasuredLog,
     options: &FitOptions,
     go_on: &mut dyn FnMut(FitPhase) -> bool,
 ) -> Result<FitReport, FitError> {
-    let mut phase = |p: FitPhase| {
+    let source = log.source.clone();
+    let phase = |go_on: &mut dyn FnMut(FitPhase) -> bool, p: FitPhase| {
         if go_on(p) {
             Ok(())
         } else {
             Err(FitError::Interrupted {
-                log: log.source.clone(),
+                log: source.clone(),
                 phase: p.text(),
             })
         }
@@ -254,26 +265,14 @@ pub fn fit_with(
         log: log.source.clone(),
         message,
     };
-    let arm_joints: Vec<&str> = model.plant.model.joints.iter().map(|j| j.name.as_str()).collect();
-    if log
-        .joint_names
-        .iter()
-        .map(String::as_str)
-        .ne(arm_joints.iter().copied())
-    {
-        return Err(log_error(format!(
-            "the log's joints ({}) are not the scenario's arm's ({})",
-            log.joint_names.join(", "),
-            arm_joints.join(", ")
-        )));
-    }
-    phase(FitPhase::Rates)?;
+    same_joints(model, log).map_err(log_error)?;
+    phase(go_on, FitPhase::Rates)?;
     let rates = joint_rates(log, options.contact.rate_cutoff_hz);
-    phase(FitPhase::Kinematics)?;
+    phase(go_on, FitPhase::Kinematics)?;
     let kin = contact::kinematics(model, log, &rates).map_err(log_error)?;
     let prior = priors(model);
     let setup = contact_setup(model, options, &prior);
-    phase(FitPhase::Contact)?;
+    phase(go_on, FitPhase::Contact)?;
     let stage = contact::fit(&kin, log.mean_period_s(), &setup).map_err(log_error)?;
     if stage.held[0].is_none()
         && (stage.solution.x[0].is_nan() || stage.solution.x[0] <= 0.0)
@@ -285,14 +284,27 @@ pub fn fit_with(
         )));
     }
     let mut report = report(log, &stage, &prior, options);
+    let mut refinement_stopped = false;
+    if !options.equation_error_only {
+        if phase(go_on, FitPhase::Refinement).is_err() {
+            report.stage = "equation error (contact, sensor; interrupted before the output-error refinement and the joints' friction, which were not made)";
+            return Ok(report);
+        }
+        refinement_stopped = refine(model, &kin, log.mean_period_s(), &setup, &mut report, go_on);
+    }
     let bias: Vec<f64> = BIAS
         .iter()
         .map(|b| report.parameter(b).map_or(0.0, |p| p.value))
         .collect();
     let bias = glam::DVec3::new(bias[0], bias[1], bias[2]);
-    if log.tau.is_some() && phase(FitPhase::Joints).is_err() {
-        report.stage =
-            "equation error (contact, sensor; interrupted before the joints' friction, which was not fitted)";
+    if refinement_stopped || (log.tau.is_some() && phase(go_on, FitPhase::Joints).is_err()) {
+        report.stage = if refinement_stopped {
+            "output error (contact, sensor; interrupted during the refinement: its best values so far); the joints' friction was not fitted"
+        } else if report.stage.starts_with("output error") {
+            "output error (contact, sensor: simulated along the log's motion; interrupted before the joints' friction, which was not fitted)"
+        } else {
+            "equation error (contact, sensor; interrupted before the joints' friction, which was not fitted)"
+        };
         return Ok(report);
     }
     if let Some(joint_fit) = joints::fit(model, log, &kin, bias, &options.joints) {
@@ -300,6 +312,70 @@ pub fn fit_with(
         report.torque_shift_samples = Some(joint_fit.shift);
     }
     Ok(report)
+}
+
+/// Whether the log's joints are the scenario's arm's, in its order.
+fn same_joints(model: &SimModel, log: &MeasuredLog) -> Result<(), String> {
+    let arm_joints: Vec<&str> = model.plant.model.joints.iter().map(|j| j.name.as_str()).collect();
+    if log
+        .joint_names
+        .iter()
+        .map(String::as_str)
+        .eq(arm_joints.iter().copied())
+    {
+        Ok(())
+    } else {
+        Err(format!(
+            "the log's joints ({}) are not the scenario's arm's ({})",
+            log.joint_names.join(", "),
+            arm_joints.join(", ")
+        ))
+    }
+}
+
+/// The output-error refinement from the equation-error answer in `report`: the parameters it
+/// found identifiable varied, the others held at their values (the prior), the prior's sensor
+/// filter and friction ramp; its answer replaces the first stage's where it lowers the robust
+/// cost (it always does, or the refinement takes no step). A stop (`go_on` false between steps)
+/// keeps the best values so far; returns whether it was stopped so.
+fn refine(
+    model: &SimModel,
+    kin: &contact::Kinematics,
+    period_s: f64,
+    setup: &contact::Setup,
+    report: &mut FitReport,
+    go_on: &mut dyn FnMut(FitPhase) -> bool,
+) -> bool {
+    let names = NAMES.iter().copied().chain([DELAY]);
+    let mut start = [0.0; output_error::Q];
+    let mut vary = [false; output_error::Q];
+    for (i, name) in names.enumerate() {
+        if let Some(p) = report.parameter(name) {
+            start[i] = p.value;
+            vary[i] = p.identifiable;
+        }
+    }
+    // Without a contact parameter to vary the log has no contact to simulate.
+    if !vary[..4].iter().any(|v| *v) {
+        return false;
+    }
+    let sensor = output_error::SensorModel {
+        cutoff_hz: model.sensor.cutoff_hz,
+        smoothing_m_per_s: setup.smoothing_m_per_s,
+        period_s,
+        max_delay_s: setup.options.max_delay_s,
+    };
+    let mut stopped = false;
+    let mut more = || {
+        stopped = !go_on(FitPhase::Refinement);
+        !stopped
+    };
+    if let Some(refinement) = output_error::refine(kin, &sensor, &start, &vary, &mut more)
+        && refinement.steps > 0
+    {
+        parameters::apply_refinement(report, &refinement);
+    }
+    stopped
 }
 
 /// The contact stage's setup: the `--fix`ed parameters held at the prior (a fixed delay: no
@@ -391,12 +467,15 @@ pub(crate) mod tests {
             phase != FitPhase::Joints
         })
         .unwrap();
+        // The refinement asks before each of its steps.
+        seen.dedup();
         assert_eq!(
             seen,
             [
                 FitPhase::Rates,
                 FitPhase::Kinematics,
                 FitPhase::Contact,
+                FitPhase::Refinement,
                 FitPhase::Joints
             ]
         );
@@ -427,5 +506,43 @@ pub(crate) mod tests {
                 format!("run.csv: interrupted before {}: nothing was fitted", at.text())
             );
         }
+        // Before the refinement: the equation-error numbers; during it: its best so far.
+        let first = fit_with(&model, &log, &options, &mut |phase| phase != FitPhase::Refinement).unwrap();
+        let equation_error = fit(
+            &model,
+            &log,
+            &FitOptions {
+                equation_error_only: true,
+                ..FitOptions::default()
+            },
+        )
+        .unwrap();
+        assert!(
+            first.stage.contains("before the output-error refinement"),
+            "{}",
+            first.stage
+        );
+        assert!(equation_error.stage.starts_with("equation error"));
+        assert!(whole.stage.starts_with("output error"), "{}", whole.stage);
+        assert_eq!(first.parameter(STIFFNESS), equation_error.parameter(STIFFNESS));
+        let mut steps = 0;
+        let during = fit_with(&model, &log, &options, &mut |phase| {
+            steps += usize::from(phase == FitPhase::Refinement);
+            phase != FitPhase::Refinement || steps < 3
+        })
+        .unwrap();
+        assert!(
+            during.stage.contains("interrupted during the refinement"),
+            "{}",
+            during.stage
+        );
+        let k = |r: &FitReport| r.parameter(STIFFNESS).unwrap().value;
+        println!(
+            "stiffness: equation error {}, one step {}, whole {}",
+            k(&equation_error),
+            k(&during),
+            k(&whole)
+        );
+        assert!(k(&during) != k(&equation_error) && k(&during) != k(&whole));
     }
 }

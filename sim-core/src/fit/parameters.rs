@@ -3,7 +3,7 @@
 
 use super::{
     BIAS, DAMPING, DELAY, FRICTION, FitOptions, FitParameter, FitReport, OFFSET, Residual, STIFFNESS, TILT, contact,
-    joints,
+    joints, output_error,
 };
 use crate::measured::MeasuredLog;
 use crate::sim::SimModel;
@@ -277,4 +277,47 @@ pub(super) fn joint_parameters(model: &SimModel, fit: &joints::JointFit) -> Vec<
         }
     }
     out
+}
+
+/// The output-error refinement's answer in `report`: each parameter it varied takes its value
+/// and std (the note says what the equation-error stage gave), the correlations are among those,
+/// the residual and the delay are the refinement's.
+pub(super) fn apply_refinement(report: &mut FitReport, refinement: &output_error::Refinement) {
+    let names: Vec<&str> = NAMES.iter().copied().chain([DELAY]).collect();
+    let kept: Vec<usize> = (0..output_error::Q).filter(|&i| refinement.varied[i]).collect();
+    let q = output_error::Q;
+    for &i in &kept {
+        let Some(p) = report.parameters.iter_mut().find(|p| p.name == names[i]) else {
+            continue;
+        };
+        let start = p.value;
+        p.value = refinement.values[i];
+        p.std = Some(refinement.covariance[i * q + i].sqrt());
+        let from = format!("the equation-error stage gave {start:.4e}");
+        p.note = if p.note.starts_with("at its bound 0") {
+            format!("{from} (held at its bound 0 there: {})", p.note)
+        } else if p.note.is_empty() {
+            from
+        } else {
+            format!("{}; {from}", p.note)
+        };
+    }
+    report.correlation = (kept.iter())
+        .map(|&a| {
+            (kept.iter())
+                .map(|&b| {
+                    refinement.covariance[a * q + b]
+                        / (refinement.covariance[a * q + a] * refinement.covariance[b * q + b]).sqrt()
+                })
+                .collect()
+        })
+        .collect();
+    report.correlation_names = kept.iter().map(|&i| names[i].to_string()).collect();
+    report.residual.sigma_n = refinement.sigma_n;
+    report.residual.rms_n = refinement.rms_n;
+    report.residual.rows = refinement.rows;
+    if refinement.varied[output_error::DELAY] {
+        report.lag_s = refinement.values[output_error::DELAY];
+    }
+    report.stage = "output error (the contact and the sensor simulated along the log's motion, from the equation-error answer); the joints' friction by equation error";
 }

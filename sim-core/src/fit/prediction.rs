@@ -1,6 +1,8 @@
-//! The contact law's force along a log before and after its fit (`forcelab fit --report`).
+//! The model's force along a log before and after its fit (`forcelab fit --report`): the
+//! contact law and the sensor simulated along the log's motion.
 
-use super::{BIAS, DAMPING, FitError, FitOptions, FitReport, OFFSET, STIFFNESS, TILT, contact, joint_rates};
+use super::parameters::NAMES;
+use super::{DELAY, FitError, FitOptions, FitReport, contact, joint_rates, output_error};
 use crate::measured::MeasuredLog;
 use crate::sim::SimModel;
 
@@ -12,9 +14,10 @@ pub struct Prediction {
     pub time_s: Vec<f64>,
     /// The measured force along the prior surface's normal, N.
     pub measured_n: Vec<f64>,
-    /// `max(0, k d + c d') + n . R b` with the prior's k, c, b and no offset or delay, N.
+    /// The model's force along the normal ([`output_error::simulate`]: the contact law, the bias,
+    /// the prior's sensor filter) with the prior's values, no offset, tilt or delay, N.
     pub prior_n: Vec<f64>,
-    /// The same with the fitted values, offset and tilt, from the kinematics `lag_s` earlier, N.
+    /// The same with the fitted values, offset, tilt and delay (`lag_s`), N.
     pub fitted_n: Vec<f64>,
 }
 
@@ -37,44 +40,40 @@ pub fn prediction(
             .parameter(name)
             .map_or(0.0, |p| if use_prior { p.prior } else { p.value })
     };
-    let law = |use_prior: bool, k: usize| {
-        let bias = glam::DVec3::new(
-            value(BIAS[0], use_prior),
-            value(BIAS[1], use_prior),
-            value(BIAS[2], use_prior),
-        );
-        let (stiffness, damping) = (value(STIFFNESS, use_prior), value(DAMPING, use_prior));
-        let [x, y] = kin.tilt_lever_m[k];
-        let offset = if use_prior {
-            0.0
-        } else {
-            value(OFFSET, false) - value(TILT[0], false) * x - value(TILT[1], false) * y
-        };
-        let contact = (stiffness * (kin.depth_m[k] + offset) + damping * kin.depth_rate_m_per_s[k]).max(0.0);
-        contact + kin.normal[k].dot(kin.world_from_sensor[k] * bias)
+    let values = |use_prior: bool| {
+        let mut theta = [0.0; output_error::Q];
+        for (slot, name) in theta.iter_mut().zip(NAMES.iter().copied().chain([DELAY])) {
+            *slot = value(name, use_prior);
+        }
+        if !use_prior {
+            theta[output_error::DELAY] = report.lag_s;
+        }
+        theta
     };
-    let period = log.mean_period_s();
-    let shift = if period > 0.0 {
-        (report.lag_s / period).round().max(0.0) as usize
-    } else {
-        0
+    let sensor = output_error::SensorModel {
+        cutoff_hz: model.sensor.cutoff_hz,
+        smoothing_m_per_s: model.environment.params.friction_smoothing_m_per_s,
+        period_s: log.mean_period_s(),
+        max_delay_s: options.contact.max_delay_s.max(report.lag_s),
     };
+    let (mut scratch, mut prior, mut fitted) = (Vec::new(), Vec::new(), Vec::new());
+    output_error::simulate(&kin, &values(true), &sensor, &mut scratch, &mut prior);
+    output_error::simulate(&kin, &values(false), &sensor, &mut scratch, &mut fitted);
     let mut out = Prediction {
         time_s: Vec::new(),
         measured_n: Vec::new(),
         prior_n: Vec::new(),
         fitted_n: Vec::new(),
     };
-    // The prior has no delay: its force at sample k; the fit's is the kinematics `shift`
-    // samples before.
-    for k in shift..log.len() {
-        if !(kin.depth_m[k].is_finite() && kin.depth_m[k - shift].is_finite()) {
+    for k in 0..log.len() {
+        if !kin.depth_m[k].is_finite() {
             continue;
         }
+        let n = kin.normal[k];
         out.time_s.push(log.time_s[k]);
-        out.measured_n.push(kin.normal[k].dot(kin.force_world_n[k]));
-        out.prior_n.push(law(true, k));
-        out.fitted_n.push(law(false, k - shift));
+        out.measured_n.push(n.dot(kin.force_world_n[k]));
+        out.prior_n.push(n.dot(prior[k]));
+        out.fitted_n.push(n.dot(fitted[k]));
     }
     Ok(out)
 }
