@@ -63,8 +63,15 @@ fn compare_aligns_a_log_with_its_scenario_and_measures_the_prior_and_the_fit() {
     let same = compare_json(
         &late,
         &truth,
-        &["--out", out.to_str().unwrap(), "--rrd", rrd.to_str().unwrap()],
+        &[
+            "--out",
+            out.to_str().unwrap(),
+            "--rrd",
+            rrd.to_str().unwrap(),
+            "--scenario-motion",
+        ],
     );
+    assert_eq!(same["followed"], serde_json::Value::Null);
     // The recording: both sides of every channel on the log's timeline, both tool paths, the
     // part, closed properly.
     let recording = crate::cli_rerun::read(&rrd);
@@ -115,4 +122,60 @@ fn compare_aligns_a_log_with_its_scenario_and_measures_the_prior_and_the_fit() {
     let after = mismatch(&compare_json(&log, &fitted, &[]), "force_normal_n", "rms");
     println!("force RMS beside the log: prior {before:.3} N, fitted {after:.3} N");
     assert!(before > 0.2 && after < 0.25 * before, "before {before}, after {after}");
+}
+
+/// A scenario whose own path starts earlier and runs faster than the log's: with
+/// `--scenario-motion` the tools part by centimetres; made to follow the log's motion (the
+/// default) the plan is the log's (its start time and speed recovered) and the tools agree to
+/// micrometres.
+#[test]
+fn compare_follows_the_logs_motion_where_the_scenarios_own_plan_differs() {
+    let dir = scratch_dir("compare-follow");
+    let (_, truth) = scenarios(&dir);
+    let log = dir.join("truth.csv");
+    run_csv(&truth, &log);
+    let text = std::fs::read_to_string(&truth).unwrap();
+    let own_path = "path = { start_time_s = 5.0, speed_m_per_s = 0.0166667, length_m = 0.25 }";
+    assert!(text.contains(own_path));
+    let other = dir.join("other.toml");
+    let other_path = "path = { start_time_s = 2.0, speed_m_per_s = 0.03, length_m = 0.25 }";
+    std::fs::write(&other, text.replace(own_path, other_path)).unwrap();
+    let own = compare_json(&log, &other, &["--scenario-motion"]);
+    let followed = compare_json(&log, &other, &[]);
+    let m = &followed["followed"];
+    println!(
+        "followed: start {} s, speed {} m/s, travel {} m, plan RMS {} m; tool x RMS {} m (own plan {} m)",
+        m["start_time_s"],
+        m["speed_m_per_s"],
+        m["travel_m"],
+        m["plan_rms_m"],
+        mismatch(&followed, "tip_x_m", "rms"),
+        mismatch(&own, "tip_x_m", "rms")
+    );
+    assert!((m["start_time_s"].as_f64().unwrap() - 5.0).abs() < 5e-3, "{m}");
+    assert!(
+        (m["speed_m_per_s"].as_f64().unwrap() / 0.0166667 - 1.0).abs() < 1e-3,
+        "{m}"
+    );
+    assert!(mismatch(&own, "tip_x_m", "rms") > 0.05, "{own}");
+    assert!(mismatch(&followed, "tip_x_m", "rms") < 2e-5, "{followed}");
+    assert!(mismatch(&followed, "force_normal_n", "rms") < 0.05, "{followed}");
+    // A log that runs the path backwards is refused, naming the direction.
+    let reversed = dir.join("reversed.toml");
+    let forwards = "path_direction = [1.0, 0.0, 0.0]";
+    assert!(text.contains(forwards));
+    std::fs::write(&reversed, text.replace(forwards, "path_direction = [-1.0, 0.0, 0.0]")).unwrap();
+    let refused = forcelab(&[
+        "compare",
+        log.to_str().unwrap(),
+        "--scenario",
+        reversed.to_str().unwrap(),
+    ]);
+    assert!(!refused.success);
+    assert!(
+        refused.stderr.contains("truth.csv: the log's tool travels 0.11")
+            && refused.stderr.contains("against the scenario's path direction"),
+        "{}",
+        refused.stderr
+    );
 }

@@ -113,9 +113,28 @@ impl SurfacePath {
     /// Distance in the tangent plane from a ball centre to the nearest point of the intended
     /// centre path, searched within 5 cm of arc length `s_hint`, m.
     pub fn distance_from_path(&self, centre: DVec3, s_hint: f64) -> f64 {
-        let lo = self.index_at(s_hint - 0.05);
-        let hi = (self.index_at(s_hint + 0.05) + 1).min(self.samples.len() - 1);
-        let mut best = (f64::INFINITY, DVec3::ZERO, DVec3::Z);
+        let (d, _, n) = self.nearest(centre, Some(s_hint));
+        // Drop the component along the normal (how far the ball has pressed in).
+        (d - n * d.dot(n)).length()
+    }
+
+    /// The arc length of the intended centre path's point nearest a ball centre, searched
+    /// within 5 cm of `s_hint` (the whole path where it is None), m.
+    pub fn arc_length_nearest(&self, centre: DVec3, s_hint: Option<f64>) -> f64 {
+        self.nearest(centre, s_hint).1
+    }
+
+    /// The nearest point of the centre path to `centre` among the segments within 5 cm of
+    /// `s_hint` (all where None): `centre` minus it, its arc length, the normal there.
+    fn nearest(&self, centre: DVec3, s_hint: Option<f64>) -> (DVec3, f64, DVec3) {
+        let (lo, hi) = match s_hint {
+            Some(s) => (
+                self.index_at(s - 0.05),
+                (self.index_at(s + 0.05) + 1).min(self.samples.len() - 1),
+            ),
+            None => (0, self.samples.len() - 1),
+        };
+        let mut best = (f64::INFINITY, DVec3::ZERO, s_hint.unwrap_or(0.0), DVec3::Z);
         for w in self.samples[lo..=hi].windows(2) {
             let (a, b) = (w[0].centre, w[1].centre);
             let ab = b - a;
@@ -126,11 +145,9 @@ impl SurfacePath {
             };
             let d = centre - a.lerp(b, f);
             if d.length() < best.0 {
-                best = (d.length(), d, w[0].normal);
+                best = (d.length(), d, w[0].s_m + f * (w[1].s_m - w[0].s_m), w[0].normal);
             }
         }
-        // Drop the component along the normal (how far the ball has pressed in).
-        let (_, d, n) = best;
-        (d - n * d.dot(n)).length()
+        (best.1, best.2, best.3)
     }
 }

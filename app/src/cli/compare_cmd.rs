@@ -1,5 +1,6 @@
 //! `forcelab compare LOG --scenario S [--out DIR] [--json]`: a log of the robot beside the
-//! scenario's run (sim-core's `compare`): the mismatch per channel as a table or JSON, and with
+//! scenario's run made to follow the log's motion (or, `--scenario-motion`, its own; sim-core's
+//! `compare`): the mismatch per channel as a table or JSON, and with
 //! `--out` the channels as CSV, the mismatch as JSON and PNG overlays.
 
 use std::io::Write;
@@ -32,6 +33,10 @@ pub struct CompareCommand {
     /// The force that marks the contact's onset, N.
     #[arg(long, default_value_t = 2.0)]
     contact_threshold_n: f64,
+    /// Run the scenario's own start pose, path timing and length (default: the log's start
+    /// pose, and the path's start time, speed and length fitted to the log's travel).
+    #[arg(long)]
+    scenario_motion: bool,
 }
 
 /// Runs the scenario, compares, writes.
@@ -49,14 +54,30 @@ pub fn run(cmd: CompareCommand, out: &mut impl Write) -> anyhow::Result<()> {
     let joints: Vec<String> = sim.model.plant.model.joints.iter().map(|j| j.name.clone()).collect();
     let options = cmd.log_args.options();
     let log = sim_core::measured::read_log(&cmd.log, &joints, &options)?;
+    let followed = if cmd.scenario_motion {
+        None
+    } else {
+        let motion =
+            sim_core::compare::log_motion(&sim.model, &log).map_err(|e| anyhow::anyhow!("{}: {e}", log.source))?;
+        let loaded = sim_core::compare::following(&sim.model.loaded, &sim.model, &motion);
+        sim = sim_core::sim::Simulation::new(loaded).with_context(|| {
+            format!(
+                "scenario {} made to follow the log's motion (--scenario-motion runs its own)",
+                cmd.scenario.display()
+            )
+        })?;
+        crate::scenarios::check_size(&sim)?;
+        Some(motion)
+    };
     sim.run()
         .with_context(|| format!("scenario {}", cmd.scenario.display()))?;
     let compare_options = CompareOptions {
         contact_force_n: cmd.contact_threshold_n,
         ..CompareOptions::default()
     };
-    let comparison = sim_core::compare::compare(&sim.model, &log, &sim.data.trace, &compare_options)
+    let mut comparison = sim_core::compare::compare(&sim.model, &log, &sim.data.trace, &compare_options)
         .map_err(|e| anyhow::anyhow!("{}: {e}", log.source))?;
+    comparison.followed = followed;
     if let Some(dir) = &cmd.out {
         write_outputs(&comparison, dir)?;
     }
@@ -77,6 +98,14 @@ pub fn run(cmd: CompareCommand, out: &mut impl Write) -> anyhow::Result<()> {
 /// The mismatch as a table.
 fn write_table(c: &Comparison, log: &str, scenario: &str, out: &mut impl Write) -> anyhow::Result<()> {
     writeln!(out, "{log} beside {scenario}")?;
+    match &c.followed {
+        Some(m) => writeln!(
+            out,
+            "  following the log's motion: its start pose, the path from {:.4} s at {:.5} m/s for {:.4} m (the log's path coordinate {:.3e} m RMS from that plan)",
+            m.start_time_s, m.speed_m_per_s, m.travel_m, m.plan_rms_m
+        )?,
+        None => writeln!(out, "  the scenario's own start pose and path (--scenario-motion)")?,
+    }
     let onset = |t: Option<f64>| t.map_or("none".to_string(), |t| format!("{t:.4} s"));
     writeln!(
         out,

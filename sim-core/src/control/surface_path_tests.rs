@@ -164,6 +164,16 @@ fn a_raster_on_a_flat_table_has_its_passes_step_overs_and_frames() {
     assert!(path.distance_from_path(DVec3::new(0.5, -0.05, 0.305), 0.1) < 1e-12);
     let beside = DVec3::new(0.5, -0.05 + 0.002, 0.305 - 0.001);
     assert!((path.distance_from_path(beside, 0.1) - 0.002).abs() < 1e-12);
+    // The arc length nearest a point: on each pass, pressed in or beside it, with and without
+    // a hint (the second pass runs back, so its x decreases with the arc length).
+    for s in [0.05, 0.1, 0.35, 0.6] {
+        let p = path.point_at(s);
+        let pressed = p.centre + p.world_from_task.x_axis * 0.001 + p.world_from_task.y_axis * 0.002;
+        for hint in [None, Some(s + 0.02)] {
+            let got = path.arc_length_nearest(pressed, hint);
+            assert!((got - s).abs() < 1e-9, "s {s}, hint {hint:?}: {got}");
+        }
+    }
 }
 
 #[test]

@@ -439,7 +439,14 @@ pub(crate) mod tests {
     pub(crate) fn log_of_a_run() -> (std::sync::Arc<SimModel>, MeasuredLog, crate::trace::Trace) {
         let text = include_str!("../../../assets/scenarios/puma-flat-surface.toml")
             .replace("duration_s = 30.0", "duration_s = 3.0");
-        let loaded = crate::scenario::load_str(&text, "puma-flat-surface.toml", std::path::Path::new(".")).unwrap();
+        log_of(crate::scenario::load_str(&text, "puma-flat-surface.toml", std::path::Path::new(".")).unwrap())
+    }
+
+    /// `loaded`'s run, its trace written as CSV and read back as a log: the model, the log, the
+    /// trace.
+    pub(crate) fn log_of(
+        loaded: crate::scenario::LoadedScenario,
+    ) -> (std::sync::Arc<SimModel>, MeasuredLog, crate::trace::Trace) {
         let mut sim = crate::sim::Simulation::new(loaded).unwrap();
         sim.run().unwrap();
         let trace = &sim.data.trace;

@@ -3,9 +3,13 @@
 //! onset and refined by the force's least-squares cross-correlation, with the mismatch per
 //! channel (RMS, NRMSE, peak, the lag).
 //!
-//! The simulation is the scenario's own run (its path and its timing), not one driven by the
-//! log's motion: the comparison says how far the scenario is from the robot where both do the
-//! same task.
+//! The simulation is the run the caller hands in: `forcelab compare` runs the scenario made to
+//! follow the log's motion ([`log_motion`]: the log's start pose, the path's timing fitted to the
+//! log's travel), or with `--scenario-motion` the scenario's own path and timing.
+
+pub mod log_motion;
+
+pub use log_motion::{LogMotion, following, log_motion};
 
 use serde::Serialize;
 
@@ -60,6 +64,8 @@ pub struct Comparison {
     /// The channels.
     #[serde(skip)]
     pub channels: Vec<Channel>,
+    /// The log's motion the simulation followed (None: the scenario's own).
+    pub followed: Option<LogMotion>,
 }
 
 /// How to align.
@@ -125,6 +131,7 @@ pub fn compare(
         onset_sim_s,
         mismatch,
         channels,
+        followed: None,
     })
 }
 
