@@ -357,22 +357,9 @@ fn the_door_panel_window_before_play_fits_1280x720() {
     assert_snapshot("gui-door-panel-start", &image);
 }
 
-/// A log of the robot dropped on the window (here the trace of the scenario's own run, written
-/// by `forcelab run --csv`): read on a thread, drawn in the plots as " (log)" lines, the measured
-/// arm as the 3-D view's ghost; the Compare panel aligns it by the contact onsets and closes it.
-#[test]
-fn a_dropped_log_is_drawn_beside_the_run_with_the_measured_arm_as_a_ghost() {
-    let dir = forcelab_tests::scratch_dir("gui-log");
-    let csv = dir.join("crack.csv");
-    let run = forcelab_tests::forcelab(&["run", "builtin:paper-crack-integral", "--csv", csv.to_str().unwrap()]);
-    assert!(run.success, "{}", run.stderr);
-    // Tall enough for the whole left panel (its Compare section below the gains) to be on screen.
-    let app = ForceLabApp::new(session("paper-crack-integral"), Automation::default(), false);
-    let mut h = Harness::builder()
-        .with_size(egui::vec2(1280.0, 2400.0))
-        .build_ui_state(|ui, app: &mut ForceLabApp| app.window_ui(ui), app);
-    h.run_steps(2);
-    h.input_mut().dropped_files.push(std::sync::Arc::new(Dropped(csv)));
+/// Drops the log at `path` on the window and steps until it is open (it is read on a thread).
+fn drop_log(h: &mut Harness<'_, ForceLabApp>, path: std::path::PathBuf) {
+    h.input_mut().dropped_files.push(std::sync::Arc::new(Dropped(path)));
     h.run_steps(1);
     let t0 = std::time::Instant::now();
     while h.state().session().measured.is_none() {
@@ -380,6 +367,31 @@ fn a_dropped_log_is_drawn_beside_the_run_with_the_measured_arm_as_a_ghost() {
         std::thread::sleep(std::time::Duration::from_millis(20));
         h.run_steps(1);
     }
+}
+
+/// A log of the robot dropped on the window (here the trace of the scenario's own run, written
+/// by `forcelab run --csv`): read on a thread, drawn in the plots as " (log)" lines, the measured
+/// arm as the 3-D view's ghost; the Compare panel aligns it by the contact onsets and closes it.
+#[test]
+fn a_dropped_log_is_drawn_beside_the_run_with_the_measured_arm_as_a_ghost() {
+    let dir = forcelab_tests::scratch_dir("gui-log");
+    let (csv, rrd) = (dir.join("crack.csv"), dir.join("crack.rrd"));
+    let run = forcelab_tests::forcelab(&[
+        "run",
+        "builtin:paper-crack-integral",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--rrd",
+        rrd.to_str().unwrap(),
+    ]);
+    assert!(run.success, "{}", run.stderr);
+    // Tall enough for the whole left panel (its Compare section below the gains) to be on screen.
+    let app = ForceLabApp::new(session("paper-crack-integral"), Automation::default(), false);
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 2400.0))
+        .build_ui_state(|ui, app: &mut ForceLabApp| app.window_ui(ui), app);
+    h.run_steps(2);
+    drop_log(&mut h, csv);
     // The run has not touched yet: the log starts at t = 0.
     assert_eq!(h.state().session().measured.as_ref().unwrap().lag_s, 0.0);
     h.get_by_label("log: crack.csv (6000 samples)");
@@ -423,6 +435,9 @@ fn a_dropped_log_is_drawn_beside_the_run_with_the_measured_arm_as_a_ghost() {
     h.get_by_label("close log").click();
     h.run_steps(2);
     assert!(h.state().session().measured.is_none());
+    // The run's recording is the same log: dropped, it opens with the same samples.
+    drop_log(&mut h, rrd);
+    h.get_by_label("log: crack.rrd (6000 samples)");
 }
 
 /// The Compare panel's log options are the CLI's `--map` and `--wrench-frame`: a log whose time

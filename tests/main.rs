@@ -10,6 +10,7 @@ mod cli_fit;
 mod cli_model;
 mod cli_render;
 mod cli_rerun;
+mod cli_rrd_log;
 mod cli_run;
 mod cli_slurm;
 mod cli_stability;

@@ -12,7 +12,8 @@ use sim_core::compare::{CompareOptions, Comparison};
 /// `forcelab compare`.
 #[derive(Debug, clap::Args)]
 pub struct CompareCommand {
-    /// The log (as `forcelab fit` reads it: a CSV, a ForceLab trace or a ROS 2 bag).
+    /// The log (as `forcelab fit` reads it: a CSV, a ForceLab trace or recording, or a ROS 2
+    /// bag).
     log: PathBuf,
     /// The scenario to run beside it (a file or builtin:NAME).
     #[arg(long)]
@@ -53,7 +54,7 @@ pub fn run(cmd: CompareCommand, out: &mut impl Write) -> anyhow::Result<()> {
     let mut sim = crate::scenarios::build(&cmd.scenario, &[])?;
     let joints: Vec<String> = sim.model.plant.model.joints.iter().map(|j| j.name.clone()).collect();
     let options = cmd.log_args.options();
-    let log = sim_core::measured::read_log(&cmd.log, &joints, &options)?;
+    let log = crate::record::as_log::read_log(&cmd.log, &joints, &options)?;
     let followed = if cmd.scenario_motion {
         None
     } else {

@@ -16,8 +16,8 @@ use sim_core::measured::LogOptions;
 pub struct FitCommand {
     /// The log: a CSV with `time_s`, `q_<joint>` per joint, `force_x_n`, `force_y_n`,
     /// `force_z_n` (optionally `qd_<joint>`, `tau_<joint>`, `torque_x_nm`...), a ForceLab
-    /// trace (`forcelab run --csv`), or a ROS 2 bag in MCAP (.mcap: JointState and
-    /// WrenchStamped).
+    /// trace (`forcelab run --csv`) or recording (`forcelab run --rrd`, .rrd), or a ROS 2 bag
+    /// in MCAP (.mcap: JointState and WrenchStamped).
     log: PathBuf,
     /// The prior scenario: the robot, the tool, the kind of surface and a rough placement
     /// (a file or builtin:NAME).
@@ -127,7 +127,7 @@ pub fn run(cmd: FitCommand, out: &mut impl Write) -> anyhow::Result<()> {
     let bar = indicatif::ProgressBar::new_spinner();
     bar.enable_steady_tick(std::time::Duration::from_millis(120));
     bar.set_message(format!("reading {}", cmd.log.display()));
-    let log = sim_core::measured::read_log(&cmd.log, &joints, &options);
+    let log = crate::record::as_log::read_log(&cmd.log, &joints, &options);
     let read_s = started.elapsed().as_secs_f64();
     let fitted = log.map_err(anyhow::Error::from).and_then(|log| {
         if interrupted.load(Ordering::SeqCst) {

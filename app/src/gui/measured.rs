@@ -1,4 +1,4 @@
-//! A log of the user's robot beside the runs (the file field's "open" with a `.csv` or `.mcap`
+//! A log of the user's robot beside the runs (the file field's "open" with a `.csv`, `.mcap` or `.rrd`
 //! log, or the log dropped on the window): its measured force, tool position, joint torques
 //! and angles in the plots in their own colour, and the measured arm as a ghost in the 3-D
 //! view. The log's clock is moved onto the run's: by the contact onsets once the run has touched
@@ -39,7 +39,7 @@ impl MeasuredOverlay {
     /// t = 0.
     pub fn open(path: &Path, model: Arc<SimModel>, options: &LogOptions) -> Result<Self, String> {
         let joints: Vec<String> = model.plant.model.joints.iter().map(|j| j.name.clone()).collect();
-        let log = sim_core::measured::read_log(path, &joints, options).map_err(|e| e.to_string())?;
+        let log = crate::record::as_log::read_log(path, &joints, options).map_err(|e| e.to_string())?;
         let trace = log_trace(&model, &log, &CompareOptions::default()).map_err(|e| format!("{}: {e}", log.source))?;
         let mut overlay = Self {
             source: log.source.clone(),
@@ -116,10 +116,11 @@ impl MeasuredOverlay {
     }
 }
 
-/// Whether `path` names a log (a `.csv` or `.mcap` file) rather than a scenario or a URDF.
+/// Whether `path` names a log (a `.csv`, `.mcap` or ForceLab `.rrd` file) rather than a
+/// scenario or a URDF.
 pub fn is_log(path: &str) -> bool {
     Path::new(path)
         .extension()
         .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("csv") || e.eq_ignore_ascii_case("mcap"))
+        .is_some_and(|e| ["csv", "mcap", "rrd"].iter().any(|x| e.eq_ignore_ascii_case(x)))
 }

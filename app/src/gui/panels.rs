@@ -53,7 +53,7 @@ impl PlaybackPanel {
         .labelled_by(label.id);
         if ui
         .button("open")
-        .on_hover_text("a scenario TOML, a robot's URDF (a crack scenario is generated for it: forcelab scenario new), or a log of the robot (.csv or a ROS 2 bag .mcap, as forcelab fit reads it) to draw beside the runs; files can also be dropped on the window")
+        .on_hover_text("a scenario TOML, a robot's URDF (a crack scenario is generated for it: forcelab scenario new), or a log of the robot (.csv, a ROS 2 bag .mcap, or a ForceLab recording .rrd, as forcelab fit reads it) to draw beside the runs; files can also be dropped on the window")
         .clicked()
         && !self.open_path.trim().is_empty()
     {
@@ -495,7 +495,7 @@ impl Panel for ComparePanel {
 fn log_ui(ui: &mut egui::Ui, session: &mut Session) {
     session.log_options.options_ui(ui);
     let Some(m) = session.measured.as_mut() else {
-        ui.weak("a log of the robot (.csv, .mcap): open it as a scenario is opened, or drop it");
+        ui.weak("a log of the robot (.csv, .mcap, .rrd): open it as a scenario is opened, or drop it");
         return;
     };
     let name = std::path::Path::new(&m.source)

@@ -8,11 +8,11 @@ use sim_core::trace::{JointValues, TraceRow};
 
 use super::{ContactFrame, FrameLog, RENDER_ENTITY, Setup, colour, f32s};
 
-/// One plot's time series: its entity, the names of its scalars (given the arm's DOF), and how a
+/// One plot's time series: its entity, the names of its scalars (given the arm's joints), and how a
 /// trace row fills them.
 struct Series {
     path: &'static str,
-    names: fn(usize) -> Vec<String>,
+    names: fn(&[String]) -> Vec<String>,
     /// Appends the series' values of one row (its joint values: tau, w_hat, w_true, q).
     fill: fn(&TraceRow, &JointValues<'_>, &mut Vec<f64>),
 }
@@ -21,9 +21,16 @@ fn names(list: &[&str]) -> Vec<String> {
     list.iter().map(|s| s.to_string()).collect()
 }
 
+/// The joint angles at each row's time, rad (a recording read back as a log: `as_log`).
+pub(super) const JOINT_ANGLES: &str = "plots/joint_angles";
+/// The force sensor's reading (noise, bias and filter included) in world axes, N.
+pub(super) const SENSOR_FORCE: &str = "plots/sensor_force";
+/// The commanded joint torques, N m.
+pub(super) const TORQUE: &str = "plots/torque";
+
 /// One entity per plot with one scalar per signal in each row: one time column per plot instead
 /// of one per signal (the encoding cost is per chunk and per column).
-const SERIES: [Series; 6] = [
+const SERIES: [Series; 8] = [
     Series {
         path: "plots/force",
         names: |_| names(&["desired", "measured", "true"]),
@@ -45,13 +52,25 @@ const SERIES: [Series; 6] = [
         fill: |r, _, v| v.extend([f64::from(u8::from(r.in_contact)), r.stiffness_n_per_m]),
     },
     Series {
-        path: "plots/torque",
-        names: |dof| (0..dof).map(|j| format!("joint{j}")).collect(),
+        path: TORQUE,
+        names: |joints| (0..joints.len()).map(|j| format!("joint{j}")).collect(),
         fill: |_, j, v| v.extend_from_slice(j.tau_n_m),
     },
     Series {
+        path: JOINT_ANGLES,
+        // The URDF's joint names: a recording read back as a log is checked against the arm.
+        names: |joints| joints.to_vec(),
+        fill: |_, j, v| v.extend_from_slice(j.q_rad),
+    },
+    Series {
+        path: SENSOR_FORCE,
+        names: |_| names(&["x", "y", "z"]),
+        fill: |r, _, v| v.extend(r.force_sensor_world_n),
+    },
+    Series {
         path: "plots/tde",
-        names: |dof| {
+        names: |joints| {
+            let dof = joints.len();
             (0..dof)
                 .map(|j| format!("w_hat_{j}"))
                 .chain((0..dof).map(|j| format!("w_true_{j}")))
@@ -157,10 +176,11 @@ pub(super) fn log_static_scene(rec: &rerun::RecordingStream, setup: &Setup) -> a
     rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
     let scene = setup.model.scene_static();
     log_arm(rec, setup, &scene)?;
+    let joints: Vec<String> = setup.model.plant.model.joints.iter().map(|j| j.name.clone()).collect();
     for series in &SERIES {
         rec.log_static(
             series.path,
-            &rerun::SeriesLines::new().with_names((series.names)(setup.dof)),
+            &rerun::SeriesLines::new().with_names((series.names)(&joints)),
         )?;
     }
     rec.log_static(

@@ -18,6 +18,7 @@
 //! closes the file. The runner closes the recording after a simulation error or Ctrl-C too (see
 //! `run_cmd`).
 
+pub mod as_log;
 pub mod comparison;
 mod content;
 mod rrd_file;

@@ -165,11 +165,16 @@ pub fn read_log(path: &std::path::Path, joint_names: &[String], options: &LogOpt
             })?;
             mcap::read(&bytes, &file, joint_names, options)
         }
+        "rrd" => Err(LogError::Option {
+            file,
+            option: "the log's format".into(),
+            message: "a Rerun recording (.rrd) is read by the forcelab binary (`forcelab fit`, `forcelab compare`, the GUI), not by this reader; give its trace (`forcelab run --csv`) here".into(),
+        }),
         other => Err(LogError::Option {
             file,
             option: "the log's format".into(),
             message: format!(
-                "a log ending in .{other} is not read; expected a CSV (.csv) with the columns docs/fitting.md lists, or a ROS 2 bag in MCAP (.mcap)"
+                "a log ending in .{other} is not read; expected a CSV (.csv) with the columns docs/fitting.md lists, a ROS 2 bag in MCAP (.mcap), or (by the forcelab binary) a ForceLab recording (.rrd)"
             ),
         }),
     }
