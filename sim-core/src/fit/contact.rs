@@ -319,7 +319,9 @@ pub fn fit(kin: &Kinematics, period_s: f64, setup: &Setup) -> Result<ContactFit,
         .min_by(|&a, &b| search[a].1.total_cmp(&search[b].1))
         .ok_or("no sample is in contact with the surface and none is away from it: nothing to fit")?;
     let (rows_all, counts) = rows(kin, setup, centre, best, 1);
-    let mut solution = rows_all.solve(8).ok_or("fewer usable samples than unknowns")?;
+    let mut solution = rows_all
+        .solve_correlated(8)
+        .ok_or("fewer usable samples than unknowns")?;
     let mut at_bound = Vec::new();
     let mut held = setup.held;
     for j in [2, 3] {
@@ -331,7 +333,7 @@ pub fn fit(kin: &Kinematics, period_s: f64, setup: &Setup) -> Result<ContactFit,
     if !at_bound.is_empty() {
         let bounded = Setup { held, ..*setup };
         let (r, _) = rows(kin, &bounded, centre, best, 1);
-        solution = r.solve(8).ok_or("fewer usable samples than unknowns")?;
+        solution = r.solve_correlated(8).ok_or("fewer usable samples than unknowns")?;
     }
     let (delay_s, delay_std_s) = refine_delay(&search, best, period_s, solution.sigma, solution.rows);
     Ok(ContactFit {

@@ -99,7 +99,7 @@ pub fn fit(
     };
     let shift = (0..=max_shift).min_by(|a, b| cost(*a).total_cmp(&cost(*b)))?;
     let solutions: Vec<Solution> = (0..n)
-        .map(|j| rows_at(shift, j).solve(8).unwrap_or_else(Solution::none))
+        .map(|j| rows_at(shift, j).solve_correlated(8).unwrap_or_else(Solution::none))
         .collect();
     let moving = (0..n)
         .map(|j| {

@@ -29,6 +29,11 @@ pub struct Solution {
     pub rows: usize,
     /// The robust cost `sum w r^2` (for comparing fits of the same rows).
     pub cost: f64,
+    /// The residual variance the covariance of [`Rows::solve`] scales the inverse by.
+    pub naive_variance: f64,
+    /// The residual's correlation length in rows ([`correlation_length`]; 0: white, or not
+    /// looked at: [`Rows::solve`]).
+    pub correlation_rows: usize,
 }
 
 impl Solution {
@@ -42,6 +47,8 @@ impl Solution {
             rms: f64::NAN,
             rows: 0,
             cost: 0.0,
+            naive_variance: f64::NAN,
+            correlation_rows: 0,
         }
     }
 }
@@ -77,6 +84,65 @@ impl Rows {
     /// robust scale, at most `iterations` reweightings (fewer once no unknown moves by more than
     /// 1e-9 of itself). None with fewer rows than unknowns.
     pub fn solve(&self, iterations: usize) -> Option<Solution> {
+        self.solve_weighted(iterations).map(|(s, _)| s)
+    }
+
+    /// [`Self::solve`], with the covariance for residuals correlated along the rows' order (the
+    /// rows are samples in time order, and a filtered signal's errors are alike over many
+    /// samples): where the residual's autocorrelation reaches past lag 0 (see
+    /// [`correlation_length`]), the sandwich `B^-1 S B^-1` with `S` from batch means, the rows
+    /// cut into blocks of five correlation lengths (`B = A^T W A`); white residuals keep
+    /// [`Self::solve`]'s covariance. Taking correlated rows as independent made the stds 3-5
+    /// times too small on a log whose sensor has a 30 Hz low-pass; with this, 1.0-2.4 times
+    /// over ten noise seeds (docs/fitting.md).
+    pub fn solve_correlated(&self, iterations: usize) -> Option<Solution> {
+        let (mut s, w) = self.solve_weighted(iterations)?;
+        let r = self.residuals(&s.x);
+        let lag = correlation_length(&r);
+        s.correlation_rows = lag;
+        if lag == 0 {
+            return Some(s);
+        }
+        let p = self.p;
+        let kept: Vec<usize> = (0..p).filter(|&j| s.determined[j]).collect();
+        let block = 5 * lag;
+        let mut meat = vec![0.0; p * p];
+        let mut g = vec![0.0; p];
+        for (i, (ri, wi)) in r.iter().zip(&w).enumerate() {
+            let row = &self.a[i * p..(i + 1) * p];
+            for &j in &kept {
+                g[j] += wi * ri * row[j];
+            }
+            if (i + 1) % block == 0 || i + 1 == r.len() {
+                for &a in &kept {
+                    for &b in &kept {
+                        meat[a * p + b] += g[a] * g[b];
+                    }
+                }
+                g.iter_mut().for_each(|v| *v = 0.0);
+            }
+        }
+        // B^-1 from the naive covariance (the inverse times the residual's variance).
+        let variance = s.naive_variance;
+        let bread = |a: usize, b: usize| s.covariance[a * p + b] / variance;
+        let mut out = vec![f64::NAN; p * p];
+        for &a in &kept {
+            for &b in &kept {
+                let mut v = 0.0;
+                for &c in &kept {
+                    for &d in &kept {
+                        v += bread(a, c) * meat[c * p + d] * bread(d, b);
+                    }
+                }
+                out[a * p + b] = v;
+            }
+        }
+        s.covariance = out;
+        Some(s)
+    }
+
+    /// The robust solution and its final weights.
+    fn solve_weighted(&self, iterations: usize) -> Option<(Solution, Vec<f64>)> {
         let (p, m) = (self.p, self.len());
         if m <= p {
             return None;
@@ -112,7 +178,7 @@ impl Rows {
         // The covariance scales the normal matrix's inverse by the weighted residual variance.
         let variance = cost / dof * (m as f64 / wsum.max(1e-300));
         let covariance = state.inverse.iter().map(|v| v * variance).collect();
-        Some(Solution {
+        let solution = Solution {
             x: state.x,
             covariance,
             determined: state.determined,
@@ -120,7 +186,10 @@ impl Rows {
             rms: (cost / wsum.max(1e-300)).sqrt(),
             rows: m,
             cost,
-        })
+            naive_variance: variance,
+            correlation_rows: 0,
+        };
+        Some((solution, w))
     }
 
     fn residuals(&self, x: &[f64]) -> Vec<f64> {
@@ -199,6 +268,41 @@ struct Weighted {
     x: Vec<f64>,
     inverse: Vec<f64>,
     determined: Vec<bool>,
+}
+
+/// The longest lag the residual's correlation is followed to, rows.
+const MAX_LAG_ROWS: usize = 2000;
+
+/// How far along the rows the residuals stay alike: the largest lag (in rows) at which their
+/// autocorrelation is at least 0.05 (or four times the spread white noise shows over these
+/// rows, `4 / sqrt(m)`, where that is more), scanning until 30 lags in a row fall below it (rows of
+/// several kinds per sample interleave, so a lag of one row can be small where one of a whole
+/// sample is not), at most [`MAX_LAG_ROWS`]. 0 for white residuals.
+pub fn correlation_length(r: &[f64]) -> usize {
+    let m = r.len();
+    if m < 10 {
+        return 0;
+    }
+    let mean = r.iter().sum::<f64>() / m as f64;
+    let c0: f64 = r.iter().map(|v| (v - mean).powi(2)).sum();
+    if c0 <= 0.0 {
+        return 0;
+    }
+    let threshold = (4.0 / (m as f64).sqrt()).max(0.05);
+    let (mut last, mut below) = (0, 0);
+    for lag in 1..MAX_LAG_ROWS.min(m / 4) {
+        let c: f64 = (0..m - lag).map(|i| (r[i] - mean) * (r[i + lag] - mean)).sum();
+        if c / c0 >= threshold {
+            last = lag;
+            below = 0;
+        } else {
+            below += 1;
+            if below >= 30 {
+                break;
+            }
+        }
+    }
+    last
 }
 
 /// 1.4826 times the median absolute residual (the standard deviation for Gaussian noise).
@@ -320,5 +424,54 @@ mod tests {
             s.determined
         );
         assert!(s.covariance[4].is_nan());
+    }
+
+    #[test]
+    fn correlated_noise_widens_the_std_to_its_spread_and_white_noise_keeps_it() {
+        // A line through AR(1) noise (each error 0.9 of the one before plus a new one): over 40
+        // noise draws the slope's spread is over 3 times the independent-rows std; the
+        // correlated covariance reads it within 30 %, and on white noise it is the plain one.
+        let fit = |phi: f64, seed: u64| {
+            let mut rng = crate::rng::SplitMix64::new(seed);
+            let mut e = 0.0;
+            let mut rows = Rows::new(2);
+            for i in 0..4000 {
+                e = phi * e + rng.next_gaussian();
+                let t = i as f64 * 1e-3;
+                rows.push(&[t, 1.0], 2.0 * t + 0.01 * e);
+            }
+            (rows.solve(4).unwrap(), rows.solve_correlated(4).unwrap())
+        };
+        for (phi, lagged) in [(0.9, true), (0.0, false)] {
+            let draws: Vec<_> = (0..40).map(|s| fit(phi, s)).collect();
+            let slopes: Vec<f64> = draws.iter().map(|d| d.1.x[0]).collect();
+            let mean = slopes.iter().sum::<f64>() / 40.0;
+            let spread = (slopes.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 39.0).sqrt();
+            let plain = draws.iter().map(|d| d.0.covariance[0].sqrt()).sum::<f64>() / 40.0;
+            let correlated = draws.iter().map(|d| d.1.covariance[0].sqrt()).sum::<f64>() / 40.0;
+            if lagged {
+                assert!(spread > 3.0 * plain, "spread {spread}, plain {plain}");
+                assert!(
+                    (correlated / spread - 1.0).abs() < 0.3,
+                    "spread {spread}, correlated {correlated}"
+                );
+                assert!(draws.iter().all(|d| d.1.correlation_rows > 5));
+            } else {
+                // White: no correlation found on nearly every draw (its covariance then the plain
+                // one), and where a lag clears the threshold by chance the blocks read the same.
+                let white = draws.iter().filter(|d| d.1.correlation_rows == 0).count();
+                assert!(white >= 36, "{white} of 40");
+                assert!(
+                    draws
+                        .iter()
+                        .filter(|d| d.1.correlation_rows == 0)
+                        .all(|d| d.1.covariance == d.0.covariance)
+                );
+                assert!(
+                    (correlated / plain - 1.0).abs() < 0.1,
+                    "plain {plain}, correlated {correlated}"
+                );
+            }
+        }
     }
 }

@@ -343,7 +343,7 @@ pub fn refine(
     }
     // The covariance at the answer (the last linearisation's, Huber-weighted).
     let all: Vec<usize> = (0..varied.len()).collect();
-    let solution = linear_rows(&problem.jacobian(&theta, &varied), &all, &r).solve(8)?;
+    let solution = linear_rows(&problem.jacobian(&theta, &varied), &all, &r).solve_correlated(8)?;
     let mut covariance = vec![f64::NAN; Q * Q];
     let mut determined = [false; Q];
     for (a, &i) in varied.iter().enumerate() {
