@@ -361,6 +361,11 @@ fn the_door_panel_window_before_play_fits_1280x720() {
 fn drop_log(h: &mut Harness<'_, ForceLabApp>, path: std::path::PathBuf) {
     h.input_mut().dropped_files.push(std::sync::Arc::new(Dropped(path)));
     h.run_steps(1);
+    wait_for_log(h);
+}
+
+/// Steps until the log being read is open.
+fn wait_for_log(h: &mut Harness<'_, ForceLabApp>) {
     let t0 = std::time::Instant::now();
     while h.state().session().measured.is_none() {
         assert!(t0.elapsed().as_secs() < 60, "{:?}", h.state().session().messages);
@@ -438,6 +443,45 @@ fn a_dropped_log_is_drawn_beside_the_run_with_the_measured_arm_as_a_ghost() {
     // The run's recording is the same log: dropped, it opens with the same samples.
     drop_log(&mut h, rrd);
     h.get_by_label("log: crack.rrd (6000 samples)");
+}
+
+/// File > Open log... opens a log as the file field and a drop do (its path typed into the open
+/// window), and File > Close log closes it; Close log is greyed out while no log is open.
+#[test]
+fn the_file_menu_opens_and_closes_a_log() {
+    let dir = forcelab_tests::scratch_dir("gui-menu");
+    let csv = dir.join("crack.csv");
+    let run = forcelab_tests::forcelab(&["run", "builtin:paper-crack-integral", "--csv", csv.to_str().unwrap()]);
+    assert!(run.success, "{}", run.stderr);
+    let app = ForceLabApp::new(session("paper-crack-integral"), Automation::default(), false);
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 1000.0))
+        .build_ui_state(|ui, app: &mut ForceLabApp| app.window_ui(ui), app);
+    h.run_steps(2);
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    {
+        use egui_kittest::kittest::NodeT as _;
+        assert!(
+            h.get_by_label("Close log").accesskit_node().is_disabled(),
+            "no log is open"
+        );
+    }
+    h.get_by_label("Open log...").click();
+    h.run_steps(2);
+    h.get_by_label("cancel");
+    h.state_mut().menu.dialog.as_mut().unwrap().1 = csv.display().to_string();
+    h.run_steps(1);
+    h.get_by_label("open log").click();
+    h.run_steps(1);
+    assert!(h.state().menu.dialog.is_none());
+    wait_for_log(&mut h);
+    h.run_steps(2);
+    h.get_by_label("File").click();
+    h.run_steps(2);
+    h.get_by_label("Close log").click();
+    h.run_steps(2);
+    assert!(h.state().session().measured.is_none());
 }
 
 /// The Compare panel's log options are the CLI's `--map` and `--wrench-frame`: a log whose time

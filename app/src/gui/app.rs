@@ -37,6 +37,8 @@ pub struct ForceLabApp {
     physics: Option<PhysicsThread>,
     /// Camera of the viewport.
     pub camera: OrbitCamera,
+    /// The menu bar (File > Open scenario..., Open log..., Close log).
+    pub menu: super::menu::MenuBar,
     /// The playback bar (and the time cursor).
     pub playback: PlaybackPanel,
     /// The gain sliders.
@@ -74,6 +76,7 @@ impl ForceLabApp {
         let name = session.base.scenario.name.clone();
         let app = Self {
             camera: crate::render::framing_camera(&scene, &session.main.sim.scene_frame(), VIEWPORT_ASPECT),
+            menu: super::menu::MenuBar::default(),
             playback: PlaybackPanel::default(),
             gains: GainsPanel::default(),
             compare: ComparePanel,
@@ -291,6 +294,7 @@ impl ForceLabApp {
             self.playback.open_path = source.clone();
             self.playback.open(&ctx, s, &source);
         }
+        egui::Panel::top("menu").show(ui, |ui| self.menu.menu_ui(ui, &mut self.playback, s));
         egui::Panel::top("playback").show(ui, |ui| {
             let mut cx = PanelContext {
                 session: &mut *s,

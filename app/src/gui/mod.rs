@@ -15,6 +15,7 @@ mod decimation;
 mod export_panel;
 pub mod log_options;
 pub mod measured;
+pub mod menu;
 pub mod panel;
 pub mod panels;
 pub mod physics;

@@ -167,7 +167,7 @@ impl PlaybackPanel {
 
     /// Reads a log on a thread for the scenario's model; [`Self::poll_pending`] puts it beside
     /// the runs.
-    fn open_log(&mut self, ctx: &egui::Context, session: &mut Session, source: &str) {
+    pub fn open_log(&mut self, ctx: &egui::Context, session: &mut Session, source: &str) {
         let options = match session.log_options.options() {
             Ok(o) => o,
             Err(e) => {
