@@ -178,4 +178,27 @@ fn compare_follows_the_logs_motion_where_the_scenarios_own_plan_differs() {
         "{}",
         refused.stderr
     );
+
+    // A surface path (the door panel's raster) rests at its vertices: its start time and speed
+    // are searched against the path's own profile, not read off a line.
+    let door_text = std::fs::read_to_string(forcelab_tests::asset("scenarios/puma-polish-door-panel.toml")).unwrap();
+    let door_path = "path = { start_time_s = 3.0, speed_m_per_s = 0.04 }";
+    assert!(door_text.contains(door_path));
+    let (door, door_other) = (dir.join("door.toml"), dir.join("door-other.toml"));
+    std::fs::write(&door, &door_text).unwrap();
+    std::fs::write(
+        &door_other,
+        door_text.replace(door_path, "path = { start_time_s = 1.0, speed_m_per_s = 0.06 }"),
+    )
+    .unwrap();
+    let door_log = dir.join("door.csv");
+    run_csv(&door, &door_log);
+    let door_own = compare_json(&door_log, &door_other, &["--scenario-motion"]);
+    let door_followed = compare_json(&door_log, &door_other, &[]);
+    let m = &door_followed["followed"];
+    assert_eq!(m["surface_path"], true);
+    assert!((m["start_time_s"].as_f64().unwrap() - 3.0).abs() < 5e-3, "{m}");
+    assert!((m["speed_m_per_s"].as_f64().unwrap() / 0.04 - 1.0).abs() < 1e-3, "{m}");
+    assert!(mismatch(&door_own, "tip_x_m", "rms") > 0.01, "{door_own}");
+    assert!(mismatch(&door_followed, "tip_x_m", "rms") < 2e-5, "{door_followed}");
 }

@@ -91,32 +91,41 @@ pub fn log_motion(model: &SimModel, log: &MeasuredLog) -> Result<LogMotion, Stri
     let (start_time_s, speed_m_per_s, travel_m) = if travel < NO_TRAVEL_M {
         (duration_s, scenario_speed, 0.0)
     } else {
-        // The line through the samples between 10 % and 90 % of the travel, least squares.
-        let crossing = |fraction: f64| coordinate.iter().position(|s| s - s0 >= fraction * travel).unwrap_or(0);
-        let (a, b) = (crossing(0.1), crossing(0.9));
-        let (t, c) = (&time[a..=b.max(a)], &coordinate[a..=b.max(a)]);
-        let m = t.len() as f64;
-        let (t_mean, s_mean) = (t.iter().sum::<f64>() / m, c.iter().sum::<f64>() / m);
-        let (mut stt, mut sts) = (0.0, 0.0);
-        for (ti, si) in t.iter().zip(c) {
-            stt += (ti - t_mean).powi(2);
-            sts += (ti - t_mean) * (si - s_mean);
-        }
-        let speed = if stt > 0.0 && sts > 0.0 {
-            sts / stt
-        } else {
-            scenario_speed
-        };
-        ((t_mean - (s_mean - s0) / speed).max(0.0), speed, travel)
+        let (t0, speed) = straight_line(&time, &coordinate, s0, travel, scenario_speed);
+        (t0, speed, travel)
     };
-    let plan = |t: f64| {
+    // The plan's path coordinate at `t` for a start time and a speed: a straight path's constant
+    // speed over the travel, a surface path's own profile (its stops and acceleration limit).
+    let plan_at = |start_time_s: f64, speed: f64, t: f64| {
         if travel_m == 0.0 {
             s0
+        } else if surface_path {
+            let plan = crate::control::PathPlan {
+                start_time_s,
+                ..model.path
+            };
+            plan.motion(speed, t, model.controller.stops()).0
         } else {
-            s0 + speed_m_per_s * (t - start_time_s).clamp(0.0, travel_m / speed_m_per_s)
+            s0 + speed * (t - start_time_s).clamp(0.0, travel_m / speed)
         }
     };
-    let sum: f64 = time.iter().zip(&coordinate).map(|(t, s)| (s - plan(*t)).powi(2)).sum();
+    let cost = |(t0, v): (f64, f64)| -> f64 {
+        if v <= 0.0 || !t0.is_finite() {
+            return f64::INFINITY;
+        }
+        time.iter()
+            .zip(&coordinate)
+            .map(|(t, s)| (s - plan_at(t0, v, *t)).powi(2))
+            .sum()
+    };
+    // A surface path rests at its vertices: the line's speed is the mean, not the plan's; its
+    // start time and speed are searched against the plan's own profile instead.
+    let (start_time_s, speed_m_per_s) = if surface_path && travel_m > 0.0 {
+        nelder_mead_2d(&cost, (start_time_s, speed_m_per_s))
+    } else {
+        (start_time_s, speed_m_per_s)
+    };
+    let sum = cost((start_time_s, speed_m_per_s));
     Ok(LogMotion {
         start_q_rad: q[..n].to_vec(),
         start_time_s,
@@ -126,6 +135,75 @@ pub fn log_motion(model: &SimModel, log: &MeasuredLog) -> Result<LogMotion, Stri
         plan_rms_m: (sum / time.len() as f64).sqrt(),
         surface_path,
     })
+}
+
+/// The least-squares line through the samples between 10 % and 90 % of the tool's travel
+/// `travel` from `s0`: where it leaves `s0` (not before the log starts) and its speed (the
+/// scenario's where the line does not rise).
+fn straight_line(time: &[f64], coordinate: &[f64], s0: f64, travel: f64, scenario_speed: f64) -> (f64, f64) {
+    let crossing = |fraction: f64| coordinate.iter().position(|s| s - s0 >= fraction * travel).unwrap_or(0);
+    let (a, b) = (crossing(0.1), crossing(0.9));
+    let (t, c) = (&time[a..=b.max(a)], &coordinate[a..=b.max(a)]);
+    let m = t.len() as f64;
+    let (t_mean, s_mean) = (t.iter().sum::<f64>() / m, c.iter().sum::<f64>() / m);
+    let (mut stt, mut sts) = (0.0, 0.0);
+    for (ti, si) in t.iter().zip(c) {
+        stt += (ti - t_mean).powi(2);
+        sts += (ti - t_mean) * (si - s_mean);
+    }
+    let speed = if stt > 0.0 && sts > 0.0 {
+        sts / stt
+    } else {
+        scenario_speed
+    };
+    ((t_mean - (s_mean - s0) / speed).max(0.0), speed)
+}
+
+/// The minimum of `cost` over (start time, speed) by Nelder-Mead from `start` (steps of 0.2 s
+/// and a fifth of the speed; 200 evaluations at most, or until the simplex is within 1e-5 s and
+/// 1e-6 of the speed).
+fn nelder_mead_2d(cost: &dyn Fn((f64, f64)) -> f64, start: (f64, f64)) -> (f64, f64) {
+    let mut simplex = [start, (start.0 + 0.2, start.1), (start.0, start.1 * 1.2)].map(|p| (p, cost(p)));
+    let mut evaluations = 3;
+    let point = |a: (f64, f64), b: (f64, f64), f: f64| (a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1));
+    while evaluations < 200 {
+        simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let (best, worst) = (simplex[0].0, simplex[2].0);
+        let spread = simplex
+            .iter()
+            .map(|(p, _)| ((p.0 - best.0).abs(), (p.1 - best.1).abs() / best.1.abs().max(1e-12)));
+        if spread.clone().all(|(dt, dv)| dt < 1e-5 && dv < 1e-6) {
+            break;
+        }
+        let centre = point(simplex[0].0, simplex[1].0, 0.5);
+        let reflected = point(centre, worst, -1.0);
+        let r = cost(reflected);
+        evaluations += 1;
+        if r < simplex[0].1 {
+            let expanded = point(centre, worst, -2.0);
+            let e = cost(expanded);
+            evaluations += 1;
+            simplex[2] = if e < r { (expanded, e) } else { (reflected, r) };
+        } else if r < simplex[1].1 {
+            simplex[2] = (reflected, r);
+        } else {
+            let contracted = point(centre, worst, 0.5);
+            let c = cost(contracted);
+            evaluations += 1;
+            if c < simplex[2].1 {
+                simplex[2] = (contracted, c);
+            } else {
+                // Shrink towards the best.
+                for k in 1..3 {
+                    let p = point(best, simplex[k].0, 0.5);
+                    simplex[k] = (p, cost(p));
+                    evaluations += 1;
+                }
+            }
+        }
+    }
+    simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+    simplex[0].0
 }
 
 /// `loaded` with the log's motion written in: the start pose (on a surface path the tool
