@@ -284,6 +284,9 @@ pub fn fit_with(
         )));
     }
     let mut report = report(log, &stage, &prior, options);
+    if let Some(note) = schedule_note(model) {
+        report.log_notes.push(note);
+    }
     let mut refinement_stopped = false;
     if !options.equation_error_only {
         if phase(go_on, FitPhase::Refinement).is_err() {
@@ -312,6 +315,20 @@ pub fn fit_with(
         report.torque_shift_samples = Some(joint_fit.shift);
     }
     Ok(report)
+}
+
+/// What to know when the prior's contact stiffness is a schedule: the fit has one constant
+/// stiffness (its prior the schedule's value at the start), not the schedule.
+fn schedule_note(model: &SimModel) -> Option<String> {
+    use crate::contact::StiffnessSchedule as S;
+    let kind = match model.scenario_params().stiffness {
+        S::Constant { .. } => return None,
+        S::PiecewiseTime { .. } => "changes over time (piecewise_time)",
+        S::Regions { .. } => "changes along the surface (regions)",
+    };
+    Some(format!(
+        "the prior's contact stiffness {kind}: the fit gives one constant stiffness over the whole log, its prior the schedule's value at the start; the schedule itself is not fitted"
+    ))
 }
 
 /// Whether the log's joints are the scenario's arm's, in its order.
@@ -551,5 +568,23 @@ pub(crate) mod tests {
             k(&whole)
         );
         assert!(k(&during) != k(&equation_error) && k(&during) != k(&whole));
+    }
+
+    #[test]
+    fn a_prior_with_a_stiffness_schedule_says_one_constant_stiffness_is_fitted() {
+        let text = include_str!("../../../assets/scenarios/paper-crack-integral.toml");
+        let loaded = crate::scenario::load_str(text, "crack.toml", std::path::Path::new(".")).unwrap();
+        let (model, log, _) = log_of(loaded);
+        let report = fit(&model, &log, &FitOptions::default()).unwrap();
+        assert!(
+            report
+                .log_notes
+                .iter()
+                .any(|n| n.contains("piecewise_time") && n.contains("not fitted")),
+            "{:?}",
+            report.log_notes
+        );
+        let (model, log, _) = log_of_a_run();
+        assert!(fit(&model, &log, &FitOptions::default()).unwrap().log_notes.is_empty());
     }
 }
