@@ -7,6 +7,7 @@
 
 mod cli_compare;
 mod cli_fit;
+mod cli_fit_losses;
 mod cli_model;
 mod cli_render;
 mod cli_rerun;
