@@ -1,7 +1,14 @@
 //! Robust linear least squares for the equation-error fit: `y ~ A x` by iteratively reweighted
 //! least squares with Huber's weights (a spike or a contact loss does not drag the answer), the
 //! parameters' covariance from the residual and the normal matrix, and columns the data leave
-//! empty or collinear reported instead of given a number.
+//! empty or collinear reported instead of given a number. The normal equations of a long log are
+//! summed over fixed blocks of rows on rayon's threads, the blocks added in order.
+
+use rayon::prelude::*;
+
+/// Rows per block of the normal equations' partial sums (fixed, so that the sums do not depend
+/// on the threads).
+const CHUNK_ROWS: usize = 16_384;
 
 /// The rows of `y ~ A x`, accumulated one at a time (`p` unknowns).
 #[derive(Clone, Debug)]
@@ -194,26 +201,51 @@ impl Rows {
 
     fn residuals(&self, x: &[f64]) -> Vec<f64> {
         let p = self.p;
-        self.y
-            .iter()
-            .enumerate()
-            .map(|(i, y)| y - (0..p).map(|j| self.a[i * p + j] * x[j]).sum::<f64>())
-            .collect()
+        let mut out = vec![0.0; self.len()];
+        // Elementwise: the same values whatever the threads.
+        out.par_chunks_mut(CHUNK_ROWS).enumerate().for_each(|(chunk, out)| {
+            let start = chunk * CHUNK_ROWS;
+            for (k, o) in out.iter_mut().enumerate() {
+                let i = start + k;
+                *o = self.y[i] - (0..p).map(|j| self.a[i * p + j] * x[j]).sum::<f64>();
+            }
+        });
+        out
     }
 
     /// The weighted normal equations solved with undetermined columns left out.
     fn weighted(&self, w: &[f64]) -> Option<Weighted> {
         let p = self.p;
+        // Partial sums over fixed blocks of rows, added in the blocks' order: the same sums
+        // whatever the number of threads (a run is bit-identical on any machine).
+        let partials: Vec<(Vec<f64>, Vec<f64>)> = (0..self.len().div_ceil(CHUNK_ROWS))
+            .into_par_iter()
+            .map(|chunk| {
+                let mut ata = vec![0.0; p * p];
+                let mut aty = vec![0.0; p];
+                let rows = chunk * CHUNK_ROWS..((chunk + 1) * CHUNK_ROWS).min(self.len());
+                for i in rows {
+                    let (y, wi) = (self.y[i], w[i]);
+                    let row = &self.a[i * p..(i + 1) * p];
+                    for r in 0..p {
+                        let v = wi * row[r];
+                        aty[r] += v * y;
+                        for c in 0..=r {
+                            ata[r * p + c] += v * row[c];
+                        }
+                    }
+                }
+                (ata, aty)
+            })
+            .collect();
         let mut ata = vec![0.0; p * p];
         let mut aty = vec![0.0; p];
-        for (i, (&y, &wi)) in self.y.iter().zip(w).enumerate() {
-            let row = &self.a[i * p..(i + 1) * p];
-            for r in 0..p {
-                let v = wi * row[r];
-                aty[r] += v * y;
-                for c in 0..=r {
-                    ata[r * p + c] += v * row[c];
-                }
+        for (a, b) in &partials {
+            for (t, v) in ata.iter_mut().zip(a) {
+                *t += v;
+            }
+            for (t, v) in aty.iter_mut().zip(b) {
+                *t += v;
             }
         }
         for r in 0..p {
@@ -473,5 +505,19 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn the_answer_is_the_same_bits_on_one_thread_or_four() {
+        let mut rows = Rows::new(3);
+        for i in 0..50_000 {
+            let t = i as f64 * 1e-3;
+            rows.push(&[t, t.sin(), 1.0], 0.7 * t - 0.2 * t.sin() + 0.3 + 0.05 * noise(i));
+        }
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| rows.solve_correlated(8).unwrap())
+        };
+        assert_eq!(on(1), on(4));
     }
 }
