@@ -36,8 +36,6 @@ pub struct Solution {
     pub rows: usize,
     /// The robust cost `sum w r^2` (for comparing fits of the same rows).
     pub cost: f64,
-    /// The residual variance the covariance of [`Rows::solve`] scales the inverse by.
-    pub naive_variance: f64,
     /// The residual's correlation length in rows ([`correlation_length`]; 0: white, or not
     /// looked at: [`Rows::solve`]).
     pub correlation_rows: usize,
@@ -54,7 +52,6 @@ impl Solution {
             rms: f64::NAN,
             rows: 0,
             cost: 0.0,
-            naive_variance: f64::NAN,
             correlation_rows: 0,
         }
     }
@@ -91,7 +88,7 @@ impl Rows {
     /// robust scale, at most `iterations` reweightings (fewer once no unknown moves by more than
     /// 1e-9 of itself). None with fewer rows than unknowns.
     pub fn solve(&self, iterations: usize) -> Option<Solution> {
-        self.solve_weighted(iterations).map(|(s, _)| s)
+        self.solve_weighted(iterations).map(|f| f.solution)
     }
 
     /// [`Self::solve`], with the covariance for residuals correlated along the rows' order (the
@@ -103,12 +100,17 @@ impl Rows {
     /// times too small on a log whose sensor has a 30 Hz low-pass; with this, 1.0-2.4 times
     /// over ten noise seeds (docs/fitting.md).
     pub fn solve_correlated(&self, iterations: usize) -> Option<Solution> {
-        let (mut s, w) = self.solve_weighted(iterations)?;
-        let r = self.residuals(&s.x);
+        let Fitted {
+            mut solution,
+            weights: w,
+            residuals: r,
+            inverse,
+        } = self.solve_weighted(iterations)?;
+        let s = &mut solution;
         let lag = correlation_length(&r);
         s.correlation_rows = lag;
         if lag == 0 {
-            return Some(s);
+            return Some(solution);
         }
         let p = self.p;
         let kept: Vec<usize> = (0..p).filter(|&j| s.determined[j]).collect();
@@ -129,9 +131,7 @@ impl Rows {
                 g.iter_mut().for_each(|v| *v = 0.0);
             }
         }
-        // B^-1 from the naive covariance (the inverse times the residual's variance).
-        let variance = s.naive_variance;
-        let bread = |a: usize, b: usize| s.covariance[a * p + b] / variance;
+        let bread = |a: usize, b: usize| inverse[a * p + b];
         let mut out = vec![f64::NAN; p * p];
         for &a in &kept {
             for &b in &kept {
@@ -145,11 +145,11 @@ impl Rows {
             }
         }
         s.covariance = out;
-        Some(s)
+        Some(solution)
     }
 
-    /// The robust solution and its final weights.
-    fn solve_weighted(&self, iterations: usize) -> Option<(Solution, Vec<f64>)> {
+    /// The robust solution with its final weights, residuals and normal matrix's inverse.
+    fn solve_weighted(&self, iterations: usize) -> Option<Fitted> {
         let (p, m) = (self.p, self.len());
         if m <= p {
             return None;
@@ -193,10 +193,14 @@ impl Rows {
             rms: (cost / wsum.max(1e-300)).sqrt(),
             rows: m,
             cost,
-            naive_variance: variance,
             correlation_rows: 0,
         };
-        Some((solution, w))
+        Some(Fitted {
+            solution,
+            weights: w,
+            residuals: r,
+            inverse: state.inverse,
+        })
     }
 
     fn residuals(&self, x: &[f64]) -> Vec<f64> {
@@ -294,6 +298,17 @@ impl Rows {
             }
         }
     }
+}
+
+/// A robust solve's answer and what the correlated covariance needs of it.
+struct Fitted {
+    solution: Solution,
+    /// The final Huber weights.
+    weights: Vec<f64>,
+    /// The residuals at the answer.
+    residuals: Vec<f64>,
+    /// `(A^T W A)^-1`, NaN on the undetermined rows and columns.
+    inverse: Vec<f64>,
 }
 
 struct Weighted {

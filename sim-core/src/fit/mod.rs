@@ -287,13 +287,13 @@ pub fn fit_with(
     if let Some(note) = schedule_note(model) {
         report.log_notes.push(note);
     }
-    let mut refinement_stopped = false;
+    let (mut refined, mut refinement_stopped) = (false, false);
     if !options.equation_error_only {
         if phase(go_on, FitPhase::Refinement).is_err() {
             report.stage = "equation error (contact, sensor; interrupted before the output-error refinement and the joints' friction, which were not made)";
             return Ok(report);
         }
-        refinement_stopped = refine(model, &kin, log.mean_period_s(), &setup, &mut report, go_on);
+        (refined, refinement_stopped) = refine(model, &kin, log.mean_period_s(), &setup, &mut report, go_on);
     }
     let bias: Vec<f64> = BIAS
         .iter()
@@ -303,7 +303,7 @@ pub fn fit_with(
     if refinement_stopped || (log.tau.is_some() && phase(go_on, FitPhase::Joints).is_err()) {
         report.stage = if refinement_stopped {
             "output error (contact, sensor; interrupted during the refinement: its best values so far); the joints' friction was not fitted"
-        } else if report.stage.starts_with("output error") {
+        } else if refined {
             "output error (contact, sensor: simulated along the log's motion; interrupted before the joints' friction, which was not fitted)"
         } else {
             "equation error (contact, sensor; interrupted before the joints' friction, which was not fitted)"
@@ -354,7 +354,8 @@ fn same_joints(model: &SimModel, log: &MeasuredLog) -> Result<(), String> {
 /// found identifiable varied, the others held at their values (the prior), the prior's sensor
 /// filter and friction ramp; its answer replaces the first stage's where it lowers the robust
 /// cost (it always does, or the refinement takes no step). A stop (`go_on` false between steps)
-/// keeps the best values so far; returns whether it was stopped so.
+/// keeps the best values so far. Returns whether its answer went into `report`, and whether it
+/// was stopped.
 fn refine(
     model: &SimModel,
     kin: &contact::Kinematics,
@@ -362,11 +363,10 @@ fn refine(
     setup: &contact::Setup,
     report: &mut FitReport,
     go_on: &mut dyn FnMut(FitPhase) -> bool,
-) -> bool {
-    let names = NAMES.iter().copied().chain([DELAY]);
+) -> (bool, bool) {
     let mut start = [0.0; output_error::Q];
     let mut vary = [false; output_error::Q];
-    for (i, name) in names.enumerate() {
+    for (i, name) in parameters::REFINED_NAMES.iter().enumerate() {
         if let Some(p) = report.parameter(name) {
             start[i] = p.value;
             vary[i] = p.identifiable;
@@ -374,25 +374,19 @@ fn refine(
     }
     // Without a contact parameter to vary the log has no contact to simulate.
     if !vary[..4].iter().any(|v| *v) {
-        return false;
+        return (false, false);
     }
-    let sensor = output_error::SensorModel {
-        cutoff_hz: model.sensor.cutoff_hz,
-        smoothing_m_per_s: setup.smoothing_m_per_s,
-        period_s,
-        max_delay_s: setup.options.max_delay_s,
-    };
+    let sensor = output_error::SensorModel::of(model, period_s, setup.options.max_delay_s);
     let mut stopped = false;
     let mut more = || {
         stopped = !go_on(FitPhase::Refinement);
         !stopped
     };
-    if let Some(refinement) = output_error::refine(kin, &sensor, &start, &vary, &mut more)
-        && refinement.steps > 0
-    {
-        parameters::apply_refinement(report, &refinement);
+    let refinement = output_error::refine(kin, &sensor, &start, &vary, &mut more).filter(|r| r.steps > 0);
+    if let Some(refinement) = &refinement {
+        parameters::apply_refinement(report, refinement);
     }
-    stopped
+    (refinement.is_some(), stopped)
 }
 
 /// The contact stage's setup: the `--fix`ed parameters held at the prior (a fixed delay: no
@@ -530,6 +524,13 @@ pub(crate) mod tests {
                 format!("run.csv: interrupted before {}: nothing was fitted", at.text())
             );
         }
+    }
+
+    #[test]
+    fn a_stop_before_the_refinement_keeps_the_first_stage_and_during_it_its_best_so_far() {
+        let (model, log, _) = log_of_a_run();
+        let options = FitOptions::default();
+        let whole = fit(&model, &log, &options).unwrap();
         // Before the refinement: the equation-error numbers; during it: its best so far.
         let first = fit_with(&model, &log, &options, &mut |phase| phase != FitPhase::Refinement).unwrap();
         let equation_error = fit(

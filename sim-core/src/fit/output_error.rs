@@ -47,6 +47,19 @@ pub struct SensorModel {
     pub max_delay_s: f64,
 }
 
+impl SensorModel {
+    /// The prior `model`'s sensor filter and friction ramp, for a log sampled every `period_s`,
+    /// with delays up to `max_delay_s`.
+    pub fn of(model: &crate::sim::SimModel, period_s: f64, max_delay_s: f64) -> Self {
+        Self {
+            cutoff_hz: model.sensor.cutoff_hz,
+            smoothing_m_per_s: model.environment.params.friction_smoothing_m_per_s,
+            period_s,
+            max_delay_s,
+        }
+    }
+}
+
 /// The refinement's answer.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Refinement {

@@ -14,6 +14,11 @@ pub(super) const NAMES: [&str; contact::P] = [
     STIFFNESS, OFFSET, DAMPING, FRICTION, BIAS[0], BIAS[1], BIAS[2], TILT[0], TILT[1],
 ];
 
+/// The refinement's values' names, in [`output_error::Q`]'s order: [`NAMES`], then the delay.
+pub(super) const REFINED_NAMES: [&str; output_error::Q] = [
+    STIFFNESS, OFFSET, DAMPING, FRICTION, BIAS[0], BIAS[1], BIAS[2], TILT[0], TILT[1], DELAY,
+];
+
 /// The units of [`NAMES`].
 const UNITS: [&str; contact::P] = ["N/m", "m", "N s/m", "1", "N", "N", "N", "rad", "rad"];
 /// What each parameter's size is judged against (a std under a quarter of it counts).
@@ -283,7 +288,7 @@ pub(super) fn joint_parameters(model: &SimModel, fit: &joints::JointFit) -> Vec<
 /// and std (the note says what the equation-error stage gave), the correlations are among those,
 /// the residual and the delay are the refinement's.
 pub(super) fn apply_refinement(report: &mut FitReport, refinement: &output_error::Refinement) {
-    let names: Vec<&str> = NAMES.iter().copied().chain([DELAY]).collect();
+    let names = REFINED_NAMES;
     let kept: Vec<usize> = (0..output_error::Q).filter(|&i| refinement.varied[i]).collect();
     let q = output_error::Q;
     for &i in &kept {

@@ -1,8 +1,8 @@
 //! The model's force along a log before and after its fit (`forcelab fit --report`): the
 //! contact law and the sensor simulated along the log's motion.
 
-use super::parameters::NAMES;
-use super::{DELAY, FitError, FitOptions, FitReport, contact, joint_rates, output_error};
+use super::parameters::REFINED_NAMES;
+use super::{FitError, FitOptions, FitReport, contact, joint_rates, output_error};
 use crate::measured::MeasuredLog;
 use crate::sim::SimModel;
 
@@ -42,7 +42,7 @@ pub fn prediction(
     };
     let values = |use_prior: bool| {
         let mut theta = [0.0; output_error::Q];
-        for (slot, name) in theta.iter_mut().zip(NAMES.iter().copied().chain([DELAY])) {
+        for (slot, name) in theta.iter_mut().zip(REFINED_NAMES) {
             *slot = value(name, use_prior);
         }
         if !use_prior {
@@ -50,12 +50,7 @@ pub fn prediction(
         }
         theta
     };
-    let sensor = output_error::SensorModel {
-        cutoff_hz: model.sensor.cutoff_hz,
-        smoothing_m_per_s: model.environment.params.friction_smoothing_m_per_s,
-        period_s: log.mean_period_s(),
-        max_delay_s: options.contact.max_delay_s.max(report.lag_s),
-    };
+    let sensor = output_error::SensorModel::of(model, log.mean_period_s(), options.contact.max_delay_s);
     let (mut scratch, mut prior, mut fitted) = (Vec::new(), Vec::new(), Vec::new());
     output_error::simulate(&kin, &values(true), &sensor, &mut scratch, &mut prior);
     output_error::simulate(&kin, &values(false), &sensor, &mut scratch, &mut fitted);
